@@ -1,0 +1,1 @@
+"""binpick: visual and inertial bin-picking as Zenoh microservices."""

@@ -1,0 +1,2 @@
+def main() -> int:
+    raise SystemExit("binpick: CLI not built yet")

@@ -1,0 +1,142 @@
+"""What every binpick service process shares: Zenoh session, liveliness, stats, logging, shutdown."""
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import zenoh
+
+from binpick import codec, keys
+from binpick.service.stats import Stats
+from binpick.transport import (
+    DropCounter,
+    LatestValue,
+    QueryServer,
+    TypedPublisher,
+    TypedSubscriber,
+    ZenohSettings,
+    close_session,
+    declare_alive,
+    open_session,
+)
+from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT
+
+log = logging.getLogger(__name__)
+
+
+def add_common_args(parser: argparse.ArgumentParser) -> None:
+    """Options every service and client command takes."""
+    group = parser.add_argument_group("cell and transport")
+    group.add_argument("--cell", default=keys.DEFAULT_CELL, help="cell name, the second chunk of every key (default: %(default)s)")
+    group.add_argument("--zenoh-config", type=Path, help="Zenoh JSON5 config file (deploy/zenoh/*.json5); the options below override it")
+    group.add_argument("--mode", choices=("peer", "client", "router"), default="peer", help="Zenoh mode (default: %(default)s)")
+    group.add_argument("--connect", action="append", metavar="ENDPOINT",
+                       help=f"endpoint to connect to, repeatable (default: {DEFAULT_ROUTER_ENDPOINT})")
+    group.add_argument("--listen", action="append", metavar="ENDPOINT", help="endpoint to listen on, repeatable (default: tcp/127.0.0.1:0)")
+    group.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
+
+
+def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
+    default = ZenohSettings()
+    return ZenohSettings(
+        mode=args.mode,
+        connect=tuple(args.connect) if args.connect else default.connect,
+        listen=tuple(args.listen) if args.listen else default.listen,
+        config_file=args.zenoh_config,
+    )
+
+
+def setup_logging(service: str, level: str = "INFO") -> None:
+    logging.basicConfig(
+        level=getattr(logging, level),
+        stream=sys.stderr,
+        format=f"%(asctime)s {service} %(levelname)s %(name)s: %(message)s",
+    )
+
+
+class ServiceFrame:
+    """Context manager around one service's session.
+
+    Declares the liveliness token and the stats queryable, turns SIGINT/SIGTERM into :attr:`stop`,
+    and on exit undeclares everything and closes the session without hanging.
+    """
+
+    def __init__(self, service: str, settings: ZenohSettings | None = None, cell: str = keys.DEFAULT_CELL, handle_signals: bool = True):
+        self.service = service
+        self.cell = cell
+        self.settings = settings or ZenohSettings()
+        self.stats = Stats(service)
+        self.drops = DropCounter()
+        self.stop = threading.Event()
+        self._handle_signals = handle_signals
+        self._declared: list = []
+        self._started = time.monotonic()
+        self.last_stamp_ns = 0
+        self.session: zenoh.Session | None = None
+
+    @classmethod
+    def from_args(cls, service: str, args: argparse.Namespace) -> "ServiceFrame":
+        setup_logging(service, args.log_level)
+        return cls(service, settings_from_args(args), cell=args.cell)
+
+    def __enter__(self) -> "ServiceFrame":
+        if self._handle_signals and threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, self._on_signal)
+        self.session = open_session(self.settings)
+        self._token = declare_alive(self.session, self.service, self.cell)
+        self._declared.append(QueryServer(self.session, keys.stats_key(self.service, self.cell), self._answer_stats))
+        log.info("%s up in cell %s (zenoh %s, connect %s)", self.service, self.cell, self.settings.mode, list(self.settings.connect))
+        return self
+
+    def _on_signal(self, signum: int, _frame) -> None:
+        log.info("%s: %s received, stopping", self.service, signal.Signals(signum).name)
+        self.stop.set()
+
+    def _answer_stats(self, _query: zenoh.Query):
+        extra = {f"dropped_malformed/{k}": v for k, v in self.drops.by_key.items()}
+        extra["dropped_malformed"] = self.drops.total
+        msg = self.stats.to_msg(self.last_stamp_ns, time.monotonic() - self._started, extra)
+        return [(keys.stats_key(self.service, self.cell), codec.encode(msg), None)]
+
+    def publisher(self, topic: keys.Topic) -> TypedPublisher:
+        """A publisher for ``topic``; if the topic is a latest-value key, ``get`` answers it too."""
+        pub = TypedPublisher(self.session, topic, self.cell)
+        self._declared.append(pub)
+        if topic.latest:
+            self._declared.append(LatestValue(self.session, pub))
+        return pub
+
+    def subscriber(self, topic: keys.Topic, on_message=None) -> TypedSubscriber:
+        sub = TypedSubscriber(self.session, topic.key(self.cell), topic, on_message=on_message, drops=self.drops)
+        self._declared.append(sub)
+        return sub
+
+    def queryable(self, key_expr: str, answer) -> QueryServer:
+        server = QueryServer(self.session, key_expr, answer)
+        self._declared.append(server)
+        return server
+
+    def wait(self, timeout_s: float) -> bool:
+        """Sleep up to ``timeout_s`` unless asked to stop; True if stopping."""
+        return self.stop.wait(timeout_s)
+
+    def __exit__(self, *exc) -> None:
+        self.stop.set()
+        for item in reversed(self._declared):
+            try:
+                item.undeclare()
+            except Exception:
+                pass
+        try:
+            self._token.undeclare()
+        except Exception:
+            pass
+        if not close_session(self.session):
+            log.warning("%s: zenoh session did not close within 3 s; exiting anyway", self.service)
+        log.info("%s stopped", self.service)

@@ -1,0 +1,76 @@
+"""Counters and latency trackers a service answers on its stats key."""
+from __future__ import annotations
+
+import threading
+from collections import defaultdict
+
+import numpy as np
+
+from binpick.msgs.v1 import stats_pb2
+
+
+class LatencyTracker:
+    """Keeps the last ``capacity`` durations (ms) in a preallocated ring; percentiles on demand."""
+
+    def __init__(self, capacity: int = 65536):
+        self._samples = np.zeros(capacity)
+        self._count = 0
+        self.max_ms = 0.0
+
+    def add(self, duration_ms: float) -> None:
+        self._samples[self._count % self._samples.size] = duration_ms
+        self._count += 1
+        if duration_ms > self.max_ms:
+            self.max_ms = duration_ms
+
+    @property
+    def count(self) -> int:
+        return self._count
+
+    def values(self) -> np.ndarray:
+        return self._samples[: min(self._count, self._samples.size)].copy()
+
+    def percentile(self, q: float) -> float:
+        values = self.values()
+        return float(np.percentile(values, q)) if values.size else 0.0
+
+
+class Stats:
+    def __init__(self, service: str):
+        self.service = service
+        self._lock = threading.Lock()
+        self.counters: dict[str, int] = defaultdict(int)
+        self.values: dict[str, float] = {}
+        self.latencies: dict[str, LatencyTracker] = {}
+
+    def count(self, name: str, n: int = 1) -> None:
+        with self._lock:
+            self.counters[name] += n
+
+    def set_value(self, name: str, value: float) -> None:
+        with self._lock:
+            self.values[name] = float(value)
+
+    def latency(self, name: str) -> LatencyTracker:
+        with self._lock:
+            tracker = self.latencies.get(name)
+            if tracker is None:
+                tracker = self.latencies[name] = LatencyTracker()
+            return tracker
+
+    def to_msg(self, stamp_ns: int, uptime_s: float, extra_counters: dict[str, int] | None = None) -> stats_pb2.ServiceStats:
+        msg = stats_pb2.ServiceStats(service=self.service, uptime_s=uptime_s)
+        msg.header.stamp_ns = stamp_ns
+        with self._lock:
+            counters = dict(self.counters)
+            values = dict(self.values)
+            latencies = dict(self.latencies)
+        counters.update(extra_counters or {})
+        for name, value in sorted(counters.items()):
+            msg.counters[name] = int(value)
+        for name, value in sorted(values.items()):
+            msg.values[name] = value
+        for name, tracker in sorted(latencies.items()):
+            msg.latencies.add(name=name, count=tracker.count, p50_ms=tracker.percentile(50),
+                              p99_ms=tracker.percentile(99), max_ms=tracker.max_ms)
+        return msg

@@ -1,0 +1,167 @@
+"""Typed publishers and subscribers over the codecs.
+
+Subscribers decode inside the Zenoh callback (cheap, never blocking, never calling Zenoh) and hand
+messages to a queue or to a non-blocking user callback; payloads that do not decode are counted,
+logged once per key and dropped.
+"""
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import zenoh
+from google.protobuf.message import Message
+
+from binpick import codec, keys
+from binpick.errors import MalformedMessage
+
+log = logging.getLogger(__name__)
+
+_QOS = {
+    keys.Delivery.LARGE: dict(congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.DATA, express=False),
+    keys.Delivery.CONTROL: dict(congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.REAL_TIME, express=True),
+    keys.Delivery.EVENT: dict(congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.INTERACTIVE_HIGH, express=True),
+}
+
+
+def qos(delivery: keys.Delivery) -> dict:
+    return dict(_QOS[delivery])
+
+
+@dataclass(frozen=True)
+class Received:
+    """A decoded sample with what travelled beside it."""
+
+    key: str
+    msg: Message
+    seq: int | None
+    send_wall_ns: int | None
+    receive_wall_ns: int
+    payload: bytes
+
+
+class TypedPublisher:
+    """Publishes one topic; owns the sequence number that goes in the header and the attachment."""
+
+    def __init__(self, session: zenoh.Session, topic: keys.Topic, cell: str = keys.DEFAULT_CELL, key: str | None = None):
+        self.topic = topic
+        self.key = key or topic.key(cell)
+        self._publisher = session.declare_publisher(self.key, encoding=zenoh.Encoding.APPLICATION_PROTOBUF, **qos(topic.delivery))
+        self._seq = 0
+        self._lock = threading.Lock()
+        self.latest: bytes | None = None
+
+    def put(self, msg: Message) -> int:
+        """Publish ``msg``; returns the sequence number it went out with."""
+        if not isinstance(msg, self.topic.msg_type):
+            raise TypeError(f"{self.key} carries {self.topic.msg_type.DESCRIPTOR.full_name}, not {msg.DESCRIPTOR.full_name}")
+        with self._lock:
+            seq = self._seq
+            self._seq += 1
+        if "header" in msg.DESCRIPTOR.fields_by_name:
+            msg.header.seq = seq
+        payload = codec.encode(msg)
+        self.latest = payload
+        self._publisher.put(payload, attachment=codec.Attachment(seq, time.time_ns()).to_bytes())
+        return seq
+
+    def put_raw(self, payload: bytes, attachment: bytes | None = None) -> None:
+        """Republish bytes exactly as recorded (replay): no re-encoding, no new sequence number."""
+        self.latest = payload
+        self._publisher.put(payload, attachment=attachment)
+
+    def undeclare(self) -> None:
+        self._publisher.undeclare()
+
+
+class DropCounter:
+    """Counts malformed payloads per key; logs the first of each key so a log is not flooded."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self.by_key: dict[str, int] = {}
+
+    def add(self, key: str, reason: str) -> None:
+        with self._lock:
+            n = self.by_key.get(key, 0)
+            self.by_key[key] = n + 1
+        if n == 0:
+            log.warning("dropped malformed message on %s: %s", key, reason)
+
+    @property
+    def total(self) -> int:
+        with self._lock:
+            return sum(self.by_key.values())
+
+
+class TypedSubscriber:
+    """Subscribes to a key expression of one topic (or any binpick key if ``topic`` is None).
+
+    With ``on_message`` the callback gets each :class:`Received` on Zenoh's thread: it must not
+    block or call Zenoh. Without it, messages wait in :attr:`queue` for :meth:`get`.
+    """
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        key_expr: str,
+        topic: keys.Topic | None = None,
+        on_message: Callable[[Received], None] | None = None,
+        drops: DropCounter | None = None,
+    ):
+        self.key_expr = key_expr
+        self.topic = topic
+        self.drops = drops or DropCounter()
+        self.received = 0
+        self.queue: queue.SimpleQueue[Received] = queue.SimpleQueue()
+        self._on_message = on_message or self.queue.put
+        self._subscriber = session.declare_subscriber(key_expr, self._callback)
+
+    def _callback(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        payload = sample.payload.to_bytes()
+        msg_type = self.topic.msg_type if self.topic else keys.message_type_for_key(key)
+        if msg_type is None:
+            self.drops.add(key, "no message type is registered for this key")
+            return
+        try:
+            msg = codec.decode(msg_type, payload)
+        except MalformedMessage as exc:
+            self.drops.add(key, str(exc))
+            return
+        attachment = codec.Attachment.from_bytes(sample.attachment.to_bytes() if sample.attachment is not None else None)
+        self.received += 1
+        try:
+            self._on_message(
+                Received(
+                    key=key,
+                    msg=msg,
+                    seq=attachment.seq if attachment else None,
+                    send_wall_ns=attachment.send_wall_ns if attachment else None,
+                    receive_wall_ns=time.time_ns(),
+                    payload=payload,
+                )
+            )
+        except Exception:  # a user callback's bug must not kill Zenoh's thread silently
+            log.exception("subscriber callback for %s failed", key)
+
+    def get(self, timeout_s: float | None = None) -> Received | None:
+        try:
+            return self.queue.get(timeout=timeout_s)
+        except queue.Empty:
+            return None
+
+    def drain(self) -> list[Received]:
+        out = []
+        while True:
+            try:
+                out.append(self.queue.get_nowait())
+            except queue.Empty:
+                return out
+
+    def undeclare(self) -> None:
+        self._subscriber.undeclare()

@@ -1,0 +1,86 @@
+"""Zenoh session configuration: the one place that turns settings into a ``zenoh.Config``.
+
+Embedded default: a peer on loopback, multicast scouting off, connecting to the cell's router
+endpoint (a Python session opened in router mode, see :func:`router_settings`). Other layouts
+(client, router, two hosts) come from JSON5 files in ``deploy/zenoh/``.
+"""
+from __future__ import annotations
+
+import json
+import threading
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import zenoh
+
+from binpick.errors import ConfigError
+
+DEFAULT_ROUTER_ENDPOINT = "tcp/127.0.0.1:7447"
+
+
+@dataclass(frozen=True)
+class ZenohSettings:
+    """What a session needs: a JSON5 file (optional) plus explicit overrides on top of it."""
+
+    mode: str = "peer"
+    connect: tuple[str, ...] = (DEFAULT_ROUTER_ENDPOINT,)
+    listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
+    config_file: Path | None = None
+    multicast_scouting: bool = False
+    extra: dict = field(default_factory=dict)  # further "path": value pairs, e.g. {"transport/shared_memory/enabled": false}
+
+    def with_router(self, endpoint: str) -> "ZenohSettings":
+        return replace(self, connect=(endpoint,))
+
+    def to_config(self) -> zenoh.Config:
+        if self.mode not in ("peer", "client", "router"):
+            raise ConfigError(f"zenoh mode must be peer, client or router, not {self.mode!r}")
+        if self.config_file is not None:
+            path = Path(self.config_file)
+            if not path.is_file():
+                raise ConfigError(f"zenoh config file {path} does not exist")
+            try:
+                config = zenoh.Config.from_file(str(path))
+            except Exception as exc:  # zenoh raises its own ZError with the parser's message
+                raise ConfigError(f"zenoh config file {path}: {exc}") from exc
+        else:
+            config = zenoh.Config()
+        config.insert_json5("mode", json.dumps(self.mode))
+        config.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
+        if self.connect:
+            config.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
+        if self.listen and self.mode != "client":
+            config.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
+        for path, value in self.extra.items():
+            config.insert_json5(path, json.dumps(value))
+        return config
+
+
+def router_settings(endpoint: str = DEFAULT_ROUTER_ENDPOINT) -> ZenohSettings:
+    """A router-mode session that listens on ``endpoint`` and routes between the cell's peers."""
+    return ZenohSettings(mode="router", connect=(), listen=(endpoint,))
+
+
+def open_session(settings: ZenohSettings | None = None) -> zenoh.Session:
+    settings = settings or ZenohSettings()
+    try:
+        return zenoh.open(settings.to_config())
+    except ConfigError:
+        raise
+    except Exception as exc:
+        raise ConfigError(f"cannot open a zenoh {settings.mode} session ({settings.connect or settings.listen}): {exc}") from exc
+
+
+def close_session(session: zenoh.Session, timeout_s: float = 3.0) -> bool:
+    """Close ``session`` without letting a stuck close hang the process; True if it closed in time."""
+    done = threading.Event()
+
+    def _close() -> None:
+        try:
+            session.close()
+        finally:
+            done.set()
+
+    thread = threading.Thread(target=_close, name="zenoh-close", daemon=True)
+    thread.start()
+    return done.wait(timeout_s)

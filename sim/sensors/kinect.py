@@ -1,0 +1,174 @@
+"""Kinect v1 depth noise model: true depth (m, float) -> driver-style depth (uint16 mm, 0 = invalid).
+
+The Kinect v1 measures disparity against a stored IR speckle pattern; depth z = f b / d with
+baseline b = 7.5 cm and 1/8 px disparity resolution. What this model does, per frame:
+
+1. lateral jitter: pixels in the band around depth edges take the depth of a random neighbour
+   (in flat regions a 1 px shift changes nothing, so only the band is touched, which keeps it fast);
+2. projector shadows: the IR projector sits ``projector_offset_x_m`` along x_C; a surface point the
+   projector cannot see (another surface hides it along the projector's ray) gets no depth. Along a
+   row (the epipolar line) the projector column is u_P = u - f b / z; with the projector on +x_C a
+   pixel is shadowed when some pixel to its right has a smaller u_P (a running minimum per row);
+3. disparity noise and quantisation: d = f b / z + drift + N(0, sigma_d^2), rounded to 1/8 px
+   (the white noise comes from a seeded bank read at a random offset per frame, for speed).
+   sigma_d is set so the total axial standard deviation (noise and quantisation together) is
+   ``axial_sigma_ref_m`` at ``z_ref_m``; in depth it grows with z^2 (Khoshelham & Elberink 2012);
+4. slow thermal drift: a disparity offset and a small tilt across the image that settle with time
+   constant ``drift_tau_s`` after power-up, plus a slow oscillation; amplitudes and phase from the
+   seed; a deterministic function of stamp_ns (affine in disparity, so a depth error of a few mm);
+5. invalid pixels: out of range (< min_range_m or > max_range_m), shadows, and a random dropout of
+   pixels on depth edges.
+
+Determinism: the drift parameters come from the seed; each frame's noise from (seed, stamp_ns), so
+the output depends only on the seed and the frame's own inputs, not on the order of calls.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from binpick.geometry.camera import PinholeCamera
+
+
+@dataclass(frozen=True)
+class KinectNoiseParams:
+    """Parameters of the Kinect v1 depth model (metres, pixels, seconds)."""
+
+    baseline_m: float = 0.075
+    subpixel: float = 1.0 / 8.0  # disparity quantisation step (px)
+    axial_sigma_ref_m: float = 0.002  # total 1-sigma axial noise at z_ref_m
+    z_ref_m: float = 1.09
+    projector_offset_x_m: float = 0.075  # projector position along x_C
+    lateral_sigma_px: float = 0.6  # std of the per-pixel lateral shift near edges
+    edge_threshold_m: float = 0.01  # neighbour depth step that makes a pixel an edge pixel
+    edge_dropout_prob: float = 0.25  # chance that an edge pixel is invalid
+    min_range_m: float = 0.4
+    max_range_m: float = 4.0
+    drift_offset_max_m: float = 0.005  # settled drift at z_ref_m: |offset| up to this (m)
+    drift_tilt_max_m: float = 0.0015  # settled drift difference edge-to-centre of the image (m)
+    drift_tau_s: float = 300.0  # warm-up time constant (s)
+    drift_wobble_m: float = 0.0005  # amplitude of the slow oscillation at z_ref_m (m)
+    drift_wobble_period_s: float = 240.0
+
+
+class KinectDepthModel:
+    """Seeded Kinect v1 depth model for one camera."""
+
+    def __init__(self, camera: PinholeCamera, seed: int, params: KinectNoiseParams = KinectNoiseParams()):
+        self.camera = camera
+        self.seed = int(seed)
+        self.params = params
+        p = params
+        self._fb = camera.fx * p.baseline_m  # px * m
+        # disparity change (px) that moves depth by dz at z_ref: dd = dz * f b / z^2
+        px_per_m_ref = self._fb / p.z_ref_m**2
+        q_var = p.subpixel**2 / 12.0
+        sigma_total_d = p.axial_sigma_ref_m * px_per_m_ref
+        self.sigma_d_px = float(np.sqrt(max(sigma_total_d**2 - q_var, 0.0)))
+        rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0x4B1]))
+        self._drift_offset_px = float(rng.uniform(0.5, 1.0) * rng.choice([-1.0, 1.0]) * p.drift_offset_max_m * px_per_m_ref)
+        tilt_dir = rng.uniform(0.0, 2.0 * np.pi)
+        tilt = rng.uniform(0.3, 1.0) * p.drift_tilt_max_m * px_per_m_ref
+        self._drift_tilt_px = (float(tilt * np.cos(tilt_dir)), float(tilt * np.sin(tilt_dir)))
+        self._wobble_px = float(p.drift_wobble_m * px_per_m_ref)
+        self._wobble_phase = float(rng.uniform(0.0, 2.0 * np.pi))
+        h, w = camera.height, camera.width
+        # normalised image coordinates in [-1, 1] for the drift tilt
+        self._un = ((np.arange(w, dtype=np.float32) - camera.cx) / (w / 2.0))[None, :]
+        self._vn = ((np.arange(h, dtype=np.float32) - camera.cy) / (h / 2.0))[:, None]
+        self._cols = np.arange(w, dtype=np.float32)[None, :]
+        # White noise bank (2H x 2W, unit variance, scaled by sigma_d); each frame reads a window at a
+        # seeded random offset with a random sign: drawing 300k normals per frame would cost ~3 ms.
+        bank_rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0xBA4C]))
+        self._bank = bank_rng.standard_normal(size=(2 * h, 2 * w), dtype=np.float32) * np.float32(self.sigma_d_px)
+
+    # -- drift -------------------------------------------------------------------------------
+    def drift_disparity_px(self, stamp_ns: int) -> tuple[float, float, float]:
+        """(offset, tilt_u, tilt_v) of the disparity drift (px) at stamp_ns; tilt per normalised image half."""
+        p = self.params
+        t_s = stamp_ns * 1e-9
+        warm = 1.0 - np.exp(-t_s / p.drift_tau_s)
+        wobble = self._wobble_px * warm * np.sin(2.0 * np.pi * t_s / p.drift_wobble_period_s + self._wobble_phase)
+        return (
+            float(self._drift_offset_px * warm + wobble),
+            float(self._drift_tilt_px[0] * warm),
+            float(self._drift_tilt_px[1] * warm),
+        )
+
+    def drift_depth_m(self, depth_m: np.ndarray, uv: np.ndarray, stamp_ns: int) -> np.ndarray:
+        """Expected depth error (m, measured minus true, before quantisation) at pixels uv (..., 2)."""
+        off, tu, tv = self.drift_disparity_px(stamp_ns)
+        uv = np.asarray(uv, dtype=float)
+        dd = off + tu * (uv[..., 0] - self.camera.cx) / (self.camera.width / 2.0) + tv * (uv[..., 1] - self.camera.cy) / (self.camera.height / 2.0)
+        z = np.asarray(depth_m, dtype=float)
+        return self._fb / (self._fb / z + dd) - z
+
+    def _noise_window(self, rng: np.random.Generator) -> np.ndarray:
+        """(H, W) disparity noise (px) for one frame: a window of the bank at a random offset and sign."""
+        h, w = self.camera.height, self.camera.width
+        oy = int(rng.integers(0, h + 1))
+        ox = int(rng.integers(0, w + 1))
+        win = self._bank[oy : oy + h, ox : ox + w]
+        return win if rng.random() < 0.5 else -win
+
+    # -- the frame ----------------------------------------------------------------------------
+    def apply(self, depth_true_m: np.ndarray, stamp_ns: int) -> np.ndarray:
+        """True depth z_C (H, W) in m (0, inf or NaN where nothing was hit) -> uint16 mm, 0 = invalid."""
+        p = self.params
+        h, w = self.camera.height, self.camera.width
+        z = np.asarray(depth_true_m, dtype=np.float32)
+        if z.shape != (h, w):
+            raise ValueError(f"depth shape {z.shape} does not match camera {(h, w)}")
+        rng = np.random.default_rng(np.random.SeedSequence([self.seed, int(stamp_ns) & ((1 << 64) - 1), 0xF4]))
+        hit = (z > 0.0) & (z < np.inf)  # NaN compares False
+        z_far = np.where(hit, z, np.float32(np.inf))  # no hit = infinitely far
+
+        # edges: largest depth step to an 8-neighbour (no hit counts as far away)
+        edge = (cv2.dilate(np.minimum(z_far, np.float32(2 * p.max_range_m)), None) - cv2.erode(z_far, None)) > p.edge_threshold_m
+
+        # 1. lateral jitter on edge pixels: take a random neighbour's depth
+        ys, xs = np.nonzero(edge)
+        if ys.size:
+            off = np.clip(np.rint(rng.normal(0.0, p.lateral_sigma_px, size=(2, ys.size))), -1, 1).astype(np.intp)
+            src_vals = z_far[np.clip(ys + off[0], 0, h - 1), np.clip(xs + off[1], 0, w - 1)]
+            z_far[ys, xs] = src_vals
+            hit[ys, xs] = src_vals < np.inf
+
+        # 2. projector shadows from the (jittered) geometry, per row
+        d_true = np.float32(self._fb) / z_far  # 0 where nothing was hit
+        if p.projector_offset_x_m != 0.0:
+            s = np.float32(p.projector_offset_x_m / p.baseline_m)
+            u_p = self._cols - s * d_true
+            shadow = np.zeros_like(hit)
+            if s > 0:  # projector on +x: occluders are to the right, compare with the min strictly right
+                u_p[~hit] = np.inf
+                run_min = np.minimum.accumulate(u_p[:, ::-1], axis=1)[:, ::-1]
+                shadow[:, :-1] = u_p[:, :-1] > run_min[:, 1:] + np.float32(0.5)
+            else:  # projector on -x: occluders are to the left
+                u_p[~hit] = -np.inf
+                run_max = np.maximum.accumulate(u_p, axis=1)
+                shadow[:, 1:] = u_p[:, 1:] < run_max[:, :-1] - np.float32(0.5)
+                shadow &= hit
+        else:
+            shadow = np.zeros_like(hit)
+
+        # 3.+4. disparity with drift and noise, quantised to 1/subpixel levels
+        off0, tu, tv = self.drift_disparity_px(stamp_ns)
+        inv_q = np.float32(1.0 / p.subpixel)
+        noise = self._noise_window(rng)
+        d = d_true + (np.float32(off0) + np.float32(tu) * self._un + np.float32(tv) * self._vn + noise)
+        n = (d * inv_q + np.float32(0.5)).astype(np.int32)  # round half up; d > 0 where it matters
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z_meas = np.float32(self._fb * inv_q) / n.astype(np.float32)
+
+        # 5. invalid pixels
+        valid = hit & ~shadow & (n > 0) & (z_meas >= p.min_range_m) & (z_meas <= p.max_range_m)
+        if ys.size and p.edge_dropout_prob > 0.0:
+            drop = rng.random(ys.size) < p.edge_dropout_prob
+            valid[ys[drop], xs[drop]] = False
+        z_meas[~valid] = 0.0
+        out = (z_meas * np.float32(1000.0) + np.float32(0.5)).astype(np.uint16)
+        return out

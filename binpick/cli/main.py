@@ -1,2 +1,54 @@
-def main() -> int:
-    raise SystemExit("binpick: CLI not built yet")
+"""``binpick``: one command, many subcommands; each lives in the module that owns the job.
+
+A subcommand's module exposes ``main(argv: list[str]) -> int`` with its own argparse, so
+``binpick SUBCOMMAND --help`` is that module's help.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+
+# name: (module, one-line help). Modules are imported only when their command runs.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "router": ("binpick.cli.router", "run a Zenoh router-mode session for the cell's peers"),
+    "launch": ("binpick.launch.cli", "start the services of a deployment file and keep them alive"),
+    "status": ("binpick.cli.status", "list the services alive in a cell and their stats"),
+    "get": ("binpick.cli.get", "query a key expression and print the decoded replies"),
+    "record": ("services.recorder.record", "record keys to an MCAP file"),
+    "replay": ("services.recorder.replay", "republish an MCAP recording on its original keys"),
+    "info": ("services.recorder.info", "print channels, counts, duration and rates of an MCAP file"),
+    "sim": ("sim.service", "run the MuJoCo hardware emulator service"),
+    "vision": ("services.vision.service", "run the vision service (gripper poses, Algorithm 1)"),
+    "bench": ("bench.cli", "run a benchmark: transport, vision, sim, ..."),
+}
+
+
+def _usage() -> str:
+    width = max(map(len, COMMANDS))
+    lines = ["usage: binpick COMMAND [options]   (binpick COMMAND --help for a command's options)", "", "commands:"]
+    lines += [f"  {name:<{width}}  {text}" for name, (_, text) in COMMANDS.items()]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(_usage())
+        return 0
+    name, rest = argv[0], argv[1:]
+    if name not in COMMANDS:
+        print(f"binpick: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
+        return 2
+    module_name = COMMANDS[name][0]
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        if exc.name and module_name.startswith(exc.name):
+            print(f"binpick: command {name!r} is not available in this build ({module_name} is missing)", file=sys.stderr)
+            return 2
+        raise
+    return int(module.main(rest) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,32 @@
+"""The arm: parameters, forward and inverse kinematics (shared by emulator, controller, estimator)."""
+
+from binpick.robot.errors import JointLimitViolation, RobotKinematicsError, UnreachablePose
+from binpick.robot.forward import (
+    ToolMotion,
+    forward_kinematics,
+    geometric_jacobian,
+    joint_axes_at_zero,
+    link_frames,
+    tool_acceleration,
+    tool_motion,
+    tool_twist,
+)
+from binpick.robot.parameters import RX60, ArmParameters, LinkParameters, Primitive
+
+__all__ = [
+    "RX60",
+    "ArmParameters",
+    "LinkParameters",
+    "Primitive",
+    "JointLimitViolation",
+    "RobotKinematicsError",
+    "UnreachablePose",
+    "ToolMotion",
+    "forward_kinematics",
+    "geometric_jacobian",
+    "joint_axes_at_zero",
+    "link_frames",
+    "tool_acceleration",
+    "tool_motion",
+    "tool_twist",
+]

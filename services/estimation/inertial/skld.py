@@ -1,0 +1,49 @@
+"""Symmetric Kullback-Leibler divergence of two Gaussians, paper Eq. (7)."""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from .errors import NotPositiveDefiniteError
+
+__all__ = ["symmetric_kl_divergence"]
+
+
+def _inv_spd(S: np.ndarray) -> np.ndarray:
+    try:
+        c = scipy.linalg.cho_factor(S, check_finite=False)
+    except np.linalg.LinAlgError as exc:
+        raise NotPositiveDefiniteError("covariance is not positive definite") from exc
+    return scipy.linalg.cho_solve(c, np.eye(S.shape[0]), check_finite=False)
+
+
+def symmetric_kl_divergence(
+    f_O: np.ndarray,
+    cov_O: np.ndarray,
+    f_Q: np.ndarray,
+    cov_Q: np.ndarray,
+    cov_Q_inv: np.ndarray | None = None,
+) -> float:
+    """J_KL = KL(O||Q) + KL(Q||O) of N(f_O, cov_O) and N(f_Q, cov_Q) (Eq. 7):
+
+        J = 1/2 [df^T (Sigma_Q^-1 + Sigma_O^-1) df + tr(Sigma_Q^-1 Sigma_O + Sigma_O^-1 Sigma_Q - 2E)]
+
+    Args:
+        f_O, cov_O: estimated features (k,) and covariance (k, k).
+        f_Q, cov_Q: reference features (k,) and covariance (k, k) (units as f_O).
+        cov_Q_inv: optional precomputed inverse of cov_Q (the reference is fixed per part).
+
+    Returns:
+        J_KL >= 0 (dimensionless, nats).
+    """
+    cov_O = np.asarray(cov_O, dtype=float)
+    cov_Q = np.asarray(cov_Q, dtype=float)
+    df = np.asarray(f_O, dtype=float) - np.asarray(f_Q, dtype=float)
+    Qi = _inv_spd(cov_Q) if cov_Q_inv is None else np.asarray(cov_Q_inv, dtype=float)
+    Oi = _inv_spd(cov_O)
+    k = df.shape[0]
+    quad = df @ (Qi + Oi) @ df
+    # tr(A B) for symmetric A, B is the sum of the elementwise product.
+    tr = np.sum(Qi * cov_O) + np.sum(Oi * cov_Q) - 2.0 * k
+    return float(0.5 * (quad + tr))

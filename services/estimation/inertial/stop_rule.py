@@ -1,0 +1,115 @@
+"""The stop rule of Sec. III-C: switch to the place trajectory when J_KL falls below a threshold.
+
+Each cycle the estimate of the object's parameters (phi_obj, Sigma_phi) is mapped to the invariant
+features by the unscented transform, compared with the CAD reference by the symmetric KL divergence,
+and the rule fires in the first cycle the divergence is below the threshold (and then stays fired).
+
+Choosing the threshold: J_KL is smallest when the estimate's feature covariance equals the
+reference's (the trace term vanishes at Sigma_O = Sigma_Q and grows for Sigma_O both larger and
+smaller). There, for the right part, df ~ N(0, 2 Sigma) and J_KL = df^T Sigma^-1 df ~ 2 chi^2_4,
+so ``threshold_for(confidence)`` = 2 chi^2_4(confidence) makes the rule fire with that probability
+once the estimate is as certain as the reference; a wrong part (df large) does not fire.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.stats
+
+from .errors import NotPositiveDefiniteError
+from .invariant_features import N_FEATURES
+from .reference_features import ReferenceFeatures
+from .skld import symmetric_kl_divergence
+from .unscented_features import FeatureUnscentedTransform
+
+__all__ = ["StopDecision", "StopRule"]
+
+
+@dataclass(frozen=True)
+class StopDecision:
+    """Outcome of one cycle of the stop rule.
+
+    Attributes:
+        cycle: index of the cycle (the caller's, or the count of updates from 0).
+        skld: J_KL of this cycle (inf if the covariance was not yet positive definite).
+        fired: True if the rule has fired in this cycle or before.
+        fired_now: True only in the cycle it fires.
+        f_mean: (4,) features' mean, NaN when not available.
+        f_cov: (4, 4) features' covariance, NaN when not available.
+    """
+
+    cycle: int
+    skld: float
+    fired: bool
+    fired_now: bool
+    f_mean: np.ndarray
+    f_cov: np.ndarray
+
+
+class StopRule:
+    """Fed each cycle's estimate; says when J_KL first drops below ``threshold``.
+
+    Args:
+        reference: the CAD reference features and covariance.
+        threshold: J_KL threshold (nats); see :meth:`threshold_for`.
+        transform: the unscented transform (default parameters alpha=1, beta=2, kappa=0).
+        min_updates: cycles to wait before the rule may fire (0: none).
+    """
+
+    def __init__(
+        self,
+        reference: ReferenceFeatures,
+        threshold: float,
+        transform: FeatureUnscentedTransform | None = None,
+        min_updates: int = 0,
+    ) -> None:
+        self.reference = reference
+        self.threshold = float(threshold)
+        self.transform = FeatureUnscentedTransform() if transform is None else transform
+        self.min_updates = int(min_updates)
+        self.reset()
+
+    @staticmethod
+    def threshold_for(confidence: float, n_features: int = N_FEATURES) -> float:
+        """2 chi^2_k quantile: fire probability ``confidence`` at Sigma_O = Sigma_Q for the right part."""
+        return float(2.0 * scipy.stats.chi2.ppf(confidence, n_features))
+
+    def reset(self) -> None:
+        """Forget the firing (a new part)."""
+        self.fired_cycle: int | None = None
+        self._count = 0
+
+    @property
+    def fired(self) -> bool:
+        """True once the rule has fired."""
+        return self.fired_cycle is not None
+
+    def update(
+        self, phi_obj: np.ndarray, cov_obj: np.ndarray, cycle: int | None = None
+    ) -> StopDecision:
+        """Evaluate one cycle.
+
+        Args:
+            phi_obj: (10,) object parameters in S (after Eq. 4).
+            cov_obj: (10, 10) their covariance.
+            cycle: the control cycle index; the number of updates so far if omitted.
+        """
+        k = self._count if cycle is None else int(cycle)
+        self._count += 1
+        nan = np.full(N_FEATURES, np.nan)
+        try:
+            f_mean, f_cov = self.transform(phi_obj, cov_obj)
+            skld = symmetric_kl_divergence(
+                f_mean, f_cov, self.reference.f, self.reference.cov, self.reference.cov_inv
+            )
+        except NotPositiveDefiniteError:
+            f_mean, f_cov, skld = nan, np.full((N_FEATURES, N_FEATURES), np.nan), float("inf")
+        if not np.isfinite(skld):
+            skld = float("inf")
+        fired_now = False
+        if not self.fired and self._count > self.min_updates and skld < self.threshold:
+            self.fired_cycle = k
+            fired_now = True
+        return StopDecision(k, skld, self.fired, fired_now, f_mean, f_cov)

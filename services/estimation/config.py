@@ -1,0 +1,41 @@
+"""Settings of the real-time controller; defaults here, overrides from a JSON file or --set."""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+from binpick import config as binpick_config
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    dt_s: float = 0.002                     # control cycle
+    limit_scale: float = 0.6                # share of the arm's rate limits used for free motion
+    approach_clearance_m: float = 0.10      # pre-grasp height above the grasp point
+    linear_speed_mps: float = 0.25          # approach / depart along the optical axis
+    linear_acceleration_mps2: float = 1.5
+    linear_jerk_mps3: float = 15.0
+    grasp_depth_margin_m: float = 0.004     # stay this far above the approach depth d_a
+    max_grasp_depth_m: float = 0.040        # never descend more than this below the top surface
+    contact_force_n: float = 12.0           # unexpected contact during the approach
+    tare_cycles: int = 25                   # wrench averaged at rest before the approach
+    min_part_mass_kg: float = 0.004         # a grasp holding less than this failed
+    jaw_empty_margin_m: float = 0.0015      # jaws closer than gap_min + this hold nothing (outer grasp)
+    gripper_timeout_s: float = 0.6
+    settle_s: float = 0.06                  # rest before a weight measurement
+    dropoff_height_m: float = 0.22          # release height above the drop-off floor
+    retry_clearance_m: float = 0.05         # a next-best hypothesis must lie this far from a failed one
+    vision_frames: int = 3                  # n of the paper's n-frame averaging
+    vision_latency_ms: float = 5.0          # lockstep: a pose takes effect this long after its newest frame
+    vision_timeout_s: float = 2.0           # sim time without a reply before asking again
+    max_consecutive_failures: int = 4       # then the run stops: the pile cannot be grasped
+    max_attempts: int = 0                   # 0: until the bin is empty
+    sequential: bool = False                # baseline: vision only after the place motion, robot waits
+
+    @classmethod
+    def load(cls, path: str | None = None, overrides: list[str] | tuple[str, ...] = ()) -> "ControllerConfig":
+        values = binpick_config.merged(asdict(cls()), path, overrides)
+        types = {f.name: f.type for f in fields(cls)}
+        for name, value in values.items():
+            if types[name] in ("float",) and isinstance(value, int):
+                values[name] = float(value)
+        return cls(**values)

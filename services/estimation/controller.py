@@ -1,0 +1,90 @@
+"""The 2 ms control loop's brain: runs a robot program against the stream of sensor frames.
+
+A program is a generator: each ``yield`` ends one control cycle, after the program (through the
+manipulation primitives in :mod:`services.estimation.primitives`) has set this cycle's setpoint.
+Sequential robot logic then reads as a sequence, and a new target set inside a cycle is commanded
+in that same cycle. Pure: no transport, no wall clock; time is the frames' sim time.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Generator
+
+import numpy as np
+
+from services.estimation.arm import ArmModel
+from services.estimation.config import ControllerConfig
+from services.estimation.motion import JointLimits, JointMotion, MotionSample
+from services.estimation.sensor_frame import SensorFrame
+from services.estimation.setpoint import ControlOutput, CycleEventOut, VisionRequestOut
+from services.estimation.view import CameraView
+from services.estimation.vision_link import VisionLink, VisionPose
+
+Program = Callable[["Controller"], Generator[None, None, str | None]]
+
+
+class Controller:
+    def __init__(self, arm: ArmModel, config: ControllerConfig, program: Program, lockstep: bool = True):
+        self.arm = arm
+        self.config = config
+        self.limits = JointLimits.of(arm.params, config.limit_scale)
+        self.view = CameraView(arm)
+        self.vision = VisionLink(lockstep, config.vision_frames, config.vision_latency_ms, config.vision_timeout_s)
+        self._program_factory = program
+        self._program: Generator | None = None
+        self.frame: SensorFrame | None = None
+        self.motion: JointMotion | None = None
+        self.setpoint: MotionSample | None = None
+        self._out: ControlOutput | None = None
+        self.finished = False
+        self.finish_reason = ""
+        self.counters: dict[str, int] = {}
+
+    # ---- the loop -------------------------------------------------------------------------------
+    def on_frame(self, frame: SensorFrame) -> ControlOutput:
+        """Answer one step's sensor frame with the setpoints for the next step."""
+        self.frame = frame
+        if self.motion is None:
+            q0 = np.asarray(frame.q_rad, float).copy()
+            self.motion = JointMotion(q0, self.limits, self.config.dt_s)
+            self.setpoint = MotionSample(q0, np.zeros_like(q0), np.zeros_like(q0))
+            self._program = self._program_factory(self)
+        out = self._out = ControlOutput(frame.step, self.setpoint.position_rad, self.setpoint.velocity_rad_s,
+                                        self.setpoint.acceleration_rad_s2)
+        if not self.finished:
+            try:
+                next(self._program)
+            except StopIteration as stop:
+                self.finished = True
+                self.finish_reason = stop.value or "program ended"
+                self.event("run", "end", self.finish_reason)
+        sp = self.setpoint
+        out.position_rad, out.velocity_rad_s, out.acceleration_rad_s2 = sp.position_rad, sp.velocity_rad_s, sp.acceleration_rad_s2
+        out.finished = self.finished
+        self._out = None
+        return out
+
+    def deliver_vision(self, reply: VisionPose) -> None:
+        if not self.vision.deliver(reply, self.frame.stamp_ns if self.frame else 0):
+            self.count("vision_replies_ignored")
+
+    def vision_deadline_ns(self) -> int | None:
+        return self.vision.deadline_ns
+
+    # ---- what programs and primitives use -------------------------------------------------------
+    @property
+    def now_ns(self) -> int:
+        return self.frame.stamp_ns
+
+    def event(self, phase: str, edge: str, detail: str = "", dead_time_s: float = 0.0) -> None:
+        self._out.events.append(CycleEventOut(phase, edge, detail, dead_time_s))
+
+    def command_gripper(self, action: str) -> None:
+        self._out.gripper = action
+
+    def request_vision(self, grasp_type: str, exclude_p_W: list[np.ndarray] | None = None, exclude_radius_m: float = 0.0) -> None:
+        self._out.vision_request = VisionRequestOut(grasp_type, self.now_ns, list(exclude_p_W or []), exclude_radius_m)
+        self.vision.requested(self.now_ns)
+        self.count("vision_requests")
+
+    def count(self, name: str, n: int = 1) -> None:
+        self.counters[name] = self.counters.get(name, 0) + n

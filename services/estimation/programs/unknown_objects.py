@@ -1,0 +1,162 @@
+"""The pick-and-place cycle of Fig. 6 for unknown objects: grasp with the vision service's gripper
+pose, drop at a position. The next pose is requested as soon as the arm has left the camera's view
+during the transfer, so it is ready when the place motion ends (``sequential``: only after the place
+motion, the robot waiting, as a conventional cell does)."""
+from __future__ import annotations
+
+from collections.abc import Generator
+
+import numpy as np
+
+from binpick.robot.errors import RobotKinematicsError
+from services.estimation.controller import Controller
+from services.estimation.primitives import grip, hold, measure_force, move_joints, move_linear
+from services.estimation.vision_link import VisionPose
+
+GRAVITY_MPS2 = 9.81
+
+
+def dropoff_pose(ctl: Controller) -> np.ndarray:
+    """Gripper pose above the drop-off bin's centre, approach axis down."""
+    box = ctl.arm.cell.dropoff
+    X = np.eye(4)
+    X[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    X[:3, 3] = box.floor_centre_W + np.array([0.0, 0.0, ctl.config.dropoff_height_m])
+    return X
+
+
+def wait_vision(ctl: Controller, grasp_type: str) -> Generator[None, None, VisionPose]:
+    """Hold until the outstanding request's reply takes effect; ask again after a timeout."""
+    while True:
+        reply = ctl.vision.take(ctl.now_ns)
+        if reply is not None:
+            return reply
+        if ctl.vision.timed_out(ctl.now_ns):
+            ctl.count("vision_timeouts")
+            ctl.request_vision(grasp_type)
+        yield from hold(ctl)
+
+
+def grasp_depth_m(ctl: Controller, approach_depth_m: float) -> float:
+    cfg = ctl.config
+    g = ctl.arm.cell.gripper.geometry
+    return float(min(approach_depth_m - cfg.grasp_depth_margin_m, cfg.max_grasp_depth_m, g.finger_length_m - 0.005))
+
+
+def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_type: str = "outer") -> Generator[None, None, tuple[str, float]]:
+    """Approach along the optical axis, grasp, depart, and verify; returns (outcome, measured mass kg)."""
+    cfg = ctl.config
+    X_pre = X_WG_top.copy()
+    X_pre[2, 3] += cfg.approach_clearance_m
+    X_grasp = X_WG_top.copy()
+    X_grasp[2, 3] -= grasp_depth_m(ctl, approach_depth_m)
+    try:
+        q_pre = ctl.arm.ik_gripper(X_pre, ctl.setpoint.position_rad)
+        ctl.arm.ik_gripper(X_grasp, q_pre)
+    except RobotKinematicsError as exc:
+        ctl.event("approach", "instant", f"unreachable: {exc}")
+        return "unreachable", 0.0
+    ctl.event("approach", "start")
+    yield from move_joints(ctl, q_pre)
+    f_tare = yield from measure_force(ctl, cfg.tare_cycles)
+    outcome = yield from move_linear(ctl, X_grasp, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare)
+    ctl.event("approach", "end", outcome)
+    if outcome == "contact":
+        yield from move_linear(ctl, X_pre)
+        return "collision", 0.0
+    ctl.event("grasp", "start")
+    yield from grip(ctl, "close")
+    g = ctl.arm.cell.gripper.geometry
+    if grasp_type == "outer" and ctl.frame.gripper_width_m < g.gap_min_m + cfg.jaw_empty_margin_m:
+        ctl.event("grasp", "end", "empty: jaws closed on nothing")
+        yield from grip(ctl, "open")
+        yield from move_linear(ctl, X_pre)
+        return "empty", 0.0
+    ctl.event("grasp", "end", "closed")
+    ctl.event("depart", "start")
+    yield from move_linear(ctl, X_pre)
+    f_held = yield from measure_force(ctl, cfg.tare_cycles)
+    R_WS = ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3]
+    down_S = R_WS.T @ np.array([0.0, 0.0, -1.0])
+    # At rest the sensor holds the load up: f = -m g, so a part adds m * 9.81 N against gravity.
+    mass_kg = float(-(f_held - f_tare) @ down_S / GRAVITY_MPS2)
+    ctl.event("depart", "end", f"measured mass {mass_kg * 1000:.1f} g")
+    if mass_kg < cfg.min_part_mass_kg:
+        yield from grip(ctl, "open")
+        return "lost", mass_kg
+    return "held", mass_kg
+
+
+def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
+    cfg = ctl.config
+    grasp_type = "outer"
+    q_drop = ctl.arm.ik_gripper(dropoff_pose(ctl), ctl.setpoint.position_rad)
+    ctl.event("run", "start", "sequential" if cfg.sequential else "pipelined")
+    yield from grip(ctl, "open")
+    yield from move_joints(ctl, q_drop)
+    ctl.request_vision(grasp_type)
+    attempts = failures_in_row = 0
+    reply: VisionPose | None = None
+    candidates: list = []
+    failed_at: list[np.ndarray] = []
+    while True:
+        if not candidates:
+            t0 = ctl.now_ns
+            ctl.event("wait_vision", "start")
+            reply = yield from wait_vision(ctl, grasp_type)
+            ctl.event("wait_vision", "end", reply.status, dead_time_s=(ctl.now_ns - t0) * 1e-9)
+            if reply.status == "bin empty":
+                return "bin empty"
+            if reply.status != "pose":
+                failures_in_row += 1
+                if failures_in_row >= cfg.max_consecutive_failures:
+                    return f"no graspable part ({reply.status}: {reply.reason})"
+                ctl.request_vision(grasp_type, failed_at, cfg.retry_clearance_m)
+                continue
+            candidates = [(reply.X_WG, reply.approach_depth_m)] + [
+                (h.X_WG, h.approach_depth_m) for h in reply.hypotheses
+                if h.valid and np.linalg.norm(h.X_WG[:2, 3] - reply.X_WG[:2, 3]) > 1e-6
+            ]
+            failed_at = []
+        X_WG, d_a = candidates.pop(0)
+        attempts += 1
+        ctl.event("attempt", "start", f"attempt {attempts} at x={X_WG[0, 3]:.3f} y={X_WG[1, 3]:.3f} z={X_WG[2, 3]:.3f} m")
+        outcome, mass_kg = yield from pick(ctl, X_WG, d_a, grasp_type)
+        if outcome != "held":
+            ctl.event("attempt", "end", f"failed: {outcome}")
+            failures_in_row += 1
+            failed_at.append(X_WG[:3, 3].copy())
+            # next-best hypothesis of the same frame if it lies clear of every failed one
+            candidates = [c for c in candidates if min(np.linalg.norm(c[0][:2, 3] - p[:2]) for p in failed_at) > cfg.retry_clearance_m]
+            if failures_in_row >= cfg.max_consecutive_failures:
+                return f"stopped after {failures_in_row} failed attempts in a row"
+            if cfg.max_attempts and attempts >= cfg.max_attempts:
+                return "attempts used up"
+            if not candidates:
+                yield from move_joints(ctl, q_drop)
+                ctl.request_vision(grasp_type, failed_at, cfg.retry_clearance_m)
+            continue
+        candidates = []
+        requested = False
+
+        def out_of_view() -> bool:
+            nonlocal requested
+            if not requested and not cfg.sequential and not ctl.view.arm_occludes_bin(ctl.setpoint.position_rad):
+                requested = True
+                ctl.event("vision_request", "instant", "arm out of view")
+                ctl.request_vision(grasp_type)
+            return False
+
+        ctl.event("transfer", "start", f"held {mass_kg * 1000:.1f} g")
+        yield from move_joints(ctl, q_drop, abort=out_of_view)
+        dropped = ctl.frame.gripper_width_m < ctl.arm.cell.gripper.geometry.gap_min_m + cfg.jaw_empty_margin_m
+        ctl.event("transfer", "end", "slipped: jaws closed on nothing" if dropped else "")
+        ctl.event("release", "start")
+        yield from grip(ctl, "open")
+        ctl.event("release", "end")
+        ctl.event("attempt", "end", "failed: slipped" if dropped else "placed")
+        failures_in_row = failures_in_row + 1 if dropped else 0
+        if not requested:
+            ctl.request_vision(grasp_type)
+        if cfg.max_attempts and attempts >= cfg.max_attempts:
+            return "attempts used up"

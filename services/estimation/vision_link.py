@@ -1,0 +1,85 @@
+"""The controller's side of the vision service: one outstanding request, and the rule that says
+when its reply takes effect (DESIGN.md, "Time and determinism").
+
+In lockstep a pose takes effect at a deadline fixed when it is requested: the request's sim time,
+plus the time n frames take to arrive at 30 Hz (an upper bound: n frame periods and one control
+step), plus the configured vision latency. The loop blocks at that deadline until the reply is in,
+so a run repeats exactly whatever the wall clock does. In real time a pose takes effect when it
+arrives.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+FRAME_PERIOD_NS = 33_333_334  # Kinect at 30 Hz
+STEP_NS = 2_000_000
+
+
+@dataclass
+class VisionHypothesis:
+    X_WG: np.ndarray
+    approach_depth_m: float
+    score: float
+    valid: bool
+
+
+@dataclass
+class VisionPose:
+    """A reply of the vision service, as the controller uses it."""
+
+    status: str                      # "pose", "no valid pose", "bin empty", "invalid frame"
+    request_stamp_ns: int
+    newest_frame_stamp_ns: int
+    X_WG: np.ndarray | None = None   # gripper pose at the top surface, approach along -z_W
+    approach_depth_m: float = 0.0
+    hypotheses: list[VisionHypothesis] = field(default_factory=list)
+    reason: str = ""
+    compute_ms: float = 0.0
+
+
+class VisionLink:
+    def __init__(self, lockstep: bool, n_frames: int, latency_ms: float, timeout_s: float):
+        self.lockstep = lockstep
+        self.n_frames = n_frames
+        self.latency_ns = int(round(latency_ms * 1e6))
+        self.timeout_ns = int(round(timeout_s * 1e9))
+        self.pending_stamp_ns: int | None = None
+        self._reply: VisionPose | None = None
+        self._effective_ns = 0
+        self.replies_ignored = 0
+
+    def requested(self, stamp_ns: int) -> None:
+        self.pending_stamp_ns = stamp_ns
+        self._reply = None
+
+    @property
+    def deadline_ns(self) -> int | None:
+        """Lockstep: the sim time by which the reply must be in (the loop blocks there until it is)."""
+        if self.pending_stamp_ns is None or self._reply is not None:
+            return None
+        return self._deadline(self.pending_stamp_ns)
+
+    def _deadline(self, request_ns: int) -> int:
+        return request_ns + self.n_frames * FRAME_PERIOD_NS + STEP_NS + self.latency_ns
+
+    def deliver(self, reply: VisionPose, now_ns: int) -> bool:
+        """Hand a reply to the link; False (and counted) if it answers no outstanding request."""
+        if self.pending_stamp_ns is None or reply.request_stamp_ns != self.pending_stamp_ns or self._reply is not None:
+            self.replies_ignored += 1
+            return False
+        self._reply = reply
+        self._effective_ns = self._deadline(reply.request_stamp_ns) if self.lockstep else now_ns
+        return True
+
+    def take(self, now_ns: int) -> VisionPose | None:
+        """The reply, once it has taken effect at ``now_ns``; clears the request."""
+        if self._reply is None or now_ns < self._effective_ns:
+            return None
+        reply, self._reply, self.pending_stamp_ns = self._reply, None, None
+        return reply
+
+    def timed_out(self, now_ns: int) -> bool:
+        return (not self.lockstep and self.pending_stamp_ns is not None and self._reply is None
+                and now_ns - self.pending_stamp_ns > self.timeout_ns)

@@ -1,0 +1,116 @@
+"""Configuration of the emulator: physics, servo and structure, sensor noise, calibration error.
+
+Every number that shapes what the emulator produces lives here, so an experiment can freeze it
+(``EmulatorConfig.to_dict`` is JSON-ready and hashable).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, field
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """MuJoCo settings and the arm's drive/structure model.
+
+    The control cycle is ``cycle_s``; physics runs ``substeps`` steps of ``cycle_s / substeps`` inside it.
+    Flexible joints: each joint is a motor-side hinge (servo, encoder, reflected rotor inertia) in
+    series with a link-side hinge of finite stiffness and damping, tuned so the locked-rotor mode of
+    joint i has frequency ``joint_mode_hz[i]`` and damping ratio ``joint_damping_ratio`` at q_home.
+    """
+
+    cycle_s: float = 0.002
+    substeps: int = 4
+    integrator: str = "implicitfast"
+    cone: str = "elliptic"
+    impratio: float = 10.0
+    solver_iterations: int = 50
+    noslip_iterations: int = 5
+    flexible_joints: bool = True
+    joint_mode_hz: tuple[float, ...] = (9.0, 10.0, 12.0, 16.0, 18.0, 22.0)
+    joint_damping_ratio: float = 0.04
+    rotor_inertia_kgm2: tuple[float, ...] = (1.2, 1.2, 0.6, 0.06, 0.06, 0.03)
+    servo_bandwidth_hz: tuple[float, ...] = (12.0, 12.0, 12.0, 15.0, 15.0, 15.0)
+    servo_damping_ratio: float = 1.0
+    gravity_feedforward: bool = True
+    jaw_friction: tuple[float, float, float] = (0.9, 0.002, 0.0001)
+    part_friction: tuple[float, float, float] = (0.5, 0.001, 0.0001)
+    world_friction: tuple[float, float, float] = (0.5, 0.001, 0.0001)
+    sticky_grasp: bool = False  # a weld on grasp; off by default: parts are held by friction
+
+    @property
+    def timestep_s(self) -> float:
+        return self.cycle_s / self.substeps
+
+
+@dataclass(frozen=True)
+class Jr3Noise:
+    """JR3 85M35A3 noise: white sigma per 2 ms sample, bias sigma per run, drift random walk per sqrt(s)."""
+
+    force_sigma_n: float = 0.04
+    torque_sigma_nm: float = 0.002
+    force_bias_sigma_n: float = 0.5
+    torque_bias_sigma_nm: float = 0.02
+    force_drift_n_per_sqrt_s: float = 0.01
+    torque_drift_nm_per_sqrt_s: float = 0.0005
+    accel_sigma_mps2: float = 0.05
+    accel_bias_sigma_mps2: float = 0.05
+    angaccel_sigma_radps2: float = 1.0
+    angaccel_bias_sigma_radps2: float = 0.2
+
+
+@dataclass(frozen=True)
+class AdisNoise:
+    """ADIS16364: gyro 0.044 deg/s/sqrt(Hz) and accel 0.27 mg/sqrt(Hz) densities at 250 Hz bandwidth."""
+
+    gyro_sigma_radps: float = 0.0122  # 0.7 deg/s rms
+    gyro_bias_sigma_radps: float = 0.0017  # 0.1 deg/s
+    accel_sigma_mps2: float = 0.042  # 4.3 mg rms
+    accel_bias_sigma_mps2: float = 0.01
+
+
+@dataclass(frozen=True)
+class EncoderConfig:
+    counts_per_rev: int = 2**20
+
+
+@dataclass(frozen=True)
+class CalibrationError:
+    """One-sigma differences between the nominal cell file and the emulator's truth."""
+
+    camera_position_m: float = 0.002
+    camera_rotation_deg: float = 0.15
+    gripper_mass_rel: float = 0.01
+    gripper_com_m: float = 0.001
+    gripper_inertia_rel: float = 0.03
+    imu_rotation_deg: float = 0.3
+
+
+@dataclass(frozen=True)
+class DriveLimits:
+    """When a setpoint is refused: beyond these multiples of the arm's velocity/acceleration limits."""
+
+    velocity_margin: float = 1.10
+    acceleration_margin: float = 2.0
+
+
+@dataclass(frozen=True)
+class EmulatorConfig:
+    seed: int = 0
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    jr3: Jr3Noise = field(default_factory=Jr3Noise)
+    adis: AdisNoise = field(default_factory=AdisNoise)
+    encoders: EncoderConfig = field(default_factory=EncoderConfig)
+    calibration: CalibrationError = field(default_factory=CalibrationError)
+    drive: DriveLimits = field(default_factory=DriveLimits)
+    depth: bool = True
+    depth_rate_hz: int = 30
+    perfect_calibration: bool = False  # truth = nominal (for tests that need it)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def config_hash(self) -> str:
+        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]

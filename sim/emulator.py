@@ -1,0 +1,361 @@
+"""The emulator core: the work cell stepped one 2 ms control cycle at a time, free of any transport.
+
+``CellEmulator.step(command)`` applies the command for the cycle, runs the physics substeps and
+returns a :class:`sim.outputs.StepOutput` with every sensor sample of the new step (same stamp and
+step index) and the ground truth. Sensors sample the state at the start of the cycle's last physics
+substep (all from the same MuJoCo forward pass, so they are mutually consistent); at 4 substeps
+that is a 0.5 ms sensor latency.
+
+Step numbering: after construction the emulator is at step 0 (``last_output``). A joint command
+answers the step it names: the command that arrives for step n -> n+1 must name n. A command that
+names another step is late; it and a missing command hold the last setpoint and are counted.
+"""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+
+from binpick.cell.cell import CellDescription, load_cell
+from binpick.dynamics.load_model import phi_from_body, transform_phi
+from binpick.geometry.transforms import inv_X
+from binpick.robot.parameters import RX60, ArmParameters
+from sim.calibration import TrueCell, perturb_cell
+from sim.commands import NO_FAULT, Command, Fault, FaultCode, check_setpoint
+from sim.config import EmulatorConfig
+from sim.depth import DepthCamera, frame_step
+from sim.mjcf.builder import CellModelSpec, build_mjcf
+from sim.outputs import DepthFrame, GripperSample, RobotStateSample, StepOutput, Truth
+from sim.parts.spec import PartSpec
+from sim.pneumatics import PneumaticDrive
+from sim.sensors.adis import AdisModel
+from sim.sensors.encoders import Encoders
+from sim.sensors.jr3 import Jr3Model
+
+G_W = np.array([0.0, 0.0, -9.81])
+_JAW_SPEED_STOPPED_MPS = 0.002
+
+
+def _X(pos: np.ndarray, mat: np.ndarray) -> np.ndarray:
+    X = np.eye(4)
+    X[:3, :3] = np.asarray(mat).reshape(3, 3)
+    X[:3, 3] = pos
+    return X
+
+
+class CellEmulator:
+    """MuJoCo work cell: arm with flexible joints and servos, JR3, ADIS, pneumatic gripper, Kinect.
+
+    Args:
+        config: physics, noise and calibration-error settings (seeded by ``config.seed``).
+        parts: parts in the scene at their initial poses (e.g. a settled pile).
+        cell: nominal cell description (default config/cell.json); the truth is perturbed from it.
+        arm: arm parameters (default the RX60-sized arm).
+        q_init_rad: initial joint angles (default arm.q_home_rad).
+        gripper_closed: start with the gripper closed.
+        depth: "sync" (frames rendered inside step, in StepOutput.depth), or "off".
+    """
+
+    def __init__(
+        self,
+        config: EmulatorConfig = EmulatorConfig(),
+        parts: tuple[PartSpec, ...] = (),
+        cell: CellDescription | None = None,
+        arm: ArmParameters = RX60,
+        q_init_rad: np.ndarray | None = None,
+        gripper_closed: bool = False,
+        depth: str = "sync",
+    ):
+        self.config = config
+        self.cell = cell if cell is not None else load_cell()
+        self.arm = arm
+        self.parts = tuple(parts)
+        seed = config.seed
+        rng_cal = None if config.perfect_calibration else np.random.default_rng([seed, 1])
+        self.truth_cell: TrueCell = perturb_cell(self.cell, config.calibration, rng_cal)
+        xml, assets = build_mjcf(CellModelSpec(self.cell, self.truth_cell, arm, config.physics, self.parts))
+        self.mjcf = xml
+        self.model = mujoco.MjModel.from_xml_string(xml, assets)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        phys = config.physics
+        self.cycle_s = phys.cycle_s
+        self.substeps = phys.substeps
+        self.steps_per_s = int(round(1.0 / phys.cycle_s))
+        jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"j{i + 1}") for i in range(6)]
+        self.qadr = np.array([m.jnt_qposadr[j] for j in jid])
+        self.dadr = np.array([m.jnt_dofadr[j] for j in jid])
+        if phys.flexible_joints:
+            fid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"j{i + 1}_flex") for i in range(6)]
+            self.flex_jid = np.array(fid)
+            self.flex_qadr = np.array([m.jnt_qposadr[j] for j in fid])
+            self.flex_dadr = np.array([m.jnt_dofadr[j] for j in fid])
+        else:
+            self.flex_jid = self.flex_qadr = self.flex_dadr = np.zeros(0, dtype=int)
+        self.jaw_qadr = np.array([m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
+                                  for n in ("jaw_a", "jaw_b")])
+        self.jaw_dadr = np.array([m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
+                                  for n in ("jaw_a", "jaw_b")])
+        self.jaw_body = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in ("jaw_a", "jaw_b")}
+        self.jaw_a_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "jaw_a")
+        self.jaw_b_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "jaw_b")
+        self.tool_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "jr3_tool")
+        self.site_S = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "jr3_S")
+        self.site_I = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "adis_I")
+        self.site_G = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "tcp_G")
+        self.part_body = {p.name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p.name) for p in self.parts}
+        self.part_kind = {p.name: p.kind for p in self.parts}
+        self.body_part = {b: n for n, b in self.part_body.items()}
+        self._sens = {n: slice(m.sensor_adr[i], m.sensor_adr[i] + m.sensor_dim[i])
+                      for i, n in ((i, m.sensor(i).name) for i in range(m.nsensor))}
+
+        q0 = np.array(arm.q_home_rad if q_init_rad is None else q_init_rad, dtype=float)
+        geo = self.cell.gripper.geometry
+        self.jaw_stroke_m = 0.5 * (geo.gap_max_m - geo.gap_min_m)
+        self._set_initial_state(q0, gripper_closed)
+        self._tune_drives()
+        self._settle_flex()
+
+        self.lower, self.upper = arm.lower, arm.upper
+        self.v_max = np.array(arm.velocity_limit_rad_s)
+        self.a_max = np.array(arm.acceleration_limit_rad_s2)
+        self.q_sp = q0.copy()  # last accepted setpoint
+        self.qd_sp = np.zeros(6)
+        self.v_last = np.zeros(6)
+        self.cycles_since_accept = 1
+        self.fault: Fault = NO_FAULT
+        self.n_received = self.n_held = self.n_refused = 0
+        g = self.cell.gripper
+        self.pneumatic = PneumaticDrive(g.valve_delay_s, g.pressure_time_constant_s, g.grip_force_n,
+                                        closed=gripper_closed)
+        self.jr3 = Jr3Model(config.jr3, np.random.default_rng([seed, 2]))
+        self.adis = AdisModel(config.adis, np.random.default_rng([seed, 3]))
+        self.encoders = Encoders(config.encoders.counts_per_rev)
+        self.step_index = 0
+        self._next_frame = 0
+        self._depth: DepthCamera | None = None
+        if config.depth and depth == "sync":
+            self._depth = DepthCamera(m, self.cell.camera, seed * 7919 + 11, self.cell.camera_zfar_m)
+        self.physics_s = 0.0
+        mujoco.mj_forward(m, self.data)
+        self._enc_last = self.encoders.position_rad(self.data.sensordata[self._enc_slice()])
+        self.last_output = self._output()
+
+    # ------------------------------------------------------------------ set-up
+    def _enc_slice(self) -> np.ndarray:
+        return np.concatenate([np.arange(self._sens[f"enc{i + 1}"].start, self._sens[f"enc{i + 1}"].stop)
+                               for i in range(6)])
+
+    def _set_initial_state(self, q0: np.ndarray, gripper_closed: bool) -> None:
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[self.qadr] = q0
+        d.qpos[self.jaw_qadr] = 0.0 if gripper_closed else self.jaw_stroke_m
+        mujoco.mj_forward(self.model, d)
+
+    def _tune_drives(self) -> None:
+        """Servo gains and joint stiffness/damping from the inertia at the initial pose."""
+        m, d, phys = self.model, self.data, self.config.physics
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        self.kp = np.zeros(6)
+        self.kv = np.zeros(6)
+        for i in range(6):
+            J = M[self.dadr[i], self.dadr[i]]
+            w = 2.0 * np.pi * phys.servo_bandwidth_hz[i]
+            self.kp[i] = J * w * w
+            self.kv[i] = 2.0 * phys.servo_damping_ratio * J * w
+            m.actuator_gainprm[i, 0] = self.kp[i]
+            m.actuator_biasprm[i, 1] = -self.kp[i]
+            m.actuator_biasprm[i, 2] = -self.kv[i]
+            if phys.flexible_joints:
+                I_link = M[self.flex_dadr[i], self.flex_dadr[i]]
+                wn = 2.0 * np.pi * phys.joint_mode_hz[i]
+                k = I_link * wn * wn
+                m.jnt_stiffness[self.flex_jid[i]] = k
+                m.dof_damping[self.flex_dadr[i]] = 2.0 * phys.joint_damping_ratio * np.sqrt(k * I_link)
+        self.joint_stiffness_nm_per_rad = m.jnt_stiffness[self.flex_jid].copy() if phys.flexible_joints else None
+
+    def _settle_flex(self) -> None:
+        """Start with the structure deflected by gravity (static equilibrium), not bouncing."""
+        if not self.config.physics.flexible_joints:
+            return
+        m, d = self.model, self.data
+        k = m.jnt_stiffness[self.flex_jid]
+        for _ in range(6):
+            mujoco.mj_forward(m, d)
+            d.qpos[self.flex_qadr] = -d.qfrc_bias[self.flex_dadr] / k
+        mujoco.mj_forward(m, d)
+
+    # ------------------------------------------------------------------ stepping
+    @property
+    def stamp_ns(self) -> int:
+        return self.step_index * int(round(self.cycle_s * 1e9))
+
+    def _accept_joint_command(self, command: Command | None) -> None:
+        jc = command.joints if command is not None else None
+        if jc is None:
+            self.n_held += 1
+            self._hold()
+            return
+        self.n_received += 1
+        if jc.step != self.step_index:
+            self.n_held += 1
+            self._hold()
+            return
+        if self.fault.code != FaultCode.NONE and not jc.reset_fault:
+            self.n_refused += 1
+            self._hold()
+            return
+        dt = self.cycle_s * self.cycles_since_accept
+        fault = check_setpoint(
+            jc.position_rad, jc.velocity_radps, self.q_sp, self.v_last, self.lower, self.upper,
+            self.v_max, self.a_max, dt, self.config.drive.velocity_margin,
+            self.config.drive.acceleration_margin, self.step_index,
+        )
+        if fault.code != FaultCode.NONE:
+            self.fault = fault
+            self.n_refused += 1
+            self.v_last = np.zeros(6)
+            self._hold()
+            return
+        self.fault = NO_FAULT
+        q_new = np.asarray(jc.position_rad, dtype=float)
+        self.v_last = (q_new - self.q_sp) / dt
+        self.q_prev_sp = self.q_sp
+        self.q_sp = q_new.copy()
+        self.qd_sp = np.zeros(6) if jc.velocity_radps is None else np.asarray(jc.velocity_radps, dtype=float)
+        self.cycles_since_accept = 1
+
+    def _hold(self) -> None:
+        self.q_prev_sp = self.q_sp
+        self.qd_sp = np.zeros(6)
+        self.cycles_since_accept += 1
+
+    def step(self, command: Command | None = None) -> StepOutput:
+        """Advance one control cycle with this command (None = nothing arrived) and return its output."""
+        t0 = time.perf_counter()
+        m, d = self.model, self.data
+        self._accept_joint_command(command)
+        if command is not None and command.gripper is not None:
+            self.pneumatic.command(command.gripper.close, d.time)
+        dt = m.opt.timestep
+        K = self.substeps
+        ff = self.kv / self.kp
+        for k in range(K):
+            frac = (k + 1) / K
+            q_t = self.q_prev_sp + frac * (self.q_sp - self.q_prev_sp)
+            d.ctrl[:6] = q_t + ff * self.qd_sp
+            force = self.pneumatic.advance(d.time, dt)
+            d.ctrl[6] = force
+            d.ctrl[7] = force
+            if self.config.physics.gravity_feedforward:
+                d.qfrc_applied[self.dadr] = d.qfrc_bias[self.dadr]
+            mujoco.mj_step(m, d)
+        self.step_index += 1
+        self.physics_s += time.perf_counter() - t0
+        self.last_output = self._output()
+        return self.last_output
+
+    # ------------------------------------------------------------------ outputs
+    def _frame(self, site: int) -> np.ndarray:
+        return _X(self.data.site_xpos[site], self.data.site_xmat[site])
+
+    def _body_phi(self, body: int, X_WA: np.ndarray) -> np.ndarray:
+        """phi of one body about frame A's origin, in A (from the model's inertial data)."""
+        m, d = self.model, self.data
+        R_AW = X_WA[:3, :3].T
+        p = R_AW @ (d.xipos[body] - X_WA[:3, 3])
+        R = R_AW @ d.ximat[body].reshape(3, 3)
+        return phi_from_body(m.body_mass[body], p, np.diag(m.body_inertia[body]), R)
+
+    def _grasped_part(self) -> str:
+        d = self.data
+        touch: dict[int, set] = {}
+        for i in range(d.ncon):
+            c = d.contact[i]
+            b1 = self.model.geom_bodyid[c.geom[0]]
+            b2 = self.model.geom_bodyid[c.geom[1]]
+            for jb, pb in ((b1, b2), (b2, b1)):
+                if jb in self.jaw_body and pb in self.body_part:
+                    touch.setdefault(pb, set()).add(jb)
+        held = sorted(self.body_part[b] for b, js in touch.items() if len(js) == 2)
+        return held[0] if held else ""
+
+    def _gripper_sample(self) -> GripperSample:
+        d = self.data
+        geo = self.cell.gripper.geometry
+        width = geo.gap_min_m + float(d.qpos[self.jaw_qadr].sum())
+        speed = float(np.abs(d.qvel[self.jaw_dadr]).max())
+        closing = self.pneumatic.closed_commanded if self.pneumatic._pending is None else self.pneumatic._pending
+        target = -1.0 if closing else 1.0
+        settled = (not self.pneumatic.busy and speed < _JAW_SPEED_STOPPED_MPS
+                   and abs(self.pneumatic.pressure - target) < 0.05)
+        if closing:
+            phase = "closed" if settled else "closing"
+        else:
+            phase = "open" if settled else "opening"
+        return GripperSample(phase, width)
+
+    def _output(self) -> StepOutput:
+        m, d = self.model, self.data
+        sd = d.sensordata
+        X_WS = self._frame(self.site_S)
+        R_WS = X_WS[:3, :3]
+        g_S = R_WS.T @ G_W
+        f_S = sd[self._sens["jr3_force"]].copy()
+        tau_S = sd[self._sens["jr3_torque"]].copy()
+        spec_S = sd[self._sens["jr3_acc"]].copy()
+        w_S = sd[self._sens["jr3_gyro"]].copy()
+        acc6 = np.zeros(6)
+        mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_SITE, self.site_S, acc6, 1)
+        alpha_S = acc6[:3].copy()
+        wrench = np.concatenate([f_S, tau_S])
+        jr3 = self.jr3.sample(wrench, spec_S, alpha_S, self.cycle_s)
+        imu = self.adis.sample(sd[self._sens["adis_gyro"]].copy(), sd[self._sens["adis_acc"]].copy())
+        q_motor = sd[self._enc_slice()]
+        enc = self.encoders.position_rad(q_motor)
+        vel = (enc - self._enc_last) / self.cycle_s
+        self._enc_last = enc
+        effort = d.actuator_force[:6] + (d.qfrc_bias[self.dadr] if self.config.physics.gravity_feedforward else 0.0)
+        robot = RobotStateSample(enc, vel, effort.copy(), self.q_sp.copy(), self.fault,
+                                 self.n_received, self.n_held, self.n_refused)
+        depth = None
+        if self._depth is not None and self.step_index == frame_step(self._next_frame, self.steps_per_s,
+                                                                       self.config.depth_rate_hz):
+            depth = self._depth.frame(d, self._next_frame, self.step_index, self.stamp_ns)
+            self._next_frame += 1
+        elif self._depth is None and self.step_index == frame_step(self._next_frame, self.steps_per_s,
+                                                                    self.config.depth_rate_hz):
+            self._next_frame += 1
+        return StepOutput(
+            step=self.step_index, stamp_ns=self.stamp_ns, robot=robot,
+            jr3_force_n=jr3.force_n, jr3_torque_nm=jr3.torque_nm, jr3_accel_mps2=jr3.accel_mps2,
+            jr3_angaccel_radps2=jr3.angaccel_radps2, imu_gyro_radps=imu.gyro_radps, imu_accel_mps2=imu.accel_mps2,
+            gripper=self._gripper_sample(), depth=depth,
+            truth=self._truth(X_WS, wrench, spec_S + g_S, g_S, w_S, alpha_S, q_motor),
+        )
+
+    def _truth(self, X_WS, wrench, a_S, g_S, w_S, alpha_S, q_motor) -> Truth:
+        d = self.data
+        X_WO = {n: _X(d.xpos[b], d.xmat[b]) for n, b in self.part_body.items()}
+        X_WG = self._frame(self.site_G)
+        held = self._grasped_part()
+        X_GO = phi = None
+        if held:
+            b = self.part_body[held]
+            X_GO = inv_X(X_WG) @ X_WO[held]
+            phi = self._body_phi(b, X_WS)
+        phi_g = sum(self._body_phi(b, X_WS) for b in (self.tool_body, self.jaw_a_body, self.jaw_b_body))
+        q_link = q_motor.copy()
+        if self.config.physics.flexible_joints:
+            q_link = q_link + d.qpos[self.flex_qadr]
+        return Truth(X_WO, dict(self.part_kind), held, X_GO, phi, phi_g, X_WG, X_WS, wrench,
+                     a_S, g_S, w_S, alpha_S, q_link)
+
+    def close(self) -> None:
+        if self._depth is not None:
+            self._depth.close()
+            self._depth = None

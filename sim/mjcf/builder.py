@@ -1,0 +1,294 @@
+"""Build the work cell's MJCF: arm (flexible joints, servos), JR3, ADIS, gripper, bin, feeder, drop-off,
+markers, Kinect camera and parts.
+
+Collision groups (contype/conaffinity bits): world 1, parts 2, robot 4. Parts touch everything, the
+robot touches world and parts but not itself, static world geoms don't touch each other.
+Visual-only geoms are in group 2 and touch nothing; collision hulls of meshes are in group 3 (not
+rendered, so the depth camera sees the surface mesh).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from binpick.cell.cell import CellDescription
+from binpick.dynamics.load_model import inertia_about_com, phi_from_body
+from binpick.robot.parameters import ArmParameters
+from sim.calibration import TrueCell
+from sim.config import PhysicsConfig
+from sim.parts.spec import PartSpec
+
+WORLD = 'contype="1" conaffinity="2"'
+PART = 'contype="2" conaffinity="7"'
+ROBOT = 'contype="4" conaffinity="3"'
+VISUAL = 'contype="0" conaffinity="0" group="2" mass="0"'
+
+# MuJoCo's camera looks along its -z with y up; the optical frame C looks along +z with y down.
+R_MJCAM_C = np.diag([1.0, -1.0, -1.0])
+
+
+def f(v) -> str:
+    """Numbers as an MJCF attribute string."""
+    return " ".join(f"{float(x):.12g}" for x in np.ravel(v))
+
+
+def quat(R: np.ndarray) -> str:
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).ravel())
+    return f(q)
+
+
+def box_inertia(mass_kg: float, size_m: np.ndarray) -> np.ndarray:
+    a, b, c = (float(s) for s in size_m)
+    return mass_kg / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
+
+
+def inertial_xml(phi: np.ndarray) -> str:
+    """<inertial> element of a body from its phi in the body frame."""
+    m = phi[0]
+    c = phi[1:4] / m
+    I = inertia_about_com(phi)
+    full = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+    return f'<inertial pos="{f(c)}" mass="{m:.12g}" fullinertia="{f(full)}"/>'
+
+
+def true_gripper_fixed_phi_S(cell: CellDescription, truth: TrueCell) -> np.ndarray:
+    """True phi in S of the JR3 tool side, IMU and housing (the emulator's rigid wrist load)."""
+    g = cell.gripper
+    h_half = 0.5 * g.jr3_height_m
+    r = 0.5 * g.jr3_diameter_m
+    m_s = g.jr3_mass_tool_side_kg
+    i_perp = m_s * (3.0 * r * r + h_half * h_half) / 12.0
+    phi = phi_from_body(m_s, np.array([0.0, 0.0, -0.5 * h_half]), np.diag([i_perp, i_perp, 0.5 * m_s * r * r]))
+    I_h = box_inertia(truth.housing_mass_kg, g.housing_size_m) * np.diag(truth.housing_inertia_scale)
+    phi = phi + phi_from_body(truth.housing_mass_kg, truth.housing_com_S, I_h)
+    phi = phi + phi_from_body(g.imu_mass_kg, truth.X_SI[:3, 3], box_inertia(g.imu_mass_kg, g.imu_size_m),
+                              truth.X_SI[:3, :3])
+    return phi
+
+
+@dataclass(frozen=True)
+class CellModelSpec:
+    """Everything the MJCF is generated from."""
+
+    cell: CellDescription
+    truth: TrueCell
+    arm: ArmParameters
+    physics: PhysicsConfig
+    parts: tuple[PartSpec, ...] = ()
+    with_arm: bool = True
+
+
+def _link_geoms(link) -> list[str]:
+    out = []
+    for p in link.primitives:
+        out.append(
+            f'<geom type="{p.kind}" fromto="{f(p.p_from_m)} {f(p.p_to_m)}" size="{p.radius_m:.12g}" '
+            f'mass="{p.mass_kg:.12g}" {ROBOT} rgba="0.85 0.55 0.2 1"/>'
+        )
+    return out
+
+
+def _wrist_xml(spec: CellModelSpec) -> list[str]:
+    """JR3 (robot side as a geom of link 6, tool side as its own body), ADIS, housing and jaws."""
+    cell, truth, phys = spec.cell, spec.truth, spec.physics
+    g = cell.gripper
+    geo = g.geometry
+    r, h = 0.5 * g.jr3_diameter_m, g.jr3_height_m
+    X_FS, X_SG = cell.X_FS, cell.X_SG
+    out = [
+        f'<geom name="jr3_robot_side" type="cylinder" pos="0 0 {h / 4:.12g}" size="{r:.12g} {h / 4:.12g}" '
+        f'mass="{g.jr3_mass_robot_side_kg:.12g}" {ROBOT} rgba="0.3 0.3 0.35 1"/>',
+        f'<body name="jr3_tool" pos="{f(X_FS[:3, 3])}" quat="{quat(X_FS[:3, :3])}">',
+        inertial_xml(true_gripper_fixed_phi_S(cell, truth)),
+        '<site name="jr3_S" size="0.005"/>',
+        f'<site name="adis_I" pos="{f(truth.X_SI[:3, 3])}" quat="{quat(truth.X_SI[:3, :3])}" size="0.004"/>',
+        f'<site name="tcp_G" pos="{f(X_SG[:3, 3])}" quat="{quat(X_SG[:3, :3])}" size="0.004"/>',
+        f'<geom name="jr3_tool_side" type="cylinder" pos="0 0 {-h / 4:.12g}" size="{r:.12g} {h / 4:.12g}" '
+        f'{ROBOT} rgba="0.3 0.3 0.35 1"/>',
+        f'<geom name="housing" type="box" pos="0 0 {0.5 * g.housing_size_m[2]:.12g}" '
+        f'size="{f(0.5 * g.housing_size_m)}" {ROBOT} rgba="0.25 0.35 0.6 1"/>',
+        f'<geom name="imu" type="box" pos="{f(truth.X_SI[:3, 3])}" quat="{quat(truth.X_SI[:3, :3])}" '
+        f'size="{f(0.5 * g.imu_size_m)}" {ROBOT} rgba="0.1 0.1 0.1 1"/>',
+    ]
+    t, w, L = g.jaw_size_m
+    fr = f(phys.jaw_friction)
+    stroke = 0.5 * (geo.gap_max_m - geo.gap_min_m)
+    for name, sign in (("jaw_a", 1.0), ("jaw_b", -1.0)):
+        p_G = np.array([sign * (0.5 * geo.gap_min_m + 0.5 * t), 0.0, -0.5 * L])
+        p_S = X_SG[:3, :3] @ p_G + X_SG[:3, 3]
+        out += [
+            f'<body name="{name}" pos="{f(p_S)}" quat="{quat(X_SG[:3, :3])}">',
+            f'<joint name="{name}" type="slide" axis="{f([sign, 0.0, 0.0])}" range="0 {stroke:.12g}" '
+            f'damping="{g.jaw_damping_nspm:.12g}" limited="true"/>',
+            f'<geom name="{name}" type="box" size="{f([t / 2, w / 2, L / 2])}" mass="{g.jaw_mass_kg:.12g}" '
+            f'{ROBOT} condim="4" friction="{fr}" rgba="0.7 0.7 0.75 1"/>',
+            "</body>",
+        ]
+    out.append("</body>")
+    return out
+
+
+def _arm_xml(spec: CellModelSpec) -> list[str]:
+    arm, phys, cell = spec.arm, spec.physics, spec.cell
+    X_WB = cell.X_WB
+    P = arm.joint_positions_at_zero_m
+    A = arm.joint_axes_at_zero
+    out = [f'<body name="link0" pos="{f(X_WB[:3, 3])}" quat="{quat(X_WB[:3, :3])}">']
+    out += _link_geoms(arm.links[0])
+    for i in range(6):
+        rel = P[i] - (P[i - 1] if i > 0 else np.zeros(3))
+        rng = f"{arm.lower[i]:.12g} {arm.upper[i]:.12g}"
+        jname = f"j{i + 1}"
+        if phys.flexible_joints:
+            out += [
+                f'<body name="rotor{i + 1}" pos="{f(rel)}">',
+                '<inertial pos="0 0 0" mass="0.001" diaginertia="1e-7 1e-7 1e-7"/>',
+                f'<joint name="{jname}" axis="{f(A[i])}" range="{rng}" limited="true" '
+                f'armature="{phys.rotor_inertia_kgm2[i]:.12g}"/>',
+                f'<body name="link{i + 1}" pos="0 0 0">',
+                f'<joint name="{jname}_flex" axis="{f(A[i])}" stiffness="1" damping="0"/>',
+            ]
+        else:
+            out += [
+                f'<body name="link{i + 1}" pos="{f(rel)}">',
+                f'<joint name="{jname}" axis="{f(A[i])}" range="{rng}" limited="true" '
+                f'armature="{phys.rotor_inertia_kgm2[i]:.12g}"/>',
+            ]
+        out += _link_geoms(arm.links[i + 1])
+    out += _wrist_xml(spec)
+    for i in range(6):
+        out.append("</body>")
+        if phys.flexible_joints:
+            out.append("</body>")
+    out.append("</body>")
+    return out
+
+
+def _open_box_xml(name: str, box, rgba: str, stand: bool) -> list[str]:
+    c = box.floor_centre_W
+    hx, hy = 0.5 * box.inner_size_m
+    wt, wh = box.wall_thickness_m, box.wall_height_m
+    out = []
+    ft = box.floor_thickness_m
+    if ft > 0.0:
+        out.append(f'<geom name="{name}_floor" type="box" pos="{f(c - [0, 0, ft / 2])}" '
+                   f'size="{f([hx + wt, hy + wt, ft / 2])}" {WORLD} rgba="{rgba}"/>')
+    if stand and c[2] - ft > 1e-6:
+        hs = 0.5 * (c[2] - ft)
+        out.append(f'<geom name="{name}_stand" type="box" pos="{f([c[0], c[1], hs])}" '
+                   f'size="{f([hx, hy, hs])}" {WORLD} rgba="0.4 0.4 0.4 1"/>')
+    zc = c[2] + wh / 2
+    for k, (dx, dy, sx, sy) in enumerate(
+        ((hx + wt / 2, 0, wt / 2, hy + wt), (-hx - wt / 2, 0, wt / 2, hy + wt),
+         (0, hy + wt / 2, hx, wt / 2), (0, -hy - wt / 2, hx, wt / 2))
+    ):
+        out.append(f'<geom name="{name}_wall{k}" type="box" pos="{f([c[0] + dx, c[1] + dy, zc])}" '
+                   f'size="{f([sx, sy, wh / 2])}" {WORLD} rgba="{rgba}"/>')
+    return out
+
+
+def _world_xml(spec: CellModelSpec) -> list[str]:
+    cell, truth = spec.cell, spec.truth
+    fr = f(spec.physics.world_friction)
+    out = [f'<geom name="floor" type="plane" size="2 2 0.1" {WORLD} rgba="0.8 0.8 0.8 1" friction="{fr}"/>',
+           '<light name="sun" pos="0.4 0 2.5" dir="0 0 -1" directional="true"/>']
+    out += _open_box_xml("bin", cell.bin, "0.2 0.45 0.25 1", stand=True)
+    out += _open_box_xml("dropoff", cell.dropoff, "0.5 0.2 0.2 1", stand=False)
+    for m in cell.markers:
+        hz = 0.5 * m.p_W[2]
+        out.append(f'<geom name="marker_{m.name}" type="cylinder" pos="{f([m.p_W[0], m.p_W[1], hz])}" '
+                   f'size="{m.radius_m:.12g} {hz:.12g}" {WORLD} rgba="1 1 1 1"/>')
+    fd = cell.feeder
+    R, p = fd.X_WF[:3, :3], fd.X_WF[:3, 3]
+    out.append(f'<geom name="feeder_base" type="box" pos="{f(R @ fd.base_centre_F + p)}" quat="{quat(R)}" '
+               f'size="{f(0.5 * fd.base_size_m)}" {WORLD} rgba="0.3 0.3 0.6 1"/>')
+    top_F = fd.base_centre_F[2] + 0.5 * fd.base_size_m[2]
+    for k, (c_F, r) in enumerate(fd.pins):
+        c = np.array([c_F[0], c_F[1], top_F + 0.5 * fd.pin_height_m])
+        out.append(f'<geom name="feeder_pin{k}" type="cylinder" pos="{f(R @ c + p)}" quat="{quat(R)}" '
+                   f'size="{r:.12g} {0.5 * fd.pin_height_m:.12g}" {WORLD} rgba="0.6 0.6 0.8 1"/>')
+    cam = cell.camera
+    R_W_mj = truth.X_WC[:3, :3] @ R_MJCAM_C
+    # principalpixel is the offset from the image centre; cx = (W-1)/2 is the centre in index units.
+    pp = [cam.cx - (cam.width - 1) / 2.0, cam.cy - (cam.height - 1) / 2.0]
+    out.append(
+        f'<camera name="kinect" pos="{f(truth.X_WC[:3, 3])}" quat="{quat(R_W_mj)}" '
+        f'resolution="{cam.width} {cam.height}" sensorsize="{cam.width * 1e-5:.12g} {cam.height * 1e-5:.12g}" '
+        f'focalpixel="{cam.fx:.12g} {cam.fy:.12g}" principalpixel="{f(pp)}"/>'
+    )
+    return out
+
+
+def part_xml(p: PartSpec, friction: tuple[float, float, float]) -> list[str]:
+    R, t = p.X_WO[:3, :3], p.X_WO[:3, 3]
+    fr = f(friction)
+    out = [f'<body name="{p.name}" pos="{f(t)}" quat="{quat(R)}">', f'<freejoint name="{p.name}"/>']
+    for k, g in enumerate(p.prims):
+        out.append(
+            f'<geom name="{p.name}_g{k}" type="{g.kind}" size="{f(g.size)}" pos="{f(g.pos_O)}" '
+            f'quat="{quat(g.R_OL)}" density="{p.density_kg_m3:.12g}" {PART} friction="{fr}" rgba="{f(g.rgba)}"/>'
+        )
+    for k, m in enumerate(p.meshes):
+        mesh = f"{p.name}_m{k}"
+        if m.role == "visual":
+            out.append(f'<geom name="{mesh}" type="mesh" mesh="{mesh}" {VISUAL} rgba="{f(p.rgba)}"/>')
+        elif m.role == "collision":
+            out.append(f'<geom name="{mesh}" type="mesh" mesh="{mesh}" density="{p.density_kg_m3:.12g}" '
+                       f'{PART} group="3" friction="{fr}" rgba="{f(p.rgba)}"/>')
+        else:
+            out.append(f'<geom name="{mesh}" type="mesh" mesh="{mesh}" density="{p.density_kg_m3:.12g}" '
+                       f'{PART} friction="{fr}" rgba="{f(p.rgba)}"/>')
+    out.append("</body>")
+    return out
+
+
+def build_mjcf(spec: CellModelSpec) -> tuple[str, dict]:
+    """MJCF text and asset dict {file name: bytes} of the cell with its parts."""
+    phys = spec.physics
+    assets = {}
+    mesh_assets = []
+    for p in spec.parts:
+        assets.update(p.assets)
+        for k, m in enumerate(p.meshes):
+            mesh_assets.append(f'<mesh name="{p.name}_m{k}" file="{m.asset}" scale="{f([m.scale] * 3)}"/>')
+    cam = spec.cell.camera
+    extent = 2.0
+    body = ["<worldbody>"] + _world_xml(spec)
+    if spec.with_arm:
+        body += _arm_xml(spec)
+    for p in spec.parts:
+        body += part_xml(p, phys.part_friction)
+    body.append("</worldbody>")
+    eq, act, sens = [], [], []
+    if spec.with_arm:
+        eq = ['<equality><joint joint1="jaw_b" joint2="jaw_a" polycoef="0 1 0 0 0" solref="0.005 1"/></equality>']
+        act = ["<actuator>"]
+        for i in range(6):
+            act.append(f'<general name="a{i + 1}" joint="j{i + 1}" gainprm="1" biasprm="0 -1 -1" biastype="affine"/>')
+        act += ['<motor name="jaw_a" joint="jaw_a"/>', '<motor name="jaw_b" joint="jaw_b"/>', "</actuator>"]
+        sens = ["<sensor>", '<force name="jr3_force" site="jr3_S"/>', '<torque name="jr3_torque" site="jr3_S"/>',
+                '<accelerometer name="jr3_acc" site="jr3_S"/>', '<gyro name="jr3_gyro" site="jr3_S"/>',
+                '<gyro name="adis_gyro" site="adis_I"/>', '<accelerometer name="adis_acc" site="adis_I"/>']
+        sens += [f'<jointpos name="enc{i + 1}" joint="j{i + 1}"/>' for i in range(6)]
+        sens += [f'<jointvel name="vel{i + 1}" joint="j{i + 1}"/>' for i in range(6)]
+        sens.append("</sensor>")
+    xml = "\n".join(
+        [
+            '<mujoco model="binpick_cell">',
+            '<compiler angle="radian" autolimits="true"/>',
+            f'<option timestep="{phys.timestep_s:.12g}" integrator="{phys.integrator}" cone="{phys.cone}" '
+            f'impratio="{phys.impratio:.12g}" iterations="{phys.solver_iterations}" '
+            f'noslip_iterations="{phys.noslip_iterations}" gravity="0 0 -9.81"/>',
+            f'<statistic extent="{extent}" center="0.3 0 0.4"/>',
+            f'<visual><global offwidth="{cam.width}" offheight="{cam.height}"/>'
+            f'<map znear="{spec.cell.camera_znear_m / extent:.12g}" zfar="{spec.cell.camera_zfar_m / extent:.12g}"/></visual>',
+            "<asset>", *mesh_assets, "</asset>",
+            *body, *eq, *act, *sens,
+            "</mujoco>",
+        ]
+    )
+    return xml, assets

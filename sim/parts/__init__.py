@@ -1,0 +1,1 @@
+"""Parts of the emulator: geometry as MuJoCo primitives, mass properties, and part catalogues."""

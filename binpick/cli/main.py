@@ -19,6 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "info": ("services.recorder.info", "print channels, counts, duration and rates of an MCAP file"),
     "sim": ("sim.service", "run the MuJoCo hardware emulator service"),
     "vision": ("services.vision.service", "run the vision service (gripper poses, Algorithm 1)"),
+    "controller": ("services.estimation.service", "run the real-time controller (2 ms loop, motion, estimation)"),
     "bench": ("bench.cli", "run a benchmark: transport, vision, sim, ..."),
 }
 

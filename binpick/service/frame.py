@@ -34,7 +34,7 @@ def add_common_args(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("cell and transport")
     group.add_argument("--cell", default=keys.DEFAULT_CELL, help="cell name, the second chunk of every key (default: %(default)s)")
     group.add_argument("--zenoh-config", type=Path, help="Zenoh JSON5 config file (deploy/zenoh/*.json5); the options below override it")
-    group.add_argument("--mode", choices=("peer", "client", "router"), default="peer", help="Zenoh mode (default: %(default)s)")
+    group.add_argument("--zenoh-mode", choices=("peer", "client", "router"), default="peer", help="Zenoh session mode (default: %(default)s)")
     group.add_argument("--connect", action="append", metavar="ENDPOINT",
                        help=f"endpoint to connect to, repeatable (default: {DEFAULT_ROUTER_ENDPOINT})")
     group.add_argument("--listen", action="append", metavar="ENDPOINT", help="endpoint to listen on, repeatable (default: tcp/127.0.0.1:0)")
@@ -44,7 +44,7 @@ def add_common_args(parser: argparse.ArgumentParser) -> None:
 def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
     default = ZenohSettings()
     return ZenohSettings(
-        mode=args.mode,
+        mode=args.zenoh_mode,
         connect=tuple(args.connect) if args.connect else default.connect,
         listen=tuple(args.listen) if args.listen else default.listen,
         config_file=args.zenoh_config,

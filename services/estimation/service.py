@@ -1,0 +1,198 @@
+"""``binpick controller``: the real-time service (the paper's QNX PC).
+
+One loop thread answers every step's sensor frame with the next joint setpoints (in lockstep the
+emulator waits for them; in real time they must arrive within the 2 ms cycle), runs the cycle of
+Fig. 6 through :class:`Controller`, asks the vision service for gripper poses, and publishes cycle
+events. Zenoh callbacks only decode and enqueue.
+"""
+from __future__ import annotations
+
+import argparse
+import gc
+import logging
+import queue
+import time
+
+import numpy as np
+
+from binpick import keys
+from binpick.cell.cell import load_cell
+from binpick.msgs.convert import pose_X, set_vec3
+from binpick.msgs.v1 import cycle_pb2, robot_pb2, vision_pb2
+from binpick.service import ServiceFrame, add_common_args
+from services.estimation.arm import ArmModel
+from services.estimation.config import ControllerConfig
+from services.estimation.controller import Controller
+from services.estimation.frame_assembler import FrameAssembler
+from services.estimation.programs.unknown_objects import unknown_objects
+from services.estimation.setpoint import ControlOutput
+from services.estimation.vision_link import VisionHypothesis, VisionPose
+
+log = logging.getLogger("binpick.controller")
+
+PROGRAMS = {"unknown-objects": unknown_objects}
+_STATUS = {
+    vision_pb2.GripperPoseResult.POSE: "pose",
+    vision_pb2.GripperPoseResult.NO_VALID_POSE: "no valid pose",
+    vision_pb2.GripperPoseResult.BIN_EMPTY: "bin empty",
+    vision_pb2.GripperPoseResult.INVALID_FRAME: "invalid frame",
+}
+_EDGE = {"start": cycle_pb2.CycleEvent.START, "end": cycle_pb2.CycleEvent.END, "instant": cycle_pb2.CycleEvent.INSTANT}
+
+
+def vision_pose_from_msg(msg: vision_pb2.GripperPoseResult) -> VisionPose:
+    return VisionPose(
+        status=_STATUS.get(msg.status, "invalid frame"),
+        request_stamp_ns=int(msg.request_stamp_ns),
+        newest_frame_stamp_ns=int(msg.header.stamp_ns),
+        X_WG=pose_X(msg.X_WG) if msg.status == vision_pb2.GripperPoseResult.POSE else None,
+        approach_depth_m=msg.approach_depth_m,
+        hypotheses=[VisionHypothesis(pose_X(h.X_WG), h.approach_depth_m, h.score, not h.reject_reason) for h in msg.hypotheses],
+        reason=msg.reason,
+        compute_ms=msg.timings.total_ms,
+    )
+
+
+class ControllerService:
+    def __init__(self, frame: ServiceFrame, controller: Controller, lockstep: bool):
+        self.frame = frame
+        self.ctl = controller
+        self.lockstep = lockstep
+        self.inbox: queue.SimpleQueue = queue.SimpleQueue()
+        for topic in (keys.JR3_WRENCH, keys.ADIS_IMU, keys.JOINT_STATE, keys.GRIPPER_STATE, keys.VISION_RESULT):
+            frame.subscriber(topic, on_message=self.inbox.put)
+        self.pub_command = frame.publisher(keys.ROBOT_COMMAND)
+        self.pub_gripper = frame.publisher(keys.GRIPPER_COMMAND)
+        self.pub_request = frame.publisher(keys.VISION_REQUEST)
+        self.pub_events = frame.publisher(keys.CYCLE_EVENTS)
+        self.assembler = FrameAssembler()
+        self.cycle_index = 0
+        self.attempt = 0
+        self.compute = frame.stats.latency("cycle_compute")
+        self.overruns = 0
+        self.command = robot_pb2.RobotCommand()
+
+    def _take_vision(self, received) -> None:
+        self.ctl.deliver_vision(vision_pose_from_msg(received.msg))
+
+    def run(self) -> str:
+        stats = self.frame.stats
+        gc.collect()
+        gc.freeze()
+        gc.disable()  # no collector pauses in the loop; collected when the loop is idle
+        idle_cycles = 0
+        try:
+            while not self.frame.stop.is_set():
+                try:
+                    received = self.inbox.get(timeout=0.2)
+                except queue.Empty:
+                    gc.collect(0)
+                    continue
+                if received.key.endswith(keys.VISION_RESULT.suffix):
+                    self._take_vision(received)
+                    continue
+                sensor_frame = self.assembler.add(received.msg)
+                if sensor_frame is None:
+                    continue
+                t0 = time.perf_counter()
+                deadline = self.ctl.vision_deadline_ns()
+                if self.lockstep and deadline is not None and sensor_frame.stamp_ns >= deadline:
+                    if not self._block_for_vision():
+                        break
+                out = self.ctl.on_frame(sensor_frame)
+                self._publish(out, sensor_frame.stamp_ns)
+                dt_ms = (time.perf_counter() - t0) * 1e3
+                self.compute.add(dt_ms)
+                if dt_ms > 2.0:
+                    self.overruns += 1
+                    stats.count("deadline_overruns")
+                self.frame.last_stamp_ns = sensor_frame.stamp_ns
+                stats.set_value("late_or_incomplete_samples", self.assembler.dropped_incomplete)
+                idle_cycles += 1
+                if idle_cycles >= 250 and dt_ms < 1.0:
+                    gc.collect(0)
+                    idle_cycles = 0
+                if out.finished:
+                    log.info("run finished at %.3f s sim time: %s", sensor_frame.t_s, self.ctl.finish_reason)
+                    return self.ctl.finish_reason
+        finally:
+            gc.enable()
+        return "stopped"
+
+    def _block_for_vision(self) -> bool:
+        """Lockstep: hold the cell (send nothing) until the vision reply is in."""
+        waited = 0.0
+        while not self.frame.stop.is_set():
+            try:
+                received = self.inbox.get(timeout=0.5)
+            except queue.Empty:
+                waited += 0.5
+                if waited >= 5.0 and waited % 5.0 < 0.5:
+                    log.warning("lockstep: still waiting for the vision service's reply (%.0f s)", waited)
+                continue
+            if received.key.endswith(keys.VISION_RESULT.suffix):
+                self._take_vision(received)
+                if self.ctl.vision_deadline_ns() is None:
+                    return True
+            else:
+                # sensor samples of later steps cannot exist in lockstep; keep what arrives for the assembler
+                self.assembler.add(received.msg)
+        return False
+
+    def _publish(self, out: ControlOutput, stamp_ns: int) -> None:
+        if out.gripper is not None:
+            msg = robot_pb2.GripperCommand(action=robot_pb2.GripperCommand.CLOSE if out.gripper == "close" else robot_pb2.GripperCommand.OPEN)
+            msg.header.stamp_ns, msg.header.step = stamp_ns, out.step
+            self.pub_gripper.put(msg)
+        if out.vision_request is not None:
+            req = out.vision_request
+            msg = vision_pb2.GripperPoseRequest(
+                grasp_type=vision_pb2.INNER if req.grasp_type == "inner" else vision_pb2.OUTER,
+                n_frames=self.ctl.config.vision_frames, exclude_radius_m=req.exclude_radius_m,
+                min_frame_stamp_ns=req.min_frame_stamp_ns)
+            msg.header.stamp_ns, msg.header.step, msg.header.frame_id = stamp_ns, out.step, "world"
+            for p in req.exclude_p_W:
+                set_vec3(msg.exclude_p_w.add(), p)
+            self.pub_request.put(msg)
+        for event in out.events:
+            if event.phase == "attempt" and event.edge == "start":
+                self.attempt += 1
+            if event.phase == "attempt" and event.edge == "end":
+                self.cycle_index += 1
+            msg = cycle_pb2.CycleEvent(cycle=self.cycle_index, attempt=self.attempt, phase=event.phase,
+                                       edge=_EDGE[event.edge], dead_time_s=event.dead_time_s, detail=event.detail)
+            msg.header.stamp_ns, msg.header.step = stamp_ns, out.step
+            self.pub_events.put(msg)
+        cmd = self.command
+        cmd.header.stamp_ns, cmd.header.step, cmd.header.frame_id = stamp_ns, out.step, "joints"
+        cmd.position_rad[:] = out.position_rad.tolist()
+        cmd.velocity_radps[:] = out.velocity_rad_s.tolist()
+        cmd.acceleration_radps2[:] = out.acceleration_rad_s2.tolist()
+        self.pub_command.put(cmd)
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="binpick controller", description=__doc__)
+    add_common_args(parser)
+    parser.add_argument("--program", choices=sorted(PROGRAMS), default="unknown-objects", help="robot program (default: %(default)s)")
+    parser.add_argument("--mode", dest="run_mode", choices=("lockstep", "realtime"), default="realtime",
+                        help="lockstep: answer every step, block for vision at its modelled deadline; realtime: keep pace (default: %(default)s)")
+    parser.add_argument("--sequential", action="store_true", help="baseline: ask for vision only after each place motion")
+    parser.add_argument("--config", help="controller settings JSON (keys of ControllerConfig)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one setting, repeatable")
+    parser.add_argument("--exit-when-done", action="store_true", help="exit when the program ends (default: keep serving)")
+    args = parser.parse_args(argv)
+    overrides = list(args.set) + (["sequential=true"] if args.sequential else [])
+    config = ControllerConfig.load(args.config, overrides)
+    lockstep = args.run_mode == "lockstep"
+    arm = ArmModel(load_cell())
+    with ServiceFrame.from_args("controller", args) as frame:
+        controller = Controller(arm, config, PROGRAMS[args.program], lockstep=lockstep)
+        service = ControllerService(frame, controller, lockstep)
+        reason = service.run()
+        frame.stats.set_value("finished", 1.0)
+        log.info("controller: %s; cycle compute p50 %.3f ms p99 %.3f ms max %.3f ms, %d overruns",
+                 reason, service.compute.percentile(50), service.compute.percentile(99), service.compute.max_ms, service.overruns)
+        if not args.exit_when_done:
+            frame.stop.wait()
+    return 0

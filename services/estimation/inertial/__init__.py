@@ -3,6 +3,7 @@
 Pure algorithms: numpy arrays in, numpy arrays / dataclasses out; no transport.
 """
 
+from .effective_noise import effective_wrench_covariance, signal_jacobians
 from .encoder_filter import EncoderKalmanFilter
 from .errors import (
     InertialEstimationError,
@@ -48,11 +49,13 @@ __all__ = [
     "StopRule",
     "augment_with_offset",
     "data_matrix_from_inertial",
+    "effective_wrench_covariance",
     "invariant_features",
     "invariant_features_batch",
     "offset_from_rest",
     "offset_prior",
     "principal_axes",
+    "signal_jacobians",
     "split_offset",
     "subtract_gripper",
     "symmetric_kl_divergence",

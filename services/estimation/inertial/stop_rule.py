@@ -9,6 +9,11 @@ reference's (the trace term vanishes at Sigma_O = Sigma_Q and grows for Sigma_O 
 smaller). There, for the right part, df ~ N(0, 2 Sigma) and J_KL = df^T Sigma^-1 df ~ 2 chi^2_4,
 so ``threshold_for(confidence)`` = 2 chi^2_4(confidence) makes the rule fire with that probability
 once the estimate is as certain as the reference; a wrong part (df large) does not fire.
+
+Caveat of Eq. (7): as the estimate keeps converging (Sigma_O << Sigma_Q) the term
+tr(Sigma_O^-1 Sigma_Q) grows again, so a rule that has not fired by then never will. Take Sigma_Q
+from what the estimator achieves (``ReferenceFeatures.from_runs``, dedicated estimation runs) rather
+than from loose part tolerances, or the minimum of J_KL may stay above the threshold.
 """
 
 from __future__ import annotations

@@ -22,12 +22,12 @@ class PhysicsConfig:
     """
 
     cycle_s: float = 0.002
-    substeps: int = 4
+    substeps: int = 2
     integrator: str = "implicitfast"
     cone: str = "elliptic"
     impratio: float = 10.0
     solver_iterations: int = 50
-    noslip_iterations: int = 5
+    noslip_iterations: int = 10
     flexible_joints: bool = True
     joint_mode_hz: tuple[float, ...] = (9.0, 10.0, 12.0, 16.0, 18.0, 22.0)
     joint_damping_ratio: float = 0.04
@@ -35,7 +35,11 @@ class PhysicsConfig:
     servo_bandwidth_hz: tuple[float, ...] = (12.0, 12.0, 12.0, 15.0, 15.0, 15.0)
     servo_damping_ratio: float = 1.0
     gravity_feedforward: bool = True
-    jaw_friction: tuple[float, float, float] = (0.9, 0.002, 0.0001)
+    jaw_friction: tuple[float, float, float] = (0.9, 0.001, 0.0001)
+    # Jaw contacts stiffer than MuJoCo's default: light jaws pushed by 120 N sink into soft contacts.
+    jaw_solref: tuple[float, float] = (0.002, 1.0)
+    jaw_solimp: tuple[float, float, float] = (0.95, 0.99, 0.0005)
+    jaw_armature_kg: float = 0.1  # piston and wedge mechanism reflected onto each jaw
     part_friction: tuple[float, float, float] = (0.5, 0.001, 0.0001)
     world_friction: tuple[float, float, float] = (0.5, 0.001, 0.0001)
     sticky_grasp: bool = False  # a weld on grasp; off by default: parts are held by friction

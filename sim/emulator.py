@@ -56,6 +56,7 @@ class CellEmulator:
         q_init_rad: initial joint angles (default arm.q_home_rad).
         gripper_closed: start with the gripper closed.
         depth: "sync" (frames rendered inside step, in StepOutput.depth), or "off".
+        initial_gap_m: initial inner jaw gap (m), e.g. a part's width for a test grasp.
     """
 
     def __init__(
@@ -67,6 +68,7 @@ class CellEmulator:
         q_init_rad: np.ndarray | None = None,
         gripper_closed: bool = False,
         depth: str = "sync",
+        initial_gap_m: float | None = None,
     ):
         self.config = config
         self.cell = cell if cell is not None else load_cell()
@@ -114,7 +116,7 @@ class CellEmulator:
         q0 = np.array(arm.q_home_rad if q_init_rad is None else q_init_rad, dtype=float)
         geo = self.cell.gripper.geometry
         self.jaw_stroke_m = 0.5 * (geo.gap_max_m - geo.gap_min_m)
-        self._set_initial_state(q0, gripper_closed)
+        self._set_initial_state(q0, gripper_closed, initial_gap_m)
         self._tune_drives()
         self._settle_flex()
 
@@ -148,11 +150,14 @@ class CellEmulator:
         return np.concatenate([np.arange(self._sens[f"enc{i + 1}"].start, self._sens[f"enc{i + 1}"].stop)
                                for i in range(6)])
 
-    def _set_initial_state(self, q0: np.ndarray, gripper_closed: bool) -> None:
+    def _set_initial_state(self, q0: np.ndarray, gripper_closed: bool, gap_m: float | None) -> None:
         d = self.data
         mujoco.mj_resetData(self.model, d)
         d.qpos[self.qadr] = q0
         d.qpos[self.jaw_qadr] = 0.0 if gripper_closed else self.jaw_stroke_m
+        if gap_m is not None:
+            geo = self.cell.gripper.geometry
+            d.qpos[self.jaw_qadr] = np.clip(0.5 * (gap_m - geo.gap_min_m), 0.0, self.jaw_stroke_m)
         mujoco.mj_forward(self.model, d)
 
     def _tune_drives(self) -> None:
@@ -353,7 +358,7 @@ class CellEmulator:
         if self.config.physics.flexible_joints:
             q_link = q_link + d.qpos[self.flex_qadr]
         return Truth(X_WO, dict(self.part_kind), held, X_GO, phi, phi_g, X_WG, X_WS, wrench,
-                     a_S, g_S, w_S, alpha_S, q_link)
+                     a_S, g_S, w_S, alpha_S, q_link, self.jr3.bias_wrench + self.jr3.drift_wrench)
 
     def close(self) -> None:
         if self._depth is not None:

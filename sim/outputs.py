@@ -55,6 +55,7 @@ class Truth:
     w_S: np.ndarray
     alpha_S: np.ndarray
     q_link_rad: np.ndarray  # link-side joint angles (motor + structural deflection)
+    jr3_offset: np.ndarray  # the JR3's bias + drift in this sample (6,)
 
 
 @dataclass(frozen=True)

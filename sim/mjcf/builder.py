@@ -123,9 +123,11 @@ def _wrist_xml(spec: CellModelSpec) -> list[str]:
         out += [
             f'<body name="{name}" pos="{f(p_S)}" quat="{quat(X_SG[:3, :3])}">',
             f'<joint name="{name}" type="slide" axis="{f([sign, 0.0, 0.0])}" range="0 {stroke:.12g}" '
-            f'damping="{g.jaw_damping_nspm:.12g}" limited="true"/>',
+            f'damping="{g.jaw_damping_nspm:.12g}" armature="{phys.jaw_armature_kg:.12g}" limited="true" '
+            f'solreflimit="{f(phys.jaw_solref)}"/>',
             f'<geom name="{name}" type="box" size="{f([t / 2, w / 2, L / 2])}" mass="{g.jaw_mass_kg:.12g}" '
-            f'{ROBOT} condim="4" friction="{fr}" rgba="0.7 0.7 0.75 1"/>',
+            f'{ROBOT} condim="4" friction="{fr}" solref="{f(phys.jaw_solref)}" solimp="{f(phys.jaw_solimp)}" '
+            f'priority="1" rgba="0.7 0.7 0.75 1"/>',
             "</body>",
         ]
     out.append("</body>")
@@ -265,7 +267,7 @@ def build_mjcf(spec: CellModelSpec) -> tuple[str, dict]:
     body.append("</worldbody>")
     eq, act, sens = [], [], []
     if spec.with_arm:
-        eq = ['<equality><joint joint1="jaw_b" joint2="jaw_a" polycoef="0 1 0 0 0" solref="0.005 1"/></equality>']
+        eq = ['<equality><joint joint1="jaw_b" joint2="jaw_a" polycoef="0 1 0 0 0" solref="0.002 1" solimp="0.95 0.99 0.001"/></equality>']
         act = ["<actuator>"]
         for i in range(6):
             act.append(f'<general name="a{i + 1}" joint="j{i + 1}" gainprm="1" biasprm="0 -1 -1" biastype="affine"/>')

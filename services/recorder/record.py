@@ -129,6 +129,12 @@ def main(argv: list[str]) -> int:
         except Exception as exc:
             print(f"binpick record: invalid key expression {expr!r}: {exc}", file=sys.stderr)
             return 2
+    if args.output.exists() and not args.force:
+        print(f"binpick record: {args.output} exists; choose another name or pass --force", file=sys.stderr)
+        return 1
+    if not args.output.parent.is_dir():
+        print(f"binpick record: folder {args.output.parent} does not exist", file=sys.stderr)
+        return 1
     try:
         frame = ServiceFrame.from_args(args.name, args)
         with frame:

@@ -101,12 +101,14 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--steps", type=int, required=True)
     parser.add_argument("--no-depth", action="store_true")
     parser.add_argument("--realtime-factor", type=float, help="pace at this multiple of real time (default: unpaced)")
+    parser.add_argument("--wait-for", action="append", metavar="KEYEXPR",
+                        help="start once these key expressions have a subscriber (default: every key published)")
     parser.add_argument("--linger", type=float, default=0.5, help="seconds to keep the session open after the last put")
     args = parser.parse_args(argv)
     session = open_session(ZenohSettings(connect=(args.connect,)))
     try:
         topics = list(SMALL_TOPICS) + ([] if args.no_depth else [keys.KINECT_DEPTH])
-        if not wait_for_subscribers(session, [t.key(args.cell) for t in topics], 10.0):
+        if not wait_for_subscribers(session, args.wait_for or [t.key(args.cell) for t in topics], 10.0):
             print("no subscriber matched within 10 s", file=sys.stderr)
             return 1
         t0 = time.monotonic()

@@ -1,0 +1,108 @@
+"""Judges a run from ground truth and recorded joint states, apart from the controller's own view.
+
+* Grasp success: a part that lay in the bin when the attempt started lies in the drop-off bin
+  ``settle_s`` after the attempt ended.
+* Dead time: the time the arm stood still (every joint slower than ``still_rad_s``) between the end
+  of one release and the start of the next approach, from the joint states in sim time.
+* Cycle time: pick to pick, between consecutive attempt starts.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from binpick.cell.cell import OpenBox
+from services.estimation.setpoint import CycleEventOut
+from sim.outputs import StepOutput
+
+
+@dataclass
+class Attempt:
+    index: int
+    start_ns: int
+    in_bin: set[str]
+    end_ns: int | None = None
+    controller_says: str = ""
+    success: bool | None = None
+    part: str = ""
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """95% Wilson score interval of a success rate."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+@dataclass
+class GraspEvaluator:
+    bin: OpenBox
+    dropoff: OpenBox
+    settle_s: float = 0.4
+    still_rad_s: float = 0.01
+    attempts: list[Attempt] = field(default_factory=list)
+    _open: Attempt | None = None
+    _release_end_ns: int | None = None
+    _still_since_ns: int | None = None
+    dead_times_s: list[float] = field(default_factory=list)
+    _dead_acc_ns: int = 0
+    _in_dead_window: bool = False
+    _last_stamp_ns: int = 0
+
+    def _parts_in(self, out: StepOutput, box: OpenBox) -> set[str]:
+        names = set()
+        for name, X in out.truth.X_WO.items():
+            p = X[:3, 3]
+            if box.contains_xy(p) and box.floor_centre_W[2] - 0.02 < p[2] < box.floor_centre_W[2] + box.wall_height_m + 0.05:
+                names.add(name)
+        return names
+
+    def on_step(self, out: StepOutput, events: list[CycleEventOut]) -> None:
+        dt_ns = out.stamp_ns - self._last_stamp_ns
+        self._last_stamp_ns = out.stamp_ns
+        if self._in_dead_window and float(np.max(np.abs(out.robot.velocity_radps))) < self.still_rad_s:
+            self._dead_acc_ns += dt_ns
+        for e in events:
+            if e.phase == "attempt" and e.edge == "start":
+                if self._in_dead_window:
+                    self.dead_times_s.append(self._dead_acc_ns * 1e-9)
+                    self._in_dead_window = False
+                self._open = Attempt(len(self.attempts) + 1, out.stamp_ns, self._parts_in(out, self.bin) - self._parts_in(out, self.dropoff))
+                self.attempts.append(self._open)
+            elif e.phase == "attempt" and e.edge == "end" and self._open is not None:
+                self._open.end_ns = out.stamp_ns
+                self._open.controller_says = e.detail
+            elif e.phase == "release" and e.edge == "end":
+                self._in_dead_window = True
+                self._dead_acc_ns = 0
+        for a in self.attempts:
+            if a.success is None and a.end_ns is not None and out.stamp_ns >= a.end_ns + int(self.settle_s * 1e9):
+                arrived = a.in_bin & self._parts_in(out, self.dropoff)
+                a.success = bool(arrived)
+                a.part = ",".join(sorted(arrived))
+
+    def pending(self) -> bool:
+        return any(a.success is None for a in self.attempts)
+
+    def summary(self) -> dict:
+        judged = [a for a in self.attempts if a.success is not None]
+        ok = sum(a.success for a in judged)
+        starts = [a.start_ns for a in self.attempts]
+        cycle_s = np.diff(starts) * 1e-9 if len(starts) > 1 else np.array([])
+        lo, hi = wilson_interval(ok, len(judged))
+        return {
+            "attempts": len(judged),
+            "successes": int(ok),
+            "success_rate": ok / len(judged) if judged else float("nan"),
+            "success_rate_ci95": [lo, hi],
+            "cycle_time_s_median": float(np.median(cycle_s)) if cycle_s.size else float("nan"),
+            "dead_time_s_median": float(np.median(self.dead_times_s)) if self.dead_times_s else float("nan"),
+            "dead_time_s_mean": float(np.mean(self.dead_times_s)) if self.dead_times_s else float("nan"),
+            "controller_failures": sorted({a.controller_says for a in judged if not a.success}),
+        }

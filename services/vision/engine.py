@@ -1,0 +1,80 @@
+"""The vision service's logic apart from transport: a ring of recent depth frames, requests that
+wait for n fresh frames, and Algorithm 1 on them. The service feeds it messages; the in-process
+cell and the tests feed it arrays."""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from binpick.cell.cell import CellDescription
+from binpick.cell.gripper import GripperGeometry
+from services.vision.algorithm.cell_model import BinGeometry, CellModel
+from services.vision.algorithm.kernel import GraspType
+from services.vision.algorithm.params import VisionParams
+from services.vision.algorithm.pipeline import GripperPoseEstimator
+from services.vision.algorithm.result import VisionResult
+
+
+def cell_model_of(cell: CellDescription) -> CellModel:
+    """What Algorithm 1 is told about the cell: the nominal (calibrated) description only."""
+    c, half = cell.bin.floor_centre_W, 0.5 * cell.bin.inner_size_m
+    return CellModel(
+        camera=cell.camera,
+        X_WC=cell.X_WC,
+        bin=BinGeometry(c[0] - half[0], c[0] + half[0], c[1] - half[1], c[1] + half[1], float(c[2])),
+        markers_W=np.array([m.p_W for m in cell.markers]) if cell.markers else None,
+    )
+
+
+@dataclass(frozen=True)
+class DepthSample:
+    seq: int
+    stamp_ns: int
+    depth_mm: np.ndarray
+
+
+@dataclass
+class PoseRequest:
+    stamp_ns: int              # sim time of the request; the reply carries it back
+    grasp: GraspType
+    n_frames: int
+    min_frame_stamp_ns: int
+
+
+@dataclass
+class PoseReply:
+    request: PoseRequest
+    result: VisionResult
+    frames: list[DepthSample] = field(default_factory=list)
+
+
+class VisionEngine:
+    def __init__(self, cell: CellDescription, gripper: GripperGeometry, n_frames: int = 3, buffer_frames: int = 12, seed: int = 0):
+        model = cell_model_of(cell)
+        self.estimators = {g: GripperPoseEstimator(model, gripper, VisionParams(grasp=g, seed=seed)) for g in GraspType}
+        self.n_frames = n_frames
+        self.frames: deque[DepthSample] = deque(maxlen=buffer_frames)
+        self.pending: list[PoseRequest] = []
+
+    def add_frame(self, sample: DepthSample) -> None:
+        self.frames.append(sample)
+
+    def submit(self, request: PoseRequest) -> None:
+        if request.n_frames <= 0:
+            request.n_frames = self.n_frames
+        self.pending.append(request)
+
+    def ready(self) -> list[PoseReply]:
+        """Compute every pending request whose n frames (the first n at or after its minimum stamp) are in."""
+        replies, waiting = [], []
+        for req in self.pending:
+            fresh = [f for f in self.frames if f.stamp_ns >= req.min_frame_stamp_ns][: req.n_frames]
+            if len(fresh) < req.n_frames:
+                waiting.append(req)
+                continue
+            result = self.estimators[req.grasp].compute([f.depth_mm for f in fresh])
+            replies.append(PoseReply(req, result, fresh))
+        self.pending = waiting
+        return replies

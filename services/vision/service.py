@@ -1,0 +1,88 @@
+"""``binpick vision``: the vision service (the paper's Windows PC).
+
+Keeps the latest depth frames; on a request (``vision/request``) it waits for the first n frames
+at or after the request's minimum stamp (taken once the arm has left the camera's view), runs
+Algorithm 1 on them and publishes the result (``vision/result``, with hypotheses, region features
+and per-stage timings), the chosen pose (``vision/gripper_pose``, answering ``get``) and the
+correlation map for debugging. Callbacks only enqueue; the work happens on the service's thread.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import queue
+
+import numpy as np
+
+from binpick import keys
+from binpick.cell.cell import load_cell
+from binpick.cell.gripper import load_gripper
+from binpick.codec import stamp_ns
+from binpick.msgs.v1 import vision_pb2
+from binpick.service import ServiceFrame, add_common_args
+from services.vision.algorithm.kernel import GraspType
+from services.vision.engine import DepthSample, PoseRequest, VisionEngine
+from services.vision.messages import correlation_image, gripper_pose_msg, result_msg
+
+log = logging.getLogger("binpick.vision")
+
+
+def depth_sample(received) -> DepthSample | None:
+    img = received.msg
+    if img.encoding != "16UC1":
+        return None
+    depth = np.frombuffer(img.data, dtype="<u2").reshape(img.height, img.step // 2)[:, : img.width]
+    return DepthSample(received.seq if received.seq is not None else 0, stamp_ns(img), depth)
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="binpick vision", description=__doc__)
+    add_common_args(parser)
+    parser.add_argument("--gripper", default="parallel_jaw", help="gripper geometry in config/grippers/ (default: %(default)s)")
+    parser.add_argument("--frames", type=int, default=3, help="frames averaged per pose, n of the paper (default: %(default)s)")
+    parser.add_argument("--seed", type=int, default=0, help="RANSAC seed (default: %(default)s)")
+    parser.add_argument("--no-debug-images", action="store_true", help="do not publish the correlation map")
+    args = parser.parse_args(argv)
+    cell = load_cell()
+    engine = VisionEngine(cell, load_gripper(args.gripper), n_frames=args.frames, seed=args.seed)
+    inbox: queue.SimpleQueue = queue.SimpleQueue()
+    with ServiceFrame.from_args("vision", args) as frame:
+        frame.subscriber(keys.KINECT_DEPTH, on_message=inbox.put)
+        frame.subscriber(keys.VISION_REQUEST, on_message=inbox.put)
+        pub_result = frame.publisher(keys.VISION_RESULT)
+        pub_pose = frame.publisher(keys.GRIPPER_POSE)
+        pub_corr = frame.publisher(keys.VISION_CORRELATION)
+        stats = frame.stats
+        compute = stats.latency("pose_total")
+        while not frame.stop.is_set():
+            try:
+                received = inbox.get(timeout=0.2)
+            except queue.Empty:
+                continue
+            if isinstance(received.msg, vision_pb2.GripperPoseRequest):
+                req = received.msg
+                engine.submit(PoseRequest(int(req.header.stamp_ns), GraspType.INNER if req.grasp_type == vision_pb2.INNER else GraspType.OUTER,
+                                          int(req.n_frames), int(req.min_frame_stamp_ns)))
+                stats.count("requests")
+            else:
+                sample = depth_sample(received)
+                if sample is None:
+                    stats.count("frames_wrong_encoding")
+                    continue
+                engine.add_frame(sample)
+                stats.count("frames")
+                frame.last_stamp_ns = sample.stamp_ns
+            for reply in engine.ready():
+                msg = result_msg(reply)
+                compute.add(msg.timings.total_ms)
+                stats.count(f"status/{reply.result.status.value}")
+                if reply.result.pose is not None:
+                    pub_pose.put(gripper_pose_msg(reply))
+                pub_result.put(msg)
+                if not args.no_debug_images:
+                    image = correlation_image(reply)
+                    if image is not None:
+                        pub_corr.put(image)
+                log.info("pose request at %.3f s: %s %s (%.1f ms)", reply.request.stamp_ns * 1e-9, reply.result.status.value,
+                         reply.result.reason, msg.timings.total_ms)
+    return 0

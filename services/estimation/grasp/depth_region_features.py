@@ -3,8 +3,11 @@
 The part around the gripper pose appears as a region of the top surface. Its principal direction
 (the angle of its major axis in the image plane), its extent along the major and minor axes and the
 offset of its centroid from the grasp point tell hypotheses apart that the inertial parameters
-cannot (Fig. 5a): the angle resolves rotations about axes other than the approach axis, the centroid
-offset resolves the half turn about the approach axis (the angle is defined modulo pi only).
+cannot (Fig. 5a): the angle resolves rotations about axes other than the approach axis; the span of
+the region along its major axis measured from the grasp point (how far the part reaches ahead of and
+behind the gripper) resolves the half turns that the angle (defined modulo pi) cannot. The
+centroid offset alone cannot: for a part of uniform density the centroid is the centre of mass,
+which every hypothesis shares.
 
 All metric quantities are in the camera frame C's x-y plane (x right, y down), in metres; the
 angle is measured from x_C towards y_C in [0, pi).
@@ -31,6 +34,8 @@ class RegionFeatures:
         extent_major_m: extent (max - min) of the region along the major axis (m).
         extent_minor_m: extent along the minor axis (m).
         centroid_offset_C: (2,) centroid minus grasp point in (x_C, y_C) (m).
+        major_span_m: (2,) smallest and largest coordinate of the region along the major axis
+            direction (cos angle, sin angle), measured from the grasp point (m).
         n_points: pixels (or sample points) the features come from.
     """
 
@@ -38,6 +43,7 @@ class RegionFeatures:
     extent_major_m: float
     extent_minor_m: float
     centroid_offset_C: np.ndarray
+    major_span_m: np.ndarray
     n_points: int
 
 
@@ -49,13 +55,16 @@ def _features_of_points(xy: np.ndarray, grasp_xy: np.ndarray) -> RegionFeatures:
     major = evecs[:, 1]
     minor = evecs[:, 0]
     angle = float(np.mod(np.arctan2(major[1], major[0]), np.pi))
+    direction = np.array([np.cos(angle), np.sin(angle)])
     pm = d @ major
     pn = d @ minor
+    from_grasp = (xy - grasp_xy) @ direction
     return RegionFeatures(
         angle,
         float(pm.max() - pm.min()),
         float(pn.max() - pn.min()),
         centroid - grasp_xy,
+        np.array([from_grasp.min(), from_grasp.max()]),
         int(xy.shape[0]),
     )
 

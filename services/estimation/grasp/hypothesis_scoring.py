@@ -35,7 +35,7 @@ class VisualEvidence:
         camera, grasp_uv, window_px: as passed to :func:`depth_region_features` (to crop the
             prediction alike).
         sigma_angle_rad: standard deviation of the angle residual.
-        sigma_extent_m: standard deviation of the extent residuals.
+        sigma_extent_m: standard deviation of the span and extent residuals.
         sigma_offset_m: standard deviation of each centroid-offset component.
         hard_sigma: residuals beyond this many standard deviations prune.
     """
@@ -90,17 +90,22 @@ def visual_likelihood(
     if pred is None:
         return 0.0, "the part would not be visible around the grasp point"
     obs = evidence.observed
+    span = pred.major_span_m
+    if np.cos(obs.angle_rad - pred.angle_rad) < 0.0:
+        # The two axis directions wrapped at 0/pi: measure the prediction along the observed one.
+        span = -span[::-1]
     r = np.array(
         [
             _angle_diff_mod_pi(obs.angle_rad, pred.angle_rad) / evidence.sigma_angle_rad,
-            (obs.extent_major_m - pred.extent_major_m) / evidence.sigma_extent_m,
+            *((obs.major_span_m - span) / evidence.sigma_extent_m),
             (obs.extent_minor_m - pred.extent_minor_m) / evidence.sigma_extent_m,
             *((obs.centroid_offset_C - pred.centroid_offset_C) / evidence.sigma_offset_m),
         ]
     )
     reason = (
         f"angle residual {np.rad2deg(r[0] * evidence.sigma_angle_rad):.1f} deg, "
-        f"offset residual {np.linalg.norm(r[3:]) * evidence.sigma_offset_m * 1e3:.1f} mm"
+        f"span residual {np.abs(r[1:3]).max() * evidence.sigma_extent_m * 1e3:.1f} mm, "
+        f"offset residual {np.linalg.norm(r[4:]) * evidence.sigma_offset_m * 1e3:.1f} mm"
     )
     if np.any(np.abs(r) > evidence.hard_sigma):
         return 0.0, reason

@@ -114,16 +114,40 @@ def data_matrix(
         g_S: (3,) gravity vector in m/s^2 expressed in S (g_W = [0, 0, -9.81] rotated into S).
         w_S: (3,) angular velocity of S in rad/s, in S.
         alpha_S: (3,) angular acceleration of S in rad/s^2, in S.
-        out: optional preallocated (6, 10) float array to write into (avoids an allocation in a
-            2 ms loop).
+        out: optional preallocated C-contiguous (6, 10) float64 array to write into (avoids an
+            allocation in a 2 ms loop).
 
     Returns:
         V, shape (6, 10); columns follow phi = [m, mcx, mcy, mcz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz].
     """
     if out is None:
         out = np.empty((6, PHI_SIZE))
-    _fill(out, a_S, g_S, w_S, alpha_S)
+    elif out.shape != (6, PHI_SIZE) or not out.flags.c_contiguous or out.dtype != np.float64:
+        raise ValueError("out must be a C-contiguous float64 array of shape (6, 10)")
+    # One sample: scalar arithmetic and a single write (numpy's per-element overhead would
+    # dominate at this size).
+    ax_, ay_, az_ = _vec3(a_S)
+    gx_, gy_, gz_ = _vec3(g_S)
+    gx, gy, gz = ax_ - gx_, ay_ - gy_, az_ - gz_
+    wx, wy, wz = _vec3(w_S)
+    ax, ay, az = _vec3(alpha_S)
+    wxx, wyy, wzz = wx * wx, wy * wy, wz * wz
+    wxy, wxz, wyz = wx * wy, wx * wz, wy * wz
+    out.ravel()[:] = (
+        gx, -(wyy + wzz), wxy - az, wxz + ay, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        gy, wxy + az, -(wxx + wzz), wyz - ax, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        gz, wxz - ay, wyz + ax, -(wxx + wyy), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+        0.0, 0.0, gz, -gy, ax, ay - wxz, az + wxy, -wyz, wyy - wzz, wyz,
+        0.0, -gz, 0.0, gx, wxz, ax + wyz, wzz - wxx, ay, az - wxy, -wxz,
+        0.0, gy, -gx, 0.0, -wxy, wxx - wyy, ax - wyz, wxy, ay + wxz, az,
+    )  # fmt: skip
     return out
+
+
+def _vec3(v) -> tuple[float, float, float]:
+    """Three Python floats from a 3-vector (raises on any other shape)."""
+    x, y, z = np.asarray(v, dtype=float).reshape(3).tolist()
+    return x, y, z
 
 
 def stacked_data_matrix(

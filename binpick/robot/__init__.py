@@ -11,6 +11,12 @@ from binpick.robot.forward import (
     tool_motion,
     tool_twist,
 )
+from binpick.robot.inverse import (
+    check_joint_limits,
+    inverse_kinematics,
+    inverse_kinematics_all,
+    joint_distance,
+)
 from binpick.robot.parameters import RX60, ArmParameters, LinkParameters, Primitive
 
 __all__ = [
@@ -29,4 +35,8 @@ __all__ = [
     "tool_acceleration",
     "tool_motion",
     "tool_twist",
+    "check_joint_limits",
+    "inverse_kinematics",
+    "inverse_kinematics_all",
+    "joint_distance",
 ]

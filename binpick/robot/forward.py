@@ -4,8 +4,8 @@ Frames and conventions are those of :mod:`binpick.robot.parameters` (base B, lin
 flange F = L6). A tool frame T is fixed on the flange by ``X_FT`` (identity if omitted: T = F).
 Twists and Jacobians stack linear over angular: [v; w], matching the load model's [f; tau].
 
-The chain is evaluated with scalar arithmetic (about ten microseconds for the frames on a desktop
-CPU) since numpy's per-call overhead dominates at 3x3 sizes.
+The chain and the velocity/acceleration recursion run in scalar Python arithmetic: numpy's per-call
+overhead dominates at 3x3 sizes (see bench/kinematics.py for the timings).
 """
 
 from __future__ import annotations
@@ -43,17 +43,15 @@ def joint_axes_at_zero(params: ArmParameters = RX60) -> tuple[np.ndarray, np.nda
 
 def _chain(q, params: ArmParameters):
     """Rotations (6 tuples of 9 floats, row-major) and origins (6 tuples of 3) of L1..L6 in B."""
-    P0 = params.joint_positions_at_zero_m
+    offsets = params.joint_offsets_m
     axes = params.axis_index
+    q = q.tolist() if isinstance(q, np.ndarray) else q
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
     px = py = pz = 0.0
-    prev = (0.0, 0.0, 0.0)
     Rs = []
     ps = []
     for i in range(N_JOINTS):
-        zi = P0[i]
-        dx, dy, dz = float(zi[0]) - prev[0], float(zi[1]) - prev[1], float(zi[2]) - prev[2]
-        prev = (float(zi[0]), float(zi[1]), float(zi[2]))
+        dx, dy, dz = offsets[i]
         # Joint i sits at a fixed offset in link i-1.
         px += r00 * dx + r01 * dy + r02 * dz
         py += r10 * dx + r11 * dy + r12 * dz
@@ -102,29 +100,30 @@ def forward_kinematics(
     return _pose(Rs[-1], ps[-1], out)
 
 
-def _axes_and_points(q_rad, params: ArmParameters, X_FT):
-    """Joint axes Z (6,3), points P (6,3) in B, the tool pose X_BT, from one chain evaluation."""
-    Rs, ps = _chain(q_rad, params)
-    axes = params.axis_index
-    Z = np.empty((N_JOINTS, 3))
-    for i in range(N_JOINTS):
-        R = Rs[i]
-        k = axes[i]
-        Z[i, 0], Z[i, 1], Z[i, 2] = R[k], R[3 + k], R[6 + k]
-    P = np.array(ps)
-    X_BT = _pose(Rs[-1], ps[-1])
-    if X_FT is not None:
-        X_BT = X_BT @ np.asarray(X_FT, dtype=float)
-    return Z, P, X_BT
+def _cross3(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (n,3) arrays (np.cross is several times slower at this size)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
+def _tool_frame(Rs, ps, X_FT):
+    """R_BT (9-tuple, row-major) and p_BT (3-tuple) from the flange frame and X_FT."""
+    R, p = Rs[-1], ps[-1]
+    if X_FT is None:
+        return R, p
+    X = np.asarray(X_FT, dtype=float)
+    f = X[:3, 3]
+    fx, fy, fz = float(f[0]), float(f[1]), float(f[2])
+    p_T = (
+        p[0] + R[0] * fx + R[1] * fy + R[2] * fz,
+        p[1] + R[3] * fx + R[4] * fy + R[5] * fz,
+        p[2] + R[6] * fx + R[7] * fy + R[8] * fz,
+    )
+    R_T = tuple((np.array(R).reshape(3, 3) @ X[:3, :3]).ravel().tolist())
+    return R_T, p_T
+
+
+def _axes(Rs, params: ArmParameters):
+    """Joint axes in B: column axis_index[i] of R_BLi."""
+    return [(R[k], R[3 + k], R[6 + k]) for R, k in zip(Rs, params.axis_index)]
 
 
 def geometric_jacobian(
@@ -144,12 +143,15 @@ def geometric_jacobian(
         X_FT: 4x4 pose of T in F (metres); None for T = F.
         in_tool_frame: express the twist in T instead of B.
     """
-    Z, P, X_BT = _axes_and_points(q_rad, params, X_FT)
-    J = np.empty((6, N_JOINTS))
-    J[:3] = _cross(Z, X_BT[:3, 3] - P).T
-    J[3:] = Z.T
+    Rs, ps = _chain(q_rad, params)
+    R_T, p_T = _tool_frame(Rs, ps, X_FT)
+    Z = _axes(Rs, params)
+    cols = []
+    for z, p in zip(Z, ps):
+        cols.append(_cross3(z, (p_T[0] - p[0], p_T[1] - p[1], p_T[2] - p[2])) + z)
+    J = np.array(cols).T
     if in_tool_frame:
-        R_TB = X_BT[:3, :3].T
+        R_TB = np.array(R_T).reshape(3, 3).T
         J[:3] = R_TB @ J[:3]
         J[3:] = R_TB @ J[3:]
     return J
@@ -177,29 +179,59 @@ class ToolMotion:
 
 
 def _motion_in_base(q_rad, qd, qdd, params, X_FT):
-    """Twist and acceleration of T's origin in B (exact, via J and dJ/dt)."""
-    Z, P, X_BT = _axes_and_points(q_rad, params, X_FT)
-    qd = np.asarray(qd, dtype=float)
-    p_T = X_BT[:3, 3]
-    r = p_T - P  # from each joint point to the tool origin
-    zqd = Z * qd[:, None]
-    W = np.cumsum(zqd, axis=0)  # angular velocity of links 1..6
-    J_lin = _cross(Z, r)
-    v_T = qd @ J_lin
-    w_T = W[-1]
-    if qdd is None:
-        return X_BT, v_T, w_T, None, None
-    qdd = np.asarray(qdd, dtype=float)
-    # Joint point i lies on link i-1: v_P[i] = sum_{k<=i} W[k-1] x (P[k] - P[k-1]), W[-1] = 0.
-    W_prev = np.zeros_like(W)
-    W_prev[1:] = W[:-1]
-    dP = np.diff(P, axis=0, prepend=np.zeros((1, 3)))
-    v_P = np.cumsum(_cross(W_prev, dP), axis=0)
-    dZ = _cross(W_prev, Z)  # axis i is fixed in link i-1
-    dJ_lin = _cross(dZ, r) + _cross(Z, v_T - v_P)
-    a_T = qdd @ J_lin + qd @ dJ_lin
-    alpha_T = qdd @ Z + qd @ dZ
-    return X_BT, v_T, w_T, a_T, alpha_T
+    """Pose of T, and the velocity/acceleration of T's origin and T's rotation in B.
+
+    Outward recursion over the joint points (each fixed on the preceding link); exact.
+    Returns (R_BT 9-tuple, p_BT, v, w, a, alpha); a and alpha are None if qdd is None.
+    """
+    Rs, ps = _chain(q_rad, params)
+    R_T, p_T = _tool_frame(Rs, ps, X_FT)
+    Z = _axes(Rs, params)
+    want_acc = qdd is not None
+    qd = np.asarray(qd, dtype=float).tolist()
+    if want_acc:
+        qdd = np.asarray(qdd, dtype=float).tolist()
+    w = al = v = a = (0.0, 0.0, 0.0)
+    prev = (0.0, 0.0, 0.0)  # joint 1's point is fixed at the base origin
+    for i in range(N_JOINTS + 1):
+        p = ps[i] if i < N_JOINTS else p_T
+        d = (p[0] - prev[0], p[1] - prev[1], p[2] - prev[2])
+        prev = p
+        # Carry velocity (and acceleration) of the point from the previous joint point to p.
+        wd = _cross3(w, d)
+        v = (v[0] + wd[0], v[1] + wd[1], v[2] + wd[2])
+        if want_acc:
+            t1 = _cross3(al, d)
+            t2 = _cross3(w, wd)
+            a = (a[0] + t1[0] + t2[0], a[1] + t1[1] + t2[1], a[2] + t1[2] + t2[2])
+        if i == N_JOINTS:
+            break
+        z = Z[i]
+        qdi = qd[i]
+        if want_acc:
+            wz = _cross3(w, z)
+            qddi = qdd[i]
+            al = (
+                al[0] + z[0] * qddi + wz[0] * qdi,
+                al[1] + z[1] * qddi + wz[1] * qdi,
+                al[2] + z[2] * qddi + wz[2] * qdi,
+            )
+        w = (w[0] + z[0] * qdi, w[1] + z[1] * qdi, w[2] + z[2] * qdi)
+    if not want_acc:
+        a = al = None
+    return R_T, p_T, v, w, a, al
+
+
+def _in_tool(R_T, vec) -> np.ndarray:
+    """R_BT^T @ vec for a row-major 9-tuple rotation."""
+    x, y, z = vec
+    return np.array(
+        (
+            R_T[0] * x + R_T[3] * y + R_T[6] * z,
+            R_T[1] * x + R_T[4] * y + R_T[7] * z,
+            R_T[2] * x + R_T[5] * y + R_T[8] * z,
+        )
+    )
 
 
 def tool_twist(
@@ -210,9 +242,8 @@ def tool_twist(
 ) -> np.ndarray:
     """Twist [v_T; w_T] (6,) of tool frame T, expressed in T: velocity of T's origin (m/s) and
     angular velocity (rad/s), for joint angles (rad) and rates (rad/s)."""
-    X_BT, v, w, _, _ = _motion_in_base(q_rad, qd_rad_s, None, params, X_FT)
-    R_TB = X_BT[:3, :3].T
-    return np.concatenate([R_TB @ v, R_TB @ w])
+    R_T, _, v, w, _, _ = _motion_in_base(q_rad, qd_rad_s, None, params, X_FT)
+    return np.concatenate([_in_tool(R_T, v), _in_tool(R_T, w)])
 
 
 def tool_acceleration(
@@ -228,9 +259,8 @@ def tool_acceleration(
     angular velocity (rad/s) and alpha_T the angular acceleration (rad/s^2): the a_S, w_S, alpha_S
     of the load model when T is the sensor frame S.
     """
-    X_BT, _, w, a, alpha = _motion_in_base(q_rad, qd_rad_s, qdd_rad_s2, params, X_FT)
-    R_TB = X_BT[:3, :3].T
-    return R_TB @ a, R_TB @ w, R_TB @ alpha
+    R_T, _, _, w, a, alpha = _motion_in_base(q_rad, qd_rad_s, qdd_rad_s2, params, X_FT)
+    return _in_tool(R_T, a), _in_tool(R_T, w), _in_tool(R_T, alpha)
 
 
 def tool_motion(
@@ -245,13 +275,12 @@ def tool_motion(
 
     g_B is gravity in the base frame (m/s^2); the default assumes B's z axis points up.
     """
-    X_BT, v, w, a, alpha = _motion_in_base(q_rad, qd_rad_s, qdd_rad_s2, params, X_FT)
-    R_TB = X_BT[:3, :3].T
+    R_T, p_T, v, w, a, alpha = _motion_in_base(q_rad, qd_rad_s, qdd_rad_s2, params, X_FT)
     return ToolMotion(
-        X_BT=X_BT,
-        v_T=R_TB @ v,
-        w_T=R_TB @ w,
-        a_T=R_TB @ a,
-        alpha_T=R_TB @ alpha,
-        g_T=R_TB @ np.asarray(g_B, dtype=float),
+        X_BT=_pose(R_T, p_T),
+        v_T=_in_tool(R_T, v),
+        w_T=_in_tool(R_T, w),
+        a_T=_in_tool(R_T, a),
+        alpha_T=_in_tool(R_T, alpha),
+        g_T=_in_tool(R_T, tuple(float(x) for x in g_B)),
     )

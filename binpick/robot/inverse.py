@@ -10,12 +10,19 @@ Degenerate cases (documented behaviour):
   wrist solution is not listed separately. FK(IK(X)) stays exact (to about 1e-10). Close to the
   singularity q4 and q6 swing fast with small pose changes, as on a real arm.
 * Shoulder singularity with b = 0 (wrist centre on the J1 axis): q1 keeps the seed's value.
-* Stretched or folded elbow (cosine of the elbow angle within 1e-12 of +-1, i.e. the wrist centre
-  within about 1e-13 m of the reachable shell's boundary): the elbow is taken as exactly straight
-  (or folded), the two elbow solutions coincide and are listed once.
+* Stretched or folded elbow (cosine of the elbow angle within 2e-15 of +-1, i.e. within rounding):
+  the elbow is taken as exactly straight (or folded), the two elbow solutions coincide and are
+  listed once. Next to this singularity the elbow angle is ill-conditioned (an error of 1e-16 in
+  its cosine moves it by 1e-8 rad); the flange pose stays exact, the wrist absorbs the rest.
+* Joint limits: next to a singularity joint angles are ill-conditioned, so a pose made from a
+  joint vector at a limit may come back a hair (up to 1e-6 rad) outside it. Such a solution is
+  clipped onto the limit, the wrist's other roll joint (J4 or J6) recomputed to absorb the change,
+  and kept only if it still reproduces the pose to 1e-8 (m, and rotation-matrix entries).
+  Every returned solution lies within the limits exactly. At a singularity and a limit at once,
+  a pose may thus be refused with JointLimitViolation although a joint vector exactly at the
+  limit produces it (the clip could not be absorbed).
 
-Joints whose range exceeds 2 pi (J4, J6 on the RX60) can reach an angle in more than one way; each
-solution takes, per joint, the in-range representative (angle + k 2 pi) nearest the seed.
+Accuracy: FK(IK(X)) reproduces X to about 1e-12 in general, to 1e-8 for clipped solutions.
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ import math
 import numpy as np
 
 from binpick.robot.errors import JointLimitViolation, UnreachablePose
+from binpick.robot.forward import forward_kinematics
 from binpick.robot.parameters import N_JOINTS, ArmParameters, RX60
 
 __all__ = [
@@ -36,9 +44,13 @@ __all__ = [
 ]
 
 WRIST_SINGULAR_TOL = 1e-10
-_LIMIT_TOL_RAD = 1e-9  # slack on joint limits so FK(q at a limit) round-trips
+# A solution may leave a limit by this much (rounding next to singular configurations, where
+# joint angles are ill-conditioned) if, clipped onto the limit with the wrist absorbing the change,
+# it still reproduces the pose to _CLIP_POSE_TOL; every returned solution lies inside the limits.
+_LIMIT_TOL_RAD = 1e-6
+_CLIP_POSE_TOL = 1e-8
 _REACH_TOL = 1e-12
-_ELBOW_SNAP = 1e-12  # on the cosine of the elbow angle
+_ELBOW_SNAP = 2e-15  # on the cosine of the elbow angle: a few ulps, i.e. elbow angles < 6.3e-8 rad
 _TWO_PI = 2.0 * math.pi
 
 
@@ -106,9 +118,8 @@ def _arm_solutions(X: np.ndarray, params: ArmParameters, seed: np.ndarray) -> li
                 f"the folded arm's {abs(c2 - L3) * 1e3:.1f} mm"
             )
             continue
-        # Snap a (numerically) stretched or folded elbow to exactly straight: it moves the wrist
-        # centre by about 1e-13 m and keeps the two coinciding elbow solutions from splitting
-        # into a pair about 1e-7 rad apart.
+        # Snap a (numerically) stretched or folded elbow to exactly straight, so the two
+        # coinciding elbow solutions do not split into a pair about 1e-8 rad apart.
         phi = 0.0 if D >= 1.0 - _ELBOW_SNAP else math.pi if D <= -1.0 + _ELBOW_SNAP else math.acos(D)
         for ph in (phi, -phi) if 0.0 < phi < math.pi else (phi,):
             q2 = math.atan2(u, v) - math.atan2(L3 * math.sin(ph), c2 + L3 * math.cos(ph))
@@ -120,13 +131,35 @@ def _arm_solutions(X: np.ndarray, params: ArmParameters, seed: np.ndarray) -> li
     return out
 
 
-def _wrist_solutions(R_BF: np.ndarray, q123, seed: np.ndarray) -> list[tuple[float, float, float]]:
-    """Joints 4..6 (wrapped) with R_B3 Rz(q4) Ry(q5) Rz(q6) = R_BF."""
-    q1, q2, q3 = q123
+def _wrist_rotation(R_BF: np.ndarray, q1: float, q2: float, q3: float) -> np.ndarray:
+    """R_36 = R_B3^T R_BF, the rotation joints 4..6 must make (R_B3 = Rz(q1) Ry(q2 + q3))."""
     c1, s1 = math.cos(q1), math.sin(q1)
     c23, s23 = math.cos(q2 + q3), math.sin(q2 + q3)
     R_B3 = np.array([[c1 * c23, -s1, c1 * s23], [s1 * c23, c1, s1 * s23], [-s23, 0.0, c23]])
-    M = R_B3.T @ R_BF
+    return R_B3.T @ R_BF
+
+
+def _q6_given(M: np.ndarray, q4: float, q5: float) -> float:
+    """q6 from Rz(q6) = (Rz(q4) Ry(q5))^T M, consistent with q4, q5 even next to the singularity."""
+    c4, s4, c5, s5 = math.cos(q4), math.sin(q4), math.cos(q5), math.sin(q5)
+    # Column 0 of Ry(-q5) Rz(-q4) M: rows (c5 c4, c5 s4, -s5) and (-s4, c4, 0).
+    m00 = c5 * c4 * M[0, 0] + c5 * s4 * M[1, 0] - s5 * M[2, 0]
+    m10 = -s4 * M[0, 0] + c4 * M[1, 0]
+    return math.atan2(m10, m00)
+
+
+def _q4_given(M: np.ndarray, q5: float, q6: float) -> float:
+    """q4 from Rz(q4) = M (Ry(q5) Rz(q6))^T."""
+    c5, s5, c6, s6 = math.cos(q5), math.sin(q5), math.cos(q6), math.sin(q6)
+    # Column 0 of M Rz(-q6) Ry(-q5): (Ry(q5) Rz(q6)) row 0 is (c5 c6, -c5 s6, s5).
+    n00 = M[0, 0] * c5 * c6 - M[0, 1] * c5 * s6 + M[0, 2] * s5
+    n10 = M[1, 0] * c5 * c6 - M[1, 1] * c5 * s6 + M[1, 2] * s5
+    return math.atan2(n10, n00)
+
+
+def _wrist_solutions(R_BF: np.ndarray, q123, seed: np.ndarray) -> list[tuple[float, float, float]]:
+    """Joints 4..6 (wrapped) with R_B3 Rz(q4) Ry(q5) Rz(q6) = R_BF."""
+    M = _wrist_rotation(R_BF, *q123)
     s5 = math.hypot(M[0, 2], M[1, 2])
     q5_abs = math.atan2(s5, M[2, 2])
     if s5 < WRIST_SINGULAR_TOL:
@@ -134,17 +167,30 @@ def _wrist_solutions(R_BF: np.ndarray, q123, seed: np.ndarray) -> list[tuple[flo
     else:
         q4 = math.atan2(M[1, 2], M[0, 2])
         pairs = [(q4, q5_abs), (q4 + math.pi, -q5_abs)]
-    out = []
-    for q4, q5 in pairs:
-        # q6 from the residual rotation Rz(q6) = (Rz(q4) Ry(q5))^T M: consistent with the chosen q4, q5
-        # even next to the singularity.
-        c4, s4, c5, s5_ = math.cos(q4), math.sin(q4), math.cos(q5), math.sin(q5)
-        # Rows 0 and 1 of (Rz(q4) Ry(q5))^T = Ry(-q5) Rz(-q4), applied to M's columns 0 and 1.
-        r0 = (c5 * c4, c5 * s4, -s5_)
-        r1 = (-s4, c4, 0.0)
-        m00 = r0[0] * M[0, 0] + r0[1] * M[1, 0] + r0[2] * M[2, 0]
-        m10 = r1[0] * M[0, 0] + r1[1] * M[1, 0]
-        out.append((_wrap(q4), _wrap(q5), _wrap(math.atan2(m10, m00))))
+    return [(_wrap(q4), _wrap(q5), _wrap(_q6_given(M, q4, q5))) for q4, q5 in pairs]
+
+
+def _nearest_turn(angle: float, ref: float) -> float:
+    """angle + k 2 pi nearest ref."""
+    return angle + _TWO_PI * round((ref - angle) / _TWO_PI)
+
+
+def _reconcile_clipped(q: np.ndarray, unclipped: np.ndarray, R_BF: np.ndarray) -> np.ndarray:
+    """After clipping a solution onto a limit, let the wrist absorb what it can.
+
+    Clipping (at most the limit tolerance) happens next to singular configurations, where the
+    solver splits a rotation between joints 4 and 6 arbitrarily; recomputing the unclipped one of
+    the two from the exact wrist rotation keeps FK(IK(X)) = X.
+    """
+    moved = q != unclipped
+    if not moved.any():
+        return q
+    M = _wrist_rotation(R_BF, q[0], q[1], q[2])
+    out = q.copy()
+    if moved[5] and not moved[3]:
+        out[3] = _nearest_turn(_q4_given(M, q[4], q[5]), q[3])
+    else:
+        out[5] = _nearest_turn(_q6_given(M, q[3], q[4]), q[5])
     return out
 
 
@@ -158,39 +204,65 @@ def joint_distance(q_a: np.ndarray, q_b: np.ndarray, params: ArmParameters = RX6
     return np.sum(d * d, axis=-1)
 
 
-def _fit_limits(q: tuple[float, ...], seed: np.ndarray, params: ArmParameters):
-    """Per joint, the in-range representative q + k 2 pi nearest the seed; or the violations."""
-    out = np.empty(N_JOINTS)
-    bad = []
-    for j in range(N_JOINTS):
-        lo, hi = params.joint_lower_rad[j], params.joint_upper_rad[j]
-        best = None
-        for k in (-2, -1, 0, 1, 2):
-            v = q[j] + k * _TWO_PI
-            if lo - _LIMIT_TOL_RAD <= v <= hi + _LIMIT_TOL_RAD:
-                if best is None or abs(v - seed[j]) < abs(best - seed[j]):
-                    best = v
-        if best is None:
-            bad.append(
-                f"J{j + 1} = {math.degrees(q[j]):.2f} deg outside "
-                f"[{math.degrees(lo):.2f}, {math.degrees(hi):.2f}]"
-            )
+_SHIFTS = _TWO_PI * np.arange(-2, 3, dtype=float)
+
+
+def _limit_reason(q: np.ndarray, joints, params: ArmParameters) -> str:
+    return ", ".join(
+        f"J{j + 1} = {math.degrees(q[j]):.4f} deg outside "
+        f"[{math.degrees(params.lower[j]):.2f}, {math.degrees(params.upper[j]):.2f}]"
+        for j in joints
+    )
+
+
+def _fit_limits(cands: np.ndarray, seed: np.ndarray, params: ArmParameters, X_BF: np.ndarray):
+    """Per solution and joint, the in-range representative q + k 2 pi nearest the seed.
+
+    Returns (fitted (k, 6) with NaN rows for solutions that leave a joint's range, reasons per
+    failing solution).
+    """
+    lo, hi = params.lower, params.upper
+    vals = cands[:, None, :] + _SHIFTS[None, :, None]  # (k, 5, 6)
+    ok = (vals >= lo - _LIMIT_TOL_RAD) & (vals <= hi + _LIMIT_TOL_RAD)
+    dist = np.where(ok, np.abs(vals - seed), np.inf)
+    pick = np.argmin(dist, axis=1)  # (k, 6)
+    picked = np.take_along_axis(vals, pick[:, None, :], axis=1)[:, 0, :]
+    fitted = np.clip(picked, lo, hi)
+    joint_ok = ok.any(axis=1)
+    attention = ~joint_ok.all(axis=1) | (fitted != picked).any(axis=1)
+    reasons = []
+    for i in np.flatnonzero(attention):
+        if not joint_ok[i].all():
+            reasons.append(_limit_reason(cands[i], np.flatnonzero(~joint_ok[i]), params))
+            fitted[i] = np.nan
+            continue
+        # Clipped onto a limit: keep it only if the pose stays exact (the wrist absorbed it).
+        q = _reconcile_clipped(fitted[i], picked[i], X_BF[:3, :3])
+        if (
+            np.all(q >= lo)
+            and np.all(q <= hi)
+            and np.abs(forward_kinematics(q, params) - X_BF).max() <= _CLIP_POSE_TOL
+        ):
+            fitted[i] = q
         else:
-            out[j] = min(hi, max(lo, best))
-    return (out, None) if not bad else (None, ", ".join(bad))
+            reasons.append(_limit_reason(picked[i], np.flatnonzero(picked[i] != fitted[i]), params))
+            fitted[i] = np.nan
+    return fitted, reasons
 
 
-def _candidates(X_BF, params: ArmParameters, seed: np.ndarray) -> list[tuple[float, ...]]:
+def _candidates(X_BF, params: ArmParameters, seed: np.ndarray) -> np.ndarray:
+    """All geometric solutions (k, 6), wrapped to (-pi, pi]; raises UnreachablePose."""
     X = _validate_pose(X_BF)
-    sols = []
-    for q123 in _arm_solutions(X, params, seed):
-        for q456 in _wrist_solutions(X[:3, :3], q123, seed):
-            q = q123 + q456
-            if all(
-                max(abs(_wrap(a - b)) for a, b in zip(q, other)) > 1e-9 for other in sols
-            ):
-                sols.append(q)
-    return sols
+    sols = [
+        q123 + q456
+        for q123 in _arm_solutions(X, params, seed)
+        for q456 in _wrist_solutions(X[:3, :3], q123, seed)
+    ]
+    arr = np.array(sols, dtype=float)
+    # The degenerate cases are already listed once; this guards against coincidences anyway.
+    diff = np.abs(np.angle(np.exp(1j * (arr[:, None, :] - arr[None, :, :])))).max(axis=-1)
+    dup = np.triu(diff <= 1e-9, k=1).any(axis=0)
+    return arr[~dup]
 
 
 def inverse_kinematics_all(
@@ -213,20 +285,15 @@ def inverse_kinematics_all(
     seed = np.asarray(params.q_home_rad if q_seed is None else q_seed, dtype=float)
     cands = _candidates(X_BF, params, seed)
     if not within_limits:
-        return np.array(cands, dtype=float).reshape(-1, N_JOINTS)
-    ok, reasons = [], []
-    for q in cands:
-        fitted, why = _fit_limits(q, seed, params)
-        if fitted is None:
-            reasons.append(why)
-        else:
-            ok.append(fitted)
-    if not ok:
+        return cands
+    fitted, reasons = _fit_limits(cands, seed, params, np.asarray(X_BF, dtype=float))
+    ok = fitted[~np.isnan(fitted[:, 0])]
+    if len(ok) == 0:
         raise JointLimitViolation(
             f"pose is within reach but all {len(cands)} solutions leave the joint limits: "
             + "; ".join(f"solution {i + 1}: {r}" for i, r in enumerate(reasons))
         )
-    return np.array(ok)
+    return ok
 
 
 def inverse_kinematics(

@@ -188,6 +188,21 @@ class ArmParameters:
         return out
 
     @cached_property
+    def joint_offsets_m(self) -> tuple[tuple[float, float, float], ...]:
+        """Offset of joint i's point from joint i-1's in link frame L(i-1) (from B for i = 1), metres.
+
+        Constant because the link frames are parallel to B at q = 0; plain floats for the
+        scalar kinematics loops.
+        """
+        P = self.joint_positions_at_zero_m
+        prev = np.zeros(3)
+        out = []
+        for p in P:
+            out.append(tuple(float(x) for x in p - prev))
+            prev = p
+        return tuple(out)
+
+    @cached_property
     def joint_axes_at_zero(self) -> np.ndarray:
         """(6, 3) unit joint axes in B at q = 0 (z, y, y, z, y, z)."""
         out = np.zeros((N_JOINTS, 3))

@@ -181,3 +181,11 @@ def test_inertia_vector_round_trip():
     rng = np.random.default_rng(23)
     phi = random_phi(rng)
     np.testing.assert_array_equal(lm.inertia_vector(lm.inertia_matrix(phi)), phi[4:10])
+
+
+def test_out_argument_must_be_contiguous():
+    z = np.zeros(3)
+    with pytest.raises(ValueError, match="C-contiguous"):
+        lm.data_matrix(z, z, z, z, out=np.empty((10, 6)).T)
+    with pytest.raises(ValueError):
+        lm.data_matrix(np.zeros(4), z, z, z)

@@ -236,3 +236,17 @@ def test_check_joint_limits():
         check_joint_limits(q)
     with pytest.raises(JointLimitViolation, match="6 finite"):
         check_joint_limits(np.full(6, np.nan))
+
+
+def test_wide_joint_at_limit_next_to_wrist_singularity():
+    """q6 = 270 deg (its limit) with q5 = 1e-7: the solver's J4/J6 split puts q6 a hair past the
+    limit; the solution is clipped onto it with J4 absorbing the change, and still exact."""
+    q = np.array([0.3, 0.2, 0.9, 0.0, 1e-7, RX60.upper[5]])
+    X = forward_kinematics(q)
+    s = inverse_kinematics(X, q_seed=q)
+    assert in_limits(s) and s[5] <= RX60.upper[5]
+    np.testing.assert_allclose(forward_kinematics(s), X, atol=1e-8)
+    np.testing.assert_allclose(s, q, atol=1e-6)
+    for s2 in inverse_kinematics_all(X, q_seed=q):
+        assert np.all(s2 >= RX60.lower) and np.all(s2 <= RX60.upper)
+        np.testing.assert_allclose(forward_kinematics(s2), X, atol=1e-8)

@@ -1,0 +1,112 @@
+"""Jaw footprints and the approach depth d_a (paper Sec. II-B, Fig. 4).
+
+Coordinates are metric in the camera's x-y plane (the approach is along z_C). Jaw i closes along the
+direction at angle phi + alpha_i; rho is the radial and tau the tangential coordinate of a point
+relative to the grasp centre for that jaw.
+
+Outer grasp: the jaws come down open and close until they touch the part. The contact radius of jaw
+i is the part's farthest point inside the jaw's band (|tau| <= jaw_width / 2); the jaw's footprint
+hull over its closing sweep is the band from contact + margin out to the open jaw's outer face
+(gap_max / 2 + thickness).
+Inner grasp: the jaws come down closed and open until they touch the hole's wall. The wall radius of
+jaw i is the nearest part point in its band; the footprint hull over the opening sweep is the band
+from gap_min / 2 to wall - margin.
+
+d_a = (smallest depth of any pixel in the jaw footprints) - z_top: how far the jaw tips may descend
+below the grasped surface before a jaw touches anything. For a gripper with two opposed jaws the
+centre is first moved along the closing direction so both contacts are equally far (the gripper
+centres itself on the part, or in the hole, as it closes or opens).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from binpick.cell.gripper import GripperGeometry
+from services.vision.algorithm.kernel import GraspType
+from services.vision.algorithm.patch import LocalPatch
+
+
+@dataclass(frozen=True)
+class JawEvaluation:
+    """Result of the jaw footprint test; reason is empty when the jaws fit."""
+
+    centre_m: tuple[float, float]  # (X_C, Y_C) of the (re-centred) grasp centre
+    d_jaw_m: float  # descent below z_top before a jaw touches something (m)
+    contact_radii_m: tuple[float, ...]
+    reason: str
+    footprints: tuple[np.ndarray, ...] = ()  # per jaw: (h, w) bool masks (for debug overlays)
+
+
+def _radial(patch: LocalPatch, centre: tuple[float, float], angle: float) -> tuple[np.ndarray, np.ndarray]:
+    dx = patch.X_m - np.float32(centre[0])
+    dy = patch.Y_m - np.float32(centre[1])
+    ca, sa = np.float32(np.cos(angle)), np.float32(np.sin(angle))
+    return dx * ca + dy * sa, -dx * sa + dy * ca
+
+
+def _opposed_pair(gripper: GripperGeometry) -> bool:
+    a = gripper.jaw_angles_deg
+    return len(a) == 2 and abs(((a[1] - a[0]) % 360.0) - 180.0) < 1e-6
+
+
+def _contacts(patch: LocalPatch, contact_mask: np.ndarray, centre, phi: float, gripper: GripperGeometry, grasp: GraspType):
+    """Per jaw contact radius (outer: farthest part point; inner: nearest wall point), NaN if none."""
+    half_w = np.float32(gripper.jaw_width_m / 2.0)
+    radii = []
+    for a_deg in gripper.jaw_angles_deg:
+        rho, tau = _radial(patch, centre, phi + np.deg2rad(a_deg))
+        sel = contact_mask & (np.abs(tau) <= half_w) & (rho > 0)
+        if not sel.any():
+            radii.append(np.nan)
+        else:
+            radii.append(float(rho[sel].max() if grasp is GraspType.OUTER else rho[sel].min()))
+    return radii
+
+
+def evaluate_jaws(
+    patch: LocalPatch,
+    contact_mask: np.ndarray,
+    centre_m: tuple[float, float],
+    z_top_m: float,
+    phi_C_rad: float,
+    gripper: GripperGeometry,
+    grasp: GraspType,
+    margin_m: float,
+) -> JawEvaluation:
+    """Jaw contacts, self-centring, footprints and d_jaw for a grasp at centre_m with closing angle phi."""
+    t = gripper.jaw_thickness_m
+    centre = (float(centre_m[0]), float(centre_m[1]))
+    radii = _contacts(patch, contact_mask, centre, phi_C_rad, gripper, grasp)
+    if grasp is GraspType.OUTER:
+        radii = [0.0 if np.isnan(r) else r for r in radii]
+    elif any(np.isnan(r) for r in radii):
+        return JawEvaluation(centre, 0.0, tuple(radii), "no hole wall along a jaw")
+    if _opposed_pair(gripper):
+        delta = 0.5 * (radii[0] - radii[1])
+        centre = (centre[0] + delta * np.cos(phi_C_rad), centre[1] + delta * np.sin(phi_C_rad))
+        radii = [radii[0] - delta, radii[1] + delta]
+    r_open_out = gripper.gap_max_m / 2.0 + t
+    masks = []
+    d_jaw = np.inf
+    half_w = np.float32(gripper.jaw_width_m / 2.0)
+    for r_c, a_deg in zip(radii, gripper.jaw_angles_deg):
+        if grasp is GraspType.OUTER:
+            if r_c + margin_m > gripper.gap_max_m / 2.0:
+                return JawEvaluation(centre, 0.0, tuple(radii), "part wider than the open jaws")
+            lo, hi = max(r_c + margin_m, gripper.gap_min_m / 2.0), r_open_out
+        else:
+            if r_c < gripper.gap_min_m / 2.0 + t + margin_m:
+                return JawEvaluation(centre, 0.0, tuple(radii), "hole narrower than the closed jaws")
+            if r_c - t > gripper.gap_max_m / 2.0:
+                return JawEvaluation(centre, 0.0, tuple(radii), "hole wider than the open jaws")
+            lo, hi = gripper.gap_min_m / 2.0, r_c - margin_m
+        rho, tau = _radial(patch, centre, phi_C_rad + np.deg2rad(a_deg))
+        fp = (np.abs(tau) <= half_w) & (rho >= np.float32(lo)) & (rho <= np.float32(hi))
+        if not fp.any():
+            return JawEvaluation(centre, 0.0, tuple(radii), "jaw footprint has no pixels")
+        masks.append(fp)
+        d_jaw = min(d_jaw, float(patch.depth_m[fp].min()) - z_top_m)
+    return JawEvaluation(centre, float(d_jaw), tuple(radii), "", tuple(masks))

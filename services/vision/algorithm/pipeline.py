@@ -1,0 +1,246 @@
+"""Algorithm 1: a collision-free gripper pose {x, y, z, Phi} + d_a from n depth frames.
+
+    average n frames (invalid samples excluded per pixel)
+    depth correction from the three markers
+    height image at search resolution; closest point M_d in the bin; pixel scale s at M_d
+    C = height correlated with K'_G (the gripper kernel scaled by s)
+    for hypotheses = local maxima (outer) / minima (inner) of C, best first, area around each suppressed:
+        z from the averaged depth; Phi from threshold + skeleton + RANSAC line in the patch
+        d_a from the jaw footprints; reject if d_a <= epsilon_p; reject if the palm collides
+        first valid one: pixel -> camera -> world, done
+
+Timings are measured with perf_counter and kept apart from every decision.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from binpick.cell.gripper import GripperGeometry
+from binpick.geometry.transforms import apply_X
+from services.vision.algorithm.calibration import DepthCorrection, estimate_depth_correction
+from services.vision.algorithm.cell_model import CellModel
+from services.vision.algorithm.correlation import SearchImageBuilder, correlate
+from services.vision.algorithm.footprint import evaluate_jaws
+from services.vision.algorithm.frames import AveragedDepth, average_frames, check_frames
+from services.vision.algorithm.kernel import GraspType, KernelCache, kernel_radii_m
+from services.vision.algorithm.orientation import OrientationEstimate, estimate_orientation
+from services.vision.algorithm.palm import palm_collides, palm_footprint
+from services.vision.algorithm.params import VisionParams
+from services.vision.algorithm.patch import LocalPatch, extract_patch
+from services.vision.algorithm.peaks import PeakQueue
+from services.vision.algorithm.result import GripperPose, Hypothesis, PoseStatus, RegionFeatures, VisionResult
+from services.vision.algorithm.transform import grasp_pose_W, symmetry_period_rad, wrap_angle
+
+
+class _Stopwatch:
+    def __init__(self) -> None:
+        self.t: dict[str, float] = {}
+        self._last = time.perf_counter()
+
+    def lap(self, stage: str) -> None:
+        now = time.perf_counter()
+        self.t[stage] = self.t.get(stage, 0.0) + (now - self._last)
+        self._last = now
+
+
+class GripperPoseEstimator:
+    """Algorithm 1 for one cell and gripper; keeps per-camera precomputation and the kernel cache."""
+
+    def __init__(self, cell: CellModel, gripper: GripperGeometry, params: VisionParams = VisionParams()):
+        self.cell = cell
+        self.gripper = gripper
+        self.params = params
+        self.kernels = KernelCache(gripper, params.grasp)
+        self.search = SearchImageBuilder(cell, params.search_factor)
+        self.roi = cell.roi_mask(params.search_factor)
+        self.period = symmetry_period_rad(gripper.jaw_angles_deg)
+        self.r_kernel_m = kernel_radii_m(gripper, params.grasp)[1]
+        self.r_patch_m = max(float(np.hypot(gripper.palm_x_m, gripper.palm_y_m)) / 2.0, gripper.outer_radius_max_m) + 0.004
+        self.fb_px_m = cell.camera.fx * abs(params.projector_offset_x_m)
+        self.projector_side = 1 if params.projector_offset_x_m >= 0 else -1
+
+    # ------------------------------------------------------------------------------------------
+    def compute(self, frames: list[np.ndarray]) -> VisionResult:
+        """Gripper pose from n depth frames (uint16 mm or float m, 0 = invalid). Never raises on bad frames."""
+        sw = _Stopwatch()
+        t_start = sw._last
+        cam, p = self.cell.camera, self.params
+        reason = check_frames(list(frames), cam.shape)
+        if reason:
+            return VisionResult(PoseStatus.INVALID_FRAME, reason, timings_s={"total": time.perf_counter() - t_start})
+        avg = average_frames(list(frames))
+        sw.lap("average")
+        correction = estimate_depth_correction(avg, self.cell, p.marker_window_px) if self.cell.markers_W is not None else DepthCorrection()
+        sw.lap("calibration")
+        img = self.search.build(avg, correction)
+        roi = self.roi & img.valid
+        sw.lap("preprocess")
+        res = VisionResult(PoseStatus.NO_VALID_POSE, correction=correction, search_factor=p.search_factor)
+        if not roi.any():
+            res.status, res.reason = PoseStatus.INVALID_FRAME, "no valid depth inside the bin"
+            return self._finish(res, sw, t_start)
+        if float(img.height_m[roi].max()) < p.empty_height_m:
+            res.status, res.reason = PoseStatus.BIN_EMPTY, "nothing in the bin higher than the empty threshold"
+            return self._finish(res, sw, t_start)
+        m_d = float(img.depth_m[roi].min())
+        s = cam.pixel_scale_m(m_d)
+        pitch, kernel = self.kernels.get(s * p.search_factor)
+        res.closest_depth_m, res.pixel_scale_m = m_d, s
+        sw.lap("preprocess")
+        # only the bin's contents take part in the correlation: walls would outshine every part;
+        # they are still seen (tall) by the footprint tests, which use the depth itself
+        C = correlate(img.height_m, roi, kernel)
+        res.correlation = C
+        sw.lap("correlation")
+        sign = 1.0 if p.grasp is GraspType.OUTER else -1.0
+        queue = PeakQueue(C, roi, sign, p.min_score_m, p.suppress_radius_m / pitch)
+        res.n_candidates = queue.n_candidates
+        sw.lap("maxima")
+        for k in range(p.max_hypotheses):
+            try:
+                r, c, score = next(queue)
+            except StopIteration:
+                break
+            sw.lap("maxima")
+            u, v = img.to_full(r, c)
+            depth0 = float(img.depth_m[int(round(r)), int(round(c))]) or m_d
+            hyp, pose, feats = self._evaluate(avg, correction, u, v, score, depth0, m_d, k)
+            res.hypotheses.append(hyp)
+            sw.lap("evaluation")
+            if pose is not None:
+                res.status, res.pose, res.features = PoseStatus.POSE, pose, feats
+                break
+        if res.pose is None:
+            res.reason = "no hypothesis passed" if res.hypotheses else "no hypothesis above the score threshold"
+        return self._finish(res, sw, t_start)
+
+    def _finish(self, res: VisionResult, sw: _Stopwatch, t_start: float) -> VisionResult:
+        res.timings_s = dict(sw.t)
+        res.timings_s["total"] = time.perf_counter() - t_start
+        return res
+
+    # ------------------------------------------------------------------------------------------
+    def _patch_bounds(self, u: float, v: float, depth0: float, m_d: float) -> tuple[tuple[int, int], tuple[int, int], bool]:
+        """Pixel box holding every point under the gripper's prism (radius r_patch) between M_d and depth0 + L."""
+        cam = self.cell.camera
+        x0, y0 = (u - cam.cx) / cam.fx * depth0, (v - cam.cy) / cam.fy * depth0
+        R = self.r_patch_m
+        z_far = depth0 + self.gripper.finger_length_m
+        corners = np.array([[x0 + sx * R, y0 + sy * R, z] for sx in (-1, 1) for sy in (-1, 1) for z in (m_d - 0.005, z_far)])
+        uv = cam.project(corners)
+        c0, c1 = int(np.floor(uv[:, 0].min())) - 1, int(np.ceil(uv[:, 0].max())) + 2
+        r0, r1 = int(np.floor(uv[:, 1].min())) - 1, int(np.ceil(uv[:, 1].max())) + 2
+        inside = c0 >= 0 and r0 >= 0 and c1 <= cam.width and r1 <= cam.height
+        return (max(r0, 0), min(r1, cam.height)), (max(c0, 0), min(c1, cam.width)), inside
+
+    def _evaluate(self, avg: AveragedDepth, correction: DepthCorrection, u: float, v: float, score: float, depth0: float, m_d: float, k: int):
+        cam, p, g = self.cell.camera, self.params, self.gripper
+        nan = float("nan")
+
+        def reject(reason: str, phi: float = nan, d_a: float = nan):
+            return Hypothesis((u, v), score, phi, d_a, reason), None, None
+
+        rows, cols, inside = self._patch_bounds(u, v, depth0, m_d)
+        if not inside:
+            return reject("gripper footprint leaves the image")
+        patch = extract_patch(avg, self.cell, correction, rows, cols, self.fb_px_m, self.projector_side)
+        rc, cc = int(round(v)) - patch.r0, int(round(u)) - patch.c0
+        radius_px = int(np.ceil(self.r_kernel_m / (depth0 / cam.fx)))
+        rng = np.random.default_rng(np.random.SeedSequence([p.seed, k]))
+        est = estimate_orientation(
+            patch, rc, cc, radius_px, p.grasp, rng, cam.fx, cam.fy, p.ransac_iterations, p.ransac_inlier_px, region_depth_m=p.region_depth_m
+        )
+        if est is None:
+            return reject("no region at the hypothesis")
+        z_top, centre = self._surface_and_centre(patch, est, rc, cc, u, v, depth0)
+        if z_top is None:
+            return reject("no valid surface at the hypothesis")
+        if est.ambiguous:
+            angles = [est.phi_C_rad + i * self.period / p.fallback_angles for i in range(p.fallback_angles)]
+        else:
+            angles = [est.phi_C_rad]
+        contact = (est.region if p.grasp is GraspType.OUTER else est.solid) & patch.valid
+        best = None
+        last_reason, last_phi, last_da = "", nan, nan
+        d_max = g.finger_length_m - p.palm_margin_m
+        for phi in angles:
+            jaws = evaluate_jaws(patch, contact, centre, z_top, phi, g, p.grasp, p.contact_margin_m)
+            phi_W = self._phi_W(phi)
+            if jaws.reason:
+                last_reason, last_phi, last_da = jaws.reason, phi_W, nan
+                continue
+            d_a = min(jaws.d_jaw_m, d_max)
+            if d_a <= g.epsilon_p_m:
+                last_reason, last_phi, last_da = f"approach depth {d_a * 1000:.1f} mm <= epsilon_p", phi_W, d_a
+                continue
+            collides, _ = palm_collides(patch, palm_footprint(patch, jaws.centre_m, phi, g), z_top, d_a, g)
+            if collides:
+                last_reason, last_phi, last_da = "palm collision", phi_W, d_a
+                continue
+            if best is None or d_a > best[1] + 1e-9:
+                best = (phi, d_a, jaws.centre_m)
+        if best is None:
+            return reject(last_reason, last_phi, last_da)
+        phi, d_a, (x_c, y_c) = best
+        p_C = np.array([x_c, y_c, z_top])
+        X_WG, phi_W = grasp_pose_W(self.cell.X_WC, p_C, phi, self.period)
+        uv = cam.project(p_C)
+        pose = GripperPose(X_WG, float(X_WG[0, 3]), float(X_WG[1, 3]), float(X_WG[2, 3]), phi_W, float(d_a), (float(uv[0]), float(uv[1])), float(z_top), p.grasp.value)
+        feats = self._features(patch, est)
+        return Hypothesis((u, v), score, phi_W, float(d_a), ""), pose, feats
+
+    def _phi_W(self, phi_C: float) -> float:
+        R = self.cell.X_WC[:3, :3]
+        x_W = R @ np.array([np.cos(phi_C), np.sin(phi_C), 0.0])
+        return wrap_angle(float(np.arctan2(x_W[1], x_W[0])), self.period)
+
+    def _surface_and_centre(self, patch: LocalPatch, est: OrientationEstimate, rc: int, cc: int, u: float, v: float, depth0: float):
+        """Depth of the grasped surface and the initial grasp centre (X_C, Y_C) in m."""
+        cam, p = self.cell.camera, self.params
+        h, w = patch.shape
+        rr, cc_grid = np.ogrid[:h, :w]
+        if self.params.grasp is GraspType.OUTER:
+            part = est.region & patch.valid
+            rad = max(2.0, p.z_window_m / (depth0 / cam.fx))
+            near = part & ((rr - rc) ** 2 + (cc_grid - cc) ** 2 <= rad * rad)
+            sel = near if near.any() else part
+            if not sel.any():
+                return None, None
+            z_top = float(np.median(patch.depth_m[sel]))
+            # the part region's centroid (metric), the gripper centres itself across the part later
+            return z_top, (float(patch.X_m[part].mean()), float(patch.Y_m[part].mean()))
+        walls = est.solid & patch.valid
+        if not walls.any():
+            return None, None
+        z_top = float(np.median(patch.depth_m[walls]))
+        hr, hc = np.nonzero(est.region)
+        uc, vc = hc.mean() + patch.c0, hr.mean() + patch.r0
+        return z_top, ((uc - cam.cx) / cam.fx * z_top, (vc - cam.cy) / cam.fy * z_top)
+
+    def _features(self, patch: LocalPatch, est: OrientationEstimate) -> RegionFeatures | None:
+        """Principal direction and extent (in W) of the part region around the grasp."""
+        region = (est.region if self.params.grasp is GraspType.OUTER else est.solid) & patch.valid
+        if region.sum() < 3:
+            return None
+        p_C = np.stack([patch.X_m[region], patch.Y_m[region], patch.depth_m[region]], axis=1).astype(float)
+        p_W = apply_X(self.cell.X_WC, p_C)
+        xy = p_W[:, :2]
+        c = xy.mean(axis=0)
+        d = xy - c
+        evals, evecs = np.linalg.eigh(d.T @ d)
+        major = evecs[:, 1]
+        angle = wrap_angle(float(np.arctan2(major[1], major[0])), np.pi)
+        a = d @ major
+        b = d @ evecs[:, 0]
+        clipped = est.region_clipped()
+        return RegionFeatures(angle, float(a.max() - a.min()), float(b.max() - b.min()), p_W.mean(axis=0), int(region.sum()), clipped)
+
+
+def compute_gripper_pose(
+    frames: list[np.ndarray], cell: CellModel, gripper: GripperGeometry, params: VisionParams = VisionParams()
+) -> VisionResult:
+    """Algorithm 1 on n depth frames (uint16 mm or float m, 0 = invalid) for one cell and gripper."""
+    return GripperPoseEstimator(cell, gripper, params).compute(frames)

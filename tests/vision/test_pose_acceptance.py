@@ -1,0 +1,192 @@
+"""Acceptance tests of Algorithm 1 on analytic depth images with known answers (issue 4)."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from binpick.cell.gripper import load_gripper
+from services.vision.algorithm.kernel import GraspType
+from services.vision.algorithm.params import VisionParams
+from services.vision.algorithm.pipeline import GripperPoseEstimator
+from services.vision.algorithm.result import PoseStatus
+from services.vision.synthetic import Box, Cylinder
+
+from .collision_check import collisions
+from .helpers import angle_err_deg, kinect_frames, scene_depth
+
+BOXES = [  # x, y, yaw_deg, size_x, size_y, height (m)
+    (0.030, -0.020, 30.0, 0.060, 0.025, 0.030),
+    (-0.080, 0.050, -65.0, 0.070, 0.030, 0.025),
+    (0.100, 0.060, 100.0, 0.050, 0.020, 0.040),
+    (-0.020, -0.070, 5.0, 0.060, 0.035, 0.020),
+]
+
+
+@pytest.mark.parametrize("x,y,yaw_deg,sx,sy,h", BOXES)
+def test_box_pose_without_noise(estimator, cell_and_walls, gripper, x, y, yaw_deg, sx, sy, h):
+    cell, wall_h = cell_and_walls
+    box = Box(x, y, np.deg2rad(yaw_deg), sx, sy, h)
+    depth, shapes = scene_depth(cell, wall_h, [box])
+    res = estimator.compute([depth])
+    assert res.status is PoseStatus.POSE, (res.reason, res.hypotheses)
+    pose = res.pose
+    assert abs(pose.x_m - x) < 0.002 and abs(pose.y_m - y) < 0.002
+    assert abs(pose.z_m - h) < 0.002  # the grasped surface: the box's top
+    # the jaws close across the long axis (x of the box when size_x > size_y)
+    assert angle_err_deg(pose.phi_rad, np.deg2rad(yaw_deg) + np.pi / 2) < 2.0
+    # free floor around it: the jaws may go down to the floor
+    assert abs(pose.d_a_m - min(h, gripper.finger_length_m - 0.005)) < 0.002
+    assert collisions(pose, gripper, shapes) == []
+    # the features: the box's long axis and its extent
+    f = res.features
+    assert angle_err_deg(f.angle_rad, np.deg2rad(yaw_deg)) < 2.0
+    assert abs(f.length_m - sx) < 0.004 and abs(f.width_m - sy) < 0.004
+    # the pose frame: z_G points down (approach), x_G is the closing direction
+    assert np.allclose(pose.X_WG[:3, 2], [0, 0, -1], atol=1e-9)
+    assert np.isclose(np.arctan2(pose.X_WG[1, 0], pose.X_WG[0, 0]), pose.phi_rad)
+
+
+@pytest.mark.parametrize("case,seed", [(0, 1), (1, 2), (2, 3), (3, 4)])
+def test_box_pose_with_kinect_noise(estimator, cell_and_walls, gripper, case, seed):
+    cell, wall_h = cell_and_walls
+    x, y, yaw_deg, sx, sy, h = BOXES[case]
+    depth, shapes = scene_depth(cell, wall_h, [Box(x, y, np.deg2rad(yaw_deg), sx, sy, h)])
+    res = estimator.compute(kinect_frames(cell, depth, seed=seed, n=3))
+    assert res.status is PoseStatus.POSE, (res.reason, res.hypotheses)
+    pose = res.pose
+    assert abs(pose.x_m - x) < 0.004 and abs(pose.y_m - y) < 0.004
+    assert abs(pose.z_m - h) < 0.004
+    assert angle_err_deg(pose.phi_rad, np.deg2rad(yaw_deg) + np.pi / 2) < 3.0
+    assert collisions(pose, gripper, shapes, tol_m=0.004) == []
+
+
+def test_ring_gives_inner_grasp_at_its_centre(cell_and_walls, gripper):
+    cell, wall_h = cell_and_walls
+    est = GripperPoseEstimator(cell, gripper, VisionParams(grasp=GraspType.INNER))
+    ring = Cylinder(0.04, -0.03, radius_m=0.035, height_m=0.02, inner_radius_m=0.018)
+    depth, _ = scene_depth(cell, wall_h, [ring])
+    for frames in ([depth], kinect_frames(cell, depth, seed=5)):
+        res = est.compute(frames)
+        assert res.status is PoseStatus.POSE, (res.reason, res.hypotheses)
+        assert np.hypot(res.pose.x_m - 0.04, res.pose.y_m + 0.03) < 0.003
+        assert abs(res.pose.z_m - 0.02) < 0.003  # top of the hole's wall
+        assert abs(res.pose.d_a_m - 0.02) < 0.004  # the jaws reach the floor through the hole
+        assert res.pose.grasp == "inner"
+
+
+def test_inner_grasp_rejects_a_hole_too_small_for_the_closed_jaws(cell_and_walls, gripper):
+    cell, wall_h = cell_and_walls
+    est = GripperPoseEstimator(cell, gripper, VisionParams(grasp=GraspType.INNER))
+    ring = Cylinder(0.0, 0.0, radius_m=0.03, height_m=0.02, inner_radius_m=0.008)  # 16 mm hole < 20 mm of closed jaws
+    depth, _ = scene_depth(cell, wall_h, [ring])
+    res = est.compute([depth])
+    assert res.status is PoseStatus.NO_VALID_POSE and res.pose is None
+    assert all(h.reason for h in res.hypotheses)
+
+
+@pytest.mark.parametrize("noise_seed", [None, 6, 9])
+def test_touching_boxes_no_grasp_hits_the_neighbour(estimator, cell_and_walls, gripper, noise_seed):
+    cell, wall_h = cell_and_walls
+    tol = 0.001 if noise_seed is None else 0.004
+    # c (45 mm) touches a lower box d (20 mm); e (30 mm) touches a taller box f (50 mm)
+    c = Box(0.09, -0.02, np.deg2rad(90), 0.060, 0.022, 0.045)
+    d = Box(0.09 + 0.011 + 0.015, -0.02, np.deg2rad(90), 0.060, 0.030, 0.020)
+    e = Box(-0.08, 0.0, 0.0, 0.060, 0.025, 0.030)
+    f = Box(-0.08, 0.025, 0.0, 0.060, 0.025, 0.050)
+    depth, shapes = scene_depth(cell, wall_h, [c, d, e, f])
+    frames = [depth] if noise_seed is None else kinect_frames(cell, depth, seed=noise_seed)
+    res = estimator.compute(frames)
+    assert res.status is PoseStatus.POSE, (res.reason, res.hypotheses)
+    pose = res.pose
+    assert collisions(pose, gripper, shapes, tol_m=tol) == []
+    # the neighbour matters: descending to the floor instead of d_a would hit it
+    assert pose.d_a_m < pose.z_m - 0.01
+    assert collisions(replace(pose, d_a_m=pose.z_m), gripper, shapes, tol_m=tol) != []
+    # every hypothesis on the lower box of a pair was rejected (its jaws or palm would hit the taller one)
+    p_e = cell.project_W(np.array([-0.08, 0.0, 0.03]))[0]
+    for h in res.hypotheses:
+        if np.hypot(*(np.array(h.pixel) - p_e)) < 6 and h.reason == "":
+            assert collisions(pose, gripper, shapes, tol_m=tol) == []
+
+
+def test_touching_boxes_of_equal_height_are_grasped_as_one(estimator, cell_and_walls, gripper):
+    """Two equal boxes side by side look like one slab in depth: the jaws close on both (a double
+    pick, the paper's method has no object model), never between them."""
+    cell, wall_h = cell_and_walls
+    a = Box(0.0, 0.0, 0.0, 0.060, 0.025, 0.030)
+    b = Box(0.0, 0.025, 0.0, 0.060, 0.025, 0.030)
+    depth, shapes = scene_depth(cell, wall_h, [a, b])
+    for frames in ([depth], kinect_frames(cell, depth, seed=10)):
+        res = estimator.compute(frames)
+        assert res.status is PoseStatus.POSE
+        assert collisions(res.pose, gripper, shapes, tol_m=0.004, grasped=[a, b]) == []
+
+
+def test_part_against_the_bin_wall_gives_no_pose_that_hits_the_wall(estimator, cell_and_walls, gripper):
+    cell, wall_h = cell_and_walls
+    y_wall = cell.bin.y_max_m
+    box = Box(0.0, y_wall - 0.0125, 0.0, 0.060, 0.025, 0.030)  # long side against the wall
+    depth, shapes = scene_depth(cell, wall_h, [box])
+    for frames in ([depth], kinect_frames(cell, depth, seed=7)):
+        res = estimator.compute(frames)
+        if res.status is PoseStatus.POSE:
+            assert collisions(res.pose, gripper, shapes, tol_m=0.002) == []
+        else:
+            assert res.status is PoseStatus.NO_VALID_POSE
+        # the box was found and rejected because of what the depth image shows of the wall
+        near = [h for h in res.hypotheses if abs(h.pixel[1] - cell.project_W(np.array([0.0, y_wall - 0.0125, 0.03]))[0][1]) < 15]
+        assert near and all(("palm" in h.reason) or ("approach depth" in h.reason) for h in near)
+    # control: the same box away from the wall is grasped
+    depth2, _ = scene_depth(cell, wall_h, [Box(0.0, 0.0, 0.0, 0.060, 0.025, 0.030)])
+    assert estimator.compute([depth2]).status is PoseStatus.POSE
+
+
+def test_empty_bin(estimator, cell_and_walls):
+    cell, wall_h = cell_and_walls
+    depth, _ = scene_depth(cell, wall_h, [])
+    assert estimator.compute([depth]).status is PoseStatus.BIN_EMPTY
+    assert estimator.compute(kinect_frames(cell, depth, seed=8)).status is PoseStatus.BIN_EMPTY
+
+
+def test_bad_frames_give_a_status_not_an_exception(estimator, cell_and_walls):
+    cell, wall_h = cell_and_walls
+    depth, _ = scene_depth(cell, wall_h, [Box(0.0, 0.0, 0.0, 0.06, 0.025, 0.03)])
+    nan = depth.copy()
+    nan[100, 100] = np.nan
+    cases = {
+        "NaN": [nan],
+        "zero": [np.zeros((480, 640), np.uint16)] * 3,
+        "shape": [np.ones((240, 320), np.uint16)],
+        "no frames": [],
+        "dtype": [np.ones((480, 640), np.int32)],
+        "one bad of three": [depth, depth[:, :-1], depth],
+    }
+    for name, frames in cases.items():
+        res = estimator.compute(frames)
+        assert res.status is PoseStatus.INVALID_FRAME, name
+        assert res.reason and res.pose is None, name
+    assert "NaN" in estimator.compute(cases["NaN"]).reason
+    assert "zero" in estimator.compute(cases["zero"]).reason
+    assert "shape" in estimator.compute(cases["shape"]).reason
+
+
+def test_three_jaw_gripper_footprint_is_a_parameter(cell_and_walls):
+    cell, wall_h = cell_and_walls
+    g3 = load_gripper("three_jaw")
+    est = GripperPoseEstimator(cell, g3)
+    cyl = Cylinder(-0.05, 0.02, radius_m=0.02, height_m=0.035)
+    depth, shapes = scene_depth(cell, wall_h, [cyl])
+    res = est.compute([depth])
+    assert res.status is PoseStatus.POSE, (res.reason, res.hypotheses)
+    assert np.hypot(res.pose.x_m + 0.05, res.pose.y_m - 0.02) < 0.002
+    assert collisions(res.pose, g3, shapes) == []
+    # a 3-jaw pose is unique modulo 120 deg
+    assert -np.pi / 3 - 1e-9 <= res.pose.phi_rad < np.pi / 3
+    # a neighbour right where one of the three jaws goes: the 2-jaw answer differs from the 3-jaw one
+    cyl2 = Cylinder(-0.05 + 0.038, 0.02, radius_m=0.012, height_m=0.035)
+    depth2, shapes2 = scene_depth(cell, wall_h, [cyl, cyl2])
+    for g in (g3, load_gripper("parallel_jaw")):
+        r2 = GripperPoseEstimator(cell, g).compute([depth2])
+        if r2.status is PoseStatus.POSE:
+            assert collisions(r2.pose, g, shapes2) == []

@@ -145,7 +145,7 @@ class ArmParameters:
     acceleration_limit_rad_s2: tuple[float, ...]
     jerk_limit_rad_s3: tuple[float, ...]
     q_home_rad: tuple[float, ...]
-    links: tuple[LinkParameters, ...] = field(default=(), compare=True)
+    links: tuple[LinkParameters, ...] = field(default=(), compare=True, repr=False)
 
     def __post_init__(self) -> None:
         for name in (

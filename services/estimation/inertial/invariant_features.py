@@ -14,9 +14,6 @@ __all__ = ["N_FEATURES", "invariant_features", "invariant_features_batch"]
 
 N_FEATURES = 4
 
-# phi[4:10] = [Ixx, Ixy, Ixz, Iyy, Iyz, Izz] gathered into a row-major 3x3 matrix.
-_I3_FROM_PHI = np.array([4, 5, 6, 5, 7, 8, 6, 8, 9])
-
 
 def invariant_features_batch(phi: np.ndarray) -> np.ndarray:
     """Features of many parameter vectors at once (vectorised for the sigma points).
@@ -29,21 +26,28 @@ def invariant_features_batch(phi: np.ndarray) -> np.ndarray:
         m <= 0 have no COM: their moments are NaN.
     """
     phi = np.asarray(phi, dtype=float).reshape(-1, PHI_SIZE)
+    n = phi.shape[0]
     m = phi[:, 0]
-    h = phi[:, 1:4]  # m c
-    I_S = phi[:, _I3_FROM_PHI].reshape(-1, 3, 3)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv_m = np.where(m > 0.0, 1.0 / m, np.nan)
-    # Parallel axis: I_C = I_S - m (|c|^2 E - c c^T) = I_S - (|h|^2 E - h h^T) / m.
-    hh = np.einsum("ni,nj->nij", h, h)
-    h2 = np.einsum("ni,ni->n", h, h)
-    I_C = I_S - (h2[:, None, None] * np.eye(3) - hh) * inv_m[:, None, None]
-    out = np.empty((phi.shape[0], N_FEATURES))
-    out[:, 0] = m
     valid = m > 0.0
-    out[~valid, 1:] = np.nan
-    if np.any(valid):
-        out[valid, 1:] = np.linalg.eigvalsh(I_C[valid])
+    out = np.empty((n, N_FEATURES))
+    out[:, 0] = m
+    if not np.all(valid):
+        out[~valid, 1:] = np.nan
+        if np.any(valid):
+            out[valid] = invariant_features_batch(phi[valid])
+        return out
+    # Parallel axis: I_C = I_S - m (|c|^2 E - c c^T) = I_S - (|h|^2 E - h h^T) / m, h = m c;
+    # written out per element (einsum's overhead dominates at 21 x 3 x 3).
+    hx, hy, hz = phi[:, 1] / m, phi[:, 2], phi[:, 3]
+    hy_m, hz_m = hy / m, hz / m
+    I_C = np.empty((n, 3, 3))
+    I_C[:, 0, 0] = phi[:, 4] - (hy * hy_m + hz * hz_m)
+    I_C[:, 1, 1] = phi[:, 7] - (phi[:, 1] * hx + hz * hz_m)
+    I_C[:, 2, 2] = phi[:, 9] - (phi[:, 1] * hx + hy * hy_m)
+    I_C[:, 0, 1] = I_C[:, 1, 0] = phi[:, 5] + phi[:, 1] * hy_m
+    I_C[:, 0, 2] = I_C[:, 2, 0] = phi[:, 6] + phi[:, 1] * hz_m
+    I_C[:, 1, 2] = I_C[:, 2, 1] = phi[:, 8] + hy * hz_m
+    out[:, 1:] = np.linalg.eigvalsh(I_C)
     return out
 
 

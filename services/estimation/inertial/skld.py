@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from .errors import NotPositiveDefiniteError
 
@@ -11,11 +10,13 @@ __all__ = ["symmetric_kl_divergence"]
 
 
 def _inv_spd(S: np.ndarray) -> np.ndarray:
+    """Inverse of a symmetric positive definite matrix via its Cholesky factor L: S^-1 = L^-T L^-1."""
     try:
-        c = scipy.linalg.cho_factor(S, check_finite=False)
+        L = np.linalg.cholesky(S)
     except np.linalg.LinAlgError as exc:
         raise NotPositiveDefiniteError("covariance is not positive definite") from exc
-    return scipy.linalg.cho_solve(c, np.eye(S.shape[0]), check_finite=False)
+    Li = np.linalg.inv(L)
+    return Li.T @ Li
 
 
 def symmetric_kl_divergence(

@@ -115,6 +115,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, help="close a chunk above this many bytes (default: %(default)s)")
     parser.add_argument("--flush-interval", type=float, default=1.0,
                         help="close the open chunk at least this often, s; bounds what a SIGKILL loses (default: %(default)s)")
+    parser.add_argument("--drop-malformed", action="store_true",
+                        help="count payloads that do not decode as their key's type but leave them out (default: keep them verbatim)")
     parser.add_argument("--name", default="recorder", help="service name for liveliness and stats (default: %(default)s)")
     add_common_args(parser)
     return parser
@@ -139,7 +141,7 @@ def main(argv: list[str]) -> int:
         frame = ServiceFrame.from_args(args.name, args)
         with frame:
             writer = McapWriter(args.output, compression=args.compression, chunk_size=args.chunk_size, overwrite=args.force)
-            recorder = Recorder(frame.session, key_exprs, SampleSink(writer, frame.stats), args.flush_interval)
+            recorder = Recorder(frame.session, key_exprs, SampleSink(writer, frame.stats, keep_malformed=not args.drop_malformed, on_drop=frame.drops.add), args.flush_interval)
             log.info("recording %s to %s", ", ".join(key_exprs), args.output)
             started_ns = time.time_ns()
             while not frame.wait(0.2) and not recorder.failed.is_set():
@@ -151,7 +153,7 @@ def main(argv: list[str]) -> int:
             if recorder.error is not None:
                 print(f"binpick record: writing {args.output} failed: {recorder.error}", file=sys.stderr)
                 return 1
-            log.info("finalised %s: %d messages on %d keys, %d malformed (kept), %d skipped (unknown keys), %d bytes",
+            log.info("finalised %s: %d messages on %d keys, %d malformed, %d skipped (unknown keys), %d bytes",
                      args.output, sum(sink.recorded.values()), len(sink.recorded), sum(sink.malformed.values()),
                      sum(sink.skipped_unknown.values()), args.output.stat().st_size)
     except BinpickError as exc:

@@ -207,5 +207,8 @@ def main(argv: list[str]) -> int:
         print(f"  skipped {key}: {n} (no topic registered)")
     if result.note:
         print(f"note: {result.note}")
+    if result.finalised and result.note:
+        print(f"binpick replay: {args.file} is damaged: {result.note}", file=sys.stderr)
+        return 1
     return 130 if result.stopped else 0
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import logging
 from collections import defaultdict
+from collections.abc import Callable
 
 from google.protobuf.message import Message
 
@@ -22,10 +23,17 @@ log = logging.getLogger(__name__)
 
 
 class SampleSink:
-    """Writes samples to ``writer`` and counts them in ``stats`` (recorded, malformed, skipped per key)."""
+    """Writes samples to ``writer`` and counts them in ``stats`` (recorded, malformed, skipped per key).
 
-    def __init__(self, writer: McapWriter, stats: Stats | None = None):
+    Malformed payloads (not decodable as their key's type) are kept verbatim on a channel marked
+    malformed, unless ``keep_malformed`` is False; a generic MCAP reader fails to decode them.
+    """
+
+    def __init__(self, writer: McapWriter, stats: Stats | None = None, keep_malformed: bool = True,
+                 on_drop: Callable[[str, str], None] | None = None):
         self.writer = writer
+        self.keep_malformed = keep_malformed
+        self._on_drop = on_drop  # (key, reason) of each dropped malformed payload, e.g. a service's DropCounter.add
         self.stats = stats or Stats("recorder")
         self._channels: dict[tuple[str, bool, bool], int] = {}
         self._next_seq: dict[int, int] = defaultdict(int)
@@ -37,7 +45,7 @@ class SampleSink:
         self.skipped_unknown: dict[str, int] = defaultdict(int)
 
     def add(self, key: str, payload: bytes, attachment: bytes | None, receive_wall_ns: int) -> bool:
-        """Records one sample; False if it was skipped (no message type is registered for ``key``)."""
+        """Records one sample; False if it was skipped (no message type for ``key``, or a dropped malformed payload)."""
         if key not in self._types:
             topic = keys.topic_for_key(key)
             self._types[key] = topic.msg_type if topic is not None else None
@@ -55,10 +63,14 @@ class SampleSink:
         except MalformedMessage as exc:
             malformed = True
             if self.malformed[key] == 0:
-                log.warning("recording a malformed payload on %s verbatim: %s", key, exc)
+                log.warning("%s a malformed payload on %s: %s", "recording" if self.keep_malformed else "dropping", key, exc)
             self.malformed[key] += 1
             self.stats.count("malformed")
             self.stats.count(f"malformed/{key}")
+            if not self.keep_malformed:
+                if self._on_drop is not None:
+                    self._on_drop(key, str(exc))
+                return False
             stamp = self._loose_stamp(msg_type, payload, key)
         parsed = codec.Attachment.from_bytes(attachment)
         channel_id = self._channel(key, msg_type, parsed is not None, malformed)

@@ -123,6 +123,18 @@ def test_sink_keeps_malformed_verbatim_and_skips_unknown_keys(tmp_path):
     assert [s.payload for s in iter_samples(path, include_malformed=False)] == [good]
 
 
+def test_sink_can_drop_malformed_payloads_and_still_counts_them(tmp_path):
+    path = tmp_path / "r.mcap"
+    dropped = []
+    sink = SampleSink(McapWriter(path), keep_malformed=False, on_drop=lambda key, reason: dropped.append(key))
+    good = codec.encode(small_message(keys.JR3_WRENCH, 1))
+    assert sink.add(WRENCH_KEY, good, _att(0), 1)
+    assert not sink.add(WRENCH_KEY, b"\xff\xff", _att(1), 2)
+    sink.finish()
+    assert dropped == [WRENCH_KEY] and sink.malformed == {WRENCH_KEY: 1}
+    assert [s.payload for s in iter_samples(path)] == [good]
+
+
 @settings(max_examples=30, deadline=None)
 @given(stamps=st.lists(st.integers(0, 20), min_size=0, max_size=60))
 def test_replay_order_is_by_stamp_then_file_order(tmp_path_factory, stamps):

@@ -10,6 +10,7 @@ from mcap.reader import make_reader
 from binpick import keys
 from conftest import binpick_cmd, run_binpick
 from services.recorder.mcap_reader import McapReader
+from services.recorder.replay import wait_for_subscribers
 
 from .procs import per_key, start_recorder, start_traffic, stats, stop, traffic_counts, wait_alive, wait_recorded
 
@@ -22,16 +23,27 @@ def test_sigint_finalises_the_file_with_summary_and_metadata(zenoh_router, peer_
     # the two key expressions overlap on the wrench key: it must still be recorded once
     expected = {k: n for k, n in counts.items() if "/sensors/" in k}
     assert wait_recorded(peer_session, expected) == expected
+    # what the wire may also carry: a payload that is not a Wrench, and a key with no registered type
+    unknown = "binpick/cell0/sensors/unknown"
+    assert wait_for_subscribers(peer_session, [keys.JR3_WRENCH.key(), unknown], 10)
+    peer_session.put(keys.JR3_WRENCH.key(), b"\xff\xfe not protobuf")
+    peer_session.put(unknown, b"whatever")
+    expected[keys.JR3_WRENCH.key()] += 1
+    assert wait_recorded(peer_session, expected) == expected
+    counters = stats(peer_session).counters
+    assert counters[f"malformed/{keys.JR3_WRENCH.key()}"] == 1 and counters[f"skipped_unknown/{unknown}"] == 1
     assert stop(rec, signal.SIGINT) == 0
     reader = McapReader(path)
     assert reader.finalised
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
     assert summary is not None and summary.statistics.message_count == sum(expected.values())
-    assert sorted(c.topic for c in summary.channels.values()) == sorted(expected)
+    assert {c.topic for c in summary.channels.values()} == set(expected)  # the malformed payload has a channel of its own
     assert len(summary.chunk_indexes) >= 1
     info = run_binpick("info", str(path))
     assert "finalised" in info.stdout and "NOT finalised" not in info.stdout
+    assert "(1 malformed, kept verbatim)" in info.stdout and f"{unknown}: 1" in info.stdout
+    assert per_key(path)[keys.JR3_WRENCH.key()][-1][0] == b"\xff\xfe not protobuf"  # exactly what the wire carried
 
 
 def test_sigkill_leaves_a_file_that_reads_up_to_its_last_chunk(zenoh_router, peer_session, tmp_path):

@@ -27,7 +27,9 @@ class PhysicsConfig:
     cone: str = "elliptic"
     impratio: float = 10.0
     solver_iterations: int = 50
-    noslip_iterations: int = 10
+    noslip_iterations: int = 10  # applied only in cycles that start with a part touching the jaws
+    sleep: bool = True  # resting parts sleep (MuJoCo islands) until something touches them
+    sleep_tolerance: float = 0.01
     flexible_joints: bool = True
     joint_mode_hz: tuple[float, ...] = (9.0, 10.0, 12.0, 16.0, 18.0, 22.0)
     joint_damping_ratio: float = 0.04

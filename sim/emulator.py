@@ -246,6 +246,8 @@ class CellEmulator:
         self._accept_joint_command(command)
         if command is not None and command.gripper is not None:
             self.pneumatic.command(command.gripper.close, d.time)
+        # Noslip (no creep of a held part) costs half the step in a full bin: only while holding.
+        m.opt.noslip_iterations = self.config.physics.noslip_iterations if self._jaws_touch_part() else 0
         dt = m.opt.timestep
         K = self.substeps
         ff = self.kv / self.kp
@@ -275,6 +277,14 @@ class CellEmulator:
         p = R_AW @ (d.xipos[body] - X_WA[:3, 3])
         R = R_AW @ d.ximat[body].reshape(3, 3)
         return phi_from_body(m.body_mass[body], p, np.diag(m.body_inertia[body]), R)
+
+    def _jaws_touch_part(self) -> bool:
+        d, gb = self.data, self.model.geom_bodyid
+        for i in range(d.ncon):
+            b1, b2 = gb[d.contact[i].geom[0]], gb[d.contact[i].geom[1]]
+            if (b1 in self.jaw_body and b2 in self.body_part) or (b2 in self.jaw_body and b1 in self.body_part):
+                return True
+        return False
 
     def _grasped_part(self) -> str:
         d = self.data

@@ -124,7 +124,7 @@ def _wrist_xml(spec: CellModelSpec) -> list[str]:
             f'<body name="{name}" pos="{f(p_S)}" quat="{quat(X_SG[:3, :3])}">',
             f'<joint name="{name}" type="slide" axis="{f([sign, 0.0, 0.0])}" range="0 {stroke:.12g}" '
             f'damping="{g.jaw_damping_nspm:.12g}" armature="{phys.jaw_armature_kg:.12g}" limited="true" '
-            f'solreflimit="{f(phys.jaw_solref)}"/>',
+            f'solreflimit="{f(phys.jaw_solref)}" solimplimit="0.99 0.999 0.001"/>',
             f'<geom name="{name}" type="box" size="{f([t / 2, w / 2, L / 2])}" mass="{g.jaw_mass_kg:.12g}" '
             f'{ROBOT} condim="4" friction="{fr}" solref="{f(phys.jaw_solref)}" solimp="{f(phys.jaw_solimp)}" '
             f'priority="1" rgba="0.7 0.7 0.75 1"/>',
@@ -284,7 +284,8 @@ def build_mjcf(spec: CellModelSpec) -> tuple[str, dict]:
             '<compiler angle="radian" autolimits="true"/>',
             f'<option timestep="{phys.timestep_s:.12g}" integrator="{phys.integrator}" cone="{phys.cone}" '
             f'impratio="{phys.impratio:.12g}" iterations="{phys.solver_iterations}" '
-            f'noslip_iterations="{phys.noslip_iterations}" gravity="0 0 -9.81"/>',
+            f'noslip_iterations="{phys.noslip_iterations}" sleep_tolerance="{phys.sleep_tolerance:.12g}" '
+            f'gravity="0 0 -9.81"><flag sleep="{"enable" if phys.sleep else "disable"}"/></option>',
             f'<statistic extent="{extent}" center="0.3 0 0.4"/>',
             f'<visual><global offwidth="{cam.width}" offheight="{cam.height}"/>'
             f'<map znear="{spec.cell.camera_znear_m / extent:.12g}" zfar="{spec.cell.camera_zfar_m / extent:.12g}"/></visual>',

@@ -1,0 +1,85 @@
+"""Mesh parts: YCB objects (surface mesh for depth, convex hulls for contacts), procedural blobs
+(their convex hull), and a user's folder of meshes. Masses from densities (YCB: from the published
+mass spread uniformly over the hulls)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import ConvexHull
+
+from sim.errors import SceneError
+from sim.parts.spec import MeshGeom, PartSpec
+
+OBJECTS_DIR = Path("/work/shared/objects")
+
+# Published YCB masses (kg); master_chef_can as the source scales it (0.7).
+YCB_MASS_KG = {
+    "banana": 0.066, "cracker_box": 0.411, "foam_brick": 0.028, "gelatin_box": 0.097,
+    "master_chef_can": 0.404, "mustard_bottle": 0.603, "potted_meat_can": 0.370,
+    "power_drill": 0.895, "scissors": 0.082, "tomato_soup_can": 0.349,
+}
+# Objects that fit the cell's bin (the others are larger than a third of it).
+YCB_BIN_SIZED = ("banana", "foam_brick", "gelatin_box", "potted_meat_can", "scissors", "tomato_soup_can")
+BLOB_SCALE = 0.015
+BLOB_MASS_KG = 0.1
+
+
+def obj_vertices(data: bytes) -> np.ndarray:
+    """(N, 3) vertices of an OBJ file's text."""
+    rows = [ln.split()[1:4] for ln in data.decode("utf-8", "replace").splitlines() if ln.startswith("v ")]
+    if not rows:
+        raise SceneError("OBJ file has no vertices")
+    return np.array(rows, dtype=float)
+
+
+def hull_volume_m3(vertices: np.ndarray) -> float:
+    return float(ConvexHull(vertices).volume)
+
+
+def _colour(rng: np.random.Generator) -> tuple[float, float, float, float]:
+    return (float(rng.uniform(0.3, 0.95)), float(rng.uniform(0.3, 0.95)), float(rng.uniform(0.3, 0.95)), 1.0)
+
+
+def ycb(name: str, obj: str, rng: np.random.Generator, root: Path = OBJECTS_DIR) -> PartSpec:
+    folder = root / "ycb" / obj
+    hulls = sorted((folder / "collision").glob("hull_*.obj"))
+    assets = {f"{name}_visual.obj": (folder / "visual.obj").read_bytes()}
+    meshes = [MeshGeom(f"{name}_visual.obj", 1.0, "visual")]
+    vol = 0.0
+    for k, h in enumerate(hulls):
+        data = h.read_bytes()
+        assets[f"{name}_hull{k}.obj"] = data
+        meshes.append(MeshGeom(f"{name}_hull{k}.obj", 1.0, "collision"))
+        vol += hull_volume_m3(obj_vertices(data))
+    return PartSpec(name, "ycb", YCB_MASS_KG[obj] / vol, meshes=tuple(meshes), assets=assets, rgba=_colour(rng))
+
+
+def blob(name: str, index: int, rng: np.random.Generator, root: Path = OBJECTS_DIR) -> PartSpec:
+    path = root / "random" / f"{index:03d}" / f"{index:03d}.obj"
+    data = path.read_bytes()
+    vol = hull_volume_m3(obj_vertices(data) * BLOB_SCALE)
+    return PartSpec(name, "blob", BLOB_MASS_KG / vol, meshes=(MeshGeom(f"{name}.obj", BLOB_SCALE, "both"),),
+                    assets={f"{name}.obj": data}, rgba=_colour(rng))
+
+
+def user_mesh(name: str, path: Path, rng: np.random.Generator, density_kg_m3: float = 700.0,
+              scale: float = 1.0) -> PartSpec:
+    """A user's mesh (OBJ or STL, metres): contacts with its convex hull, rendered as the mesh."""
+    data = Path(path).read_bytes()
+    ext = Path(path).suffix.lower()
+    return PartSpec(name, "user", density_kg_m3, meshes=(MeshGeom(f"{name}{ext}", scale, "both"),),
+                    assets={f"{name}{ext}": data}, rgba=_colour(rng))
+
+
+def mesh_centre_O(spec: PartSpec) -> np.ndarray:
+    """Centre of the bounding box of a mesh part's OBJ vertices in O (m); zero for primitive parts."""
+    pts = []
+    for m in spec.meshes:
+        if m.asset.endswith(".obj"):
+            pts.append(obj_vertices(spec.assets[m.asset]) * m.scale)
+    if not pts:
+        return np.zeros(3)
+    v = np.concatenate(pts)
+    return 0.5 * (v.min(axis=0) + v.max(axis=0))

@@ -1,0 +1,92 @@
+"""Commands: a refused setpoint faults and the arm holds still; late and missing commands are held
+and counted; the gripper's pneumatic delay."""
+
+import numpy as np
+
+from sim.commands import Command, FaultCode, GripperCommand, JointCommand
+from sim.config import EmulatorConfig
+from sim.emulator import CellEmulator
+
+CFG = EmulatorConfig(depth=False, seed=1)
+
+
+def _hold(e, n, q):
+    return [e.step(Command(JointCommand(e.step_index, q))) for _ in range(n)]
+
+
+def test_setpoint_past_a_joint_limit_is_refused_and_the_arm_holds():
+    e = CellEmulator(CFG)
+    q0 = e.last_output.robot.setpoint_rad.copy()
+    _hold(e, 20, q0)
+    enc0 = e.last_output.robot.position_rad.copy()
+    bad = q0.copy()
+    bad[1] = e.arm.upper[1] + 0.01  # beyond joint 2's upper limit
+    o = e.step(Command(JointCommand(e.step_index, bad)))
+    assert o.robot.fault.code == FaultCode.JOINT_LIMIT
+    assert "joint 2" in o.robot.fault.message
+    assert o.robot.commands_refused == 1
+    np.testing.assert_array_equal(o.robot.setpoint_rad, q0)
+    # Further commands are refused until one resets the fault; the arm does not move meanwhile.
+    outs = [e.step(Command(JointCommand(e.step_index, q0 + 0.001))) for _ in range(100)]
+    assert all(x.robot.fault.code == FaultCode.JOINT_LIMIT for x in outs)
+    assert outs[-1].robot.commands_refused == 101
+    assert np.abs(outs[-1].robot.position_rad - enc0).max() < 1e-4
+    o = e.step(Command(JointCommand(e.step_index, q0, reset_fault=True)))
+    assert o.robot.fault.code == FaultCode.NONE
+
+
+def test_jump_no_drive_could_follow_is_refused_without_teleport():
+    e = CellEmulator(CFG)
+    q0 = e.last_output.robot.setpoint_rad.copy()
+    _hold(e, 10, q0)
+    jump = q0.copy()
+    jump[0] += 0.2  # 100 rad/s for one cycle
+    o = e.step(Command(JointCommand(e.step_index, jump)))
+    assert o.robot.fault.code == FaultCode.VELOCITY_JUMP
+    assert "joint 1" in o.robot.fault.message
+    outs = _hold(e, 50, jump)
+    assert np.abs(outs[-1].robot.position_rad[0] - q0[0]) < 1e-4
+    malformed = e.step(Command(JointCommand(e.step_index, np.array([np.nan] * 6), reset_fault=True)))
+    assert malformed.robot.fault.code == FaultCode.MALFORMED
+
+
+def test_late_and_missing_commands_hold_the_last_setpoint_and_are_counted():
+    e = CellEmulator(CFG)
+    q0 = e.last_output.robot.setpoint_rad.copy()
+    v = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.5])  # joint 6 at 0.5 rad/s
+    q = q0.copy()
+    for _ in range(50):  # ramp up within the acceleration limit
+        q = q + v * 0.002 * min(1.0, (e.step_index + 1) / 40.0)
+        e.step(Command(JointCommand(e.step_index, q)))
+    held = e.last_output.robot.setpoint_rad.copy()
+    o = e.step(Command(JointCommand(e.step_index - 1, q + v * 0.002)))  # names an old step: late
+    assert o.robot.commands_held == 1
+    np.testing.assert_array_equal(o.robot.setpoint_rad, held)
+    o = e.step(None)  # nothing arrived
+    assert o.robot.commands_held == 2
+    np.testing.assert_array_equal(o.robot.setpoint_rad, held)
+    # The next on-time command continues the trajectory (three cycles on): accepted, no fault.
+    o = e.step(Command(JointCommand(e.step_index, held + 3 * v * 0.002)))
+    assert o.robot.fault.code == FaultCode.NONE
+    assert o.robot.commands_held == 2 and o.robot.commands_refused == 0
+    np.testing.assert_allclose(o.robot.setpoint_rad, held + 3 * v * 0.002)
+
+
+def test_gripper_closes_after_the_valve_delay_and_reports_its_phase():
+    e = CellEmulator(CFG)
+    q = e.last_output.robot.setpoint_rad.copy()
+    w0 = e.last_output.gripper.width_m
+    assert e.last_output.gripper.phase == "open"
+    widths, phases = [], []
+    for n in range(150):
+        g = GripperCommand(close=True) if n == 0 else None
+        o = e.step(Command(JointCommand(e.step_index, q), g))
+        widths.append(o.gripper.width_m)
+        phases.append(o.gripper.phase)
+    widths = np.array(widths)
+    delay_steps = int(e.cell.gripper.valve_delay_s / e.cycle_s)
+    assert np.all(widths[: delay_steps - 1] >= w0 - 1e-4)  # valve dead time: jaws still on their stops
+    assert phases[0] == "closing" and phases[-1] == "closed"
+    assert abs(widths[-1] - e.cell.gripper.geometry.gap_min_m) < 5e-4
+    t_closed = (np.argmax(np.array(phases) == "closed") + 1) * e.cycle_s
+    assert 0.02 < t_closed < 0.3

@@ -1,0 +1,123 @@
+"""Deployment files: the shipped ones load, command lines are built as documented, mistakes are named."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from binpick.cli.main import COMMANDS
+from binpick.launch import DeploymentError, load_deployment, parse_deployment
+
+from conftest import REPO, run_binpick
+
+SHIPPED = sorted((REPO / "deploy").glob("**/*.json"))
+
+
+def test_the_shipped_deployments_are_found():
+    names = {p.relative_to(REPO / "deploy").as_posix() for p in SHIPPED}
+    assert names == {"cell.json", "two_host/vision_host.json", "two_host/realtime_host.json"}
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.name)
+def test_shipped_deployment_loads_and_its_binpick_commands_exist(path):
+    deployment = load_deployment(path)
+    assert deployment.cell == "cell0"
+    for spec in deployment.services:
+        if spec.argv[0] == "binpick":
+            assert spec.argv[1] in COMMANDS, f"{path.name}: {spec.name} runs 'binpick {spec.argv[1]}', which is not a command"
+            assert spec.liveliness is not None and spec.zenoh is not None
+            assert spec.zenoh.config is not None and spec.zenoh.config.is_file()
+            assert spec.zenoh.connect == (deployment.router.endpoint,)
+
+
+def test_cell_json_is_the_single_host_cell():
+    deployment = load_deployment(REPO / "deploy" / "cell.json")
+    assert deployment.router.embedded and deployment.router.endpoint == "tcp/127.0.0.1:7447"
+    assert [s.name for s in deployment.services] == ["recorder", "sim", "vision", "controller"]
+    command = deployment.service("recorder").command("cell0", Path("/tmp/run"), deployment.deploy_dir)
+    assert command[:3] == [sys.executable, "-m", "binpick.cli.main"]
+    assert command[3:10] == ["record", "-k", "binpick/cell0/**", "-o", "/tmp/run/cell.mcap", "--name", "recorder"]
+    assert command[10:] == ["--cell", "cell0", "--zenoh-config", str(REPO / "deploy" / "zenoh" / "peer.json5"),
+                            "--zenoh-mode", "peer", "--connect", "tcp/127.0.0.1:7447"]
+
+
+def test_two_host_files_start_zenohd_first_and_join_it():
+    for name in ("vision_host.json", "realtime_host.json"):
+        deployment = load_deployment(REPO / "deploy" / "two_host" / name)
+        assert not deployment.router.embedded
+        first = deployment.services[0]
+        assert first.argv[0] == "zenohd" and first.liveliness is None and first.zenoh is None
+        config = Path(first.command("cell0", Path("/tmp/run"), deployment.deploy_dir)[2])
+        assert config.resolve().is_file()
+
+
+def test_dry_run_prints_every_command_line(tmp_path):
+    result = run_binpick("launch", str(REPO / "deploy" / "cell.json"), "--dry-run", "--run-dir", str(tmp_path),
+                         "--router-endpoint", "tcp/127.0.0.1:7999", timeout=30)
+    lines = result.stdout.splitlines()
+    assert lines[0] == "cell cell0; router embedded, listening on tcp/127.0.0.1:7999"
+    assert sum(1 for line in lines if "--connect tcp/127.0.0.1:7999" in line) == 4
+    assert f"{tmp_path}/cell.mcap" in result.stdout
+    assert not any(tmp_path.iterdir())  # nothing started, nothing written
+
+
+def _minimal(**service) -> dict:
+    return {"cell": "c1", "services": [{"name": "p", "argv": ["binpick", "status"], **service}]}
+
+
+def test_defaults_for_a_binpick_command_and_for_a_plain_command():
+    d = parse_deployment({"cell": "c1", "router": {"endpoint": "tcp/127.0.0.1:7001"},
+                          "services": [{"name": "a", "argv": ["binpick", "status"]}, {"name": "b", "argv": ["sleep", "1"]}]})
+    a, b = d.services
+    assert (a.liveliness, a.restart, a.critical, a.zenoh.mode, a.zenoh.connect) == ("a", "on-crash", True, "peer", ("tcp/127.0.0.1:7001",))
+    assert (b.liveliness, b.zenoh) == (None, None)
+    assert b.command("c1", Path("/r"), Path("/d")) == ["sleep", "1"]
+
+
+def test_service_zenoh_overrides_fields_and_placeholders_are_filled():
+    d = parse_deployment(_minimal(zenoh={"mode": "client"}, env={"OUT": "{run_dir}/x-{cell}"},
+                                  argv=["binpick", "get", "{deploy_dir}/k"]))
+    (spec,) = d.services
+    assert spec.zenoh.mode == "client" and spec.zenoh.connect == ("tcp/127.0.0.1:7447",)
+    assert spec.environment("c1", Path("/r"), Path("/d")) == {"OUT": "/r/x-c1"}
+    assert spec.command("c1", Path("/r"), Path("/d"))[3:5] == ["get", "/d/k"]
+
+
+def test_with_router_endpoint_moves_the_connects_that_pointed_at_the_router():
+    d = parse_deployment({"services": [{"name": "a", "argv": ["binpick", "status"]},
+                                       {"name": "b", "argv": ["binpick", "status"], "zenoh": {"connect": ["tcp/10.0.0.1:7447"]}}]})
+    moved = d.with_router_endpoint("tcp/127.0.0.1:7555")
+    assert moved.router.endpoint == "tcp/127.0.0.1:7555"
+    assert moved.service("a").zenoh.connect == ("tcp/127.0.0.1:7555",)
+    assert moved.service("b").zenoh.connect == ("tcp/10.0.0.1:7447",)
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ([], "top level must be an object"),
+        ({"services": []}, "non-empty list"),
+        ({"services": [{"name": "A", "argv": ["x"]}]}, "'name' must be"),
+        ({"services": [{"name": "a", "argv": []}]}, "'argv' must be"),
+        ({"services": [{"name": "a", "argv": ["x"]}, {"name": "a", "argv": ["y"]}]}, "already listed"),
+        ({"services": [{"name": "a", "argv": ["x"], "restart": "sometimes"}]}, "'restart' must be"),
+        ({"services": [{"name": "a", "argv": ["x"], "startup_timeout_s": 0}]}, "positive number"),
+        ({"services": [{"name": "a", "argv": ["x"], "argz": 1}]}, "unknown field(s) argz"),
+        ({"services": [{"name": "a", "argv": ["binpick", "x"], "zenoh": {"config": "nope.json5"}}]}, "does not exist"),
+        ({"router": {"endpoint": "localhost"}, "services": [{"name": "a", "argv": ["x"]}]}, "not a Zenoh endpoint"),
+        ({"restart_policy": {"initial_delay_s": 5, "max_delay_s": 1}, "services": [{"name": "a", "argv": ["x"]}]}, "restart_policy"),
+    ],
+)
+def test_mistakes_are_named(data, message):
+    with pytest.raises(DeploymentError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        parse_deployment(data)
+
+
+def test_cli_reports_an_unusable_file_with_exit_status_2(tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({"services": [{"name": "a"}]}))
+    result = run_binpick("launch", str(path), check=False, timeout=30)
+    assert result.returncode == 2
+    assert "'argv' must be a non-empty list" in result.stderr

@@ -1,0 +1,185 @@
+"""The launcher over real processes: restarts with backoff, gives up, escalates SIGINT -> SIGTERM -> SIGKILL, leaves no orphans."""
+from __future__ import annotations
+
+import json
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from binpick.launch import LaunchError, Launcher, State, parse_deployment
+
+from conftest import binpick_cmd, free_port, run_binpick
+from support.probes import kill_if_alive, pid_exists, probe_argv, wait_until
+
+
+def _deployment(services: list[dict], cell: str, **top) -> dict:
+    return {"cell": cell, "router": {"endpoint": f"tcp/127.0.0.1:{free_port()}"}, "services": services, **top}
+
+
+def _probe(name: str, *extra: str, **fields) -> dict:
+    return {"name": name, "argv": probe_argv(name, *extra), "zenoh_args": True, "liveliness": name, **fields}
+
+
+@pytest.fixture
+def launched():
+    """Launchers a test made; stopped, and their pids killed as a last resort, whatever happens."""
+    made: list[Launcher] = []
+    yield made
+    for launcher in made:
+        launcher.stop()
+        kill_if_alive([pid for pids in launcher.pids().values() for pid in pids])
+
+
+def _events(launcher: Launcher, service: str, kind: str | None = None):
+    return [e for e in launcher.events if e.service == service and (kind is None or e.kind == kind)]
+
+
+def test_restarts_a_crashing_child_with_backoff_then_gives_up_and_stops_cleanly(tmp_path, launched):
+    d = parse_deployment(_deployment(
+        [_probe("steady"), _probe("crasher", "--crash-after", "0.3", "--exit-code", "3", critical=False)],
+        cell="launch1",
+        restart_policy={"initial_delay_s": 0.2, "max_delay_s": 5, "max_restarts": 2, "window_s": 60},
+        shutdown={"sigint_grace_s": 3, "sigterm_grace_s": 2},
+    ))
+    lines: list[str] = []
+    launcher = Launcher(d, run_dir=tmp_path / "run", out=lines.append)
+    launched.append(launcher)
+    launcher.start()
+    assert launcher.states()["steady"] == State.ALIVE
+    assert wait_until(lambda: (launcher.poll(), launcher.states()["crasher"] == State.FAILED)[1], 20.0), "\n".join(lines)
+
+    kinds = [e.kind for e in _events(launcher, "crasher")]
+    assert kinds == ["started", "alive", "crashed", "restart_scheduled"] * 2 + ["started", "alive", "crashed", "gave_up"]
+    scheduled = _events(launcher, "crasher", "restart_scheduled")
+    assert [e.data["delay_s"] for e in scheduled] == [0.2, 0.4]  # exponential backoff
+    crashes, starts = _events(launcher, "crasher", "crashed"), _events(launcher, "crasher", "started")
+    for crash, restart, event in zip(crashes, starts[1:], scheduled):
+        assert restart.t_s - crash.t_s >= event.data["delay_s"] - 0.01  # never restarted before its backoff
+    for crash in crashes:
+        assert crash.data["code"] == 3 and "crashed (exit code 3)" in crash.text
+        assert "probe crasher crashing with exit code 3" in crash.text  # the last lines of its log
+        assert crash.text.count("crashing with exit code 3") == 1       # of this run only
+    assert "giving up: 2 restarts within 60 s" in _events(launcher, "crasher", "gave_up")[0].text
+    assert launcher.failed is None  # not critical: the rest of the deployment keeps running
+    pids = launcher.pids()
+    assert len(set(pids["crasher"])) == 3 and len(pids["steady"]) == 1
+    assert pid_exists(pids["steady"][0]) and launcher.states()["steady"] == State.ALIVE
+
+    launcher.stop()
+    assert launcher.states() == {"steady": State.STOPPED, "crasher": State.FAILED}
+    assert _events(launcher, "steady", "stopped")[0].data == {"code": 0, "signals": ["SIGINT"]}
+    assert not [pid for p in pids.values() for pid in p if pid_exists(pid)], "orphan processes left"
+
+    run = tmp_path / "run"
+    assert sorted(p.name for p in run.iterdir()) == ["crasher.log", "deployment.json", "launcher.log", "steady.log"]
+    crasher_log = (run / "crasher.log").read_text()
+    assert crasher_log.count("===== launcher: start ") == 3
+    assert crasher_log.count("probe crasher ready") == 3
+    steady_log = (run / "steady.log").read_text()
+    assert "SIGINT received, stopping" in steady_log and "steady stopped" in steady_log
+    launcher_log = (run / "launcher.log").read_text()
+    assert launcher_log == "".join(line + "\n" for line in lines)
+
+
+def test_a_critical_service_that_gives_up_stops_the_deployment(tmp_path, launched):
+    d = parse_deployment(_deployment(
+        [_probe("bystander"), _probe("fragile", "--crash-after", "0.2", "--exit-code", "7")],
+        cell="launch2",
+        restart_policy={"max_restarts": 0},
+        shutdown={"sigint_grace_s": 3, "sigterm_grace_s": 2},
+    ))
+    launcher = Launcher(d, run_dir=tmp_path / "run", out=lambda _line: None)
+    launched.append(launcher)
+    launcher.start()
+    stop = threading.Event()
+    code = launcher.run(stop)  # returns by itself: nobody sets stop
+    assert code == 1 and "fragile gave up" in launcher.failed
+    assert launcher.states() == {"bystander": State.STOPPED, "fragile": State.FAILED}
+    assert not stop.is_set()
+    assert not [pid for p in launcher.pids().values() for pid in p if pid_exists(pid)]
+
+
+def test_children_that_ignore_sigint_get_sigterm_then_sigkill(tmp_path, launched):
+    d = parse_deployment(_deployment(
+        [_probe("polite"), _probe("stubborn", "--ignore", "INT"), _probe("deaf", "--ignore", "INT", "--ignore", "TERM")],
+        cell="launch3",
+        shutdown={"sigint_grace_s": 2.5, "sigterm_grace_s": 2.5},  # a clean ServiceFrame exit takes ~1 s
+    ))
+    launcher = Launcher(d, run_dir=tmp_path / "run", out=lambda _line: None)
+    launched.append(launcher)
+    launcher.start()
+    assert launcher.wait_alive(timeout_s=10.0)
+    pids = {name: p[0] for name, p in launcher.pids().items()}
+    started = time.monotonic()
+    launcher.stop()
+    assert time.monotonic() - started < 10.0
+    stopped = {name: _events(launcher, name, "stopped")[0].data for name in pids}
+    assert stopped["polite"] == {"code": 0, "signals": ["SIGINT"]}
+    assert stopped["stubborn"] == {"code": 0, "signals": ["SIGINT", "SIGTERM"]}  # SIGTERM still stops it cleanly
+    assert stopped["deaf"] == {"code": -signal.SIGKILL, "signals": ["SIGINT", "SIGTERM", "SIGKILL"]}
+    assert not [name for name, pid in pids.items() if pid_exists(pid)]
+    deaf_log = (tmp_path / "run" / "deaf.log").read_text()
+    assert "ignoring SIGINT" in deaf_log and "ignoring SIGTERM" in deaf_log
+
+
+def test_a_service_that_never_comes_alive_is_stopped_and_start_fails(tmp_path, launched):
+    sleeper = [sys.executable, "-c", "import time; print('sleeping', flush=True); time.sleep(60)"]
+    d = parse_deployment(_deployment(
+        [{"name": "ghost", "argv": sleeper, "liveliness": "ghost", "startup_timeout_s": 1.0}],
+        cell="launch4",
+        restart_policy={"max_restarts": 0},
+        shutdown={"sigint_grace_s": 1, "sigterm_grace_s": 1},
+    ))
+    launcher = Launcher(d, run_dir=tmp_path / "run", out=lambda _line: None)
+    launched.append(launcher)
+    with pytest.raises(LaunchError, match="ghost did not come up"):
+        launcher.start()
+    kinds = [e.kind for e in _events(launcher, "ghost")]
+    assert kinds == ["started", "not_alive", "crashed", "gave_up"]
+    assert "not alive within 1 s" in _events(launcher, "ghost", "not_alive")[0].text
+    assert "sleeping" in _events(launcher, "ghost", "crashed")[0].text
+    (pid,) = launcher.pids()["ghost"]
+    assert not pid_exists(pid)
+
+
+def test_binpick_launch_runs_until_sigint_and_leaves_nothing_behind(tmp_path):
+    path = tmp_path / "probes.json"
+    deployment = _deployment([_probe("one"), _probe("two", "--subscribe")], cell="launch5",
+                             shutdown={"sigint_grace_s": 5, "sigterm_grace_s": 2})
+    path.write_text(json.dumps(deployment))
+    router = deployment["router"]["endpoint"]
+    run = tmp_path / "run"
+    proc = subprocess.Popen(binpick_cmd("launch", str(path), "--run-dir", str(run)), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, stdin=subprocess.DEVNULL)
+    pids: list[int] = []
+    out: list[str] = []
+    try:
+        deadline = time.monotonic() + 20.0
+        while sum(" alive after " in line for line in out) < 2:
+            assert time.monotonic() < deadline and proc.poll() is None, "".join(out)
+            line = proc.stdout.readline()
+            out.append(line)
+            pids += [int(p) for p in re.findall(r"started, pid (\d+)", line)]
+        status = run_binpick("status", "--cell", "launch5", "--zenoh-mode", "client", "--connect", router, "--brief", timeout=30)
+        assert status.stdout.splitlines() == ["one", "two"]
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=15)
+        out.append(rest)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        kill_if_alive(pids)
+    text = "".join(out)
+    assert proc.returncode == 0, text
+    assert len(pids) == 2 and not [pid for pid in pids if pid_exists(pid)]
+    assert re.search(r"one +stopped \(exit code 0 after SIGINT\)", text), text
+    assert re.search(r"two +stopped \(exit code 0 after SIGINT\)", text), text
+    assert f"all stopped; logs in {run}" in text
+    assert {"launcher.log", "one.log", "two.log", "deployment.json"} <= {p.name for p in run.iterdir()}
+    assert "SIGINT received, stopping" in (run / "one.log").read_text()

@@ -90,22 +90,27 @@ class McapReader:
         with open(self.path, "rb") as f:
             reader = StreamReader(f, emit_chunks=True, record_size_limit=_RECORD_SIZE_LIMIT)
             records = reader.records
+            offset = f.tell()  # end of the last record read whole
             while True:
-                offset = f.tell()
                 try:
                     record = next(records)
                     inner = breakup_chunk(record, validate_crc=True) if isinstance(record, Chunk) else [record]
                 except StopIteration:
                     state.complete = True
                     return
-                except EndOfFile:
-                    state.stop_reason = f"the file ends at byte {self.size_bytes} after its last complete chunk, with no summary"
-                    return
                 except Exception as exc:
                     # A cut or damaged chunk fails in whichever decoder meets it first (zstd, lz4, CRC,
-                    # struct): all of them mean "no complete record here", so reading stops.
-                    state.stop_reason = f"unreadable record at byte {offset} of {self.size_bytes} ({type(exc).__name__}: {exc})"
+                    # struct, or mcap's EndOfFile): all of them mean "no complete record here".
+                    if offset >= self.size_bytes:
+                        state.stop_reason = f"the file ends at byte {self.size_bytes}, right after a complete record, with no summary"
+                    elif isinstance(exc, EndOfFile):
+                        state.stop_reason = (f"the file ends inside a record: its last {self.size_bytes - offset} bytes "
+                                             f"(from byte {offset}) are an incomplete chunk, left out")
+                    else:
+                        state.stop_reason = (f"unreadable record at byte {offset} of {self.size_bytes} "
+                                             f"({type(exc).__name__}: {exc}); the rest of the file is left out")
                     return
+                offset = f.tell()
                 for item in inner:
                     if isinstance(item, Message):
                         channel = state.channels.get(item.channel_id)

@@ -51,6 +51,15 @@ class ReferenceFeatures:
         return cls(f, cov, np.diag(1.0 / std**2))
 
     @classmethod
+    def from_covariance(cls, f: np.ndarray, cov: np.ndarray) -> "ReferenceFeatures":
+        """From CAD values f (4,) and a given covariance (4, 4), e.g. the feature covariance a
+        dedicated estimation run reached (the precision the stop rule should wait for)."""
+        f = np.asarray(f, dtype=float).reshape(N_FEATURES)
+        cov = np.asarray(cov, dtype=float).reshape(N_FEATURES, N_FEATURES)
+        cov = 0.5 * (cov + cov.T)
+        return cls(f, cov, np.linalg.inv(cov))
+
+    @classmethod
     def from_runs(cls, features: np.ndarray) -> "ReferenceFeatures":
         """From features (N, 4) estimated in N dedicated runs: their mean and sample covariance."""
         F = np.asarray(features, dtype=float)

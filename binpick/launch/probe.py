@@ -19,7 +19,7 @@ from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from binpick import keys
 from binpick.msgs.v1 import sensors_pb2
 from binpick.service import ServiceFrame, add_common_args
-from binpick.transport import AliveWatcher
+from binpick.transport import AliveWatcher, close_session
 
 log = logging.getLogger("binpick.probe")
 
@@ -60,6 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--subscribe", action="store_true", help="count the wrenches received (stats counter 'received')")
     parser.add_argument("--crash-after", type=float, metavar="S", help="exit abruptly (no cleanup) after S seconds")
     parser.add_argument("--exit-code", type=int, default=3, help="exit code of --crash-after (default: %(default)s)")
+    parser.add_argument("--close-session-after", type=float, metavar="S",
+                        help="close the Zenoh session after S seconds and keep running (a service cut off from the cell)")
     parser.add_argument("--ignore", action="append", default=[], choices=("INT", "TERM"), help="ignore SIGINT / SIGTERM (repeatable)")
     add_common_args(parser)
     args = parser.parse_args(argv)
@@ -89,11 +91,17 @@ def main(argv: list[str] | None = None) -> int:
             print(f"probe {args.name} published {args.publish}", flush=True)
             if args.exit_after_publish:
                 return 0
-        crash_at = time.monotonic() + args.crash_after if args.crash_after is not None else None
+        now = time.monotonic()
+        crash_at = now + args.crash_after if args.crash_after is not None else None
+        cut_at = now + args.close_session_after if args.close_session_after is not None else None
         while not frame.wait(0.02):
             if crash_at is not None and time.monotonic() >= crash_at:
                 print(f"probe {args.name} crashing with exit code {args.exit_code}", flush=True)
                 os._exit(args.exit_code)  # abrupt: no undeclare, no session close, like a real crash
+            if cut_at is not None and time.monotonic() >= cut_at:
+                cut_at = None
+                close_session(frame.session)
+                print(f"probe {args.name} closed its session and keeps running", flush=True)
     return 0
 
 

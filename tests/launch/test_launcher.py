@@ -183,3 +183,18 @@ def test_binpick_launch_runs_until_sigint_and_leaves_nothing_behind(tmp_path):
     assert f"all stopped; logs in {run}" in text
     assert {"launcher.log", "one.log", "two.log", "deployment.json"} <= {p.name for p in run.iterdir()}
     assert "SIGINT received, stopping" in (run / "one.log").read_text()
+
+
+def test_a_token_that_vanishes_while_the_process_runs_is_reported(tmp_path, launched):
+    d = parse_deployment(_deployment([_probe("cutoff", "--close-session-after", "0.3")], cell="launch6",
+                                     shutdown={"sigint_grace_s": 3, "sigterm_grace_s": 2}))
+    launcher = Launcher(d, run_dir=tmp_path / "run", out=lambda _line: None)
+    launched.append(launcher)
+    launcher.start()
+    assert wait_until(lambda: (launcher.poll(), bool(_events(launcher, "cutoff", "token_lost")))[1], 10.0)
+    (lost,) = _events(launcher, "cutoff", "token_lost")
+    (pid,) = launcher.pids()["cutoff"]
+    assert f"liveliness token vanished while pid {pid} still runs" in lost.text
+    assert pid_exists(pid)
+    launcher.stop()
+    assert not pid_exists(pid)

@@ -41,7 +41,10 @@ def _run(seed, n=300):
     est = RecursiveInstrumentalVariables(10)
     for k in range(n):
         R = effective_wrench_covariance(phi, w_m[k], np.diag(sig_y**2), s_sf**2, s_w**2, s_al**2)
-        est.update(V[k], Z[k], y[k], np.linalg.inv(R))
+        if k % 2:  # both ways of passing the weight
+            est.update(V[k], Z[k], y[k], noise_cov=R)
+        else:
+            est.update(V[k], Z[k], y[k], np.linalg.inv(R))
     e = est.phi - phi
     return float(e @ np.linalg.solve(est.covariance, e))
 

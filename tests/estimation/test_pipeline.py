@@ -83,7 +83,7 @@ def _run(seed, n, rule=None):
         if k < 100:
             continue  # the Kalman filter settles
         R_eff = effective_wrench_covariance(est.phi[:10], w_meas, np.diag(SIG_Y**2), SIG_SF**2, SIG_W**2, SIG_AL**2)
-        est.update(Va, Za, y, np.linalg.inv(R_eff))
+        est.update(Va, Za, y, noise_cov=R_eff)
         phi_tot, _, cov_tot, _ = split_offset(est.phi, est.covariance)
         p_o, c_o = subtract_gripper(phi_tot, cov_tot, phi_g)
         if rule is not None and rule.update(p_o, c_o, cycle=k).fired_now:

@@ -123,7 +123,12 @@ class RecursiveInstrumentalVariables:
 
     # -- update ------------------------------------------------------------------------------------
     def update(
-        self, V: np.ndarray, Z: np.ndarray, y: np.ndarray, weight: np.ndarray | None = None
+        self,
+        V: np.ndarray,
+        Z: np.ndarray,
+        y: np.ndarray,
+        weight: np.ndarray | None = None,
+        noise_cov: np.ndarray | None = None,
     ) -> bool:
         """Take one sample.
 
@@ -132,11 +137,18 @@ class RecursiveInstrumentalVariables:
             Z: (6, n) data matrix from the secondary source (the instruments); Z = V gives RLS.
             y: (6,) measured wrench [f (N); tau (N m)], sensor offset removed or modelled in V.
             weight: (6, 6) weight W_k of this sample; the constructor's default if omitted.
+            noise_cov: alternatively W_k^-1 (6, 6), the covariance of this sample's residual noise
+                (e.g. from ``effective_wrench_covariance``); saves one inversion.
 
         Returns:
             True if an estimate exists after this sample.
         """
-        if weight is None:
+        if noise_cov is not None:
+            if weight is not None:
+                raise ValueError("give weight or noise_cov, not both")
+            W_inv = np.asarray(noise_cov, dtype=float)
+            W = np.linalg.inv(W_inv)
+        elif weight is None:
             W, W_inv = self._W, self._W_inv
         else:
             W = np.asarray(weight, dtype=float)

@@ -56,6 +56,13 @@ class RecursiveLeastSquares:
         P = self._riv.P
         return 0.5 * (P + P.T)
 
-    def update(self, V: np.ndarray, y: np.ndarray, weight: np.ndarray | None = None) -> bool:
-        """Take one sample: V (6, n) data matrix, y (6,) wrench (N, N m), optional (6, 6) weight."""
-        return self._riv.update(V, V, y, weight)
+    def update(
+        self,
+        V: np.ndarray,
+        y: np.ndarray,
+        weight: np.ndarray | None = None,
+        noise_cov: np.ndarray | None = None,
+    ) -> bool:
+        """Take one sample: V (6, n) data matrix, y (6,) wrench (N, N m), optional (6, 6) weight or
+        its inverse, the noise covariance."""
+        return self._riv.update(V, V, y, weight, noise_cov)

@@ -4,10 +4,11 @@ K_G is the gripper's footprint averaged over all rotations about the approach ax
 correlation tests every orientation at once. Two regions, each normalised to unit weight so the
 correlation C = (mean height where the part must be) - (mean height where the jaws must go), in m:
 
-- outer grasp: centre disc r <= gap_max / 2 (between the open jaws: the part) is +; the annulus the
+- outer grasp: centre disc r <= gap_max / 2 (between the open jaws: the part) is +, weighted by
+  1 - r / r_centre so the part is wanted in the middle; the annulus the
   open jaws sweep when rotated is -, weighted by the fraction of angles a jaw covers at radius r;
   high regions with low surroundings give maxima;
-- inner grasp: the disc the closed jaws cover when rotated is + (the hole: must be low); the annulus
+- inner grasp: the disc the closed jaws cover when rotated is + (the hole: must be low, same weighting); the annulus
   the jaws sweep while opening is - (the hole's wall); holes give minima.
 
 The kernel is built in metres and sampled at the pixel pitch s (m/px): K'_G = K_G scaled by s.
@@ -59,7 +60,9 @@ def radial_profile(gripper: GripperGeometry, grasp: GraspType, r_m: np.ndarray) 
         neg = jaw_coverage(r, gripper.gap_max_m / 2.0, gripper.gap_max_m / 2.0 + t, w, n)
     else:  # the opening sweep, from closed to open
         neg = jaw_coverage(r, gripper.gap_min_m / 2.0, gripper.gap_max_m / 2.0 + t, w, n)
-    pos = (r <= r_c).astype(float)
+    # the centre's weight falls off linearly towards the jaws: a part smaller than the centre region
+    # then gives a peak at its own centre instead of a plateau as wide as the slack between the jaws
+    pos = np.clip(1.0 - r / r_c, 0.0, None) * (r <= r_c)
     neg = np.where(r > r_c, neg, 0.0) * (r <= r_out)
     return pos - neg
 

@@ -11,11 +11,11 @@ from services.vision.algorithm.kernel import GraspType
 class VisionParams:
     grasp: GraspType = GraspType.OUTER
     search_factor: int = 4  # correlation and maxima search at 1/search_factor resolution
-    min_score_m: float = 0.004  # smallest kernel height contrast a hypothesis may have
+    min_score_m: float = 0.0015  # smallest kernel height contrast a hypothesis may have
     empty_height_m: float = 0.008  # bin is empty when nothing in it is higher than this above the floor
     suppress_radius_m: float = 0.015  # local area suppressed around an evaluated hypothesis
     max_hypotheses: int = 25
-    contact_margin_m: float = 0.002  # clearance between a jaw and the part (or hole wall) it closes on
+    contact_margin_m: float = 0.0035  # clearance between a jaw and the part (or hole wall) it closes on
     palm_margin_m: float = 0.005  # descent capped at finger_length - palm_margin (palm above the part)
     z_window_m: float = 0.004  # radius of the window whose median depth is the grasped surface
     marker_window_px: int = 3  # half size of the window a marker's depth is measured in

@@ -204,14 +204,17 @@ class GripperPoseEstimator:
         rr, cc_grid = np.ogrid[:h, :w]
         if self.params.grasp is GraspType.OUTER:
             part = est.region & patch.valid
-            rad = max(2.0, p.z_window_m / (depth0 / cam.fx))
-            near = part & ((rr - rc) ** 2 + (cc_grid - cc) ** 2 <= rad * rad)
-            sel = near if near.any() else part
-            if not sel.any():
+            if not part.any():
                 return None, None
-            z_top = float(np.median(patch.depth_m[sel]))
-            # the part region's centroid (metric), the gripper centres itself across the part later
-            return z_top, (float(patch.X_m[part].mean()), float(patch.Y_m[part].mean()))
+            # the grasp centre: the part region's centroid (the hypothesis can sit anywhere on the
+            # plateau of C that a part smaller than the kernel's centre disc produces); the gripper
+            # centres itself across the part later. z: the depth at the centroid.
+            x_c, y_c = float(patch.X_m[part].mean()), float(patch.Y_m[part].mean())
+            pr, pc = np.nonzero(part)
+            rad = max(2.0, p.z_window_m / (depth0 / cam.fx))
+            near = (pr - pr.mean()) ** 2 + (pc - pc.mean()) ** 2 <= rad * rad
+            sel_d = patch.depth_m[pr[near], pc[near]] if near.any() else patch.depth_m[part]
+            return float(np.median(sel_d)), (x_c, y_c)
         walls = est.solid & patch.valid
         if not walls.any():
             return None, None

@@ -105,12 +105,24 @@ class Recorder:
             self.sink.finish(extra_metadata)
 
 
+def next_free_path(path: Path) -> Path:
+    """``path`` if it does not exist, else the first free ``stem.N.suffix`` (N = 1, 2, ...): a restarted
+    recorder never overwrites what it recorded before it crashed."""
+    if not path.exists():
+        return path
+    n = 1
+    while (candidate := path.with_name(f"{path.stem}.{n}{path.suffix}")).exists():
+        n += 1
+    return candidate
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="binpick record", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("-k", "--key", action="append", metavar="KEYEXPR",
                         help="key expression to record, repeatable (default: every key of the cell, binpick/<cell>/**)")
     parser.add_argument("-o", "--output", type=Path, required=True, help="MCAP file to write")
-    parser.add_argument("--force", action="store_true", help="overwrite the output file if it exists")
+    parser.add_argument("--force", action="store_true",
+                        help="overwrite the output file if it exists (default: record to NAME.1.mcap, NAME.2.mcap, ... instead)")
     parser.add_argument("--compression", choices=sorted(COMPRESSIONS), default="zstd", help="chunk compression (default: %(default)s)")
     parser.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, help="close a chunk above this many bytes (default: %(default)s)")
     parser.add_argument("--flush-interval", type=float, default=1.0,
@@ -131,31 +143,35 @@ def main(argv: list[str]) -> int:
         except Exception as exc:
             print(f"binpick record: invalid key expression {expr!r}: {exc}", file=sys.stderr)
             return 2
-    if args.output.exists() and not args.force:
-        print(f"binpick record: {args.output} exists; choose another name or pass --force", file=sys.stderr)
-        return 1
     if not args.output.parent.is_dir():
         print(f"binpick record: folder {args.output.parent} does not exist", file=sys.stderr)
         return 1
+    output = args.output if args.force else next_free_path(args.output)
     try:
         frame = ServiceFrame.from_args(args.name, args)
         with frame:
-            writer = McapWriter(args.output, compression=args.compression, chunk_size=args.chunk_size, overwrite=args.force)
-            recorder = Recorder(frame.session, key_exprs, SampleSink(writer, frame.stats, keep_malformed=not args.drop_malformed, on_drop=frame.drops.add), args.flush_interval)
-            log.info("recording %s to %s", ", ".join(key_exprs), args.output)
+            if output != args.output:
+                log.warning("%s exists (a restart after a crash?); recording to %s instead", args.output, output)
+            writer = McapWriter(output, compression=args.compression, chunk_size=args.chunk_size, overwrite=args.force)
+            sink = SampleSink(writer, frame.stats, keep_malformed=not args.drop_malformed, on_drop=frame.drops.add)
+            try:
+                recorder = Recorder(frame.session, key_exprs, sink, args.flush_interval)
+            except Exception:
+                sink.finish()  # an empty but valid file rather than a half-written one
+                raise
+            log.info("recording %s to %s", ", ".join(key_exprs), output)
             started_ns = time.time_ns()
             while not frame.wait(0.2) and not recorder.failed.is_set():
                 frame.last_stamp_ns = recorder.sink.last_stamp_ns
                 frame.stats.set_value("queue_backlog", recorder.backlog)
             recorder.close({"key_exprs": json.dumps(key_exprs), "cell": args.cell,
                             "started_wall_ns": str(started_ns), "stopped_wall_ns": str(time.time_ns())})
-            sink = recorder.sink
             if recorder.error is not None:
-                print(f"binpick record: writing {args.output} failed: {recorder.error}", file=sys.stderr)
+                print(f"binpick record: writing {output} failed: {recorder.error}", file=sys.stderr)
                 return 1
             log.info("finalised %s: %d messages on %d keys, %d malformed, %d skipped (unknown keys), %d bytes",
-                     args.output, sum(sink.recorded.values()), len(sink.recorded), sum(sink.malformed.values()),
-                     sum(sink.skipped_unknown.values()), args.output.stat().st_size)
+                     output, sum(sink.recorded.values()), len(sink.recorded), sum(sink.malformed.values()),
+                     sum(sink.skipped_unknown.values()), output.stat().st_size)
     except BinpickError as exc:
         print(f"binpick record: {exc}", file=sys.stderr)
         return 1

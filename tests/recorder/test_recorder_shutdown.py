@@ -10,6 +10,7 @@ from mcap.reader import make_reader
 from binpick import keys
 from conftest import binpick_cmd, run_binpick
 from services.recorder.mcap_reader import McapReader
+from services.recorder.record import next_free_path
 from services.recorder.replay import wait_for_subscribers
 
 from .procs import per_key, start_recorder, start_traffic, stats, stop, traffic_counts, wait_alive, wait_recorded
@@ -94,8 +95,15 @@ def test_info_and_replay_fail_cleanly_on_missing_and_corrupt_files(tmp_path):
         assert "Traceback" not in result.stderr, (args, result.stderr)
     result = run_binpick("info", str(corrupt), check=False, timeout=30)
     assert "Traceback" not in result.stderr and "NOT finalised" in result.stdout and "unreadable record" in result.stdout
-    existing = tmp_path / "exists.mcap"
-    existing.write_bytes(b"x")
-    result = subprocess.run(binpick_cmd("record", "-o", str(existing)), capture_output=True, text=True, timeout=30)
-    assert result.returncode != 0 and "exists" in result.stderr and "Traceback" not in result.stderr
-    assert existing.read_bytes() == b"x"
+    result = subprocess.run(binpick_cmd("record", "-o", str(tmp_path / "no" / "such" / "folder.mcap")),
+                            capture_output=True, text=True, timeout=30)
+    assert result.returncode != 0 and "does not exist" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_a_restarted_recorder_never_overwrites_an_earlier_file(tmp_path):
+    path = tmp_path / "cell.mcap"
+    assert next_free_path(path) == path
+    path.write_bytes(b"first run")
+    assert next_free_path(path) == tmp_path / "cell.1.mcap"
+    (tmp_path / "cell.1.mcap").write_bytes(b"second run")
+    assert next_free_path(path) == tmp_path / "cell.2.mcap"

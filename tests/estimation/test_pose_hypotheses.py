@@ -236,3 +236,27 @@ def test_inner_grasp_checks_the_measured_jaw_gap_against_the_bore():
     assert len(ok) == 1
     with pytest.raises(NoFeasibleHypothesisError):
         score_hypotheses(hyps, part, GRIPPER, GraspType.INNER, jaw_gap_m=0.024)  # that is the big bore's
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_nearly_equal_moments_add_rotations_about_the_distinct_axis(seed):
+    # A square bar: I2 = I3 up to a small difference, so the estimated axes 2, 3 are arbitrary.
+    rng = np.random.default_rng(seed)
+    m = 0.5
+    moments = np.array([1e-4, 2.0e-3, 2.01e-3])
+    R_true = Rotation.random(random_state=rng).as_matrix()
+    part = PartDescription("bar", m, np.array([0.01, 0.0, 0.0]), np.diag(moments), 0.02)
+    X_SO = make_X(R_true, rng.uniform(-0.1, 0.1, 3))
+    # The estimate: the pair (2, 3) comes out turned by an arbitrary angle about the bar's axis.
+    phi = transform_phi(part.phi_O, X_SO)
+    turn = make_X(rot_x(rng.uniform(0, 2 * np.pi)), np.zeros(3))
+    X_C = make_X(np.eye(3), part.p_OC)
+    phi_est = transform_phi(transform_phi(part.phi_O, X_C @ turn @ inv_X(X_C)), X_SO)
+    assert np.allclose(phi_est[:4], phi[:4])
+    n = 12
+    hyps = pose_hypotheses(phi_est, part, X_GS, degenerate_rel_gap=0.02, n_about_axis=n)
+    assert len(hyps) == 4 * n
+    best = min(_pose_error(h.X_SO, X_SO)[0] for h in hyps)
+    # Only a rotation about the bar's axis is unknown: the grid has steps of pi / n.
+    assert best <= np.pi / (2 * n) + 1e-9
+    assert len(pose_hypotheses(phi_est, part, X_GS)) == 4  # off by default

@@ -15,7 +15,7 @@ from .grasp_constraints import (
 )
 from .hypothesis_scoring import ScoredHypothesis, VisualEvidence, score_hypotheses, visual_likelihood
 from .part_description import Bore, GraspType, PartDescription
-from .pose_hypotheses import FLIPS, PoseHypothesis, pose_hypotheses
+from .pose_hypotheses import FLIPS, PoseHypothesis, degenerate_axis, pose_hypotheses
 
 __all__ = [
     "FLIPS",
@@ -35,6 +35,7 @@ __all__ = [
     "check_inner_grasp",
     "check_outer_grasp",
     "check_palm_clearance",
+    "degenerate_axis",
     "depth_region_features",
     "pose_hypotheses",
     "predicted_region_features",

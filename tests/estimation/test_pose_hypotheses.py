@@ -260,3 +260,21 @@ def test_nearly_equal_moments_add_rotations_about_the_distinct_axis(seed):
     # Only a rotation about the bar's axis is unknown: the grid has steps of pi / n.
     assert best <= np.pi / (2 * n) + 1e-9
     assert len(pose_hypotheses(phi_est, part, X_GS)) == 4  # off by default
+
+
+def test_catalogue_part_converts_and_its_inner_grasp_prunes():
+    from binpick.cell.parts import load_part
+
+    cad = load_part("piston_rod")
+    part = PartDescription.from_cad(cad, symmetry_rotations_O=(np.diag([1.0, -1, -1]),))
+    np.testing.assert_allclose(part.principal_moments_kgm2, cad.principal_moments, rtol=1e-12)
+    ref = part.reference_features
+    np.testing.assert_allclose(ref.f, cad.feature_vector(), rtol=1e-12)
+    np.testing.assert_allclose(ref.cov, cad.feature_covariance(), rtol=1e-12)
+    R_GO = rot_z(1.1) @ rot_x(np.pi)
+    small = next(b for b in cad.bores if b.name == "small_end")
+    X_GO = make_X(R_GO, -R_GO @ small.centre_O + np.array([0, 0, -(cad.thickness_m / 2 + 0.002)]))
+    hyps = pose_hypotheses(transform_phi(part.phi_O, inv_X(X_GS) @ X_GO), part, X_GS)
+    scored = score_hypotheses(hyps, part, GRIPPER, GraspType.INNER)
+    assert len(scored) == 1
+    assert _error_mod_symmetry(scored[0].hypothesis.X_GO, X_GO, part) < 1e-7

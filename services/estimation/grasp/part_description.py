@@ -1,7 +1,9 @@
 """What the grasp-pose estimation needs to know about a known part (its CAD data).
 
-The parts catalogue (written elsewhere) builds :class:`PartDescription` objects; this module only
-states the fields used here. Part frame O: the CAD frame of the part, metres.
+The parts catalogue (``binpick.cell.parts.PartCAD``, from ``config/parts/*.json``) converts with
+:meth:`PartDescription.from_cad`; this module states the fields used here, including two the
+catalogue does not carry: volume sample points and the part's symmetries. Part frame O: the CAD
+frame of the part, metres.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from functools import cached_property
 
 import numpy as np
 
+from binpick.cell.parts import PartCAD
 from binpick.dynamics.load_model import phi_from_body
 from binpick.geometry.transforms import make_X
 
@@ -109,6 +112,35 @@ class PartDescription:
             self,
             "principal_moments_std_kgm2",
             np.asarray(self.principal_moments_std_kgm2, dtype=float).reshape(3),
+        )
+
+    @classmethod
+    def from_cad(
+        cls,
+        cad: PartCAD,
+        sample_points_O: np.ndarray | None = None,
+        symmetry_rotations_O: tuple[np.ndarray, ...] = (),
+    ) -> "PartDescription":
+        """From the parts catalogue's :class:`binpick.cell.parts.PartCAD`.
+
+        The catalogue has no volume samples and no symmetries (yet): pass them if known. Without
+        sample points the inner-grasp (bore) checks work, the outer-grasp check prunes everything,
+        the palm check passes and no visual prediction is possible.
+        """
+        bores = tuple(Bore(b.centre_O, b.axis_O, b.diameter_m, b.depth_m) for b in cad.bores)
+        t = cad.tolerances
+        moments = np.sort(np.linalg.eigvalsh(np.asarray(cad.I_C_O, dtype=float)))
+        return cls(
+            name=cad.name,
+            mass_kg=cad.mass_kg,
+            p_OC=cad.p_OC,
+            inertia_C_O=cad.I_C_O,
+            thickness_m=cad.thickness_m,
+            bores=bores,
+            sample_points_O=np.zeros((0, 3)) if sample_points_O is None else sample_points_O,
+            symmetry_rotations_O=symmetry_rotations_O,
+            mass_std_kg=t.mass_rel_std * cad.mass_kg,
+            principal_moments_std_kgm2=t.principal_moments_rel_std * moments,
         )
 
     @cached_property

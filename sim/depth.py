@@ -36,6 +36,10 @@ class DepthCamera:
         self.renderer = mujoco.Renderer(model, camera.height, camera.width)
         self.renderer.enable_depth_rendering()
         self.cam_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "kinect")
+        self.scene_option = mujoco.MjvOption()
+        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
+                     mujoco.mjtRndFlag.mjRND_SKYBOX, mujoco.mjtRndFlag.mjRND_FOG, mujoco.mjtRndFlag.mjRND_HAZE):
+            self.renderer.scene.flags[flag] = False
         self.zfar_m = zfar_m
         self.kinect = KinectDepthModel(camera, seed) if noise else None
         self.render_s: list[float] = []
@@ -44,7 +48,7 @@ class DepthCamera:
     def render_true_m(self, data: mujoco.MjData) -> np.ndarray:
         """Noise-free optical depth z_C (float32, m), 0 where nothing is within the far plane."""
         t0 = time.perf_counter()
-        self.renderer.update_scene(data, camera=self.cam_id)
+        self.renderer.update_scene(data, camera=self.cam_id, scene_option=self.scene_option)
         z = self.renderer.render().astype(np.float32, copy=True)
         z[z >= 0.999 * self.zfar_m] = 0.0
         self.render_s.append(time.perf_counter() - t0)
@@ -72,8 +76,9 @@ class DepthWorker:
     """
 
     def __init__(self, model: mujoco.MjModel, camera: PinholeCamera, seed: int, zfar_m: float,
-                 sink: Callable[[DepthFrame], None], noise: bool = True):
+                 sink: Callable[[DepthFrame], None], noise: bool = True, block_when_full: bool = False):
         self.model = model
+        self.block_when_full = block_when_full
         self.data = mujoco.MjData(model)
         self.sink = sink
         self._q: queue.Queue = queue.Queue(maxsize=4)
@@ -86,8 +91,13 @@ class DepthWorker:
         self._ready.wait()
 
     def submit(self, qpos: np.ndarray, frame_index: int, step: int, stamp_ns: int) -> bool:
+        """Queue a frame; when the queue is full it is dropped (and counted) unless block_when_full."""
+        item = (qpos.copy(), frame_index, step, stamp_ns)
+        if self.block_when_full:
+            self._q.put(item)
+            return True
         try:
-            self._q.put_nowait((qpos.copy(), frame_index, step, stamp_ns))
+            self._q.put_nowait(item)
             return True
         except queue.Full:
             self.dropped += 1

@@ -25,7 +25,8 @@ from binpick.robot.parameters import RX60, ArmParameters
 from sim.calibration import TrueCell, perturb_cell
 from sim.commands import NO_FAULT, Command, Fault, FaultCode, check_setpoint
 from sim.config import EmulatorConfig
-from sim.depth import DepthCamera, frame_step
+from sim.depth import DepthCamera, DepthWorker, frame_step
+from sim.errors import SimError
 from sim.mjcf.builder import CellModelSpec, build_mjcf
 from sim.outputs import DepthFrame, GripperSample, RobotStateSample, StepOutput, Truth
 from sim.parts.spec import PartSpec
@@ -55,7 +56,12 @@ class CellEmulator:
         arm: arm parameters (default the RX60-sized arm).
         q_init_rad: initial joint angles (default arm.q_home_rad).
         gripper_closed: start with the gripper closed.
-        depth: "sync" (frames rendered inside step, in StepOutput.depth), or "off".
+        depth: "sync" (frames rendered inside step, in StepOutput.depth), "async" (rendered in a
+            thread from a snapshot of the frame's step and handed to ``depth_sink``; for real-time
+            mode, the frames are the same as in sync mode), or "off".
+        depth_sink: receives each DepthFrame in "async" mode (called from the render thread).
+        depth_block: in "async" mode, wait for the render thread instead of dropping a frame when
+            it is 4 frames behind (no frame is lost; stepping slows down instead).
         initial_gap_m: initial inner jaw gap (m), e.g. a part's width for a test grasp.
     """
 
@@ -69,6 +75,8 @@ class CellEmulator:
         gripper_closed: bool = False,
         depth: str = "sync",
         initial_gap_m: float | None = None,
+        depth_sink=None,
+        depth_block: bool = False,
     ):
         self.config = config
         self.cell = cell if cell is not None else load_cell()
@@ -138,10 +146,20 @@ class CellEmulator:
         self.step_index = 0
         self._next_frame = 0
         self._depth: DepthCamera | None = None
+        self._depth_worker: DepthWorker | None = None
+        kinect_seed = seed * 7919 + 11
         if config.depth and depth == "sync":
-            self._depth = DepthCamera(m, self.cell.camera, seed * 7919 + 11, self.cell.camera_zfar_m)
+            self._depth = DepthCamera(m, self.cell.camera, kinect_seed, self.cell.camera_zfar_m)
+        elif config.depth and depth == "async":
+            if depth_sink is None:
+                raise SimError("depth='async' needs a depth_sink")
+            self._depth_worker = DepthWorker(m, self.cell.camera, kinect_seed, self.cell.camera_zfar_m, depth_sink,
+                                             block_when_full=depth_block)
+        elif depth not in ("sync", "async", "off"):
+            raise SimError(f"depth must be 'sync', 'async' or 'off', not {depth!r}")
         self.physics_s = 0.0
         mujoco.mj_forward(m, self.data)
+        self._qpos_sampled = self.data.qpos.copy()
         self._enc_last = self.encoders.position_rad(self.data.sensordata[self._enc_slice()])
         self.last_output = self._output()
 
@@ -260,6 +278,8 @@ class CellEmulator:
             d.ctrl[7] = force
             if self.config.physics.gravity_feedforward:
                 d.qfrc_applied[self.dadr] = d.qfrc_bias[self.dadr]
+            if k == K - 1:
+                self._qpos_sampled[:] = d.qpos  # the state the sensors (and the camera) sample
             mujoco.mj_step(m, d)
         self.step_index += 1
         self.physics_s += time.perf_counter() - t0
@@ -338,12 +358,11 @@ class CellEmulator:
         robot = RobotStateSample(enc, vel, effort.copy(), self.q_sp.copy(), self.fault,
                                  self.n_received, self.n_held, self.n_refused)
         depth = None
-        if self._depth is not None and self.step_index == frame_step(self._next_frame, self.steps_per_s,
-                                                                       self.config.depth_rate_hz):
-            depth = self._depth.frame(d, self._next_frame, self.step_index, self.stamp_ns)
-            self._next_frame += 1
-        elif self._depth is None and self.step_index == frame_step(self._next_frame, self.steps_per_s,
-                                                                    self.config.depth_rate_hz):
+        if self.step_index == frame_step(self._next_frame, self.steps_per_s, self.config.depth_rate_hz):
+            if self._depth is not None:
+                depth = self._depth.frame(d, self._next_frame, self.step_index, self.stamp_ns)
+            elif self._depth_worker is not None:
+                self._depth_worker.submit(self._qpos_sampled, self._next_frame, self.step_index, self.stamp_ns)
             self._next_frame += 1
         return StepOutput(
             step=self.step_index, stamp_ns=self.stamp_ns, robot=robot,
@@ -370,7 +389,21 @@ class CellEmulator:
         return Truth(X_WO, dict(self.part_kind), held, X_GO, phi, phi_g, X_WG, X_WS, wrench,
                      a_S, g_S, w_S, alpha_S, q_link, self.jr3.bias_wrench + self.jr3.drift_wrench)
 
+    @property
+    def depth_camera(self) -> DepthCamera | None:
+        """The camera that renders frames (sync or async mode), for its timing statistics."""
+        if self._depth is not None:
+            return self._depth
+        return self._depth_worker.cam if self._depth_worker is not None else None
+
+    @property
+    def depth_frames_dropped(self) -> int:
+        return self._depth_worker.dropped if self._depth_worker is not None else 0
+
     def close(self) -> None:
         if self._depth is not None:
             self._depth.close()
             self._depth = None
+        if self._depth_worker is not None:
+            self._depth_worker.close()
+            self._depth_worker = None

@@ -197,7 +197,7 @@ def _world_xml(spec: CellModelSpec) -> list[str]:
     cell, truth = spec.cell, spec.truth
     fr = f(spec.physics.world_friction)
     out = [f'<geom name="floor" type="plane" size="2 2 0.1" {WORLD} rgba="0.8 0.8 0.8 1" friction="{fr}"/>',
-           '<light name="sun" pos="0.4 0 2.5" dir="0 0 -1" directional="true"/>']
+           '<light name="sun" pos="0.4 0 2.5" dir="0 0 -1" directional="true" castshadow="false"/>']
     out += _open_box_xml("bin", cell.bin, "0.2 0.45 0.25 1", stand=True)
     out += _open_box_xml("dropoff", cell.dropoff, "0.5 0.2 0.2 1", stand=False)
     for m in cell.markers:
@@ -287,7 +287,8 @@ def build_mjcf(spec: CellModelSpec) -> tuple[str, dict]:
             f'noslip_iterations="{phys.noslip_iterations}" sleep_tolerance="{phys.sleep_tolerance:.12g}" '
             f'gravity="0 0 -9.81"><flag sleep="{"enable" if phys.sleep else "disable"}"/></option>',
             f'<statistic extent="{extent}" center="0.3 0 0.4"/>',
-            f'<visual><global offwidth="{cam.width}" offheight="{cam.height}"/>'
+            # No multisampling (it would blend depths across edges) and no shadows: cheap on llvmpipe.
+            f'<visual><global offwidth="{cam.width}" offheight="{cam.height}"/><quality offsamples="0" shadowsize="0"/>'
             f'<map znear="{spec.cell.camera_znear_m / extent:.12g}" zfar="{spec.cell.camera_zfar_m / extent:.12g}"/></visual>',
             "<asset>", *mesh_assets, "</asset>",
             *body, *eq, *act, *sens,

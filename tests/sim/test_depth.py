@@ -93,3 +93,28 @@ def test_depth_schedule_is_30_hz_of_sim_time():
             assert o.depth.stamp_ns == o.stamp_ns and o.depth.depth_mm.dtype == np.uint16
     assert got == [s for s in steps if s <= 100]
     e.close()
+
+
+def test_async_depth_frames_equal_sync_frames():
+    from sim.commands import Command, JointCommand
+    from sim.scenes import hand_excitation
+
+    frames = []
+    runs = {}
+    for mode in ("sync", "async"):
+        e = CellEmulator(replace(CFG, seed=9), q_init_rad=np.array(Q_PARK_RAD), depth=mode,
+                         depth_sink=frames.append if mode == "async" else None)
+        q0 = e.last_output.robot.setpoint_rad.copy()
+        got = []
+        for n in range(40):
+            q, qd = hand_excitation(q0, (n + 1) * e.cycle_s, amplitude_rad=(0.3, 0.3, 0.3))
+            o = e.step(Command(JointCommand(e.step_index, q, qd)))
+            if o.depth is not None:
+                got.append(o.depth)
+        e.close()
+        runs[mode] = got if mode == "sync" else list(frames)
+    assert [f.step for f in runs["sync"]] == [17, 34]
+    assert [f.step for f in runs["async"]] == [0, 17, 34]
+    for a, b in zip(runs["sync"], runs["async"][1:]):
+        assert a.stamp_ns == b.stamp_ns
+        np.testing.assert_array_equal(a.depth_mm, b.depth_mm)

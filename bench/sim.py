@@ -1,0 +1,145 @@
+"""``binpick bench sim``: real-time factor of the emulator with a 20-part pile, the arm moving and depth
+at 30 Hz, and the render and noise time per depth frame.
+
+Three runs over the same scene (seeded, so they are comparable):
+  sync      depth rendered inside the step (lockstep mode's way), as fast as possible;
+  threaded  depth rendered in its own thread from a snapshot (real-time mode's way), as fast as
+            possible without dropping a frame: the throughput real-time mode has to work with;
+  realtime_threaded, realtime_sync
+            paced by the wall clock (late ticks run back to back to catch up): achieved factor,
+            late ticks (a tick started over one cycle late), largest lag, dropped frames.
+The arm follows a transfer-like motion over the bin with the hand-joint excitation superposed.
+Prints a JSON document and writes it to --out (default out/bench_sim.json).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+
+from sim.commands import Command, JointCommand  # noqa: E402
+from sim.config import EmulatorConfig  # noqa: E402
+from sim.piles import make_pile  # noqa: E402
+from sim.emulator import CellEmulator  # noqa: E402
+from sim.realtime import RealtimeRunner  # noqa: E402
+from sim.scenes import hand_excitation  # noqa: E402
+
+
+def _trajectory(q_home: np.ndarray):
+    """Setpoint generator: joint 1 swings +-0.35 rad at 0.2 Hz, hand joints excited."""
+    def at(t_s: float):
+        q, qd = hand_excitation(q_home, t_s, amplitude_rad=(0.25, 0.25, 0.25))
+        w = 2 * np.pi * 0.2
+        q[0] += 0.35 * (1 - np.cos(w * t_s))
+        qd[0] += 0.35 * w * np.sin(w * t_s)
+        return q, qd
+    return at
+
+
+def _pct(xs, p):
+    return float(np.percentile(np.asarray(xs) * 1e3, p)) if len(xs) else float("nan")
+
+
+def _emulator(parts, seed, depth, sink=None, block=False):
+    return CellEmulator(EmulatorConfig(seed=seed), parts=parts, depth=depth, depth_sink=sink, depth_block=block)
+
+
+def run(n_parts: int, pile: str, seconds: float, seed: int) -> dict:
+    t0 = time.perf_counter()
+    p = make_pile(pile, seed, n_parts)
+    pile_s = time.perf_counter() - t0
+    result = {"pile": pile, "parts_requested": n_parts, "parts_in_bin": len(p.parts),
+              "pile_build_wall_s": pile_s, "sim_seconds_per_run": seconds,
+              "machine": {"cpus": os.cpu_count(), "python": platform.python_version()}}
+
+    # sync
+    e = _emulator(p.parts, seed, "sync")
+    traj = _trajectory(e.last_output.robot.setpoint_rad.copy())
+    n_steps = int(round(seconds / e.cycle_s))
+    t0 = time.perf_counter()
+    frames = 0
+    for n in range(n_steps):
+        q, qd = traj((n + 1) * e.cycle_s)
+        o = e.step(Command(JointCommand(e.step_index, q, qd)))
+        frames += o.depth is not None
+    wall = time.perf_counter() - t0
+    cam = e.depth_camera
+    result["sync"] = {
+        "real_time_factor": seconds / wall, "wall_s": wall, "depth_frames": frames,
+        "physics_ms_per_step": e.physics_s / n_steps * 1e3,
+        "render_ms": {"median": _pct(cam.render_s[1:], 50), "p99": _pct(cam.render_s[1:], 99)},
+        "noise_ms": {"median": _pct(cam.noise_s[1:], 50), "p99": _pct(cam.noise_s[1:], 99)},
+    }
+    e.close()
+
+    # threaded, unpaced, waiting for the render thread rather than dropping frames
+    got = []
+    e = _emulator(p.parts, seed, "async", got.append, block=True)
+    t0 = time.perf_counter()
+    for n in range(n_steps):
+        q, qd = traj((n + 1) * e.cycle_s)
+        e.step(Command(JointCommand(e.step_index, q, qd)))
+    wall_phys = time.perf_counter() - t0
+    cam = e.depth_camera
+    dropped = e.depth_frames_dropped
+    e.close()
+    wall = time.perf_counter() - t0
+    result["threaded"] = {
+        "real_time_factor": seconds / wall, "physics_thread_rtf": seconds / wall_phys,
+        "depth_frames": len(got), "dropped_frames": dropped,
+        "render_ms": {"median": _pct(cam.render_s[1:], 50), "p99": _pct(cam.render_s[1:], 99)},
+        "noise_ms": {"median": _pct(cam.noise_s[1:], 50), "p99": _pct(cam.noise_s[1:], 99)},
+    }
+
+    # realtime, paced: depth in its thread, and depth inside the step
+    for key, mode in (("realtime_threaded", "async"), ("realtime_sync", "sync")):
+        got = []
+        e = _emulator(p.parts, seed, mode, got.append if mode == "async" else None)
+        state = {"n": 0}
+
+        def source(e=e, state=state):
+            state["n"] += 1
+            q, qd = traj(state["n"] * e.cycle_s)
+            return Command(JointCommand(e.step_index, q, qd))
+
+        def sink(o, got=got):
+            if o.depth is not None:
+                got.append(o.depth)
+
+        stats = RealtimeRunner(e, source, sink).run(seconds)
+        dropped = e.depth_frames_dropped
+        e.close()
+        result[key] = {
+            "real_time_factor": stats.real_time_factor, "late_ticks": stats.late_ticks, "steps": stats.steps,
+            "max_lag_ms": stats.max_lag_s * 1e3, "depth_frames": len(got), "dropped_frames": dropped,
+        }
+    result["load_average_1min"] = os.getloadavg()[0]
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="binpick bench sim", description=__doc__.splitlines()[0])
+    ap.add_argument("--parts", type=int, default=20)
+    ap.add_argument("--pile", default="all_mixed")
+    ap.add_argument("--seconds", type=float, default=4.0, help="sim seconds per run")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--out", default="out/bench_sim.json")
+    a = ap.parse_args(argv)
+    res = run(a.parts, a.pile, a.seconds, a.seed)
+    text = json.dumps(res, indent=2)
+    print(text)
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.out).write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

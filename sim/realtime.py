@@ -1,0 +1,76 @@
+"""Real-time mode: step the emulator on a wall-clock grid of one control cycle.
+
+Each tick takes the newest command that arrived (``command_source()``, None if nothing came) and
+steps once; a tick that starts more than one cycle late is counted. The run reports the real-time
+factor (sim time over wall time) and the late ticks. The wall clock only paces; every stamp is
+sim time.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+from sim.commands import Command
+from sim.emulator import CellEmulator
+from sim.outputs import StepOutput
+
+
+@dataclass
+class RealtimeStats:
+    steps: int = 0
+    late_ticks: int = 0
+    sim_s: float = 0.0
+    wall_s: float = 0.0
+    max_lag_s: float = 0.0
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.sim_s / self.wall_s if self.wall_s > 0 else 0.0
+
+
+class RealtimeRunner:
+    def __init__(self, emulator: CellEmulator, command_source: Callable[[], Command | None],
+                 sink: Callable[[StepOutput], None], catch_up: bool = True, max_catch_up_s: float = 0.05):
+        self.emulator = emulator
+        self.command_source = command_source
+        self.sink = sink
+        # catch_up True: run late ticks back to back until the grid is met again (sim time stays
+        # tied to the wall clock), unless more than max_catch_up_s behind; False: after a late tick
+        # the grid restarts from now.
+        self.catch_up = catch_up
+        self.max_catch_up_s = max_catch_up_s
+        self.stats = RealtimeStats()
+        self._stop = False
+
+    def stop(self) -> None:
+        self._stop = True
+
+    def run(self, duration_s: float | None = None) -> RealtimeStats:
+        e = self.emulator
+        dt = e.cycle_s
+        t0 = time.perf_counter()
+        next_tick = t0
+        sim0 = e.step_index
+        while not self._stop:
+            now = time.perf_counter()
+            if now < next_tick:
+                time.sleep(max(0.0, next_tick - now - 0.0002))
+                while time.perf_counter() < next_tick:
+                    pass
+            else:
+                lag = now - next_tick
+                self.stats.max_lag_s = max(self.stats.max_lag_s, lag)
+                if lag > dt:
+                    self.stats.late_ticks += 1
+                    if not self.catch_up or lag > self.max_catch_up_s:
+                        next_tick = now
+            self.sink(e.step(self.command_source()))
+            next_tick += dt
+            self.stats.steps += 1
+            self.stats.sim_s = (e.step_index - sim0) * dt
+            self.stats.wall_s = time.perf_counter() - t0
+            if duration_s is not None and self.stats.sim_s >= duration_s - 1e-12:
+                break
+        return self.stats

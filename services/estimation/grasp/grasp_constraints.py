@@ -26,7 +26,14 @@ from binpick.geometry.transforms import apply_X
 
 from .part_description import GraspType, PartDescription
 
-__all__ = ["GraspTolerances", "GraspCheck", "check_inner_grasp", "check_outer_grasp", "check_palm_clearance", "check_grasp"]
+__all__ = [
+    "GraspTolerances",
+    "GraspCheck",
+    "check_inner_grasp",
+    "check_outer_grasp",
+    "check_palm_clearance",
+    "check_grasp",
+]
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ Two ways are offered; the service uses both together (the recommended choice):
    b = mean(y - V phi_gripper). Cheap and exact while the offset does not drift, but any error in
    phi_gripper goes into b (and from there into the object's parameters).
 2. **Offsets as parameters** (:func:`augment_with_offset`): estimate phi_aug = [phi; b] (16,) with the
-   regressor [V, E6]. Tracks offsets that changed since the reference; needs orientation changes of S
+   regressor [V, E6] (and the instruments [Z, E6]: the offset's regressor is exact). Tracks offsets that changed since the reference; needs orientation changes of S
    w.r.t. gravity during the motion (otherwise m g and b_f are indistinguishable), which the transfer
    trajectory with its hand-joint sinusoids gives.
 

@@ -167,7 +167,7 @@ def run(duration_s: float, warmup_s: float = 1.0, linger_s: float = 0.5) -> dict
             receiver.kill()
         close_session(session)
         close_session(router)
-    import zenoh
+    from importlib.metadata import version
 
     return {
         "bench": "transport",
@@ -175,7 +175,7 @@ def run(duration_s: float, warmup_s: float = 1.0, linger_s: float = 0.5) -> dict
         "method": "receive wall time after decode in a second process minus the attachment's send wall time",
         "topology": {"layout": "peers connected to a router session on loopback (the cell's default)", **topology},
         "host": {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version(),
-                 "zenoh": getattr(zenoh, "__version__", "?"),
+                 "eclipse-zenoh": version("eclipse-zenoh"),
                  "loadavg_1min_before_after": [load_before[0], os.getloadavg()[0]]},  # other work on the host skews the tails
         "phases": phases,
     }

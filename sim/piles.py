@@ -86,14 +86,15 @@ def pile_parts(pile_type: str, n_parts: int, rng: np.random.Generator,
 
 def _spawn(parts: list[PartSpec], cell: CellDescription, rng: np.random.Generator) -> list[PartSpec]:
     b = cell.bin
+    # A narrow column of drop points so the parts heap up in the middle instead of spreading out.
     nx, ny = 3, 3
-    hx, hy = 0.5 * b.inner_size_m - 0.045
+    hx, hy = 0.25 * b.inner_size_m
     xs, ys = np.linspace(-hx, hx, nx), np.linspace(-hy, hy, ny)
     out = []
     for i, p in enumerate(parts):
         layer, cell_i = divmod(i, nx * ny)
         gx, gy = xs[cell_i % nx], ys[cell_i // nx]
-        c = b.floor_centre_W + np.array([gx, gy, 0.06 + 0.075 * layer]) + np.r_[rng.uniform(-0.01, 0.01, 2), 0.0]
+        c = b.floor_centre_W + np.array([gx, gy, 0.06 + 0.07 * layer]) + np.r_[rng.uniform(-0.015, 0.015, 2), 0.0]
         R = random_rotation(rng)
         X = np.eye(4)
         X[:3, :3] = R

@@ -20,6 +20,7 @@ import numpy as np
 from binpick.geometry.camera import PinholeCamera
 from services.vision.algorithm.cell_model import CellModel
 from services.vision.algorithm.frames import AveragedDepth
+from services.vision.algorithm.order_stats import median
 
 
 @dataclass(frozen=True)
@@ -62,7 +63,7 @@ def measure_marker_depths(avg: AveragedDepth, cell: CellModel, window_px: int = 
         cols = slice(max(c - window_px, 0), min(c + window_px + 1, w))
         d, valid = avg.depth_m(rows, cols)
         if valid.sum() >= max(3, valid.size // 4):
-            meas[i] = float(np.median(d[valid]))
+            meas[i] = median(d[valid])
     return uv, meas, z_exp
 
 

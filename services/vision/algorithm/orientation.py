@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from services.vision.algorithm.kernel import GraspType
+from services.vision.algorithm.order_stats import quantile
 from services.vision.algorithm.patch import LocalPatch
 from services.vision.algorithm.ransac import Line2D, fit_line_tls, ransac_line
 from services.vision.algorithm.skeleton import zhang_suen
@@ -126,11 +127,11 @@ def estimate_orientation(
             return None
         # the upper surface when the window straddles a step (the peak of C can sit on the edge
         # between a part and a lower neighbour): the grasp is on the higher one
-        top = float(np.percentile(hgt[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3][cw], 80))
-        low = float(np.percentile(hgt[val], 5))
+        top = quantile(hgt[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3][cw], 0.8)
+        low = quantile(hgt[val], 0.05)
     else:
-        top = float(np.percentile(hgt[val], 95))
-        low = float(np.percentile(hgt[val], 5))
+        top = quantile(hgt[val], 0.95)
+        low = quantile(hgt[val], 0.05)
     thr = 0.5 * (top + low)
     if grasp is GraspType.OUTER:
         # a lower neighbour touching the part is not part of it: the region reaches at most

@@ -26,11 +26,13 @@ from services.vision.algorithm.correlation import SearchImageBuilder, correlate
 from services.vision.algorithm.footprint import evaluate_jaws
 from services.vision.algorithm.frames import AveragedDepth, average_frames, check_frames
 from services.vision.algorithm.kernel import GraspType, KernelCache, kernel_radii_m
+from services.vision.algorithm.order_stats import median
 from services.vision.algorithm.orientation import OrientationEstimate, estimate_orientation
 from services.vision.algorithm.palm import palm_collides, palm_footprint
 from services.vision.algorithm.params import VisionParams
 from services.vision.algorithm.patch import LocalPatch, extract_patch
 from services.vision.algorithm.peaks import PeakQueue
+from services.vision.algorithm.ransac import fit_line_tls
 from services.vision.algorithm.result import GripperPose, Hypothesis, PoseStatus, RegionFeatures, VisionResult
 from services.vision.algorithm.transform import grasp_pose_W, symmetry_period_rad, wrap_angle
 
@@ -158,8 +160,10 @@ class GripperPoseEstimator:
         z_top, centre = self._surface_and_centre(patch, est, rc, cc, u, v, depth0)
         if z_top is None:
             return reject("no valid surface at the hypothesis")
-        if est.ambiguous:
-            angles = [est.phi_C_rad + i * self.period / p.fallback_angles for i in range(p.fallback_angles)]
+        if est.ambiguous:  # no clear axis: the estimate first, then the others nearest to it first
+            step = self.period / p.fallback_angles
+            offsets = sorted(range(p.fallback_angles), key=lambda i: min(i, p.fallback_angles - i))
+            angles = [est.phi_C_rad + i * step for i in offsets]
         else:
             angles = [est.phi_C_rad]
         contact = (est.region if p.grasp is GraspType.OUTER else est.solid) & patch.valid
@@ -180,8 +184,8 @@ class GripperPoseEstimator:
             if collides:
                 last_reason, last_phi, last_da = "palm collision", phi_W, d_a
                 continue
-            if best is None or d_a > best[1] + 1e-9:
-                best = (phi, d_a, jaws.centre_m)
+            best = (phi, d_a, jaws.centre_m)
+            break
         if best is None:
             return reject(last_reason, last_phi, last_da)
         phi, d_a, (x_c, y_c) = best
@@ -214,11 +218,11 @@ class GripperPoseEstimator:
             rad = max(2.0, p.z_window_m / (depth0 / cam.fx))
             near = (pr - pr.mean()) ** 2 + (pc - pc.mean()) ** 2 <= rad * rad
             sel_d = patch.depth_m[pr[near], pc[near]] if near.any() else patch.depth_m[part]
-            return float(np.median(sel_d)), (x_c, y_c)
+            return median(sel_d), (x_c, y_c)
         walls = est.solid & patch.valid
         if not walls.any():
             return None, None
-        z_top = float(np.median(patch.depth_m[walls]))
+        z_top = median(patch.depth_m[walls])
         hr, hc = np.nonzero(est.region)
         uc, vc = hc.mean() + patch.c0, hr.mean() + patch.r0
         return z_top, ((uc - cam.cx) / cam.fx * z_top, (vc - cam.cy) / cam.fy * z_top)
@@ -231,13 +235,12 @@ class GripperPoseEstimator:
         p_C = np.stack([patch.X_m[region], patch.Y_m[region], patch.depth_m[region]], axis=1).astype(float)
         p_W = apply_X(self.cell.X_WC, p_C)
         xy = p_W[:, :2]
-        c = xy.mean(axis=0)
-        d = xy - c
-        evals, evecs = np.linalg.eigh(d.T @ d)
-        major = evecs[:, 1]
+        _, major, _ = fit_line_tls(xy)
+        minor = np.array([-major[1], major[0]])
         angle = wrap_angle(float(np.arctan2(major[1], major[0])), np.pi)
+        d = xy - xy.mean(axis=0)
         a = d @ major
-        b = d @ evecs[:, 0]
+        b = d @ minor
         clipped = est.region_clipped()
         return RegionFeatures(angle, float(a.max() - a.min()), float(b.max() - b.min()), p_W.mean(axis=0), int(region.sum()), clipped)
 

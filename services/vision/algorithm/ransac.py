@@ -25,10 +25,14 @@ def fit_line_tls(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """(centroid, unit direction, ratio of minor to major spread) of points (N, 2) by total least squares."""
     c = points.mean(axis=0)
     d = points - c
-    cov = d.T @ d / max(len(points), 1)
-    evals, evecs = np.linalg.eigh(cov)
-    ratio = float(np.sqrt(max(evals[0], 0.0) / evals[1])) if evals[1] > 0 else 1.0
-    return c, evecs[:, 1], ratio
+    sxx = float(d[:, 0] @ d[:, 0])
+    syy = float(d[:, 1] @ d[:, 1])
+    sxy = float(d[:, 0] @ d[:, 1])
+    theta = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)  # major axis of the 2x2 scatter matrix
+    mean = 0.5 * (sxx + syy)
+    dev = np.hypot(0.5 * (sxx - syy), sxy)
+    ratio = float(np.sqrt(max(mean - dev, 0.0) / (mean + dev))) if mean + dev > 0 else 1.0
+    return c, np.array([np.cos(theta), np.sin(theta)]), ratio
 
 
 def ransac_line(points: np.ndarray, rng: np.random.Generator, n_iterations: int = 64, inlier_tol: float = 1.5) -> Line2D | None:

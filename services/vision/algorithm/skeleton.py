@@ -6,6 +6,7 @@ a 256-entry table, so an iteration costs a few array operations on the (small) p
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 # neighbour order P2..P9: N, NE, E, SE, S, SW, W, NW as (drow, dcol)
@@ -27,22 +28,29 @@ def _build_luts() -> tuple[np.ndarray, np.ndarray]:
 _LUT1, _LUT2 = _build_luts()
 
 
+# weight of each neighbour's bit, laid out as a 3x3 correlation kernel (P9 P2 P3 / P8 . P4 / P7 P6 P5)
+_CODE_KERNEL = np.zeros((3, 3), np.float32)
+for _bit, (_dr, _dc) in enumerate(_NEIGHBOURS):
+    _CODE_KERNEL[1 + _dr, 1 + _dc] = float(1 << _bit)
+_LUT1_U8 = _LUT1.astype(np.uint8)
+_LUT2_U8 = _LUT2.astype(np.uint8)
+
+
 def zhang_suen(binary: np.ndarray, max_iterations: int = 100) -> np.ndarray:
-    """Skeleton (bool array, same shape) of a boolean image; foreground = True."""
-    img = np.zeros((binary.shape[0] + 2, binary.shape[1] + 2), dtype=np.uint8)
-    img[1:-1, 1:-1] = binary.astype(np.uint8)
-    h, w = binary.shape
+    """Skeleton (bool array, same shape) of a boolean image; foreground = True.
+
+    The neighbourhood code of every pixel is one correlation with the bit weights (exact in float32),
+    the deletion rule a table lookup; pixels outside the image count as background.
+    """
+    img = binary.astype(np.uint8)
     for _ in range(max_iterations):
         changed = False
-        for lut in (_LUT1, _LUT2):
-            code = np.zeros((h, w), dtype=np.uint8)
-            for bit, (dr, dc) in enumerate(_NEIGHBOURS):
-                code |= img[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w] << bit
-            centre = img[1:-1, 1:-1]
-            delete = lut[code] & (centre == 1)
+        for lut in (_LUT1_U8, _LUT2_U8):
+            code = cv2.filter2D(img.astype(np.float32), -1, _CODE_KERNEL, borderType=cv2.BORDER_CONSTANT).astype(np.uint8)
+            delete = cv2.LUT(code, lut) & img
             if delete.any():
-                centre[delete] = 0
+                img = img - delete
                 changed = True
         if not changed:
             break
-    return img[1:-1, 1:-1].astype(bool)
+    return img.astype(bool)

@@ -1,0 +1,233 @@
+"""``binpick bench vision``: time per gripper pose (Algorithm 1), split as the paper splits it.
+
+The paper: 18 ms per pose = 10 ms convolution and maxima search + 8 ms evaluation (3.6 GHz PC).
+Here, single-threaded (cv2.setNumThreads(1), one BLAS thread), per pose:
+
+- correlation_and_maxima: search image (downsampled height), M_d, kernel, correlation, maxima;
+- evaluation: every hypothesis evaluated until the first valid one (orientation, d_a, palm);
+- pose = the two together (the paper's figure); total = pose + n-frame averaging + marker calibration;
+- the bare correlation alone (cv2.filter2D of the search image with K'_G, and of the full-resolution
+  image with the full-resolution kernel, which takes OpenCV's DFT path), timed apart;
+- hypotheses evaluated per pose; median and p99 of everything.
+
+Frame source: seeded synthetic piles (random boxes, standing and lying cylinders, rings) rendered
+analytically at full resolution through the Kinect v1 model; ``bench_frames`` takes any list of
+uint16 depth frames with their camera and extrinsics, so emulator frames can be fed in.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from binpick.cell.gripper import GripperGeometry, load_gripper  # noqa: E402
+from binpick.geometry.camera import PinholeCamera  # noqa: E402
+from services.vision.algorithm.cell_model import BinGeometry, CellModel  # noqa: E402
+from services.vision.algorithm.kernel import GraspType, build_kernel  # noqa: E402
+from services.vision.algorithm.params import VisionParams  # noqa: E402
+from services.vision.algorithm.pipeline import GripperPoseEstimator  # noqa: E402
+from services.vision.synthetic import Box, Cylinder, LyingCylinder, cell_shapes, default_cell, render_depth  # noqa: E402
+from sim.sensors.kinect import KinectDepthModel  # noqa: E402
+
+
+def _stats(x) -> dict[str, float]:
+    a = np.asarray(x, dtype=float)
+    if a.size == 0:
+        return {"median": float("nan"), "p99": float("nan"), "max": float("nan"), "n": 0}
+    return {"median": float(np.median(a)), "p99": float(np.percentile(a, 99)), "max": float(a.max()), "n": int(a.size)}
+
+
+# -- frame source: synthetic piles ------------------------------------------------------------
+def random_pile(rng: np.random.Generator, bin_geometry: BinGeometry, n_parts: int) -> list:
+    """Parts dropped one by one at random places: each rests on the highest thing under its footprint."""
+    b = bin_geometry
+    res = 0.002
+    nx, ny = int((b.x_max_m - b.x_min_m) / res), int((b.y_max_m - b.y_min_m) / res)
+    hm = np.zeros((ny, nx))
+    gx = b.x_min_m + (np.arange(nx) + 0.5) * res
+    gy = b.y_min_m + (np.arange(ny) + 0.5) * res
+    X, Y = np.meshgrid(gx, gy)
+    parts = []
+    for _ in range(n_parts):
+        kind = rng.choice(["box", "box", "lying", "standing", "ring"])
+        x = rng.uniform(b.x_min_m + 0.03, b.x_max_m - 0.03)
+        y = rng.uniform(b.y_min_m + 0.03, b.y_max_m - 0.03)
+        yaw = rng.uniform(-np.pi, np.pi)
+        c, s = np.cos(yaw), np.sin(yaw)
+        lx, ly = (X - x) * c + (Y - y) * s, -(X - x) * s + (Y - y) * c
+        if kind == "box":
+            sx, sy, h = rng.uniform(0.03, 0.07), rng.uniform(0.015, 0.035), rng.uniform(0.012, 0.04)
+            fp = (np.abs(lx) <= sx / 2) & (np.abs(ly) <= sy / 2)
+            base = float(hm[fp].max()) if fp.any() else 0.0
+            parts.append(Box(x, y, yaw, sx, sy, h, base))
+            top = base + h
+        elif kind == "lying":
+            r, length = rng.uniform(0.008, 0.02), rng.uniform(0.04, 0.08)
+            fp = (np.abs(lx) <= length / 2) & (np.abs(ly) <= r)
+            base = float(hm[fp].max()) if fp.any() else 0.0
+            parts.append(LyingCylinder(x, y, yaw, r, length, base))
+            top = base + 2 * r
+        else:
+            r, h = rng.uniform(0.012, 0.03), rng.uniform(0.012, 0.035)
+            inner = rng.uniform(0.4, 0.6) * r if kind == "ring" else 0.0
+            fp = np.hypot(X - x, Y - y) <= r
+            base = float(hm[fp].max()) if fp.any() else 0.0
+            parts.append(Cylinder(x, y, r, h, inner, base))
+            top = base + h
+        hm[fp] = top
+    return parts
+
+
+def synthetic_frame_sets(n_piles: int, n_parts: int, n_avg: int, seed: int) -> tuple[CellModel, list[list[np.ndarray]]]:
+    """(cell, frame sets): n_piles seeded piles, each as n_avg Kinect frames (uint16 mm)."""
+    cell, wall_h = default_cell()
+    rng = np.random.default_rng(seed)
+    model = KinectDepthModel(cell.camera, seed=seed)
+    sets = []
+    for k in range(n_piles):
+        parts = random_pile(rng, cell.bin, n_parts)
+        depth = render_depth(cell.camera, cell.X_WC, cell_shapes(cell, wall_h) + parts)
+        t0 = k * 10_000_000_000
+        sets.append([model.apply(depth, t0 + i * 33_333_333) for i in range(n_avg)])
+    return cell, sets
+
+
+# -- the measurement --------------------------------------------------------------------------
+def bench_frames(
+    frames: list[np.ndarray],
+    camera: PinholeCamera,
+    X_WC: np.ndarray,
+    bin_geometry: BinGeometry,
+    markers_W: np.ndarray | None = None,
+    gripper: GripperGeometry | None = None,
+    params: VisionParams = VisionParams(),
+    n_avg: int = 3,
+    repeats: int = 5,
+) -> dict:
+    """Time Algorithm 1 on consecutive groups of n_avg uint16 depth frames (e.g. from the emulator)."""
+    cell = CellModel(camera, X_WC, bin_geometry, markers_W)
+    sets = [frames[i : i + n_avg] for i in range(0, len(frames) - n_avg + 1, n_avg)]
+    return bench_frame_sets(cell, sets, gripper or load_gripper(), params, repeats)
+
+
+def bench_frame_sets(cell: CellModel, sets: list[list[np.ndarray]], gripper: GripperGeometry, params: VisionParams, repeats: int) -> dict:
+    cv2.setNumThreads(1)
+    est = GripperPoseEstimator(cell, gripper, params)
+    for fs in sets[:2]:  # warm-up (kernel cache, first-call costs)
+        est.compute(fs)
+    rows = []
+    statuses: dict[str, int] = {}
+    for fs in sets:
+        for _ in range(repeats):
+            r = est.compute(fs)
+            t = r.timings_s
+            cm = t.get("preprocess", 0.0) + t.get("correlation", 0.0) + t.get("maxima", 0.0)
+            ev = t.get("evaluation", 0.0)
+            rows.append(
+                {
+                    "correlation_and_maxima_ms": 1e3 * cm,
+                    "evaluation_ms": 1e3 * ev,
+                    "pose_ms": 1e3 * (cm + ev),
+                    "average_ms": 1e3 * t.get("average", 0.0),
+                    "calibration_ms": 1e3 * t.get("calibration", 0.0),
+                    "total_ms": 1e3 * t["total"],
+                    "correlation_only_ms": 1e3 * t.get("correlation", 0.0),
+                    "hypotheses": len(r.hypotheses),
+                }
+            )
+        statuses[r.status.value] = statuses.get(r.status.value, 0) + 1
+    out = {k: _stats([row[k] for row in rows]) for k in rows[0]}
+    out["statuses_per_frame_set"] = statuses
+    out["bare_correlation"] = _bare_correlation(cell, gripper, params, sets[0])
+    return out
+
+
+def _bare_correlation(cell: CellModel, gripper: GripperGeometry, params: VisionParams, frames: list[np.ndarray], n: int = 50) -> dict:
+    """cv2.filter2D alone: search resolution (as the pipeline runs it) and full resolution (DFT path)."""
+    cam = cell.camera
+    f = params.search_factor
+    depth = frames[0].astype(np.float32) / 1000.0
+    height = np.where(frames[0] > 0, np.float32(cell.X_WC[2, 3]) - depth, 0.0).astype(np.float32)
+    m_d = float(depth[depth > 0].min())
+    s = cam.pixel_scale_m(m_d)
+    low = cv2.resize(height, (cam.width // f, cam.height // f), interpolation=cv2.INTER_AREA)
+    k_low = build_kernel(gripper, params.grasp, s * f)
+    k_full = build_kernel(gripper, params.grasp, s)
+    res = {}
+    for name, img, k in (("search_resolution", low, k_low), ("full_resolution", height, k_full)):
+        cv2.filter2D(img, cv2.CV_32F, k)
+        ts = []
+        for _ in range(n):
+            t0 = time.perf_counter()
+            cv2.filter2D(img, cv2.CV_32F, k, borderType=cv2.BORDER_REPLICATE)
+            ts.append(1e3 * (time.perf_counter() - t0))
+        res[name] = {"image": list(img.shape), "kernel": list(k.shape), "ms": _stats(ts)}
+    return res
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="binpick bench vision", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--piles", type=int, default=30, help="number of synthetic piles (default 30)")
+    parser.add_argument("--parts", type=int, default=25, help="parts per pile (default 25)")
+    parser.add_argument("--repeats", type=int, default=5, help="timed runs per pile (default 5)")
+    parser.add_argument("--n-avg", type=int, default=3, help="frames averaged per pose (default 3)")
+    parser.add_argument("--grasp", choices=["outer", "inner"], default="outer")
+    parser.add_argument("--search-factor", type=int, default=VisionParams().search_factor)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default="out/bench_vision.json", help="JSON file for the figures (default out/bench_vision.json)")
+    args = parser.parse_args(argv)
+
+    cv2.setNumThreads(1)
+    t0 = time.perf_counter()
+    cell, sets = synthetic_frame_sets(args.piles, args.parts, args.n_avg, args.seed)
+    t_gen = time.perf_counter() - t0
+    params = VisionParams(grasp=GraspType(args.grasp), search_factor=args.search_factor)
+    figures = bench_frame_sets(cell, sets, load_gripper(), params, args.repeats)
+    report = {
+        "benchmark": "vision",
+        "source": f"synthetic piles: {args.piles} x {args.parts} parts, Kinect v1 model, {args.n_avg} frames averaged, seed {args.seed}",
+        "grasp": args.grasp,
+        "search_factor": args.search_factor,
+        "threads": {"cv2": cv2.getNumThreads(), "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS")},
+        "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count(), "load_avg_1min": os.getloadavg()[0]},
+        "paper_ms": {"correlation_and_maxima": 10.0, "evaluation": 8.0, "pose": 18.0},
+        "target_pose_median_ms": 5.0,
+        "frame_generation_s": t_gen,
+        "figures": figures,
+    }
+    f = figures
+    print(f"vision bench ({report['source']}, search 1/{args.search_factor}, load {report['machine']['load_avg_1min']:.2f})")
+    for key, label in (
+        ("correlation_and_maxima_ms", "correlation + maxima"),
+        ("evaluation_ms", "evaluation"),
+        ("pose_ms", "pose (paper's figure)"),
+        ("average_ms", "n-frame averaging"),
+        ("calibration_ms", "marker calibration"),
+        ("total_ms", "total"),
+        ("correlation_only_ms", "correlation alone (in pipeline)"),
+    ):
+        print(f"  {label:34s} median {f[key]['median']:7.3f} ms   p99 {f[key]['p99']:7.3f} ms   max {f[key]['max']:7.3f} ms")
+    print(f"  {'hypotheses evaluated per pose':34s} median {f['hypotheses']['median']:7.1f}      p99 {f['hypotheses']['p99']:7.1f}      max {f['hypotheses']['max']:5.0f}")
+    for name, b in f["bare_correlation"].items():
+        print(f"  bare filter2D {name:20s} {b['image']} * {b['kernel']}: median {b['ms']['median']:.3f} ms  p99 {b['ms']['p99']:.3f} ms")
+    print(f"  statuses per frame set: {f['statuses_per_frame_set']}")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(report, indent=2))
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -15,7 +15,7 @@ from services.estimation.arm import ArmModel
 from services.estimation.config import ControllerConfig
 from services.estimation.motion import JointLimits, JointMotion, MotionSample
 from services.estimation.sensor_frame import SensorFrame
-from services.estimation.setpoint import ControlOutput, CycleEventOut, VisionRequestOut
+from services.estimation.setpoint import ControlOutput, CycleEventOut, GraspPoseOut, InertialEstimateOut, VisionRequestOut
 from services.estimation.view import CameraView
 from services.estimation.vision_link import VisionLink, VisionPose
 
@@ -85,6 +85,15 @@ class Controller:
         self._out.vision_request = VisionRequestOut(grasp_type, self.now_ns, list(exclude_p_W or []), exclude_radius_m)
         self.vision.requested(self.now_ns)
         self.count("vision_requests")
+
+    def publish_inertial(self, estimate: InertialEstimateOut) -> None:
+        self._out.inertial = estimate
+
+    def publish_grasp_pose(self, grasp_pose: GraspPoseOut) -> None:
+        self._out.grasp_pose = grasp_pose
+
+    def publish_place_pose(self, X_WG: np.ndarray) -> None:
+        self._out.place_pose_W = X_WG
 
     def count(self, name: str, n: int = 1) -> None:
         self.counters[name] = self.counters.get(name, 0) + n

@@ -17,8 +17,8 @@ import numpy as np
 
 from binpick import keys
 from binpick.cell.cell import load_cell
-from binpick.msgs.convert import pose_X, set_vec3
-from binpick.msgs.v1 import cycle_pb2, robot_pb2, vision_pb2
+from binpick.msgs.convert import pose_in_frame, pose_X, set_pose, set_vec3
+from binpick.msgs.v1 import cycle_pb2, estimation_pb2, robot_pb2, vision_pb2
 from binpick.service import ServiceFrame, add_common_args
 from services.estimation.arm import ArmModel
 from services.estimation.config import ControllerConfig
@@ -65,6 +65,9 @@ class ControllerService:
         self.pub_gripper = frame.publisher(keys.GRIPPER_COMMAND)
         self.pub_request = frame.publisher(keys.VISION_REQUEST)
         self.pub_events = frame.publisher(keys.CYCLE_EVENTS)
+        self.pub_inertial = frame.publisher(keys.INERTIAL_ESTIMATE)
+        self.pub_grasp_pose = frame.publisher(keys.GRASP_POSE)
+        self.pub_place_pose = frame.publisher(keys.PLACE_POSE)
         self.assembler = FrameAssembler()
         self.cycle_index = 0
         self.attempt = 0
@@ -163,12 +166,37 @@ class ControllerService:
                                        edge=_EDGE[event.edge], dead_time_s=event.dead_time_s, detail=event.detail)
             msg.header.stamp_ns, msg.header.step = stamp_ns, out.step
             self.pub_events.put(msg)
+        self._publish_estimates(out, stamp_ns)
         cmd = self.command
         cmd.header.stamp_ns, cmd.header.step, cmd.header.frame_id = stamp_ns, out.step, "joints"
         cmd.position_rad[:] = out.position_rad.tolist()
         cmd.velocity_radps[:] = out.velocity_rad_s.tolist()
         cmd.acceleration_radps2[:] = out.acceleration_rad_s2.tolist()
         self.pub_command.put(cmd)
+
+
+    def _publish_estimates(self, out: ControlOutput, stamp_ns: int) -> None:
+        if out.inertial is not None:
+            e = out.inertial
+            msg = estimation_pb2.InertialEstimate(skld=e.skld, samples=e.samples, estimation_step=e.estimation_step)
+            msg.phi.extend(e.phi.tolist())
+            msg.covariance.extend(e.covariance.ravel().tolist())
+            msg.features.extend(e.features.tolist())
+            msg.feature_covariance.extend(e.feature_covariance.ravel().tolist())
+            msg.header.stamp_ns, msg.header.step, msg.header.frame_id = stamp_ns, out.step, "jr3_S"
+            self.pub_inertial.put(msg)
+        if out.grasp_pose is not None:
+            g = out.grasp_pose
+            msg = estimation_pb2.GraspPoseEstimate(chosen=g.chosen, skld=g.skld, converged=g.converged)
+            for h in g.hypotheses:
+                hyp = msg.hypotheses.add(score=h.score, label=h.label, reject_reason=h.reject_reason)
+                set_pose(hyp.X_GO, h.X_GO)
+            if g.chosen >= 0:
+                set_pose(msg.X_GO, g.hypotheses[g.chosen].X_GO)
+            msg.header.stamp_ns, msg.header.step, msg.header.frame_id = stamp_ns, out.step, "gripper_G"
+            self.pub_grasp_pose.put(msg)
+        if out.place_pose_W is not None:
+            self.pub_place_pose.put(pose_in_frame(out.place_pose_W, "world", stamp_ns))
 
 
 def main(argv: list[str]) -> int:

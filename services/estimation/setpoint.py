@@ -23,6 +23,35 @@ class VisionRequestOut:
 
 
 @dataclass
+class InertialEstimateOut:
+    """The online estimate of the grasped object's inertial parameters (paper Sec. III-A), in S."""
+
+    phi: np.ndarray               # (10,) [m, m c, Ixx, Ixy, Ixz, Iyy, Iyz, Izz]
+    covariance: np.ndarray        # (10, 10)
+    features: np.ndarray          # (4,) [m, I1, I2, I3]
+    feature_covariance: np.ndarray
+    skld: float
+    samples: int
+    estimation_step: int = 0
+
+
+@dataclass
+class GraspHypothesisOut:
+    X_GO: np.ndarray
+    score: float
+    label: str
+    reject_reason: str = ""
+
+
+@dataclass
+class GraspPoseOut:
+    hypotheses: list[GraspHypothesisOut]
+    chosen: int                   # index into hypotheses, -1 = none
+    skld: float
+    converged: bool
+
+
+@dataclass
 class ControlOutput:
     """The answer to one :class:`SensorFrame`: joint setpoints for the next step and side effects."""
 
@@ -33,4 +62,7 @@ class ControlOutput:
     gripper: str | None = None           # "open", "close" or None (no change)
     events: list[CycleEventOut] = field(default_factory=list)
     vision_request: VisionRequestOut | None = None
+    inertial: InertialEstimateOut | None = None   # published on estimation/inertial
+    grasp_pose: GraspPoseOut | None = None        # published on estimation/grasp_pose
+    place_pose_W: np.ndarray | None = None        # X_WG of the place pose, on estimation/place_pose
     finished: bool = False               # the run is over (bin empty, attempts used up)

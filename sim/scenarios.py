@@ -23,7 +23,7 @@ DEFAULT_PARTS = {"identical_metal": 12, "mixed_metal": 15, "toys": 15, "all_mixe
 
 def build(name: str, seed: int, config: EmulatorConfig | None = None, n_parts: int | None = None,
           objects_dir: str | Path | None = None, depth: str = "sync",
-          q_init_rad: np.ndarray | None = None) -> CellEmulator:
+          q_init_rad: np.ndarray | None = None, depth_sink=None) -> CellEmulator:
     """An emulator for scenario ``name`` with ``seed`` (the config's seed is replaced by it)."""
     config = replace(config if config is not None else EmulatorConfig(), seed=seed)
     parts = ()
@@ -31,4 +31,4 @@ def build(name: str, seed: int, config: EmulatorConfig | None = None, n_parts: i
         pile = make_pile(name, seed, n_parts or DEFAULT_PARTS[name], objects_dir=objects_dir)
         parts = pile.parts
     q = np.array(Q_PARK_RAD) if q_init_rad is None else q_init_rad
-    return CellEmulator(config, parts=parts, q_init_rad=q, depth=depth)
+    return CellEmulator(config, parts=parts, q_init_rad=q, depth=depth, depth_sink=depth_sink)

@@ -16,7 +16,7 @@ from sim.emulator import CellEmulator
 from sim.parts.spec import PartSpec
 
 # Out of the Kinect's view: turned away from the bin, gripper pointing down (rad).
-Q_PARK_RAD = tuple(math.radians(a) for a in (160.0, 20.0, 90.0, 0.0, 70.0, 0.0))
+Q_PARK_RAD = tuple(math.radians(a) for a in (150.0, 20.0, 90.0, 0.0, 70.0, 0.0))
 
 
 def gripper_pose_at(q_rad: np.ndarray, config: EmulatorConfig = EmulatorConfig()) -> np.ndarray:

@@ -1,0 +1,193 @@
+"""``binpick sim``: the MuJoCo hardware emulator as a Zenoh service.
+
+Publishes every 2 ms step's JR3 wrench, ADIS IMU, joint state, robot state and gripper state (same
+stamp and step index), Kinect depth at 30 Hz (16UC1 mm) with its camera info, and ground truth on
+``sim/truth/*`` (grasp every step, part poses with every depth frame). Takes joint setpoints on
+``robot/command`` (header.step = the step the command answers) and open/close on ``gripper/command``.
+
+Modes:
+  lockstep  publish step n, wait for the command that answers n, step; gripper commands that
+            name a step <= n are applied with it. Same seed and commands give the same streams.
+  realtime  step on the wall clock; each tick takes the newest setpoint (held and counted if it
+            does not answer the current step); reports the real-time factor and late ticks.
+
+A refused setpoint (joint limit, jump) sets a fault on ``robot/state`` and the arm holds; the next
+setpoint the drives can follow from the held one clears it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import threading
+import time
+from dataclasses import replace
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from binpick import keys  # noqa: E402
+from binpick.service import ServiceFrame, add_common_args  # noqa: E402
+from sim import messages  # noqa: E402
+from sim.commands import Command, GripperCommand, JointCommand  # noqa: E402
+from sim.config import EmulatorConfig, PhysicsConfig  # noqa: E402
+from sim.outputs import DepthFrame, StepOutput  # noqa: E402
+from sim.realtime import RealtimeRunner  # noqa: E402
+from sim.scenarios import SCENARIOS, build  # noqa: E402
+
+log = logging.getLogger("binpick.sim")
+
+
+class Inbox:
+    """Commands from Zenoh callbacks (never blocking), taken by the stepping thread."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._cond = threading.Condition(self._lock)
+        self.joint: dict[int, JointCommand] = {}
+        self.latest_joint: JointCommand | None = None
+        self.gripper: list[tuple[int, GripperCommand]] = []
+
+    def on_robot_command(self, received) -> None:
+        jc = messages.joint_command(received.msg)
+        jc = JointCommand(jc.step, jc.position_rad, jc.velocity_radps, reset_fault=True)
+        with self._cond:
+            self.joint[jc.step] = jc
+            self.latest_joint = jc
+            self._cond.notify_all()
+
+    def on_gripper_command(self, received) -> None:
+        with self._cond:
+            self.gripper.append((int(received.msg.header.step), messages.gripper_command(received.msg)))
+
+    def take_gripper(self, up_to_step: int | None) -> GripperCommand | None:
+        with self._lock:
+            ready = [g for s, g in self.gripper if up_to_step is None or s <= up_to_step]
+            self.gripper = [(s, g) for s, g in self.gripper if not (up_to_step is None or s <= up_to_step)]
+        return ready[-1] if ready else None
+
+    def wait_joint(self, step: int, stop: threading.Event, log_every_s: float = 10.0) -> JointCommand | None:
+        t0 = time.monotonic()
+        with self._cond:
+            while step not in self.joint:
+                if stop.is_set():
+                    return None
+                self._cond.wait(0.1)
+                if time.monotonic() - t0 > log_every_s:
+                    log.info("lockstep: waiting for the command answering step %d", step)
+                    t0 = time.monotonic()
+            jc = self.joint.pop(step)
+            for s in [s for s in self.joint if s < step]:
+                del self.joint[s]
+            return jc
+
+    def take_latest(self) -> JointCommand | None:
+        with self._lock:
+            jc, self.latest_joint = self.latest_joint, None
+            self.joint.clear()
+            return jc
+
+
+class Publishers:
+    def __init__(self, frame: ServiceFrame, camera):
+        self.wrench = frame.publisher(keys.JR3_WRENCH)
+        self.imu = frame.publisher(keys.ADIS_IMU)
+        self.joints = frame.publisher(keys.JOINT_STATE)
+        self.robot = frame.publisher(keys.ROBOT_STATE)
+        self.gripper = frame.publisher(keys.GRIPPER_STATE)
+        self.depth = frame.publisher(keys.KINECT_DEPTH)
+        self.camera_info = frame.publisher(keys.KINECT_CAMERA_INFO)
+        self.truth_parts = frame.publisher(keys.TRUTH_PARTS)
+        self.truth_grasp = frame.publisher(keys.TRUTH_GRASP)
+        self.camera = camera
+        self.frame = frame
+
+    def step(self, o: StepOutput) -> None:
+        self.frame.last_stamp_ns = o.stamp_ns
+        self.wrench.put(messages.wrench_msg(o))
+        self.imu.put(messages.imu_msg(o))
+        self.joints.put(messages.joint_state_msg(o))
+        self.robot.put(messages.robot_state_msg(o))
+        self.gripper.put(messages.gripper_state_msg(o))
+        self.truth_grasp.put(messages.truth_grasp_msg(o))
+        if o.depth is not None:
+            self.depth_frame(o.depth)
+            self.truth_parts.put(messages.truth_parts_msg(o))
+
+    def depth_frame(self, f: DepthFrame) -> None:
+        self.depth.put(messages.depth_msg(f))
+        self.camera_info.put(messages.camera_info_msg(self.camera, f.stamp_ns))
+
+
+def run_lockstep(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, duration_s: float | None) -> None:
+    pubs.step(emu.last_output)
+    while not frame.stop.is_set():
+        if duration_s is not None and emu.step_index * emu.cycle_s >= duration_s:
+            break
+        jc = inbox.wait_joint(emu.step_index, frame.stop)
+        if jc is None:
+            break
+        o = emu.step(Command(jc, inbox.take_gripper(emu.step_index)))
+        pubs.step(o)
+        frame.stats.count("steps")
+
+
+def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, duration_s: float | None) -> None:
+    def source() -> Command:
+        return Command(inbox.take_latest(), inbox.take_gripper(None))
+
+    def sink(o: StepOutput) -> None:
+        pubs.step(o)
+        frame.stats.count("steps")
+        if frame.stop.is_set():
+            runner.stop()
+
+    pubs.step(emu.last_output)
+    runner = RealtimeRunner(emu, source, sink)
+    t_report = time.monotonic()
+    chunk = 1.0
+    while not frame.stop.is_set():
+        stats = runner.run(chunk if duration_s is None else min(chunk, duration_s - runner.stats.sim_s))
+        if time.monotonic() - t_report > 10.0:
+            log.info("real-time factor %.3f, late ticks %d, max lag %.1f ms", stats.real_time_factor,
+                     stats.late_ticks, stats.max_lag_s * 1e3)
+            t_report = time.monotonic()
+        if duration_s is not None and stats.sim_s >= duration_s - 1e-9:
+            break
+    log.info("done: %d steps, real-time factor %.3f, late ticks %d", runner.stats.steps,
+             runner.stats.real_time_factor, runner.stats.late_ticks)
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(prog="binpick sim", description=__doc__.splitlines()[0])
+    add_common_args(ap)
+    ap.add_argument("--scenario", default="identical_metal", choices=SCENARIOS, help="(default: %(default)s)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
+    ap.add_argument("--parts", type=int, default=None, help="parts in the pile (default: per scenario)")
+    ap.add_argument("--objects", default=None, help="folder of .obj/.stl meshes (scenario 'user')")
+    ap.add_argument("--no-depth", action="store_true", help="do not render the Kinect")
+    ap.add_argument("--rigid", action="store_true", help="rigid joints (no structural flexibility)")
+    ap.add_argument("--duration", type=float, default=None, help="stop after this many sim seconds")
+    a = ap.parse_args(argv)
+    if a.objects and a.scenario != "user":
+        a.scenario = "user"
+    cfg = EmulatorConfig(depth=not a.no_depth, physics=PhysicsConfig(flexible_joints=not a.rigid))
+    with ServiceFrame.from_args("sim", a) as frame:
+        log.info("building scenario %s seed %d (config %s)", a.scenario, a.seed, replace(cfg, seed=a.seed).config_hash())
+        depth_mode = "sync" if a.mode == "lockstep" else "async"
+        pubs_box: dict = {}
+        emu = build(a.scenario, a.seed, cfg, n_parts=a.parts, objects_dir=a.objects,
+                    depth=depth_mode if cfg.depth else "off",
+                    depth_sink=(lambda f: pubs_box["p"].depth_frame(f)) if depth_mode == "async" else None)
+        pubs = Publishers(frame, emu.cell.camera)
+        pubs_box["p"] = pubs
+        inbox = Inbox()
+        frame.subscriber(keys.ROBOT_COMMAND, on_message=inbox.on_robot_command)
+        frame.subscriber(keys.GRIPPER_COMMAND, on_message=inbox.on_gripper_command)
+        log.info("%d parts in the bin; mode %s", len(emu.parts), a.mode)
+        try:
+            (run_lockstep if a.mode == "lockstep" else run_realtime)(emu, pubs, inbox, frame, a.duration)
+        finally:
+            emu.close()
+    return 0

@@ -37,7 +37,7 @@ from services.vision.algorithm.cell_model import BinGeometry, CellModel  # noqa:
 from services.vision.algorithm.kernel import GraspType, build_kernel  # noqa: E402
 from services.vision.algorithm.params import VisionParams  # noqa: E402
 from services.vision.algorithm.pipeline import GripperPoseEstimator  # noqa: E402
-from services.vision.synthetic import Box, Cylinder, LyingCylinder, cell_shapes, default_cell, render_depth  # noqa: E402
+from services.vision.synthetic import cell_shapes, default_cell, random_pile, render_depth  # noqa: E402
 from sim.sensors.kinect import KinectDepthModel  # noqa: E402
 
 
@@ -49,46 +49,6 @@ def _stats(x) -> dict[str, float]:
 
 
 # -- frame source: synthetic piles ------------------------------------------------------------
-def random_pile(rng: np.random.Generator, bin_geometry: BinGeometry, n_parts: int) -> list:
-    """Parts dropped one by one at random places: each rests on the highest thing under its footprint."""
-    b = bin_geometry
-    res = 0.002
-    nx, ny = int((b.x_max_m - b.x_min_m) / res), int((b.y_max_m - b.y_min_m) / res)
-    hm = np.zeros((ny, nx))
-    gx = b.x_min_m + (np.arange(nx) + 0.5) * res
-    gy = b.y_min_m + (np.arange(ny) + 0.5) * res
-    X, Y = np.meshgrid(gx, gy)
-    parts = []
-    for _ in range(n_parts):
-        kind = rng.choice(["box", "box", "lying", "standing", "ring"])
-        x = rng.uniform(b.x_min_m + 0.03, b.x_max_m - 0.03)
-        y = rng.uniform(b.y_min_m + 0.03, b.y_max_m - 0.03)
-        yaw = rng.uniform(-np.pi, np.pi)
-        c, s = np.cos(yaw), np.sin(yaw)
-        lx, ly = (X - x) * c + (Y - y) * s, -(X - x) * s + (Y - y) * c
-        if kind == "box":
-            sx, sy, h = rng.uniform(0.03, 0.07), rng.uniform(0.015, 0.035), rng.uniform(0.012, 0.04)
-            fp = (np.abs(lx) <= sx / 2) & (np.abs(ly) <= sy / 2)
-            base = float(hm[fp].max()) if fp.any() else 0.0
-            parts.append(Box(x, y, yaw, sx, sy, h, base))
-            top = base + h
-        elif kind == "lying":
-            r, length = rng.uniform(0.008, 0.02), rng.uniform(0.04, 0.08)
-            fp = (np.abs(lx) <= length / 2) & (np.abs(ly) <= r)
-            base = float(hm[fp].max()) if fp.any() else 0.0
-            parts.append(LyingCylinder(x, y, yaw, r, length, base))
-            top = base + 2 * r
-        else:
-            r, h = rng.uniform(0.012, 0.03), rng.uniform(0.012, 0.035)
-            inner = rng.uniform(0.4, 0.6) * r if kind == "ring" else 0.0
-            fp = np.hypot(X - x, Y - y) <= r
-            base = float(hm[fp].max()) if fp.any() else 0.0
-            parts.append(Cylinder(x, y, r, h, inner, base))
-            top = base + h
-        hm[fp] = top
-    return parts
-
-
 def synthetic_frame_sets(n_piles: int, n_parts: int, n_avg: int, seed: int) -> tuple[CellModel, list[list[np.ndarray]]]:
     """(cell, frame sets): n_piles seeded piles, each as n_avg Kinect frames (uint16 mm)."""
     cell, wall_h = default_cell()

@@ -190,3 +190,21 @@ def test_three_jaw_gripper_footprint_is_a_parameter(cell_and_walls):
         r2 = GripperPoseEstimator(cell, g).compute([depth2])
         if r2.status is PoseStatus.POSE:
             assert collisions(r2.pose, g, shapes2) == []
+
+
+@pytest.mark.parametrize("pile_seed", [3, 4])
+def test_poses_in_random_piles_are_collision_free(estimator, cell_and_walls, gripper, pile_seed):
+    """Seeded piles of boxes, standing and lying cylinders and rings: the chosen pose's open jaws come
+    down, and its palm sits, without touching anything (checked on the true scene geometry)."""
+    from services.vision.synthetic import random_pile
+
+    cell, wall_h = cell_and_walls
+    rng = np.random.default_rng(pile_seed)
+    for k in range(3):
+        parts = random_pile(rng, cell.bin, 20)
+        depth, shapes = scene_depth(cell, wall_h, parts)
+        for frames, tol in (([depth], 0.001), (kinect_frames(cell, depth, seed=100 * pile_seed + k), 0.004)):
+            res = estimator.compute(frames)
+            assert res.status is PoseStatus.POSE
+            assert collisions(res.pose, gripper, shapes, tol_m=tol, descent_only=True) == []
+            assert res.pose.d_a_m > gripper.epsilon_p_m

@@ -75,8 +75,13 @@ def evaluate_jaws(
     gripper: GripperGeometry,
     grasp: GraspType,
     margin_m: float,
+    pad_m: float = 0.0,
 ) -> JawEvaluation:
-    """Jaw contacts, self-centring, footprints and d_jaw for a grasp at centre_m with closing angle phi."""
+    """Jaw contacts, self-centring, footprints and d_jaw for a grasp at centre_m with closing angle phi.
+
+    pad_m widens each footprint sideways and outwards (pixel centres sample the scene; an obstacle
+    can reach into a footprint by up to half a pixel without any of its pixel centres inside).
+    """
     t = gripper.jaw_thickness_m
     centre = (float(centre_m[0]), float(centre_m[1]))
     radii = _contacts(patch, contact_mask, centre, phi_C_rad, gripper, grasp)
@@ -104,7 +109,7 @@ def evaluate_jaws(
                 return JawEvaluation(centre, 0.0, tuple(radii), "hole wider than the open jaws")
             lo, hi = gripper.gap_min_m / 2.0, r_c - margin_m
         rho, tau = _radial(patch, centre, phi_C_rad + np.deg2rad(a_deg))
-        fp = (np.abs(tau) <= half_w) & (rho >= np.float32(lo)) & (rho <= np.float32(hi))
+        fp = (np.abs(tau) <= half_w + np.float32(pad_m)) & (rho >= np.float32(lo)) & (rho <= np.float32(hi + (pad_m if grasp is GraspType.OUTER else 0.0)))
         if not fp.any():
             return JawEvaluation(centre, 0.0, tuple(radii), "jaw footprint has no pixels")
         masks.append(fp)

@@ -170,8 +170,9 @@ class GripperPoseEstimator:
         best = None
         last_reason, last_phi, last_da = "", nan, nan
         d_max = g.finger_length_m - p.palm_margin_m
+        pad = 0.75 * z_top / cam.fx  # about half a pixel's diagonal at the grasp depth (m)
         for phi in angles:
-            jaws = evaluate_jaws(patch, contact, centre, z_top, phi, g, p.grasp, p.contact_margin_m)
+            jaws = evaluate_jaws(patch, contact, centre, z_top, phi, g, p.grasp, p.contact_margin_m, pad)
             phi_W = self._phi_W(phi)
             if jaws.reason:
                 last_reason, last_phi, last_da = jaws.reason, phi_W, nan
@@ -180,7 +181,7 @@ class GripperPoseEstimator:
             if d_a <= g.epsilon_p_m:
                 last_reason, last_phi, last_da = f"approach depth {d_a * 1000:.1f} mm <= epsilon_p", phi_W, d_a
                 continue
-            collides, _ = palm_collides(patch, palm_footprint(patch, jaws.centre_m, phi, g), z_top, d_a, g)
+            collides, _ = palm_collides(patch, palm_footprint(patch, jaws.centre_m, phi, g, pad), z_top, d_a, g)
             if collides:
                 last_reason, last_phi, last_da = "palm collision", phi_W, d_a
                 continue

@@ -109,3 +109,16 @@ def test_structure_rings_after_a_stop_and_not_when_rigid():
     assert len(crossings) >= 4  # it oscillates, not just sags
     rigid = _stop_after_motion(False)
     assert np.abs(rigid).max() < 1e-4  # encoder quantisation only
+
+
+def test_piston_rod_seats_on_the_feeder_in_its_defined_pose():
+    from sim.scenes import Q_PARK_RAD, pose_change
+
+    cell = load_cell()
+    X = cell.feeder.X_WF.copy()
+    X[2, 3] += 0.004  # let it drop 4 mm onto the pins' base
+    e = CellEmulator(CFG, parts=(cat.piston_rod("rod").with_pose(X),), q_init_rad=np.array(Q_PARK_RAD))
+    for _ in range(150):
+        o = e.step(None)
+    dp, da = pose_change(cell.feeder.X_WF, o.truth.X_WO["rod"])
+    assert dp < 0.002 and da < 1.0, (dp, da)

@@ -134,3 +134,21 @@ def test_grasp_pose_frame_and_symmetry():
     X_tilt = X_WC_looking_down([0, 0, 1.0]) @ np.block([[rot_x(0.1), np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]])
     Xg, _ = grasp_pose_W(X_tilt, np.array([0.0, 0.0, 1.0]), 0.7, np.pi)
     assert np.allclose(Xg[:3, :3].T @ Xg[:3, :3], np.eye(3), atol=1e-12)
+
+
+def test_footprint_polygons_of_a_pose():
+    from services.vision.algorithm.overlay import footprint_polygons_px, footprint_polygons_W
+    from services.vision.algorithm.result import GripperPose
+    from services.vision.algorithm.transform import grasp_pose_W
+    from services.vision.synthetic import default_cell
+
+    cell, _ = default_cell()
+    g = load_gripper("parallel_jaw")
+    X_WG, phi = grasp_pose_W(cell.X_WC, np.array([0.0, 0.0, 1.0]), 0.0, np.pi)
+    pose = GripperPose(X_WG, 0.0, 0.0, 0.09, phi, 0.03, (319.5, 239.5), 1.0, "outer")
+    polys = footprint_polygons_W(pose, g)
+    assert np.allclose(polys["jaw0"][:, 2], 0.06) and np.allclose(polys["palm"][:, 2], 0.12)
+    assert np.isclose(np.abs(polys["jaw0"][:, 0]).min(), 0.04) and np.isclose(np.abs(polys["jaw1"][:, 0]).max(), 0.048)
+    assert np.isclose(np.ptp(polys["palm"][:, 0]), 0.1) and np.isclose(np.ptp(polys["palm"][:, 1]), 0.05)
+    px = footprint_polygons_px(pose, g, cell)
+    assert px["palm"].shape == (4, 2) and cell.camera.in_image(px["palm"]).all()

@@ -208,3 +208,49 @@ def test_poses_in_random_piles_are_collision_free(estimator, cell_and_walls, gri
             assert res.status is PoseStatus.POSE
             assert collisions(res.pose, gripper, shapes, tol_m=tol, descent_only=True) == []
             assert res.pose.d_a_m > gripper.epsilon_p_m
+
+
+def test_tilted_and_rotated_camera(cell_and_walls, gripper):
+    """Extrinsics are used in full: a camera yawed 17 deg and tilted by 3 and 2 deg still gives the box."""
+    from binpick.geometry.transforms import X_WC_looking_down, rot_x, rot_y
+    from services.vision.algorithm.cell_model import CellModel
+
+    cell0, wall_h = cell_and_walls
+    X_WC = X_WC_looking_down([0.02, -0.01, 1.09], yaw_rad=0.3)
+    X_WC[:3, :3] = X_WC[:3, :3] @ rot_x(np.deg2rad(3)) @ rot_y(np.deg2rad(-2))
+    cell = CellModel(cell0.camera, X_WC, cell0.bin, cell0.markers_W)
+    est = GripperPoseEstimator(cell, gripper)
+    for x, y, yaw in [(0.03, -0.02, 0.5), (-0.1, 0.06, 2.0), (0.12, 0.08, -1.0)]:
+        depth, _ = scene_depth(cell, wall_h, [Box(x, y, yaw, 0.06, 0.025, 0.03)])
+        res = est.compute([depth])
+        assert res.status is PoseStatus.POSE
+        p = res.pose
+        assert abs(p.x_m - x) < 0.002 and abs(p.y_m - y) < 0.002 and abs(p.z_m - 0.03) < 0.002
+        assert angle_err_deg(p.phi_rad, yaw + np.pi / 2) < 2.0
+        assert np.allclose(p.X_WG[:3, 2], X_WC[:3, 2])  # the approach is the optical axis
+
+
+def test_same_frames_same_decisions(cell_and_walls, gripper):
+    """Deterministic: the same frames give bit-identical poses and hypotheses (timings aside)."""
+    from services.vision.synthetic import random_pile
+
+    cell, wall_h = cell_and_walls
+    depth, _ = scene_depth(cell, wall_h, random_pile(np.random.default_rng(11), cell.bin, 20))
+    frames = kinect_frames(cell, depth, seed=11)
+    a = GripperPoseEstimator(cell, gripper).compute(frames)
+    est = GripperPoseEstimator(cell, gripper)
+    est.compute(kinect_frames(cell, depth, seed=12))  # an earlier, different call changes nothing
+    b = est.compute(frames)
+    assert a.status == b.status and a.pose is not None
+    assert np.array_equal(a.pose.X_WG, b.pose.X_WG) and a.pose.d_a_m == b.pose.d_a_m
+    assert a.hypotheses == b.hypotheses
+    assert np.array_equal(a.correlation, b.correlation)
+
+
+def test_no_valid_depth_in_the_bin_is_an_invalid_frame(estimator, cell_and_walls):
+    cell, wall_h = cell_and_walls
+    depth, _ = scene_depth(cell, wall_h, [])
+    roi = cell.roi_mask(1)
+    depth[roi] = 0.0  # e.g. the arm still in the view, closer than the Kinect's range
+    res = estimator.compute([depth])
+    assert res.status is PoseStatus.INVALID_FRAME and "bin" in res.reason

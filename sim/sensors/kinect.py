@@ -8,7 +8,8 @@ baseline b = 7.5 cm and 1/8 px disparity resolution. What this model does, per f
 2. projector shadows: the IR projector sits ``projector_offset_x_m`` along x_C; a surface point the
    projector cannot see (another surface hides it along the projector's ray) gets no depth. Along a
    row (the epipolar line) the projector column is u_P = u - f b / z; with the projector on +x_C a
-   pixel is shadowed when some pixel to its right has a smaller u_P (a running minimum per row);
+   pixel is shadowed when some pixel to its right has a smaller u_P (a running minimum per row over
+   the few columns that can matter, computed as one erosion);
 3. disparity noise and quantisation: d = f b / z + drift + N(0, sigma_d^2), rounded to 1/8 px
    (the white noise comes from a seeded bank read at a random offset per frame, for speed).
    sigma_d is set so the total axial standard deviation (noise and quantisation together) is
@@ -139,17 +140,22 @@ class KinectDepthModel:
 
         # 2. projector shadows from the (jittered) geometry, per row
         d_true = np.float32(self._fb) / z_far  # 0 where nothing was hit
-        if p.projector_offset_x_m != 0.0:
+        if p.projector_offset_x_m != 0.0 and hit.any():
             s = np.float32(p.projector_offset_x_m / p.baseline_m)
             u_p = self._cols - s * d_true
+            # A pixel u is hidden when a pixel k columns towards the projector has a smaller projector
+            # column (u_P = u - s d). Only k < s (d_max - d_min) can do that, so a one-sided running
+            # minimum over that many columns (an erosion) is exact.
+            d_hit = d_true[hit]
+            k_max = int(np.ceil(abs(s) * (float(d_hit.max()) - float(d_hit.min())))) + 1
             shadow = np.zeros_like(hit)
-            if s > 0:  # projector on +x: occluders are to the right, compare with the min strictly right
+            if s > 0:  # projector on +x: occluders are to the right
                 u_p[~hit] = np.inf
-                run_min = np.minimum.accumulate(u_p[:, ::-1], axis=1)[:, ::-1]
+                run_min = cv2.erode(u_p, np.ones((1, k_max), np.uint8), anchor=(0, 0), borderType=cv2.BORDER_CONSTANT, borderValue=np.inf)
                 shadow[:, :-1] = u_p[:, :-1] > run_min[:, 1:] + np.float32(0.5)
             else:  # projector on -x: occluders are to the left
                 u_p[~hit] = -np.inf
-                run_max = np.maximum.accumulate(u_p, axis=1)
+                run_max = cv2.dilate(u_p, np.ones((1, k_max), np.uint8), anchor=(k_max - 1, 0), borderType=cv2.BORDER_CONSTANT, borderValue=-np.inf)
                 shadow[:, 1:] = u_p[:, 1:] < run_max[:, :-1] - np.float32(0.5)
                 shadow &= hit
         else:

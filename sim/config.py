@@ -44,7 +44,6 @@ class PhysicsConfig:
     jaw_armature_kg: float = 0.1  # piston and wedge mechanism reflected onto each jaw
     part_friction: tuple[float, float, float] = (0.5, 0.001, 0.0001)
     world_friction: tuple[float, float, float] = (0.5, 0.001, 0.0001)
-    sticky_grasp: bool = False  # a weld on grasp; off by default: parts are held by friction
 
     @property
     def timestep_s(self) -> float:

@@ -324,7 +324,7 @@ class CellEmulator:
         geo = self.cell.gripper.geometry
         width = geo.gap_min_m + float(d.qpos[self.jaw_qadr].sum())
         speed = float(np.abs(d.qvel[self.jaw_dadr]).max())
-        closing = self.pneumatic.closed_commanded if self.pneumatic._pending is None else self.pneumatic._pending
+        closing = self.pneumatic.target_closed
         target = -1.0 if closing else 1.0
         settled = (not self.pneumatic.busy and speed < _JAW_SPEED_STOPPED_MPS
                    and abs(self.pneumatic.pressure - target) < 0.05)

@@ -41,6 +41,11 @@ class PneumaticDrive:
         return self.pressure * self.grip_force_n
 
     @property
+    def target_closed(self) -> bool:
+        """The direction last commanded (whether or not the valve has switched yet)."""
+        return self._pending if self._pending is not None else self.closed_commanded
+
+    @property
     def busy(self) -> bool:
         """True while a command waits for the valve."""
         return self._pending is not None

@@ -43,16 +43,21 @@ class RealtimeRunner:
         self.max_catch_up_s = max_catch_up_s
         self.stats = RealtimeStats()
         self._stop = False
+        self._t0: float | None = None
+        self._sim0 = emulator.step_index
+        self._next_tick = 0.0
 
     def stop(self) -> None:
         self._stop = True
 
     def run(self, duration_s: float | None = None) -> RealtimeStats:
+        """Run for duration_s more sim seconds (None: until stop()); stats are cumulative over calls."""
         e = self.emulator
         dt = e.cycle_s
-        t0 = time.perf_counter()
-        next_tick = t0
-        sim0 = e.step_index
+        if self._t0 is None:
+            self._t0 = self._next_tick = time.perf_counter()
+        t0, sim0, next_tick = self._t0, self._sim0, self._next_tick
+        end_step = None if duration_s is None else e.step_index + int(round(duration_s / dt))
         while not self._stop:
             now = time.perf_counter()
             if now < next_tick:
@@ -71,6 +76,7 @@ class RealtimeRunner:
             self.stats.steps += 1
             self.stats.sim_s = (e.step_index - sim0) * dt
             self.stats.wall_s = time.perf_counter() - t0
-            if duration_s is not None and self.stats.sim_s >= duration_s - 1e-12:
+            if end_step is not None and e.step_index >= end_step:
                 break
+        self._next_tick = next_tick
         return self.stats

@@ -147,7 +147,10 @@ def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
     t_report = time.monotonic()
     chunk = 1.0
     while not frame.stop.is_set():
-        stats = runner.run(chunk if duration_s is None else min(chunk, duration_s - runner.stats.sim_s))
+        left = None if duration_s is None else duration_s - runner.stats.sim_s
+        stats = runner.run(chunk if left is None else min(chunk, left))
+        frame.stats.set_value("real_time_factor", stats.real_time_factor)
+        frame.stats.set_value("late_ticks", stats.late_ticks)
         if time.monotonic() - t_report > 10.0:
             log.info("real-time factor %.3f, late ticks %d, max lag %.1f ms", stats.real_time_factor,
                      stats.late_ticks, stats.max_lag_s * 1e3)

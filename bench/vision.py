@@ -63,6 +63,31 @@ def synthetic_frame_sets(n_piles: int, n_parts: int, n_avg: int, seed: int) -> t
     return cell, sets
 
 
+def emulator_frame_sets(kinds: list[str], seeds: list[int], n_avg: int) -> tuple[CellModel, list[list[np.ndarray]], list[str]]:
+    """(cell as told, frame sets, labels): the first n_avg Kinect frames of each emulator scenario."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from binpick.cell.cell import load_cell
+    from sim.scenarios import build
+
+    cell = CellModel.from_description(load_cell())
+    sets, labels = [], []
+    for kind in kinds:
+        for seed in seeds:
+            emu = build(kind, seed)
+            frames = []
+            out = emu.last_output
+            if out.depth is not None:
+                frames.append(out.depth.depth_mm.copy())
+            while len(frames) < n_avg:
+                out = emu.step(None)
+                if out.depth is not None:
+                    frames.append(out.depth.depth_mm.copy())
+            emu.close()
+            sets.append(frames)
+            labels.append(f"{kind}/{seed}")
+    return cell, sets, labels
+
+
 # -- the measurement --------------------------------------------------------------------------
 def bench_frames(
     frames: list[np.ndarray],
@@ -114,17 +139,20 @@ def bench_frame_sets(cell: CellModel, sets: list[list[np.ndarray]], gripper: Gri
 
 
 def _bare_correlation(cell: CellModel, gripper: GripperGeometry, params: VisionParams, frames: list[np.ndarray], n: int = 50) -> dict:
-    """cv2.filter2D alone: search resolution (as the pipeline runs it) and full resolution (DFT path)."""
+    """cv2.filter2D alone, with the kernel the pipeline uses for these frames (its M_d): at search
+    resolution (as the pipeline runs it) and at full resolution (OpenCV's DFT path)."""
     cam = cell.camera
     f = params.search_factor
-    depth = frames[0].astype(np.float32) / 1000.0
-    height = np.where(frames[0] > 0, np.float32(cell.X_WC[2, 3]) - depth, 0.0).astype(np.float32)
-    m_d = float(depth[depth > 0].min())
+    res0 = GripperPoseEstimator(cell, gripper, params).compute(frames)
+    m_d = res0.closest_depth_m
     s = cam.pixel_scale_m(m_d)
+    g, h0 = cell.height_gain(1)
+    depth = frames[0].astype(np.float32) / 1000.0
+    height = np.where(frames[0] > 0, np.float32(h0) + depth * g, 0.0).astype(np.float32)
     low = cv2.resize(height, (cam.width // f, cam.height // f), interpolation=cv2.INTER_AREA)
     k_low = build_kernel(gripper, params.grasp, s * f)
     k_full = build_kernel(gripper, params.grasp, s)
-    res = {}
+    res = {"closest_depth_m": m_d}
     for name, img, k in (("search_resolution", low, k_low), ("full_resolution", height, k_full)):
         cv2.filter2D(img, cv2.CV_32F, k)
         ts = []
@@ -138,6 +166,9 @@ def _bare_correlation(cell: CellModel, gripper: GripperGeometry, params: VisionP
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="binpick bench vision", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--source", choices=["synthetic", "emulator"], default="synthetic",
+                        help="synthetic piles, or the emulator's Fig. 8 pile scenarios (MuJoCo rendering)")
+    parser.add_argument("--seeds", type=int, default=3, help="emulator: seeds per Fig. 8 pile type (default 3)")
     parser.add_argument("--piles", type=int, default=30, help="number of synthetic piles (default 30)")
     parser.add_argument("--parts", type=int, default=25, help="parts per pile (default 25)")
     parser.add_argument("--repeats", type=int, default=5, help="timed runs per pile (default 5)")
@@ -150,13 +181,19 @@ def main(argv: list[str] | None = None) -> int:
 
     cv2.setNumThreads(1)
     t0 = time.perf_counter()
-    cell, sets = synthetic_frame_sets(args.piles, args.parts, args.n_avg, args.seed)
+    if args.source == "synthetic":
+        cell, sets = synthetic_frame_sets(args.piles, args.parts, args.n_avg, args.seed)
+        source = f"synthetic piles: {args.piles} x {args.parts} parts, Kinect v1 model, {args.n_avg} frames averaged, seed {args.seed}"
+    else:
+        kinds = ["identical_metal", "mixed_metal", "toys", "all_mixed"]
+        cell, sets, labels = emulator_frame_sets(kinds, list(range(1, args.seeds + 1)), args.n_avg)
+        source = f"emulator Fig. 8 piles {kinds}, seeds 1..{args.seeds}, {args.n_avg} frames averaged"
     t_gen = time.perf_counter() - t0
     params = VisionParams(grasp=GraspType(args.grasp), search_factor=args.search_factor)
     figures = bench_frame_sets(cell, sets, load_gripper(), params, args.repeats)
     report = {
         "benchmark": "vision",
-        "source": f"synthetic piles: {args.piles} x {args.parts} parts, Kinect v1 model, {args.n_avg} frames averaged, seed {args.seed}",
+        "source": source,
         "grasp": args.grasp,
         "search_factor": args.search_factor,
         "threads": {"cv2": cv2.getNumThreads(), "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS")},
@@ -180,6 +217,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {label:34s} median {f[key]['median']:7.3f} ms   p99 {f[key]['p99']:7.3f} ms   max {f[key]['max']:7.3f} ms")
     print(f"  {'hypotheses evaluated per pose':34s} median {f['hypotheses']['median']:7.1f}      p99 {f['hypotheses']['p99']:7.1f}      max {f['hypotheses']['max']:5.0f}")
     for name, b in f["bare_correlation"].items():
+        if not isinstance(b, dict):
+            continue
         print(f"  bare filter2D {name:20s} {b['image']} * {b['kernel']}: median {b['ms']['median']:.3f} ms  p99 {b['ms']['p99']:.3f} ms")
     print(f"  statuses per frame set: {f['statuses_per_frame_set']}")
     out = Path(args.out)

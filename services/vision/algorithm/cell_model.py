@@ -71,6 +71,15 @@ class CellModel:
         g = (R[2, 0] * un + R[2, 1] * vn + R[2, 2]).astype(np.float32)
         return g, float(self.X_WC[2, 3] - self.bin.floor_z_m)
 
+    @classmethod
+    def from_description(cls, desc) -> "CellModel":
+        """From a binpick.cell.cell.CellDescription (the nominal cell the services are told about)."""
+        b = desc.bin
+        c, half = np.asarray(b.floor_centre_W, dtype=float), 0.5 * np.asarray(b.inner_size_m, dtype=float)
+        bin_geometry = BinGeometry(c[0] - half[0], c[0] + half[0], c[1] - half[1], c[1] + half[1], float(c[2]))
+        markers = np.array([m.p_W for m in desc.markers], dtype=float) if desc.markers else None
+        return cls(desc.camera, np.asarray(desc.X_WC, dtype=float), bin_geometry, markers)
+
     def project_W(self, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(pixels (..., 2), depth z_C (...)) of world points p_W (..., 3)."""
         p_C = apply_X(self.X_CW, p_W)

@@ -66,6 +66,23 @@ def test_moving_gripper_reports_plus_V_phi():
     np.testing.assert_allclose(res.std(axis=0), SIG, rtol=0.2)
 
 
+def test_static_arm_with_piston_rod_in_inner_grasp():
+    cad = load_part("piston_rod")
+    X_GO = np.eye(4)
+    X_GO[:3, :3] = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    X_GO[2, 3] = -0.012
+    gap = 2.0 * (np.sqrt(0.023**2 - 0.008**2) - 0.008)
+    e = held_part_emulator(cat.piston_rod("rod", cad), X_GO, gap, True, CFG, settle_s=0.3)
+    q = e.last_output.robot.setpoint_rad
+    outs = [e.step(Command(JointCommand(e.step_index, q))) for _ in range(100)]
+    pred, mj, jr = _run(e, outs, with_part=True)
+    # The rod adds its weight and the torque of its offset centre of mass (0.79 kg, 42 mm).
+    assert abs(np.linalg.norm(mj[-1, :3]) - (outs[-1].truth.phi_gripper_S[0] + cad.mass_kg) * 9.81) < 0.05
+    assert np.linalg.norm(mj[-1, 3:]) > 0.25
+    np.testing.assert_allclose(mj, pred, atol=5e-3)
+    assert np.all(np.abs(jr - pred) < 5.0 * SIG + 5e-3)
+
+
 def test_moving_arm_with_piston_rod_in_inner_grasp():
     cad = load_part("piston_rod")
     X_GO = np.eye(4)

@@ -254,3 +254,31 @@ def test_no_valid_depth_in_the_bin_is_an_invalid_frame(estimator, cell_and_walls
     depth[roi] = 0.0  # e.g. the arm still in the view, closer than the Kinect's range
     res = estimator.compute([depth])
     assert res.status is PoseStatus.INVALID_FRAME and "bin" in res.reason
+
+
+def _piston_rod(x: float, y: float, yaw: float) -> list:
+    """The catalogue's piston rod lying flat: big end (46 mm bore, 72 mm outside), small end at 140 mm
+    (22 / 36 mm), a 20 mm wide shank; 20 mm thick."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    mid = (0.036 + 0.14 - 0.018) / 2
+    return [
+        Cylinder(x, y, 0.036, 0.02, 0.023),
+        Cylinder(x + 0.14 * c, y + 0.14 * s, 0.018, 0.02, 0.011),
+        Box(x + mid * c, y + mid * s, yaw, 0.14 - 0.018 - 0.036 + 0.004, 0.02, 0.014, 0.003),
+    ]
+
+
+@pytest.mark.parametrize("x,y,yaw", [(-0.05, 0.0, 0.3), (0.0, -0.05, 2.0), (-0.1, 0.05, -1.0)])
+def test_piston_rod_inner_grasp_in_the_big_end_bore(cell_and_walls, gripper, x, y, yaw):
+    """Inner grasps on the known part: the big-end bore (the small end's 22 mm bore is narrower than
+    the closed jaws); the region's principal direction is the rod's axis (for ambiguity pruning)."""
+    cell, wall_h = cell_and_walls
+    est = GripperPoseEstimator(cell, gripper, VisionParams(grasp=GraspType.INNER))
+    depth, _ = scene_depth(cell, wall_h, _piston_rod(x, y, yaw))
+    for frames, tol in (([depth], 0.002), (kinect_frames(cell, depth, seed=3), 0.003)):
+        res = est.compute(frames)
+        assert res.status is PoseStatus.POSE
+        assert np.hypot(res.pose.x_m - x, res.pose.y_m - y) < tol
+        assert abs(res.pose.z_m - 0.02) < tol
+        assert res.pose.d_a_m > gripper.epsilon_p_m
+        assert angle_err_deg(res.features.angle_rad, yaw) < 4.0

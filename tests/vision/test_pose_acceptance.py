@@ -4,6 +4,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from binpick.cell.gripper import load_gripper
 from services.vision.algorithm.kernel import GraspType
@@ -282,3 +284,31 @@ def test_piston_rod_inner_grasp_in_the_big_end_bore(cell_and_walls, gripper, x, 
         assert abs(res.pose.z_m - 0.02) < tol
         assert res.pose.d_a_m > gripper.epsilon_p_m
         assert angle_err_deg(res.features.angle_rad, yaw) < 4.0
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(kind=st.sampled_from(["uniform", "spikes", "float_mix", "saturated", "sparse"]), seed=st.integers(0, 10_000))
+def test_garbage_frames_never_raise(estimator, kind, seed):
+    rng = np.random.default_rng(seed)
+    shape = (480, 640)
+    if kind == "uniform":
+        frames = [rng.integers(0, 65535, shape).astype(np.uint16)]
+    elif kind == "spikes":
+        f = np.full(shape, 1090, np.uint16)
+        idx = rng.integers(0, f.size, 500)
+        f.ravel()[idx] = rng.integers(300, 5000, 500)
+        frames = [f, f]
+    elif kind == "float_mix":
+        frames = [rng.uniform(-1.0, 5.0, shape).astype(np.float32)]
+    elif kind == "saturated":
+        frames = [np.full(shape, 65535, np.uint16)] * 3
+    else:
+        f = np.zeros(shape, np.uint16)
+        f[rng.random(shape) < 0.01] = 1000
+        frames = [f]
+    res = estimator.compute(frames)
+    assert isinstance(res.status, PoseStatus)
+    assert not any("internal error" in h.reason for h in res.hypotheses)
+    if res.status is PoseStatus.POSE:
+        assert res.pose.d_a_m > 0.012
+    assert estimator.compute(None).status is PoseStatus.INVALID_FRAME

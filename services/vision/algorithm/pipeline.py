@@ -70,10 +70,14 @@ class GripperPoseEstimator:
         sw = _Stopwatch()
         t_start = sw._last
         cam, p = self.cell.camera, self.params
-        reason = check_frames(list(frames), cam.shape)
+        try:
+            frames = list(frames)
+        except TypeError:
+            return VisionResult(PoseStatus.INVALID_FRAME, "frames is not a sequence of arrays", timings_s={"total": time.perf_counter() - t_start})
+        reason = check_frames(frames, cam.shape)
         if reason:
             return VisionResult(PoseStatus.INVALID_FRAME, reason, timings_s={"total": time.perf_counter() - t_start})
-        avg = average_frames(list(frames))
+        avg = average_frames(frames)
         sw.lap("average")
         correction = estimate_depth_correction(avg, self.cell, p.marker_window_px) if self.cell.markers_W is not None else DepthCorrection()
         sw.lap("calibration")
@@ -109,7 +113,10 @@ class GripperPoseEstimator:
             sw.lap("maxima")
             u, v = img.to_full(r, c)
             depth0 = float(img.depth_m[int(round(r)), int(round(c))]) or m_d
-            hyp, pose, feats = self._evaluate(avg, correction, u, v, score, depth0, m_d, k)
+            try:
+                hyp, pose, feats = self._evaluate(avg, correction, u, v, score, depth0, m_d, k)
+            except Exception as exc:  # a bug must not take the cell down: the hypothesis says what happened
+                hyp, pose, feats = Hypothesis((u, v), score, float("nan"), float("nan"), f"internal error: {exc!r}"), None, None
             res.hypotheses.append(hyp)
             sw.lap("evaluation")
             if pose is not None:

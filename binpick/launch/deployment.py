@@ -220,7 +220,7 @@ def _service(raw: Any, zenoh: ZenohArgs, base: Path, router: RouterSpec, where: 
     if restart not in RESTART_MODES:
         raise DeploymentError(f"{where}: 'restart' must be one of {', '.join(RESTART_MODES)} (or true/false), not {restart!r}")
     timeout = _number(raw, "startup_timeout_s", 20.0, where, positive=True)
-    liveliness = raw.get("liveliness", name if is_binpick else None)
+    liveliness = raw.get("liveliness", name if zenoh_args else None)
     if liveliness is not None and not _is_chunk(liveliness):
         raise DeploymentError(f"{where}: 'liveliness' must be a token name or null, not {liveliness!r}")
     critical = raw.get("critical", True)

@@ -74,6 +74,8 @@ def test_defaults_for_a_binpick_command_and_for_a_plain_command():
     assert (a.liveliness, a.restart, a.critical, a.zenoh.mode, a.zenoh.connect) == ("a", "on-crash", True, "peer", ("tcp/127.0.0.1:7001",))
     assert (b.liveliness, b.zenoh) == (None, None)
     assert b.command("c1", Path("/r"), Path("/d")) == ["sleep", "1"]
+    c = parse_deployment({"services": [{"name": "c", "argv": ["my-service"], "zenoh_args": True}]}).services[0]
+    assert c.liveliness == "c" and c.command("c1", Path("/r"), Path("/d"))[:3] == ["my-service", "--cell", "c1"]
 
 
 def test_service_zenoh_overrides_fields_and_placeholders_are_filled():
@@ -121,3 +123,15 @@ def test_cli_reports_an_unusable_file_with_exit_status_2(tmp_path):
     result = run_binpick("launch", str(path), check=False, timeout=30)
     assert result.returncode == 2
     assert "'argv' must be a non-empty list" in result.stderr
+
+
+def test_cell_sh_runs_binpick_launch_on_cell_json(tmp_path):
+    import os
+    import subprocess
+
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
+    result = subprocess.run([str(REPO / "deploy" / "cell.sh"), "--dry-run", "--run-dir", str(tmp_path)],
+                            capture_output=True, text=True, timeout=30, env=env)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines()[0] == "cell cell0; router embedded, listening on tcp/127.0.0.1:7447"
+    assert [line.split(":")[0] for line in result.stdout.splitlines()[1::2]] == ["recorder", "sim", "vision", "controller"]

@@ -55,37 +55,53 @@ class GraspEvaluator:
     _in_dead_window: bool = False
     _last_stamp_ns: int = 0
 
-    def _parts_in(self, out: StepOutput, box: OpenBox) -> set[str]:
+    _parts: dict = field(default_factory=dict)
+
+    def _parts_in(self, box: OpenBox) -> set[str]:
         names = set()
-        for name, X in out.truth.X_WO.items():
+        for name, X in self._parts.items():
             p = X[:3, 3]
             if box.contains_xy(p) and box.floor_centre_W[2] - 0.02 < p[2] < box.floor_centre_W[2] + box.wall_height_m + 0.05:
                 names.add(name)
         return names
 
     def on_step(self, out: StepOutput, events: list[CycleEventOut]) -> None:
-        dt_ns = out.stamp_ns - self._last_stamp_ns
-        self._last_stamp_ns = out.stamp_ns
-        if self._in_dead_window and float(np.max(np.abs(out.robot.velocity_radps))) < self.still_rad_s:
+        """In-process runs: one emulator step with the events the controller emitted in it."""
+        self.observe_parts(out.stamp_ns, out.truth.X_WO)
+        self.observe_joints(out.stamp_ns, out.robot.velocity_radps)
+        self.observe_events(out.stamp_ns, [(e.phase, e.edge, e.detail) for e in events])
+
+    def observe_parts(self, stamp_ns: int, X_WO: dict) -> None:
+        """True part poses (sim/truth/parts); judges attempts whose settle time has passed."""
+        self._parts = X_WO
+        for a in self.attempts:
+            if a.success is None and a.end_ns is not None and stamp_ns >= a.end_ns + int(self.settle_s * 1e9):
+                arrived = a.in_bin & self._parts_in(self.dropoff)
+                a.success = bool(arrived)
+                a.part = ",".join(sorted(arrived))
+
+    def observe_joints(self, stamp_ns: int, qd_rad_s: np.ndarray) -> None:
+        """Joint velocities (robot/joint_state) for the dead time: stand-still between release and approach."""
+        dt_ns = stamp_ns - self._last_stamp_ns
+        self._last_stamp_ns = stamp_ns
+        if self._in_dead_window and float(np.max(np.abs(qd_rad_s))) < self.still_rad_s:
             self._dead_acc_ns += dt_ns
-        for e in events:
-            if e.phase == "attempt" and e.edge == "start":
+
+    def observe_events(self, stamp_ns: int, events: list[tuple[str, str, str]]) -> None:
+        """Cycle events (cycle/events) as (phase, edge, detail)."""
+        for phase, edge, detail in events:
+            if phase == "attempt" and edge == "start":
                 if self._in_dead_window:
                     self.dead_times_s.append(self._dead_acc_ns * 1e-9)
                     self._in_dead_window = False
-                self._open = Attempt(len(self.attempts) + 1, out.stamp_ns, self._parts_in(out, self.bin) - self._parts_in(out, self.dropoff))
+                self._open = Attempt(len(self.attempts) + 1, stamp_ns, self._parts_in(self.bin) - self._parts_in(self.dropoff))
                 self.attempts.append(self._open)
-            elif e.phase == "attempt" and e.edge == "end" and self._open is not None:
-                self._open.end_ns = out.stamp_ns
-                self._open.controller_says = e.detail
-            elif e.phase == "release" and e.edge == "end":
+            elif phase == "attempt" and edge == "end" and self._open is not None:
+                self._open.end_ns = stamp_ns
+                self._open.controller_says = detail
+            elif phase == "release" and edge == "end":
                 self._in_dead_window = True
                 self._dead_acc_ns = 0
-        for a in self.attempts:
-            if a.success is None and a.end_ns is not None and out.stamp_ns >= a.end_ns + int(self.settle_s * 1e9):
-                arrived = a.in_bin & self._parts_in(out, self.dropoff)
-                a.success = bool(arrived)
-                a.part = ",".join(sorted(arrived))
 
     def pending(self) -> bool:
         return any(a.success is None for a in self.attempts)

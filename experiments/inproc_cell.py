@@ -110,7 +110,8 @@ class InProcessCell:
                 self._drain(cmd)
                 break
             gripper = None if cmd.gripper is None else GripperCommand(close=cmd.gripper == "close")
-            out = self.emu.step(Command(JointCommand(out.step, cmd.position_rad, cmd.velocity_rad_s), gripper))
+            # as the emulator service does, every command may clear a fault of the previous one
+            out = self.emu.step(Command(JointCommand(out.step, cmd.position_rad, cmd.velocity_rad_s, reset_fault=True), gripper))
             log.steps += 1
         else:
             log.finish_reason = f"sim time limit {max_sim_s:.0f} s reached"

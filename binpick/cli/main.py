@@ -10,6 +10,7 @@ import sys
 
 # name: (module, one-line help). Modules are imported only when their command runs.
 COMMANDS: dict[str, tuple[str, str]] = {
+    "demo": ("experiments.demo", "the main job: run the whole cell on loopback and clear a pile"),
     "router": ("binpick.cli.router", "run a Zenoh router-mode session for the cell's peers"),
     "launch": ("binpick.launch.cli", "start the services of a deployment file and keep them alive"),
     "status": ("binpick.cli.status", "list the services alive in a cell and their stats"),
@@ -21,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "vision": ("services.vision.service", "run the vision service (gripper poses, Algorithm 1)"),
     "controller": ("services.estimation.service", "run the real-time controller (2 ms loop, motion, estimation)"),
     "bench": ("bench.cli", "run a benchmark: transport, vision, sim, ..."),
+    "experiment": ("experiments.cli", "run an experiment of the paper's Section IV against the emulator"),
 }
 
 

@@ -123,8 +123,9 @@ def move_linear(
                 inp.control_interface = ControlInterface.Velocity
                 inp.target_velocity = [0.0]
                 inp.target_acceleration = [0.0]
-                inp.max_acceleration = [3 * cfg.linear_acceleration_mps2]
-                inp.max_jerk = [10 * cfg.linear_jerk_mps3]
+                # harder than a normal stop, still within what the joints may do (checked in tests)
+                inp.max_acceleration = [1.5 * cfg.linear_acceleration_mps2]
+                inp.max_jerk = [4 * cfg.linear_jerk_mps3]
 
 
 def grip(ctl: Controller, action: str) -> Cycles:

@@ -47,7 +47,8 @@ def vision_pose_from_msg(msg: vision_pb2.GripperPoseResult) -> VisionPose:
         newest_frame_stamp_ns=int(msg.header.stamp_ns),
         X_WG=pose_X(msg.X_WG) if msg.status == vision_pb2.GripperPoseResult.POSE else None,
         approach_depth_m=msg.approach_depth_m,
-        hypotheses=[VisionHypothesis(pose_X(h.X_WG), h.approach_depth_m, h.score, not h.reject_reason) for h in msg.hypotheses],
+        hypotheses=[VisionHypothesis(pose_X(h.X_WG), h.approach_depth_m, h.score, not h.reject_reason)
+                    for h in msg.hypotheses if h.HasField("X_WG")],
         reason=msg.reason,
         compute_ms=msg.timings.total_ms,
     )

@@ -1,0 +1,206 @@
+"""``binpick demo``: the whole cell on loopback. The launcher starts the recorder, the controller,
+the vision service and the MuJoCo emulator as separate processes (Zenoh peers of the launcher's
+embedded router); the controller clears a pile (default: the mixed pile of Fig. 8(d)); this command
+shows progress, judges each attempt from the emulator's ground truth (as an evaluator, apart from
+the services), prints a summary table and writes the recording and ``summary.json`` to the run folder.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import queue
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from binpick import keys
+from binpick.cell.cell import load_cell
+from binpick.launch.deployment import parse_deployment
+from binpick.launch.errors import LaunchError
+from binpick.launch.launcher import Launcher, new_run_dir
+from binpick.msgs.convert import pose_X
+from binpick.msgs.v1 import cycle_pb2
+from binpick.transport import TypedSubscriber, ZenohSettings, close_session, open_session
+from experiments.evaluator import GraspEvaluator
+
+_EDGE = {cycle_pb2.CycleEvent.START: "start", cycle_pb2.CycleEvent.END: "end", cycle_pb2.CycleEvent.INSTANT: "instant"}
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def deployment(args, endpoint: str) -> dict:
+    mode = "lockstep" if args.lockstep else "realtime"
+    controller = ["binpick", "controller", "--mode", mode, "--program", "unknown-objects"]
+    if args.sequential:
+        controller.append("--sequential")
+    for item in args.set:
+        controller += ["--set", item]
+    sim = ["binpick", "sim", "--scenario", args.scenario, "--seed", str(args.seed), "--mode", mode]
+    if args.parts:
+        sim += ["--parts", str(args.parts)]
+    services = []
+    if not args.no_record:
+        services.append({"name": "recorder", "argv": ["binpick", "record", "-k", "binpick/{cell}/**", "-o", "{run_dir}/demo.mcap"],
+                         "startup_timeout_s": 20})
+    services += [
+        {"name": "controller", "argv": controller, "startup_timeout_s": 30},
+        {"name": "vision", "argv": ["binpick", "vision"], "startup_timeout_s": 30},
+        {"name": "sim", "argv": sim, "env": {"MUJOCO_GL": "egl"}, "startup_timeout_s": 90},
+    ]
+    return {
+        "description": "binpick demo",
+        "cell": args.cell,
+        "router": {"embedded": True, "endpoint": endpoint},
+        "zenoh": {"mode": "peer"},
+        "restart_policy": {"initial_delay_s": 0.5, "max_delay_s": 5, "max_restarts": 2, "window_s": 60},
+        "services": services,
+    }
+
+
+class DemoWatcher:
+    """Listens to the cell as an evaluator: cycle events, truth poses, joint states, vision results."""
+
+    def __init__(self, session, cell: str):
+        c = load_cell()
+        self.evaluator = GraspEvaluator(c.bin, c.dropoff)
+        self.inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self.subs = [TypedSubscriber(session, t.key(cell), t, on_message=self.inbox.put)
+                     for t in (keys.CYCLE_EVENTS, keys.TRUTH_PARTS, keys.JOINT_STATE, keys.VISION_RESULT)]
+        self.finished: str | None = None
+        self.vision_ms: list[float] = []
+        self.events = 0
+        self.sim_time_s = 0.0
+
+    def drain(self, report) -> None:
+        while True:
+            try:
+                r = self.inbox.get_nowait()
+            except queue.Empty:
+                return
+            msg = r.msg
+            stamp = int(msg.header.stamp_ns)
+            self.sim_time_s = max(self.sim_time_s, stamp * 1e-9)
+            if r.key.endswith(keys.CYCLE_EVENTS.suffix):
+                self.events += 1
+                edge = _EDGE[msg.edge]
+                self.evaluator.observe_events(stamp, [(msg.phase, edge, msg.detail)])
+                if msg.phase == "attempt" and edge == "end":
+                    report(f"  attempt {msg.attempt} at {stamp * 1e-9:7.2f} s sim time: {msg.detail}")
+                if msg.phase == "run" and edge == "end":
+                    self.finished = msg.detail
+            elif r.key.endswith(keys.TRUTH_PARTS.suffix):
+                self.evaluator.observe_parts(stamp, {p.name: pose_X(p.X_WO) for p in msg.parts})
+            elif r.key.endswith(keys.JOINT_STATE.suffix):
+                self.evaluator.observe_joints(stamp, np.asarray(msg.velocity_radps))
+            else:
+                self.vision_ms.append(msg.timings.total_ms)
+
+    def close(self) -> None:
+        for s in self.subs:
+            s.undeclare()
+
+
+def summary_table(summary: dict) -> str:
+    rows = [
+        ("attempts", f"{summary['attempts']}"),
+        ("successes", f"{summary['successes']}"),
+        ("success rate", f"{100 * summary['success_rate']:.1f}% (95% CI {100 * summary['success_rate_ci95'][0]:.1f}-{100 * summary['success_rate_ci95'][1]:.1f}%)"
+         if summary["attempts"] else "-"),
+        ("cycle time (median, pick to pick)", f"{summary['cycle_time_s_median']:.3f} s"),
+        ("dead time (median, robot waiting)", f"{1000 * summary['dead_time_s_median']:.1f} ms"),
+        ("vision time per pose (median)", f"{summary['vision_ms_median']:.1f} ms"),
+        ("finished", summary["finished"]),
+    ]
+    w = max(len(a) for a, _ in rows)
+    return "\n".join(f"{a:<{w}}  {b}" for a, b in rows)
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="binpick demo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenario", default="all_mixed", help="pile type (identical_metal, mixed_metal, toys, all_mixed; default: %(default)s)")
+    parser.add_argument("--parts", type=int, default=8, help="parts in the pile (default: %(default)s)")
+    parser.add_argument("--seed", type=int, default=0, help="scene seed (default: %(default)s)")
+    parser.add_argument("--lockstep", action="store_true", help="deterministic lockstep instead of real time")
+    parser.add_argument("--sequential", action="store_true", help="the baseline: vision only after each place, the robot waiting")
+    parser.add_argument("--max-sim-s", type=float, default=240.0, help="stop after this much sim time (default: %(default)s)")
+    parser.add_argument("--max-wall-s", type=float, default=900.0, help="stop after this much wall time (default: %(default)s)")
+    parser.add_argument("--run-dir", type=Path, help="run folder (default: runs/<timestamp>)")
+    parser.add_argument("--port", type=int, default=0, help="router port on 127.0.0.1 (default: a free one)")
+    parser.add_argument("--cell", default=keys.DEFAULT_CELL, help="cell name (default: %(default)s)")
+    parser.add_argument("--no-record", action="store_true", help="do not record the run")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a controller setting")
+    args = parser.parse_args(argv)
+
+    endpoint = f"tcp/127.0.0.1:{args.port or free_port()}"
+    run_dir = args.run_dir or new_run_dir()
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    print(f"binpick demo: {args.scenario} pile of {args.parts}, seed {args.seed}, {'lockstep' if args.lockstep else 'real time'}"
+          f"{', sequential baseline' if args.sequential else ''}; run folder {run_dir}", flush=True)
+    launcher = Launcher(parse_deployment(deployment(args, endpoint)), run_dir=run_dir)
+    t0 = time.monotonic()
+    watcher = session = None
+    try:
+        launcher.start()
+        session = open_session(ZenohSettings(connect=(endpoint,)))
+        watcher = DemoWatcher(session, args.cell)
+        last_note = 0.0
+        while not stop.is_set():
+            launcher.poll()
+            watcher.drain(lambda line: print(line, flush=True))
+            if launcher.failed:
+                print(f"binpick demo: the cell failed: {launcher.failed}", file=sys.stderr)
+                break
+            if watcher.finished is not None:
+                # let the evaluator see where the last part came to rest
+                settle_until = time.monotonic() + 3.0
+                while time.monotonic() < settle_until and watcher.evaluator.pending():
+                    watcher.drain(lambda line: print(line, flush=True))
+                    time.sleep(0.05)
+                break
+            if watcher.sim_time_s >= args.max_sim_s or time.monotonic() - t0 >= args.max_wall_s:
+                watcher.finished = "time limit"
+                break
+            if time.monotonic() - last_note > 15.0:
+                last_note = time.monotonic()
+                print(f"  ... {watcher.sim_time_s:.1f} s sim time, {time.monotonic() - t0:.0f} s wall", flush=True)
+            time.sleep(0.02)
+    except LaunchError as exc:
+        print(f"binpick demo: {exc}", file=sys.stderr)
+        launcher.stop()
+        return 1
+    finally:
+        if watcher is not None:
+            watcher.drain(lambda line: None)
+            watcher.close()
+        if session is not None:
+            close_session(session)
+        launcher.stop()
+    s = watcher.evaluator.summary() if watcher else {}
+    summary = {
+        **s,
+        "vision_ms_median": float(np.median(watcher.vision_ms)) if watcher and watcher.vision_ms else float("nan"),
+        "finished": watcher.finished if watcher and watcher.finished else "interrupted",
+        "sim_time_s": watcher.sim_time_s if watcher else 0.0,
+        "wall_time_s": time.monotonic() - t0,
+        "mode": "lockstep" if args.lockstep else "realtime",
+        "sequential": args.sequential,
+        "scenario": args.scenario, "parts": args.parts, "seed": args.seed,
+        "recording": str(run_dir / "demo.mcap") if not args.no_record else None,
+    }
+    (Path(run_dir) / "summary.json").write_text(json.dumps(summary, indent=2))
+    print()
+    print(summary_table(summary))
+    print(f"\nrecording and logs in {run_dir} (binpick info {run_dir}/demo.mcap)")
+    return 0 if summary["finished"] not in ("interrupted",) else 130

@@ -41,7 +41,7 @@ def _events(launcher: Launcher, service: str, kind: str | None = None):
 
 def test_restarts_a_crashing_child_with_backoff_then_gives_up_and_stops_cleanly(tmp_path, launched):
     d = parse_deployment(_deployment(
-        [_probe("steady"), _probe("crasher", "--crash-after", "0.3", "--exit-code", "3", critical=False)],
+        [_probe("steady"), _probe("crasher", "--crash-after", "0.6", "--exit-code", "3", critical=False)],
         cell="launch1",
         restart_policy={"initial_delay_s": 0.2, "max_delay_s": 5, "max_restarts": 2, "window_s": 60},
         shutdown={"sigint_grace_s": 3, "sigterm_grace_s": 2},
@@ -144,7 +144,7 @@ def test_a_service_that_never_comes_alive_is_stopped_and_start_fails(tmp_path, l
     assert "not alive within 1 s" in _events(launcher, "ghost", "not_alive")[0].text
     assert "sleeping" in _events(launcher, "ghost", "crashed")[0].text
     (pid,) = launcher.pids()["ghost"]
-    assert not pid_exists(pid)
+    assert not pid_exists(pid, marker="time.sleep(60)")
 
 
 def test_binpick_launch_runs_until_sigint_and_leaves_nothing_behind(tmp_path):

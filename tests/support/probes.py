@@ -43,23 +43,23 @@ def wait_until(condition: Callable[[], bool], timeout_s: float, poll_s: float = 
     return condition()
 
 
-def pid_exists(pid: int) -> bool:
-    """True if a process with this pid exists and is not a zombie."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
+def pid_exists(pid: int, marker: str = "binpick") -> bool:
+    """True if ``pid`` is a live (not zombie) process whose command line contains ``marker``.
+
+    The marker keeps a recycled pid (another program's new process) from counting as ours.
+    """
     try:
         with open(f"/proc/{pid}/stat") as stat:
-            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+            if stat.read().rsplit(")", 1)[1].split()[0] == "Z":
+                return False
+        with open(f"/proc/{pid}/cmdline", "rb") as cmdline:
+            return marker.encode() in cmdline.read()
     except OSError:
         return False
 
 
 def kill_if_alive(pids: list[int]) -> None:
-    """Last-resort cleanup of the pids a test started itself (never by name)."""
+    """Last-resort cleanup of the pids a test started itself (by pid, and only if still a binpick process)."""
     for pid in pids:
         if pid_exists(pid):
             try:

@@ -312,3 +312,26 @@ def test_garbage_frames_never_raise(estimator, kind, seed):
     if res.status is PoseStatus.POSE:
         assert res.pose.d_a_m > 0.012
     assert estimator.compute(None).status is PoseStatus.INVALID_FRAME
+
+
+def test_excluded_points_and_alternatives(cell_and_walls, gripper):
+    """A failed grasp's neighbourhood is excluded; alternatives come with their poses."""
+    cell, wall_h = cell_and_walls
+    a = Box(-0.06, 0.0, 0.2, 0.06, 0.025, 0.035)
+    b = Box(0.07, 0.03, -0.7, 0.05, 0.02, 0.025)
+    depth, shapes = scene_depth(cell, wall_h, [a, b])
+    est = GripperPoseEstimator(cell, gripper, VisionParams(max_valid_poses=2))
+    res = est.compute([depth])
+    valid = [h for h in res.hypotheses if h.valid]
+    assert res.status is PoseStatus.POSE and len(valid) == 2
+    assert valid[0].pose is res.pose and valid[1].pose is not None
+    centres = {(round(h.pose.x_m, 2), round(h.pose.y_m, 2)) for h in valid}
+    assert centres == {(-0.06, 0.0), (0.07, 0.03)}
+    first = np.array([res.pose.x_m, res.pose.y_m, res.pose.z_m])
+    res2 = est.compute([depth], exclude_p_W=first[None], exclude_radius_m=0.03)
+    assert res2.status is PoseStatus.POSE
+    assert np.hypot(res2.pose.x_m - first[0], res2.pose.y_m - first[1]) > 0.03
+    assert any(h.reason.startswith("excluded") for h in res2.hypotheses)
+    both = np.array([[p.pose.x_m, p.pose.y_m, p.pose.z_m] for p in valid])
+    res3 = est.compute([depth], exclude_p_W=both, exclude_radius_m=0.03)
+    assert res3.status is PoseStatus.NO_VALID_POSE

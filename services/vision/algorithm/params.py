@@ -14,7 +14,8 @@ class VisionParams:
     min_score_m: float = 0.0015  # smallest kernel height contrast a hypothesis may have
     empty_height_m: float = 0.008  # bin is empty when nothing in it is higher than this above the floor
     suppress_radius_m: float = 0.015  # local area suppressed around an evaluated hypothesis
-    max_hypotheses: int = 25
+    max_hypotheses: int = 25  # evaluated at most per pose request
+    max_valid_poses: int = 1  # > 1: keep evaluating for alternatives (retries without a new image)
     contact_margin_m: float = 0.0035  # clearance between a jaw and the part (or hole wall) it closes on
     palm_margin_m: float = 0.005  # descent capped at finger_length - palm_margin (palm above the part)
     z_window_m: float = 0.004  # radius of the window whose median depth is the grasped surface

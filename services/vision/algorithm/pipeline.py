@@ -65,8 +65,14 @@ class GripperPoseEstimator:
         self.projector_side = 1 if params.projector_offset_x_m >= 0 else -1
 
     # ------------------------------------------------------------------------------------------
-    def compute(self, frames: list[np.ndarray]) -> VisionResult:
-        """Gripper pose from n depth frames (uint16 mm or float m, 0 = invalid). Never raises on bad frames."""
+    def compute(self, frames: list[np.ndarray], exclude_p_W: np.ndarray | None = None, exclude_radius_m: float = 0.0) -> VisionResult:
+        """Gripper pose from n depth frames (uint16 mm or float m, 0 = invalid). Never raises on bad frames.
+
+        exclude_p_W (K, 3): world points (e.g. failed grasps) near which no pose may be chosen: a
+        hypothesis or pose within exclude_radius_m of one of them (in x-y) is rejected.
+        With params.max_valid_poses > 1 the search goes on after the first valid pose, and the further
+        valid ones are in the hypothesis list (with their poses) as alternatives for retries.
+        """
         sw = _Stopwatch()
         t_start = sw._last
         cam, p = self.cell.camera, self.params
@@ -105,6 +111,8 @@ class GripperPoseEstimator:
         queue = PeakQueue(C, roi, sign, p.min_score_m, p.suppress_radius_m / pitch)
         res.n_candidates = queue.n_candidates
         sw.lap("maxima")
+        excl = np.zeros((0, 2)) if exclude_p_W is None else np.asarray(exclude_p_W, dtype=float).reshape(-1, 3)[:, :2]
+        n_valid = 0
         for k in range(p.max_hypotheses):
             try:
                 r, c, score = next(queue)
@@ -113,18 +121,32 @@ class GripperPoseEstimator:
             sw.lap("maxima")
             u, v = img.to_full(r, c)
             depth0 = float(img.depth_m[int(round(r)), int(round(c))]) or m_d
+            if len(excl) and self._excluded(u, v, depth0, excl, exclude_radius_m):
+                res.hypotheses.append(Hypothesis((u, v), score, float("nan"), float("nan"), "excluded: near a failed grasp"))
+                continue
             try:
                 hyp, pose, feats = self._evaluate(avg, correction, u, v, score, depth0, m_d, k)
             except Exception as exc:  # a bug must not take the cell down: the hypothesis says what happened
                 hyp, pose, feats = Hypothesis((u, v), score, float("nan"), float("nan"), f"internal error: {exc!r}"), None, None
+            if pose is not None and len(excl) and np.min(np.hypot(*(excl - [pose.x_m, pose.y_m]).T)) <= exclude_radius_m:
+                hyp, pose = Hypothesis(hyp.pixel, hyp.score_m, hyp.phi_rad, hyp.d_a_m, "excluded: near a failed grasp"), None
             res.hypotheses.append(hyp)
             sw.lap("evaluation")
             if pose is not None:
-                res.status, res.pose, res.features = PoseStatus.POSE, pose, feats
-                break
+                n_valid += 1
+                if res.pose is None:
+                    res.status, res.pose, res.features = PoseStatus.POSE, pose, feats
+                if n_valid >= p.max_valid_poses:
+                    break
         if res.pose is None:
             res.reason = "no hypothesis passed" if res.hypotheses else "no hypothesis above the score threshold"
         return self._finish(res, sw, t_start)
+
+    def _excluded(self, u: float, v: float, depth0: float, excl_xy: np.ndarray, radius_m: float) -> bool:
+        """True if the hypothesis pixel's world point lies within radius_m (x-y) of an excluded point."""
+        cam = self.cell.camera
+        p_W = apply_X(self.cell.X_WC, cam.unproject(np.array([u, v]), depth0))
+        return bool(np.min(np.hypot(*(excl_xy - p_W[:2]).T)) <= radius_m)
 
     def _finish(self, res: VisionResult, sw: _Stopwatch, t_start: float) -> VisionResult:
         res.timings_s = dict(sw.t)
@@ -202,7 +224,7 @@ class GripperPoseEstimator:
         uv = cam.project(p_C)
         pose = GripperPose(X_WG, float(X_WG[0, 3]), float(X_WG[1, 3]), float(X_WG[2, 3]), phi_W, float(d_a), (float(uv[0]), float(uv[1])), float(z_top), p.grasp.value)
         feats = self._features(patch, est)
-        return Hypothesis((u, v), score, phi_W, float(d_a), ""), pose, feats
+        return Hypothesis((u, v), score, phi_W, float(d_a), "", pose), pose, feats
 
     def _phi_W(self, phi_C: float) -> float:
         R = self.cell.X_WC[:3, :3]

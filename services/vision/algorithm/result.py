@@ -38,13 +38,18 @@ class GripperPose:
 
 @dataclass(frozen=True)
 class Hypothesis:
-    """One evaluated hypothesis; reason == "" for the valid one."""
+    """One evaluated hypothesis; reason == "" for a valid one, which then carries its pose."""
 
     pixel: tuple[float, float]
     score_m: float  # sign * C: height contrast of the kernel (m)
     phi_rad: float  # NaN when no orientation was found
     d_a_m: float  # NaN when not computed
     reason: str
+    pose: "GripperPose | None" = field(default=None, compare=False)
+
+    @property
+    def valid(self) -> bool:
+        return self.reason == ""
 
 
 @dataclass(frozen=True)

@@ -70,3 +70,16 @@ def test_missing_markers_fall_back_to_offset_or_none(cell_and_walls):
     d[:, :] = 0.0
     d[200, 200] = 1.0
     assert estimate_depth_correction(average_frames([d]), cell).status == "none"
+
+
+def test_collinear_markers_give_an_offset_only(cell_and_walls):
+    from services.vision.algorithm.cell_model import CellModel
+    from services.vision.synthetic import cell_shapes, render_depth
+
+    cell, wall_h = cell_and_walls
+    line = np.array([[-0.4, 0.3, 0.05], [-0.4, 0.0, 0.05], [-0.4, -0.3, 0.05]])  # one image column
+    c2 = CellModel(cell.camera, cell.X_WC, cell.bin, line)
+    depth = render_depth(cell.camera, cell.X_WC, cell_shapes(c2, wall_h))
+    drifted = _affine_inverse_depth_drift(c2, depth, 0.003, 0.0, 0.0)
+    corr = estimate_depth_correction(average_frames([drifted]), c2)
+    assert corr.status == "offset only" and np.isclose(corr.a, 0.003, atol=3e-5)

@@ -76,7 +76,10 @@ def estimate_depth_correction(avg: AveragedDepth, cell: CellModel, window_px: in
         return DepthCorrection(status="none", marker_pixels=uv, measured_depth_m=meas, expected_depth_m=z_exp)
     rhs = 1.0 / z_exp[ok] - 1.0 / meas[ok]
     A = np.stack([np.ones(ok.sum()), (uv[ok, 0] - cam.cx) / cam.fx, (uv[ok, 1] - cam.cy) / cam.fy], axis=1)
-    if ok.sum() >= 3 and np.linalg.cond(A) < 1e4:
-        coef, *_ = np.linalg.lstsq(A, rhs, rcond=None)
-        return DepthCorrection(float(coef[0]), float(coef[1]), float(coef[2]), "three markers", uv, meas, z_exp)
+    if ok.sum() >= 3:
+        # exact for three markers (least squares for more), unless they are nearly collinear in the image
+        AtA = A.T @ A
+        if np.linalg.det(AtA) > 1e-8 * np.trace(AtA) ** 3:
+            coef = np.linalg.solve(AtA, A.T @ rhs)
+            return DepthCorrection(float(coef[0]), float(coef[1]), float(coef[2]), "three markers", uv, meas, z_exp)
     return DepthCorrection(float(rhs.mean()), 0.0, 0.0, "offset only", uv, meas, z_exp)

@@ -7,7 +7,7 @@ A deployment is a JSON object (see ``deploy/README.md`` for the full format)::
       "router": {"embedded": true, "endpoint": "tcp/127.0.0.1:7447"},
       "zenoh": {"config": "zenoh/peer.json5", "mode": "peer"},
       "restart_policy": {"initial_delay_s": 0.5, "max_delay_s": 10, "max_restarts": 5, "window_s": 60},
-      "shutdown": {"sigint_grace_s": 5, "sigterm_grace_s": 3},
+      "shutdown": {"sigint_grace_s": 5, "sigterm_grace_s": 3, "order": "reverse"},
       "services": [
         {"name": "sim", "argv": ["binpick", "sim"], "env": {"MUJOCO_GL": "egl"}, "startup_timeout_s": 30}
       ]
@@ -70,12 +70,20 @@ class RouterSpec:
     config: Path | None = None
 
 
+SHUTDOWN_ORDERS = ("reverse", "parallel")
+
+
 @dataclass(frozen=True)
 class ShutdownSpec:
-    """Escalation on stop: SIGINT, then SIGTERM after ``sigint_grace_s``, then SIGKILL after ``sigterm_grace_s``."""
+    """Escalation on stop: SIGINT, then SIGTERM after ``sigint_grace_s``, then SIGKILL after ``sigterm_grace_s``.
+
+    ``order``: ``reverse`` stops one service after the other, last started first (so a recorder
+    listed first records until the others are down); ``parallel`` signals all at once.
+    """
 
     sigint_grace_s: float = 5.0
     sigterm_grace_s: float = 3.0
+    order: str = "reverse"
 
 
 @dataclass(frozen=True)
@@ -290,11 +298,15 @@ def _policy(raw: Any, where: str) -> RestartPolicy:
 def _shutdown(raw: Any, where: str) -> ShutdownSpec:
     if not isinstance(raw, dict):
         raise DeploymentError(f"{where}: must be an object")
-    _known(raw, {"sigint_grace_s", "sigterm_grace_s"}, where)
+    _known(raw, {"sigint_grace_s", "sigterm_grace_s", "order"}, where)
     default = ShutdownSpec()
+    order = raw.get("order", default.order)
+    if order not in SHUTDOWN_ORDERS:
+        raise DeploymentError(f"{where}: 'order' must be one of {', '.join(SHUTDOWN_ORDERS)}, not {order!r}")
     return ShutdownSpec(
         sigint_grace_s=_number(raw, "sigint_grace_s", default.sigint_grace_s, where),
         sigterm_grace_s=_number(raw, "sigterm_grace_s", default.sigterm_grace_s, where),
+        order=order,
     )
 
 

@@ -161,24 +161,34 @@ class Launcher:
         if self._stopping:
             return
         self._stopping = True
+        runs = list(reversed(list(self.runs.values())))  # last started, first stopped
+        for run in runs:
+            if run.state == State.BACKOFF:
+                run.state = State.STOPPED
+                self._say(run.spec.name, "stopped", "stopped (restart cancelled)")
+        groups = [[run] for run in runs] if self.deployment.shutdown.order == "reverse" else [runs]
+        for group in groups:
+            self._stop_group(group)
+        self._close()
+
+    def _stop_group(self, group: list[ServiceRun]) -> None:
         now = time.monotonic()
-        grace = (self.deployment.shutdown.sigint_grace_s, self.deployment.shutdown.sigterm_grace_s)
-        for run in reversed(list(self.runs.values())):
+        grace = self._grace()
+        for run in group:
             if run.process.running:
                 if not run.process.stopping:
                     run.process.begin_stop(now, grace)
                 self._say(run.spec.name, "signal", f"stopping (SIGINT to pid {run.process.pid})", signal="SIGINT")
-            elif run.state == State.BACKOFF:
-                run.state = State.STOPPED
-                self._say(run.spec.name, "stopped", "stopped (restart cancelled)")
         deadline = now + sum(grace) + 5.0
-        while any(r.process.running for r in self.runs.values()) and time.monotonic() < deadline:
+        while any(r.process.running for r in group) and time.monotonic() < deadline:
             self.poll()
             time.sleep(0.02)
         self.poll()
-        for run in self.runs.values():
+        for run in group:
             if run.process.running:
                 self._say(run.spec.name, "stopped", f"pid {run.process.pid} still running after SIGKILL")
+
+    def _close(self) -> None:
         if self._watcher is not None:
             try:
                 self._watcher.undeclare()
@@ -263,7 +273,8 @@ class Launcher:
             run.state = State.STOPPED
             sent = run.process.signals_sent
             how = f" after {sent[-1].name}" if sent and code != -sent[-1] else ""
-            self._say(name, "stopped", f"stopped ({describe_exit(code)}{how})", code=code,
+            what = "stopped" if sent else "exited during shutdown"
+            self._say(name, "stopped", f"{what} ({describe_exit(code)}{how})", code=code,
                       signals=[s.name for s in sent])
             return
         ran_s = now - run.process.started_at_s

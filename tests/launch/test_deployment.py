@@ -110,6 +110,7 @@ def test_with_router_endpoint_moves_the_connects_that_pointed_at_the_router():
         ({"services": [{"name": "a", "argv": ["binpick", "x"], "zenoh": {"config": "nope.json5"}}]}, "does not exist"),
         ({"router": {"endpoint": "localhost"}, "services": [{"name": "a", "argv": ["x"]}]}, "not a Zenoh endpoint"),
         ({"restart_policy": {"initial_delay_s": 5, "max_delay_s": 1}, "services": [{"name": "a", "argv": ["x"]}]}, "restart_policy"),
+        ({"shutdown": {"order": "random"}, "services": [{"name": "a", "argv": ["x"]}]}, "'order' must be one of reverse, parallel"),
     ],
 )
 def test_mistakes_are_named(data, message):

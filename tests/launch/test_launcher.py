@@ -108,7 +108,7 @@ def test_children_that_ignore_sigint_get_sigterm_then_sigkill(tmp_path, launched
     d = parse_deployment(_deployment(
         [_probe("polite"), _probe("stubborn", "--ignore", "INT"), _probe("deaf", "--ignore", "INT", "--ignore", "TERM")],
         cell="launch3",
-        shutdown={"sigint_grace_s": 2.5, "sigterm_grace_s": 2.5},  # a clean ServiceFrame exit takes ~1 s
+        shutdown={"sigint_grace_s": 2.5, "sigterm_grace_s": 2.5, "order": "parallel"},  # a clean ServiceFrame exit takes ~1 s
     ))
     launcher = Launcher(d, run_dir=tmp_path / "run", out=lambda _line: None)
     launched.append(launcher)
@@ -198,3 +198,17 @@ def test_a_token_that_vanishes_while_the_process_runs_is_reported(tmp_path, laun
     assert pid_exists(pid)
     launcher.stop()
     assert not pid_exists(pid)
+
+
+def test_reverse_order_stops_the_last_started_first_and_waits_for_it(tmp_path, launched):
+    d = parse_deployment(_deployment([_probe("first"), _probe("second"), _probe("third")], cell="launch7",
+                                     shutdown={"sigint_grace_s": 3, "sigterm_grace_s": 2}))
+    assert d.shutdown.order == "reverse"  # the default
+    launcher = Launcher(d, run_dir=tmp_path / "run", out=lambda _line: None)
+    launched.append(launcher)
+    launcher.start()
+    launcher.stop()
+    steps = [(e.service, e.kind) for e in launcher.events if e.kind in ("signal", "stopped") and e.service != "launcher"]
+    assert steps == [("third", "signal"), ("third", "stopped"), ("second", "signal"), ("second", "stopped"),
+                     ("first", "signal"), ("first", "stopped")]
+    assert all(e.data["code"] == 0 for e in launcher.events if e.kind == "stopped" and e.service != "launcher")

@@ -8,7 +8,9 @@ Here, single-threaded (cv2.setNumThreads(1), one BLAS thread), per pose:
 - pose = the two together (the paper's figure); total = pose + n-frame averaging + marker calibration;
 - the bare correlation alone (cv2.filter2D of the search image with K'_G, and of the full-resolution
   image with the full-resolution kernel, which takes OpenCV's DFT path), timed apart;
-- hypotheses evaluated per pose; median and p99 of everything.
+- hypotheses evaluated per pose; median and p99 of everything;
+- as the cores are shared with other processes: thread CPU time per pose, and per frame set the
+  best of its repeats (then median and p99 over the frame sets).
 
 Frame source: seeded synthetic piles (random boxes, standing and lying cylinders, rings) rendered
 analytically at full resolution through the Kinect v1 model; ``bench_frames`` takes any list of
@@ -113,9 +115,13 @@ def bench_frame_sets(cell: CellModel, sets: list[list[np.ndarray]], gripper: Gri
         est.compute(fs)
     rows = []
     statuses: dict[str, int] = {}
+    best: dict[str, list[float]] = {"pose_ms": [], "total_ms": []}
     for fs in sets:
+        per_set = []
         for _ in range(repeats):
+            c0 = time.thread_time()
             r = est.compute(fs)
+            cpu_ms = 1e3 * (time.thread_time() - c0)
             t = r.timings_s
             cm = t.get("preprocess", 0.0) + t.get("correlation", 0.0) + t.get("maxima", 0.0)
             ev = t.get("evaluation", 0.0)
@@ -128,11 +134,19 @@ def bench_frame_sets(cell: CellModel, sets: list[list[np.ndarray]], gripper: Gri
                     "calibration_ms": 1e3 * t.get("calibration", 0.0),
                     "total_ms": 1e3 * t["total"],
                     "correlation_only_ms": 1e3 * t.get("correlation", 0.0),
+                    "total_cpu_ms": cpu_ms,
                     "hypotheses": len(r.hypotheses),
                 }
             )
+            per_set.append(rows[-1])
+        best["pose_ms"].append(min(row["pose_ms"] for row in per_set))
+        best["total_ms"].append(min(row["total_ms"] for row in per_set))
         statuses[r.status.value] = statuses.get(r.status.value, 0) + 1
     out = {k: _stats([row[k] for row in rows]) for k in rows[0]}
+    # other processes share the cores: the best of the repeats of each frame set is the time without
+    # them; thread CPU time is what the computation itself costs
+    out["pose_ms_best_of_repeats"] = _stats(best["pose_ms"])
+    out["total_ms_best_of_repeats"] = _stats(best["total_ms"])
     out["statuses_per_frame_set"] = statuses
     out["bare_correlation"] = _bare_correlation(cell, gripper, params, sets[0])
     return out
@@ -213,6 +227,9 @@ def main(argv: list[str] | None = None) -> int:
         ("calibration_ms", "marker calibration"),
         ("total_ms", "total"),
         ("correlation_only_ms", "correlation alone (in pipeline)"),
+        ("total_cpu_ms", "total, thread CPU time"),
+        ("pose_ms_best_of_repeats", "pose, best of repeats per frame set"),
+        ("total_ms_best_of_repeats", "total, best of repeats per frame set"),
     ):
         print(f"  {label:34s} median {f[key]['median']:7.3f} ms   p99 {f[key]['p99']:7.3f} ms   max {f[key]['max']:7.3f} ms")
     print(f"  {'hypotheses evaluated per pose':34s} median {f['hypotheses']['median']:7.1f}      p99 {f['hypotheses']['p99']:7.1f}      max {f['hypotheses']['max']:5.0f}")

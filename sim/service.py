@@ -28,6 +28,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from binpick import keys  # noqa: E402
 from binpick.service import ServiceFrame, add_common_args  # noqa: E402
+from binpick.transport import AliveWatcher  # noqa: E402
 from sim import messages  # noqa: E402
 from sim.commands import Command, GripperCommand, JointCommand  # noqa: E402
 from sim.config import EmulatorConfig, PhysicsConfig  # noqa: E402
@@ -66,15 +67,22 @@ class Inbox:
             self.gripper = [(s, g) for s, g in self.gripper if not (up_to_step is None or s <= up_to_step)]
         return ready[-1] if ready else None
 
-    def wait_joint(self, step: int, stop: threading.Event, log_every_s: float = 10.0) -> JointCommand | None:
+    def wait_joint(self, step: int, stop: threading.Event, on_silence=None, silence_s: float = 5.0) -> JointCommand | None:
+        """Block until the command answering ``step`` is in; ``on_silence()`` after each silence_s without it."""
         t0 = time.monotonic()
         with self._cond:
             while step not in self.joint:
                 if stop.is_set():
                     return None
                 self._cond.wait(0.1)
-                if time.monotonic() - t0 > log_every_s:
-                    log.info("lockstep: waiting for the command answering step %d", step)
+                if time.monotonic() - t0 > silence_s:
+                    log.warning("lockstep: no command answering step %d for %.0f s", step, silence_s)
+                    if on_silence is not None:
+                        self._cond.release()
+                        try:
+                            on_silence()
+                        finally:
+                            self._cond.acquire()
                     t0 = time.monotonic()
             jc = self.joint.pop(step)
             for s in [s for s in self.joint if s < step]:
@@ -119,12 +127,39 @@ class Publishers:
         self.camera_info.put(messages.camera_info_msg(self.camera, f.stamp_ns))
 
 
-def run_lockstep(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, duration_s: float | None) -> None:
+def wait_for_services(frame: ServiceFrame, names: set[str]) -> bool:
+    """Block until the named services are alive (so step 0 is not published to nobody)."""
+    if not names:
+        return True
+    watcher = AliveWatcher(frame.session, frame.cell)
+    try:
+        while not frame.stop.is_set():
+            if watcher.wait_for(names, 1.0):
+                log.info("lockstep: %s alive", ", ".join(sorted(names)))
+                frame.wait(0.5)  # let their subscriptions reach us
+                return True
+            log.info("lockstep: waiting for %s", ", ".join(sorted(names - watcher.alive())))
+        return False
+    finally:
+        watcher.undeclare()
+
+
+def run_lockstep(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, duration_s: float | None,
+                 wait_for: set[str] = frozenset()) -> None:
+    if not wait_for_services(frame, set(wait_for)):
+        return
+
+    def republish() -> None:
+        # Only when the controller went silent (it missed the step, or joined late): the stream
+        # then carries the step twice; a run that never stalls stays byte-identical.
+        frame.stats.count("republished_steps")
+        pubs.step(emu.last_output)
+
     pubs.step(emu.last_output)
     while not frame.stop.is_set():
         if duration_s is not None and emu.step_index * emu.cycle_s >= duration_s:
             break
-        jc = inbox.wait_joint(emu.step_index, frame.stop)
+        jc = inbox.wait_joint(emu.step_index, frame.stop, on_silence=republish)
         if jc is None:
             break
         o = emu.step(Command(jc, inbox.take_gripper(emu.step_index)))
@@ -172,6 +207,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--no-depth", action="store_true", help="do not render the Kinect")
     ap.add_argument("--rigid", action="store_true", help="rigid joints (no structural flexibility)")
     ap.add_argument("--duration", type=float, default=None, help="stop after this many sim seconds")
+    ap.add_argument("--wait-for", default="controller",
+                    help="lockstep: comma-separated services to wait for before step 0, or 'none' (default: %(default)s)")
     a = ap.parse_args(argv)
     if a.objects and a.scenario != "user":
         a.scenario = "user"
@@ -190,7 +227,11 @@ def main(argv: list[str]) -> int:
         frame.subscriber(keys.GRIPPER_COMMAND, on_message=inbox.on_gripper_command)
         log.info("%d parts in the bin; mode %s", len(emu.parts), a.mode)
         try:
-            (run_lockstep if a.mode == "lockstep" else run_realtime)(emu, pubs, inbox, frame, a.duration)
+            if a.mode == "lockstep":
+                names = set() if a.wait_for in ("", "none") else {n.strip() for n in a.wait_for.split(",") if n.strip()}
+                run_lockstep(emu, pubs, inbox, frame, a.duration, names)
+            else:
+                run_realtime(emu, pubs, inbox, frame, a.duration)
         finally:
             emu.close()
     return 0

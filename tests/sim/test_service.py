@@ -19,7 +19,8 @@ def test_lockstep_service_round_trip(zenoh_router, peer_session):
                       keys.KINECT_DEPTH, keys.TRUTH_GRASP)}
     pub = TypedPublisher(peer_session, keys.ROBOT_COMMAND, cell)
     proc = subprocess.Popen(binpick_cmd("sim", "--scenario", "empty", "--mode", "lockstep", "--seed", "1",
-                                        "--cell", cell, "--connect", zenoh_router, "--duration", "0.08"),
+                                        "--cell", cell, "--connect", zenoh_router, "--duration", "0.08",
+                                        "--wait-for", "none"),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         steps_seen = []

@@ -44,6 +44,10 @@ def test_box_pose_without_noise(estimator, cell_and_walls, gripper, x, y, yaw_de
     f = res.features
     assert angle_err_deg(f.angle_rad, np.deg2rad(yaw_deg)) < 2.0
     assert abs(f.length_m - sx) < 0.004 and abs(f.width_m - sy) < 0.004
+    # the outputs a service publishes: stage timings (values not asserted), the correlation map
+    assert {"average", "calibration", "preprocess", "correlation", "maxima", "evaluation", "total"} <= set(res.timings_s)
+    assert all(t >= 0.0 for t in res.timings_s.values())
+    assert res.correlation.shape == (480 // res.search_factor, 640 // res.search_factor)
     # the pose frame: z_G points down (approach), x_G is the closing direction
     assert np.allclose(pose.X_WG[:3, 2], [0, 0, -1], atol=1e-9)
     assert np.isclose(np.arctan2(pose.X_WG[1, 0], pose.X_WG[0, 0]), pose.phi_rad)

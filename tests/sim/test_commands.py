@@ -90,3 +90,35 @@ def test_gripper_closes_after_the_valve_delay_and_reports_its_phase():
     assert abs(widths[-1] - e.cell.gripper.geometry.gap_min_m) < 5e-4
     t_closed = (np.argmax(np.array(phases) == "closed") + 1) * e.cycle_s
     assert 0.02 < t_closed < 0.3
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from binpick.robot.parameters import RX60  # noqa: E402
+from sim.commands import check_setpoint  # noqa: E402
+
+_LO, _HI = np.array(RX60.lower), np.array(RX60.upper)
+_V, _A = np.array(RX60.velocity_limit_rad_s), np.array(RX60.acceleration_limit_rad_s2)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(0.05, 0.95), min_size=6, max_size=6), st.lists(st.floats(-0.9, 0.9), min_size=6, max_size=6),
+       st.integers(0, 5), st.floats(1.01, 3.0))
+def test_check_setpoint_accepts_followable_and_refuses_the_rest(frac, vfrac, j, over):
+    q_last = _LO + np.array(frac) * (_HI - _LO)
+    v = np.array(vfrac) * _V
+    dt = 0.002
+    # Moving at v and going on at v: accepted.
+    assert check_setpoint(q_last + v * dt, None, q_last, v, _LO, _HI, _V, _A, dt, 1.1, 2.0, 0).code == FaultCode.NONE
+    # Past a joint limit: refused as JOINT_LIMIT, whatever the motion.
+    bad = q_last.copy()
+    bad[j] = _HI[j] + (over - 1.0)
+    assert check_setpoint(bad, None, q_last, v, _LO, _HI, _V, _A, dt, 1.1, 2.0, 0).code == FaultCode.JOINT_LIMIT
+    # Faster than the velocity limit times the margin: refused as VELOCITY_JUMP.
+    fast = q_last.copy()
+    step = 1.1 * over * _V[j] * dt
+    fast[j] = q_last[j] + (step if q_last[j] + step < _HI[j] else -step)
+    f = check_setpoint(fast, None, q_last, np.zeros(6), _LO, _HI, _V, _A, dt, 1.1, 2.0, 0)
+    if _LO[j] <= fast[j] <= _HI[j]:
+        assert f.code == FaultCode.VELOCITY_JUMP

@@ -57,3 +57,28 @@ def test_piston_rod_inner_grasp_in_its_bore_stays_put():
     gap = 2.0 * (np.sqrt(r * r - (w / 2) ** 2) - t)
     mm, deg = _creep(cat.piston_rod("rod", cad), X_GO, gap, True)
     assert mm < 0.5 and deg < 0.2, (mm, deg)
+
+
+def test_jaws_opening_inside_the_bore_pick_up_the_rod():
+    from sim.commands import Command, GripperCommand, JointCommand
+    from sim.emulator import CellEmulator
+    from sim.scenes import gripper_pose_at
+
+    cad = load_part("piston_rod")
+    e0 = CellEmulator(CFG)
+    q = e0.last_output.robot.setpoint_rad.copy()
+    X_WG = gripper_pose_at(q, CFG)
+    # The closed jaws reach 20 mm into the bore of a rod that is let go at step 0.
+    X_GO = np.eye(4)
+    X_GO[2, 3] = -0.010
+    e = CellEmulator(CFG, parts=(cat.piston_rod("rod", cad).with_pose(X_WG @ X_GO),), gripper_closed=True,
+                     initial_gap_m=cad.bores[0].diameter_m - 0.035)
+    for _ in range(150):
+        o = e.step(Command(JointCommand(e.step_index, q), GripperCommand(close=False)))
+    assert o.truth.grasped == "rod"
+    r, t, w = 0.5 * cad.bores[0].diameter_m, 0.008, 0.016
+    assert abs(o.gripper.width_m - 2.0 * (np.sqrt(r * r - (w / 2) ** 2) - t)) < 1e-3
+    assert o.gripper.phase == "open"
+    # It drops during the valve delay (about 10 mm), then hangs from the jaws, still on them.
+    z = (inv_X(o.truth.X_WG) @ o.truth.X_WO["rod"])[2, 3]
+    assert -0.010 < z < 0.008

@@ -179,10 +179,20 @@ class CellEmulator:
         mujoco.mj_forward(self.model, d)
 
     def _tune_drives(self) -> None:
-        """Servo gains and joint stiffness/damping from the inertia at the initial pose."""
+        """Servo gains and joint stiffness/damping from the arm's inertia at q_home, jaws open.
+
+        A fixed reference pose, so every scenario (and start pose) gets the same drives and structure.
+        """
         m, d, phys = self.model, self.data, self.config.physics
+        qpos = d.qpos.copy()
+        d.qpos[self.qadr] = self.arm.q_home_rad
+        d.qpos[self.flex_qadr] = 0.0
+        d.qpos[self.jaw_qadr] = self.jaw_stroke_m
+        mujoco.mj_forward(m, d)
         M = np.zeros((m.nv, m.nv))
         mujoco.mj_fullM(m, d, M)
+        d.qpos[:] = qpos
+        mujoco.mj_forward(m, d)
         self.kp = np.zeros(6)
         self.kv = np.zeros(6)
         for i in range(6):

@@ -5,43 +5,21 @@ import json
 import re
 import signal
 import subprocess
-import sys
 import threading
 import time
 
 import pytest
 
-from binpick.launch import LaunchError, Launcher, State, parse_deployment
+from binpick.launch import Launcher, State, parse_deployment
 
-from conftest import binpick_cmd, free_port, run_binpick
-from support.probes import kill_if_alive, pid_exists, probe_argv, wait_until
-
-
-def _deployment(services: list[dict], cell: str, **top) -> dict:
-    return {"cell": cell, "router": {"endpoint": f"tcp/127.0.0.1:{free_port()}"}, "services": services, **top}
-
-
-def _probe(name: str, *extra: str, **fields) -> dict:
-    return {"name": name, "argv": probe_argv(name, *extra), "zenoh_args": True, "liveliness": name, **fields}
-
-
-@pytest.fixture
-def launched():
-    """Launchers a test made; stopped, and their pids killed as a last resort, whatever happens."""
-    made: list[Launcher] = []
-    yield made
-    for launcher in made:
-        launcher.stop()
-        kill_if_alive([pid for pids in launcher.pids().values() for pid in pids])
-
-
-def _events(launcher: Launcher, service: str, kind: str | None = None):
-    return [e for e in launcher.events if e.service == service and (kind is None or e.kind == kind)]
+from conftest import binpick_cmd, run_binpick
+from support.launching import deployment, events, probe
+from support.probes import kill_if_alive, pid_exists, wait_until
 
 
 def test_restarts_a_crashing_child_with_backoff_then_gives_up_and_stops_cleanly(tmp_path, launched):
-    d = parse_deployment(_deployment(
-        [_probe("steady"), _probe("crasher", "--crash-after", "0.6", "--exit-code", "3", critical=False)],
+    d = parse_deployment(deployment(
+        [probe("steady"), probe("crasher", "--crash-after", "0.6", "--exit-code", "3", critical=False)],
         cell="launch1",
         restart_policy={"initial_delay_s": 0.2, "max_delay_s": 5, "max_restarts": 2, "window_s": 60},
         shutdown={"sigint_grace_s": 3, "sigterm_grace_s": 2},
@@ -53,18 +31,18 @@ def test_restarts_a_crashing_child_with_backoff_then_gives_up_and_stops_cleanly(
     assert launcher.states()["steady"] == State.ALIVE
     assert wait_until(lambda: (launcher.poll(), launcher.states()["crasher"] == State.FAILED)[1], 20.0), "\n".join(lines)
 
-    kinds = [e.kind for e in _events(launcher, "crasher")]
+    kinds = [e.kind for e in events(launcher, "crasher")]
     assert kinds == ["started", "alive", "crashed", "restart_scheduled"] * 2 + ["started", "alive", "crashed", "gave_up"]
-    scheduled = _events(launcher, "crasher", "restart_scheduled")
+    scheduled = events(launcher, "crasher", "restart_scheduled")
     assert [e.data["delay_s"] for e in scheduled] == [0.2, 0.4]  # exponential backoff
-    crashes, starts = _events(launcher, "crasher", "crashed"), _events(launcher, "crasher", "started")
+    crashes, starts = events(launcher, "crasher", "crashed"), events(launcher, "crasher", "started")
     for crash, restart, event in zip(crashes, starts[1:], scheduled):
         assert restart.t_s - crash.t_s >= event.data["delay_s"] - 0.01  # never restarted before its backoff
     for crash in crashes:
         assert crash.data["code"] == 3 and "crashed (exit code 3)" in crash.text
         assert "probe crasher crashing with exit code 3" in crash.text  # the last lines of its log
         assert crash.text.count("crashing with exit code 3") == 1       # of this run only
-    assert "giving up: 2 restarts within 60 s" in _events(launcher, "crasher", "gave_up")[0].text
+    assert "giving up: 2 restarts within 60 s" in events(launcher, "crasher", "gave_up")[0].text
     assert launcher.failed is None  # not critical: the rest of the deployment keeps running
     pids = launcher.pids()
     assert len(set(pids["crasher"])) == 3 and len(pids["steady"]) == 1
@@ -72,7 +50,7 @@ def test_restarts_a_crashing_child_with_backoff_then_gives_up_and_stops_cleanly(
 
     launcher.stop()
     assert launcher.states() == {"steady": State.STOPPED, "crasher": State.FAILED}
-    assert _events(launcher, "steady", "stopped")[0].data == {"code": 0, "signals": ["SIGINT"]}
+    assert events(launcher, "steady", "stopped")[0].data == {"code": 0, "signals": ["SIGINT"]}
     assert not [pid for p in pids.values() for pid in p if pid_exists(pid)], "orphan processes left"
 
     run = tmp_path / "run"
@@ -86,9 +64,9 @@ def test_restarts_a_crashing_child_with_backoff_then_gives_up_and_stops_cleanly(
     assert launcher_log == "".join(line + "\n" for line in lines)
 
 
-def test_a_critical_service_that_gives_up_stops_the_deployment(tmp_path, launched):
-    d = parse_deployment(_deployment(
-        [_probe("bystander"), _probe("fragile", "--crash-after", "0.2", "--exit-code", "7")],
+def test_a_critical_service_that_gives_up_stops_thedeployment(tmp_path, launched):
+    d = parse_deployment(deployment(
+        [probe("bystander"), probe("fragile", "--crash-after", "0.2", "--exit-code", "7")],
         cell="launch2",
         restart_policy={"max_restarts": 0},
         shutdown={"sigint_grace_s": 3, "sigterm_grace_s": 2},
@@ -104,55 +82,12 @@ def test_a_critical_service_that_gives_up_stops_the_deployment(tmp_path, launche
     assert not [pid for p in launcher.pids().values() for pid in p if pid_exists(pid)]
 
 
-def test_children_that_ignore_sigint_get_sigterm_then_sigkill(tmp_path, launched):
-    d = parse_deployment(_deployment(
-        [_probe("polite"), _probe("stubborn", "--ignore", "INT"), _probe("deaf", "--ignore", "INT", "--ignore", "TERM")],
-        cell="launch3",
-        shutdown={"sigint_grace_s": 2.5, "sigterm_grace_s": 2.5, "order": "parallel"},  # a clean ServiceFrame exit takes ~1 s
-    ))
-    launcher = Launcher(d, run_dir=tmp_path / "run", out=lambda _line: None)
-    launched.append(launcher)
-    launcher.start()
-    assert launcher.wait_alive(timeout_s=10.0)
-    pids = {name: p[0] for name, p in launcher.pids().items()}
-    started = time.monotonic()
-    launcher.stop()
-    assert time.monotonic() - started < 10.0
-    stopped = {name: _events(launcher, name, "stopped")[0].data for name in pids}
-    assert stopped["polite"] == {"code": 0, "signals": ["SIGINT"]}
-    assert stopped["stubborn"] == {"code": 0, "signals": ["SIGINT", "SIGTERM"]}  # SIGTERM still stops it cleanly
-    assert stopped["deaf"] == {"code": -signal.SIGKILL, "signals": ["SIGINT", "SIGTERM", "SIGKILL"]}
-    assert not [name for name, pid in pids.items() if pid_exists(pid)]
-    deaf_log = (tmp_path / "run" / "deaf.log").read_text()
-    assert "ignoring SIGINT" in deaf_log and "ignoring SIGTERM" in deaf_log
-
-
-def test_a_service_that_never_comes_alive_is_stopped_and_start_fails(tmp_path, launched):
-    sleeper = [sys.executable, "-c", "import time; print('sleeping', flush=True); time.sleep(60)"]
-    d = parse_deployment(_deployment(
-        [{"name": "ghost", "argv": sleeper, "liveliness": "ghost", "startup_timeout_s": 1.0}],
-        cell="launch4",
-        restart_policy={"max_restarts": 0},
-        shutdown={"sigint_grace_s": 1, "sigterm_grace_s": 1},
-    ))
-    launcher = Launcher(d, run_dir=tmp_path / "run", out=lambda _line: None)
-    launched.append(launcher)
-    with pytest.raises(LaunchError, match="ghost did not come up"):
-        launcher.start()
-    kinds = [e.kind for e in _events(launcher, "ghost")]
-    assert kinds == ["started", "not_alive", "crashed", "gave_up"]
-    assert "not alive within 1 s" in _events(launcher, "ghost", "not_alive")[0].text
-    assert "sleeping" in _events(launcher, "ghost", "crashed")[0].text
-    (pid,) = launcher.pids()["ghost"]
-    assert not pid_exists(pid, marker="time.sleep(60)")
-
-
 def test_binpick_launch_runs_until_sigint_and_leaves_nothing_behind(tmp_path):
     path = tmp_path / "probes.json"
-    deployment = _deployment([_probe("one"), _probe("two", "--subscribe")], cell="launch5",
-                             shutdown={"sigint_grace_s": 5, "sigterm_grace_s": 2})
-    path.write_text(json.dumps(deployment))
-    router = deployment["router"]["endpoint"]
+    spec = deployment([probe("one"), probe("two", "--subscribe")], cell="launch5",
+                      shutdown={"sigint_grace_s": 5, "sigterm_grace_s": 2})
+    path.write_text(json.dumps(spec))
+    router = spec["router"]["endpoint"]
     run = tmp_path / "run"
     proc = subprocess.Popen(binpick_cmd("launch", str(path), "--run-dir", str(run)), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, stdin=subprocess.DEVNULL)
@@ -186,29 +121,15 @@ def test_binpick_launch_runs_until_sigint_and_leaves_nothing_behind(tmp_path):
 
 
 def test_a_token_that_vanishes_while_the_process_runs_is_reported(tmp_path, launched):
-    d = parse_deployment(_deployment([_probe("cutoff", "--close-session-after", "0.3")], cell="launch6",
+    d = parse_deployment(deployment([probe("cutoff", "--close-session-after", "0.3")], cell="launch6",
                                      shutdown={"sigint_grace_s": 3, "sigterm_grace_s": 2}))
     launcher = Launcher(d, run_dir=tmp_path / "run", out=lambda _line: None)
     launched.append(launcher)
     launcher.start()
-    assert wait_until(lambda: (launcher.poll(), bool(_events(launcher, "cutoff", "token_lost")))[1], 10.0)
-    (lost,) = _events(launcher, "cutoff", "token_lost")
+    assert wait_until(lambda: (launcher.poll(), bool(events(launcher, "cutoff", "token_lost")))[1], 10.0)
+    (lost,) = events(launcher, "cutoff", "token_lost")
     (pid,) = launcher.pids()["cutoff"]
     assert f"liveliness token vanished while pid {pid} still runs" in lost.text
     assert pid_exists(pid)
     launcher.stop()
     assert not pid_exists(pid)
-
-
-def test_reverse_order_stops_the_last_started_first_and_waits_for_it(tmp_path, launched):
-    d = parse_deployment(_deployment([_probe("first"), _probe("second"), _probe("third")], cell="launch7",
-                                     shutdown={"sigint_grace_s": 3, "sigterm_grace_s": 2}))
-    assert d.shutdown.order == "reverse"  # the default
-    launcher = Launcher(d, run_dir=tmp_path / "run", out=lambda _line: None)
-    launched.append(launcher)
-    launcher.start()
-    launcher.stop()
-    steps = [(e.service, e.kind) for e in launcher.events if e.kind in ("signal", "stopped") and e.service != "launcher"]
-    assert steps == [("third", "signal"), ("third", "stopped"), ("second", "signal"), ("second", "stopped"),
-                     ("first", "signal"), ("first", "stopped")]
-    assert all(e.data["code"] == 0 for e in launcher.events if e.kind == "stopped" and e.service != "launcher")

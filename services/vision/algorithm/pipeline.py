@@ -111,6 +111,7 @@ class GripperPoseEstimator:
         queue = PeakQueue(C, roi, sign, p.min_score_m, p.suppress_radius_m / pitch)
         res.n_candidates = queue.n_candidates
         sw.lap("maxima")
+        self._too_wide: list[set[tuple[int, int]]] = []  # pixels of parts found too wide for the jaws
         excl = np.zeros((0, 2)) if exclude_p_W is None else np.asarray(exclude_p_W, dtype=float).reshape(-1, 3)[:, :2]
         n_valid = 0
         for k in range(p.max_hypotheses):
@@ -123,6 +124,9 @@ class GripperPoseEstimator:
             depth0 = float(img.depth_m[int(round(r)), int(round(c))]) or m_d
             if len(excl) and self._excluded(u, v, depth0, excl, exclude_radius_m):
                 res.hypotheses.append(Hypothesis((u, v), score, float("nan"), float("nan"), "excluded: near a failed grasp"))
+                continue
+            if any((int(round(v)), int(round(u))) in region for region in self._too_wide):
+                res.hypotheses.append(Hypothesis((u, v), score, float("nan"), float("nan"), "on a part already found wider than the open jaws"))
                 continue
             try:
                 hyp, pose, feats = self._evaluate(avg, correction, u, v, score, depth0, m_d, k)
@@ -180,6 +184,14 @@ class GripperPoseEstimator:
         patch = extract_patch(avg, self.cell, correction, rows, cols, self.fb_px_m, self.projector_side)
         rc, cc = int(round(v)) - patch.r0, int(round(u)) - patch.c0
         radius_px = int(np.ceil(self.r_kernel_m / (depth0 / cam.fx)))
+        # cheap exact bound before the orientation: every footprint lies in the patch and the grasped
+        # surface is no higher than the highest point near the hypothesis, so d_a <= max - min depth
+        win = patch.depth_m[max(rc - radius_px, 0) : rc + radius_px + 1, max(cc - radius_px, 0) : cc + radius_px + 1]
+        win_valid = patch.valid[max(rc - radius_px, 0) : rc + radius_px + 1, max(cc - radius_px, 0) : cc + radius_px + 1]
+        if win_valid.any():
+            d_a_bound = float(patch.depth_m.max()) - float(win[win_valid].min())
+            if d_a_bound <= g.epsilon_p_m:
+                return reject(f"approach depth <= {d_a_bound * 1000:.1f} mm <= epsilon_p (bound)", nan, d_a_bound)
         rng = np.random.default_rng(np.random.SeedSequence([p.seed, k]))
         est = estimate_orientation(
             patch, rc, cc, radius_px, p.grasp, rng, cam.fx, cam.fy, p.ransac_iterations, p.ransac_inlier_px, region_depth_m=p.region_depth_m
@@ -217,6 +229,10 @@ class GripperPoseEstimator:
             best = (phi, d_a, jaws.centre_m)
             break
         if best is None:
+            if last_reason == "part wider than the open jaws":
+                # other maxima on the same part find the same region (and axis, or all axes tried)
+                rr, cc = np.nonzero(est.region)
+                self._too_wide.append((set(zip((rr + patch.r0).tolist(), (cc + patch.c0).tolist()))))
             return reject(last_reason, last_phi, last_da)
         phi, d_a, (x_c, y_c) = best
         p_C = np.array([x_c, y_c, z_top])

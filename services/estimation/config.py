@@ -30,6 +30,22 @@ class ControllerConfig:
     max_consecutive_failures: int = 4       # then the run stops: the pile cannot be grasped
     max_attempts: int = 0                   # 0: until the bin is empty
     sequential: bool = False                # baseline: vision only after the place motion, robot waits
+    # Known parts, inner grasps (programs/known_parts.py); unused by the unknown-object program.
+    known_part: str = "piston_rod"          # CAD file config/parts/<name>.json and <name>_reference.json
+    inner_grasp_depth_m: float = 0.003      # jaw tips below the hole's top edge (clear of the feeder's pins)
+    depart_above_walls_m: float = 0.07      # inner grasp: depart until the TCP is this far above the bin's walls
+    rest_cycles: int = 50                   # gripper-alone samples at rest before the grasp (JR3 offset)
+    excitation: bool = True                 # sinusoids on the hand joints during the transfer
+    excitation_amplitude_rad: float = 0.1   # known_part/excitation_choice.make_excitation: the chosen candidate
+    excitation_base_frequency_hz: float = 0.7
+    excitation_ramp_s: float = 0.4
+    stop_confidence: float = 0.95           # threshold = 2 chi2_4(confidence) on J_KL
+    stop_rule: bool = True                  # False: never switch (dedicated estimation runs for the reference)
+    stop_min_cycles: int = 50               # estimation cycles before the stop rule may fire
+    estimation_step_s: float = 1.5          # another estimation step at the pre-place pose (Fig. 6)
+    max_estimation_steps: int = 2           # then the part goes to the reject place (drop-off bin)
+    place_clearance_m: float = 0.05         # pre-place height of the TCP above its place pose
+    place_drop_m: float = 0.001             # release this far above the seated pose
 
     @classmethod
     def load(cls, path: str | None = None, overrides: list[str] | tuple[str, ...] = ()) -> "ControllerConfig":

@@ -1,0 +1,92 @@
+"""The grasp pose at the switch: pose hypotheses (Eq. 6), pruned and scored, the chosen one, and the
+place pose that puts the part into the feeder (paper Sec. III-B/C).
+
+The inner grasp fixes all but two DoFs (Sec. IV-B): a bore on the TCP axis, its axis along z_G.
+The checks use the jaw geometry and the measured jaw gap; for the piston rod the flips that leave a
+bore off the TCP axis are pruned, and the Rot(x, pi) twins (the rod's symmetry) merge, so one
+hypothesis survives.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from binpick.cell.gripper import GripperGeometry
+from binpick.cell.parts import load_part
+from binpick.geometry.transforms import inv_X
+from services.estimation.grasp import (
+    GraspType,
+    PartDescription,
+    ScoredHypothesis,
+    VisualEvidence,
+    pose_hypotheses,
+    score_hypotheses,
+)
+from services.estimation.setpoint import GraspHypothesisOut, GraspPoseOut
+
+# The parts catalogue carries no symmetries yet: rotations about the COM (in O axes) that map a
+# known part onto itself. The rod is symmetric about its long axis x_O (the COM lies on it).
+PART_SYMMETRIES: dict[str, tuple[np.ndarray, ...]] = {"piston_rod": (np.diag([1.0, -1.0, -1.0]),)}
+
+
+def known_part_description(name: str) -> PartDescription:
+    """The CAD description of a known part from config/parts/<name>.json with its symmetries."""
+    return PartDescription.from_cad(load_part(name), symmetry_rotations_O=PART_SYMMETRIES.get(name, ()))
+
+
+@dataclass(frozen=True)
+class GraspPoseChoice:
+    """The chosen grasp pose X_GO (4x4, m), the scored survivors, and the message to publish."""
+
+    X_GO: np.ndarray
+    scored: list[ScoredHypothesis]
+    out: GraspPoseOut
+
+
+def choose_grasp_pose(
+    phi_obj_S: np.ndarray,
+    part: PartDescription,
+    X_GS: np.ndarray,
+    gripper: GripperGeometry,
+    jaw_gap_m: float | None,
+    skld: float,
+    grasp_type: GraspType = GraspType.INNER,
+    visual: VisualEvidence | None = None,
+) -> GraspPoseChoice:
+    """Hypotheses of Eq. (6) from phi_obj (10,) in S, pruned by the grasp checks (and the depth
+    image's region features when given); the best survivor is the grasp pose.
+
+    Raises:
+        NoFeasibleHypothesisError: every hypothesis was pruned (estimate more).
+    """
+    hyps = pose_hypotheses(phi_obj_S, part, X_GS)
+    scored = score_hypotheses(hyps, part, gripper, grasp_type, visual=visual, jaw_gap_m=jaw_gap_m)
+    by_label = {s.hypothesis.label: s for s in scored}
+    msgs = []
+    for h in hyps:
+        s = by_label.get(h.label)
+        if s is None:
+            msgs.append(GraspHypothesisOut(h.X_GO, 0.0, h.label, "pruned by the grasp checks"))
+        else:
+            msgs.append(GraspHypothesisOut(h.X_GO, s.score, h.label))
+    best = scored[0]
+    chosen = [h.label for h in hyps].index(best.hypothesis.label)
+    return GraspPoseChoice(best.hypothesis.X_GO, scored, GraspPoseOut(msgs, chosen, float(skld), True))
+
+
+def place_pose(X_WF: np.ndarray, X_GO: np.ndarray, part: PartDescription) -> np.ndarray:
+    """X_WG that seats the part at X_WF: X_WF S inv(X_GO), with S the part symmetry (or E) that keeps
+    the approach axis z_G pointing most nearly down."""
+    best, best_down = None, -np.inf
+    p_OC = part.p_OC
+    for R_sym in (np.eye(3),) + tuple(part.symmetry_rotations_O):
+        # R_sym rotates about the COM in O axes: X = Trans(c) R Trans(-c).
+        S = np.eye(4)
+        S[:3, :3] = R_sym
+        S[:3, 3] = p_OC - R_sym @ p_OC
+        X_WG = X_WF @ S @ inv_X(X_GO)
+        down = -X_WG[2, 2]
+        if down > best_down:
+            best, best_down = X_WG, down
+    return best

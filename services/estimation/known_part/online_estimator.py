@@ -1,0 +1,181 @@
+"""The per-cycle online estimator of a grasped part's inertial parameters (paper Sec. III-A).
+
+Turns the controller's SensorFrames into estimates of phi_obj in S:
+
+* **rest offset**: before grasping, the gripper alone is held still; with the gripper's nominal
+  parameters at the measured jaw gap, the JR3's offset follows (``add_rest`` / ``offset_from_rest``);
+* **regressor V** from the JR3's accelerometers (specific force and angular acceleration at S) and the
+  ADIS gyro rotated into S with the cell's X_SI;
+* **instruments Z** from the encoders through :class:`EncoderKalmanFilter` and the forward kinematics;
+* **recursive IV** on [phi; offset] (16 parameters) with the prior from the rest offset and the
+  effective weight (residual covariance incl. the regressor's own noise, at the current estimate);
+* **Eq. 4**: the gripper's nominal phi at the measured jaw gap subtracted.
+
+Pure: arrays in, arrays out; time is the frames' step count.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from binpick.cell.cell import CellDescription
+from binpick.robot import RX60, ArmParameters, tool_motion
+from services.estimation.inertial import (
+    N_PARAMS_WITH_OFFSET,
+    EncoderInstrumentSource,
+    EncoderKalmanFilter,
+    RecursiveInstrumentalVariables,
+    augment_with_offset,
+    data_matrix_from_inertial,
+    effective_wrench_covariance,
+    offset_from_rest,
+    split_offset,
+    subtract_gripper,
+)
+from services.estimation.sensor_frame import SensorFrame
+
+from .sensor_noise import SensorNoise
+
+G_W = np.array([0.0, 0.0, -9.81])
+
+
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """Tuning of the online estimator.
+
+    Attributes:
+        encoder_counts_per_rev: encoder resolution (the quantum of the Kalman filter's measurement).
+        kalman_snap_var: process noise of the constant-jerk Kalman filter (rad^2/s^8).
+        settle_cycles: cycles the Kalman filter runs before its output is used.
+        offset_drift_std: extra one-sigma on the rest offset for drift since the reference (N, N m).
+    """
+
+    encoder_counts_per_rev: int = 2**20
+    kalman_snap_var: float = 1e4
+    settle_cycles: int = 10
+    offset_drift_std: tuple[float, float] = (0.05, 0.003)
+
+
+@dataclass(frozen=True)
+class ObjectEstimate:
+    """One cycle's estimate of the object in S (after Eq. 4)."""
+
+    phi: np.ndarray          # (10,)
+    covariance: np.ndarray   # (10, 10)
+    offset: np.ndarray       # (6,) JR3 offset [N; N m]
+    samples: int             # samples in the recursion
+
+
+class _OffsetPriorIV(RecursiveInstrumentalVariables):
+    """The recursive IV estimator in its batch-start mode with prior information on the offsets only:
+    the normal equations start from Cb^-1 on the offset block (and Cb^-1 b on the right), as if the
+    rest reference were one more measurement of the offsets alone."""
+
+    def __init__(self, n_params: int, b: np.ndarray, cov_b: np.ndarray):
+        super().__init__(n_params)
+        info = np.linalg.inv(cov_b)
+        k = n_params - len(b)
+        # The parent's batch phase accumulates A = sum Z^T W V, rhs = sum Z^T W y and S = sum Z^T W Z.
+        self._A[k:, k:] += info
+        self._b[k:] += info @ b
+        self._S[k:, k:] += info
+
+
+class OnlineInertialEstimator:
+    """One grasp's estimation: ``add_rest`` frames (gripper alone, still), ``start`` once the part is
+    held, then ``update`` every cycle of the estimation motion."""
+
+    def __init__(self, cell: CellDescription, params: ArmParameters = RX60, noise: SensorNoise = SensorNoise(),
+                 settings: EstimatorSettings = EstimatorSettings(), dt_s: float = 0.002):
+        self.cell = cell
+        self.params = params
+        self.noise = noise
+        self.settings = settings
+        self.dt_s = dt_s
+        self.R_SI = cell.X_SI[:3, :3].copy()
+        self.g_B = cell.X_WB[:3, :3].T @ G_W
+        self._rest_y: list[np.ndarray] = []
+        self._rest_g: list[np.ndarray] = []
+        self._rest_gap_m = 0.0
+        self._est: RecursiveInstrumentalVariables | None = None
+        self._src: EncoderInstrumentSource | None = None
+        self._phi_gripper = np.zeros(10)
+        self._cycles = 0
+        self._Va = np.empty((6, N_PARAMS_WITH_OFFSET))
+        self._Za = np.empty((6, N_PARAMS_WITH_OFFSET))
+        self._V = np.empty((6, 10))
+        self._y = np.empty(6)
+        self.last: ObjectEstimate | None = None
+
+    # ---- before the grasp -----------------------------------------------------------------------
+    def reset(self) -> None:
+        self._rest_y.clear()
+        self._rest_g.clear()
+        self._est = None
+        self._src = None
+        self.last = None
+
+    def add_rest(self, frame: SensorFrame) -> None:
+        """One sample at rest with the gripper alone (no part)."""
+        m = tool_motion(frame.q_rad, np.zeros(6), np.zeros(6), self.params, X_FT=self.cell.X_FS, g_B=self.g_B)
+        self._rest_y.append(np.concatenate([frame.force_S_n, frame.torque_S_nm]))
+        self._rest_g.append(m.g_T)
+        self._rest_gap_m = float(frame.gripper_width_m)
+
+    @property
+    def rest_samples(self) -> int:
+        return len(self._rest_y)
+
+    def rest_offset(self) -> tuple[np.ndarray, np.ndarray]:
+        """JR3 offset (6,) and its covariance from the rest samples (gripper's nominal phi at the gap)."""
+        phi_g = self.cell.phi_gripper_S(self._rest_gap_m)
+        return offset_from_rest(np.array(self._rest_y), np.array(self._rest_g), phi_g)
+
+    # ---- the estimation motion ------------------------------------------------------------------
+    def start(self, frame: SensorFrame) -> None:
+        """Begin the recursion at the part's grasp (jaw gap from ``frame``); needs rest samples."""
+        if not self._rest_y:
+            raise ValueError("no rest samples: call add_rest with the gripper alone first")
+        s = self.settings
+        b, cov_b = self.rest_offset()
+        drift = np.array([s.offset_drift_std[0]] * 3 + [s.offset_drift_std[1]] * 3)
+        cov_b = cov_b + np.diag(drift**2)
+        self._phi_gripper = self.cell.phi_gripper_S(float(frame.gripper_width_m))
+        # No prior on phi (a loose one makes the IV recursion unstable on these signals): the batch
+        # start solves the normal equations once they determine phi; the rest offset enters them as
+        # prior information on the offset block only.
+        self._est = _OffsetPriorIV(N_PARAMS_WITH_OFFSET, b, cov_b)
+        self._phi_current = self._phi_gripper.copy()
+        quantum = 2.0 * np.pi / s.encoder_counts_per_rev
+        kf = EncoderKalmanFilter(6, self.dt_s, quantum, s.kalman_snap_var, order=4, q0_rad=np.asarray(frame.q_rad, float))
+        self._src = EncoderInstrumentSource(kf, self.cell.X_FS, self.params, g_B=self.g_B)
+        self._cycles = 0
+        self.last = None
+
+    @property
+    def started(self) -> bool:
+        return self._est is not None
+
+    def update(self, frame: SensorFrame) -> ObjectEstimate | None:
+        """Take one cycle's frame; the object's estimate once the Kalman filter has settled."""
+        est, src, n = self._est, self._src, self.noise
+        Z = src.update(frame.q_rad)
+        self._cycles += 1
+        if self._cycles <= self.settings.settle_cycles:
+            return None
+        w_S = self.R_SI @ frame.w_I_radps
+        data_matrix_from_inertial(frame.a_S_jr3_mps2, w_S, frame.alpha_S_jr3_radps2, out=self._V)
+        augment_with_offset(self._V, out=self._Va)
+        augment_with_offset(Z, out=self._Za)
+        self._y[:3] = frame.force_S_n
+        self._y[3:] = frame.torque_S_nm
+        R_eff = effective_wrench_covariance(self._phi_current, w_S, n.wrench_cov, n.jr3_accel_sigma_mps2**2,
+                                            n.gyro_sigma_radps**2, n.jr3_angaccel_sigma_radps2**2)
+        if not est.update(self._Va, self._Za, self._y, noise_cov=R_eff):
+            return None
+        phi_tot, b, cov_tot, _ = split_offset(est.phi, est.covariance)
+        self._phi_current = phi_tot
+        phi_obj, cov_obj = subtract_gripper(phi_tot, cov_tot, self._phi_gripper)
+        self.last = ObjectEstimate(phi_obj, cov_obj, b, est.n_updates)
+        return self.last

@@ -1,0 +1,260 @@
+"""The known-part cycle (paper Sec. III-C, IV-B): piston rods picked with inner grasps, their grasp
+pose estimated from inertial parameters during the transfer, and placed into the feeder.
+
+vision inner-grasp pose -> approach with the jaws closed (the gripper alone at rest on the way: the
+JR3 offset) -> open the jaws inside the bore -> depart -> transfer to above the feeder with the
+sinusoids superposed on the hand joints, estimating every cycle -> in the cycle the stop rule fires:
+pose hypotheses, the grasp pose, the place pose X_WG = X_WF inv(X_GO), and the switch to the
+time-optimal place trajectory (the transfer is aborted and the new target set in that same cycle)
+-> descend onto the pins, close the jaws to release, retreat. If the transfer ends before the rule
+fires, another estimation step runs at the pre-place pose (Fig. 6); after ``max_estimation_steps``
+the part goes to the reject place (the drop-off bin), reported as such. The next vision request goes
+out as soon as the arm has left the camera's view.
+"""
+from __future__ import annotations
+
+from collections.abc import Generator
+
+import numpy as np
+
+from binpick.robot.errors import RobotKinematicsError
+from binpick.geometry.transforms import inv_X
+from services.estimation.controller import Controller
+from services.estimation.grasp import NoFeasibleHypothesisError
+from services.estimation.inertial import StopRule
+from services.estimation.known_part.estimation_step import excite_in_place
+from services.estimation.known_part.excitation_choice import make_excitation
+from services.estimation.known_part.grasp_pose import choose_grasp_pose, known_part_description, place_pose
+from services.estimation.known_part.online_estimator import OnlineInertialEstimator
+from services.estimation.known_part.reference import load_reference
+from services.estimation.motion import SinusoidalExcitation
+from services.estimation.primitives import grip, measure_force, move_joints, move_linear, wait_s
+from services.estimation.programs.unknown_objects import GRAVITY_MPS2, dropoff_pose, wait_vision
+from services.estimation.setpoint import InertialEstimateOut
+
+GRASP = "inner"
+
+
+def lowered(X_WG: np.ndarray, dz_m: float) -> np.ndarray:
+    """X_WG moved by dz_m along z_W (negative: down)."""
+    X = X_WG.copy()
+    X[2, 3] += dz_m
+    return X
+
+
+def feeder_preplace_nominal(ctl: Controller, R_WG: np.ndarray) -> np.ndarray:
+    """Where the transfer heads before the grasp pose is known: the TCP above the feeder's first
+    pin (the big bore's seat) at the pre-place height, with the gripper's current orientation."""
+    cfg = ctl.config
+    X = np.eye(4)
+    X[:3, :3] = R_WG
+    X[:3, 3] = ctl.arm.cell.feeder.X_WF[:3, 3] + np.array([0.0, 0.0, cfg.place_clearance_m])
+    return X
+
+
+def inner_pick(ctl: Controller, est: OnlineInertialEstimator, X_WG_top: np.ndarray) -> Generator[None, None, tuple[str, float]]:
+    """Approach with the jaws closed, take the rest reference, open the jaws inside the hole, depart;
+    returns (outcome, measured mass kg)."""
+    cfg = ctl.config
+    g = ctl.arm.cell.gripper.geometry
+    X_pre = lowered(X_WG_top, cfg.approach_clearance_m)
+    X_grasp = lowered(X_WG_top, -cfg.inner_grasp_depth_m)
+    try:
+        q_pre = ctl.arm.ik_gripper(X_pre, ctl.setpoint.position_rad)
+        ctl.arm.ik_gripper(X_grasp, q_pre)
+    except RobotKinematicsError as exc:
+        ctl.event("approach", "instant", f"unreachable: {exc}")
+        return "unreachable", 0.0
+    ctl.event("approach", "start")
+    yield from move_joints(ctl, q_pre)
+    # The gripper alone, still: the JR3 offset reference for the estimation (and the contact tare).
+    yield from wait_s(ctl, cfg.settle_s)
+    est.reset()
+    f_sum = np.zeros(3)
+    for _ in range(cfg.rest_cycles):
+        yield
+        est.add_rest(ctl.frame)
+        f_sum += ctl.frame.force_S_n
+    f_tare = f_sum / cfg.rest_cycles
+    outcome = yield from move_linear(ctl, X_grasp, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare)
+    ctl.event("approach", "end", outcome)
+    if outcome == "contact":
+        yield from move_linear(ctl, X_pre)
+        return "collision", 0.0
+    ctl.event("grasp", "start")
+    yield from grip(ctl, "open")
+    if ctl.frame.gripper_width_m > g.gap_max_m - cfg.jaw_empty_margin_m:
+        ctl.event("grasp", "end", "empty: jaws opened fully, no bore")
+        yield from grip(ctl, "close")
+        yield from move_linear(ctl, X_pre)
+        return "empty", 0.0
+    ctl.event("grasp", "end", f"opened to {ctl.frame.gripper_width_m * 1000:.1f} mm")
+    ctl.event("depart", "start")
+    # The part hangs below the jaw tips: lift it clear of the bin's walls before the transfer.
+    box = ctl.arm.cell.bin
+    X_depart = X_pre.copy()
+    X_depart[2, 3] = max(X_pre[2, 3], box.floor_centre_W[2] + box.wall_height_m + cfg.depart_above_walls_m)
+    yield from move_linear(ctl, X_depart)
+    f_held = yield from measure_force(ctl, cfg.tare_cycles)
+    down_S = ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3].T @ np.array([0.0, 0.0, -1.0])
+    mass_kg = float(-(f_held - f_tare) @ down_S / GRAVITY_MPS2)
+    ctl.event("depart", "end", f"measured mass {mass_kg * 1000:.1f} g")
+    if mass_kg < cfg.min_part_mass_kg:
+        yield from grip(ctl, "close")
+        return "lost", mass_kg
+    return "held", mass_kg
+
+
+def known_parts(ctl: Controller) -> Generator[None, None, str]:
+    cfg = ctl.config
+    cell = ctl.arm.cell
+    part = known_part_description(cfg.known_part)
+    # Dedicated estimation runs (no switch) make the reference file; they need none.
+    reference = load_reference(cfg.known_part) if cfg.stop_rule else part.reference_features
+    threshold = StopRule.threshold_for(cfg.stop_confidence)
+    X_GS = inv_X(cell.X_SG)
+    est = OnlineInertialEstimator(cell, ctl.arm.params, dt_s=cfg.dt_s)
+    exc = (make_excitation(cfg.excitation_amplitude_rad, cfg.excitation_base_frequency_hz, cfg.excitation_ramp_s)
+           if cfg.excitation else None)
+    transfer_limits = ctl.limits.reduced(*exc.peaks()) if exc is not None else ctl.limits
+    q_drop = ctl.arm.ik_gripper(dropoff_pose(ctl), ctl.setpoint.position_rad)
+    ctl.event("run", "start", f"known parts ({cfg.known_part}), inner grasps, stop threshold {threshold:.2f}")
+    yield from grip(ctl, "close")
+    yield from move_joints(ctl, q_drop)
+    ctl.request_vision(GRASP)
+    attempts = failures_in_row = 0
+    candidates: list = []
+    failed_at: list[np.ndarray] = []
+    while True:
+        if not candidates:
+            t0 = ctl.now_ns
+            ctl.event("wait_vision", "start")
+            reply = yield from wait_vision(ctl, GRASP)
+            ctl.event("wait_vision", "end", reply.status, dead_time_s=(ctl.now_ns - t0) * 1e-9)
+            if reply.status == "bin empty":
+                return "bin empty"
+            if reply.status != "pose":
+                failures_in_row += 1
+                if failures_in_row >= cfg.max_consecutive_failures:
+                    return f"no graspable part ({reply.status}: {reply.reason})"
+                ctl.request_vision(GRASP, failed_at, cfg.retry_clearance_m)
+                continue
+            candidates = [reply.X_WG] + [h.X_WG for h in reply.hypotheses
+                                         if h.valid and np.linalg.norm(h.X_WG[:2, 3] - reply.X_WG[:2, 3]) > 1e-6]
+            failed_at = []
+        X_WG = candidates.pop(0)
+        attempts += 1
+        ctl.event("attempt", "start", f"attempt {attempts} at x={X_WG[0, 3]:.3f} y={X_WG[1, 3]:.3f} z={X_WG[2, 3]:.3f} m")
+        outcome, mass_kg = yield from inner_pick(ctl, est, X_WG)
+        if outcome != "held":
+            ctl.event("attempt", "end", f"failed: {outcome}")
+            failures_in_row += 1
+            failed_at.append(X_WG[:3, 3].copy())
+            candidates = [c for c in candidates if min(np.linalg.norm(c[:2, 3] - p[:2]) for p in failed_at) > cfg.retry_clearance_m]
+            if failures_in_row >= cfg.max_consecutive_failures:
+                return f"stopped after {failures_in_row} failed attempts in a row"
+            if cfg.max_attempts and attempts >= cfg.max_attempts:
+                return "attempts used up"
+            if not candidates:
+                yield from move_joints(ctl, q_drop)
+                ctl.request_vision(GRASP, failed_at, cfg.retry_clearance_m)
+            continue
+        candidates = []
+        result = yield from transfer_and_place(ctl, est, part, reference, threshold, X_GS, exc, transfer_limits, q_drop, mass_kg)
+        ctl.event("attempt", "end", result)
+        failures_in_row = 0 if result == "placed" else failures_in_row + 1
+        if cfg.max_attempts and attempts >= cfg.max_attempts:
+            return "attempts used up"
+
+
+class _Estimation:
+    """The per-cycle work during the estimation motion: one estimator update, the stop rule, the
+    inertial estimate published; in the cycle the rule fires the grasp pose and the place pose."""
+
+    def __init__(self, ctl, est, part, reference, threshold, X_GS):
+        self.ctl, self.est, self.part, self.X_GS = ctl, est, part, X_GS
+        self.rule = StopRule(reference, threshold, min_updates=ctl.config.stop_min_cycles)
+        self.cycle = 0
+        self.step = 0              # estimation step: 0 the transfer, 1.. the extra steps
+        self.vision_requested = False
+        self.choice = None
+        self.X_WG_place = None
+        self.q_place = self.q_preplace = None
+        self.switch_cycle = None
+
+    def __call__(self) -> bool:
+        ctl = self.ctl
+        cfg = ctl.config
+        if not self.vision_requested and not cfg.sequential and not ctl.view.arm_occludes_bin(ctl.setpoint.position_rad):
+            self.vision_requested = True
+            ctl.event("vision_request", "instant", "arm out of view")
+            ctl.request_vision(GRASP)
+        e = self.est.update(ctl.frame)
+        self.cycle += 1
+        if e is None:
+            return False
+        d = self.rule.update(e.phi, e.covariance, cycle=self.cycle)
+        ctl.publish_inertial(InertialEstimateOut(e.phi, e.covariance, d.f_mean, d.f_cov, d.skld, e.samples, self.step))
+        if not d.fired_now or not cfg.stop_rule:
+            return False
+        try:
+            choice = choose_grasp_pose(e.phi, self.part, self.X_GS, ctl.arm.cell.gripper.geometry,
+                                       float(ctl.frame.gripper_width_m), d.skld)
+        except NoFeasibleHypothesisError as err:
+            ctl.count("hypotheses_all_pruned")
+            ctl.event("hypotheses", "instant", f"cycle {self.cycle}: {err}; estimating on")
+            self.rule.reset()
+            return False
+        X_place = place_pose(ctl.arm.cell.feeder.X_WF, choice.X_GO, self.part)
+        X_place = lowered(X_place, cfg.place_drop_m)
+        try:
+            q_place = ctl.arm.ik_gripper(X_place, ctl.setpoint.position_rad)
+            q_pre = ctl.arm.ik_gripper(lowered(X_place, cfg.place_clearance_m), q_place)
+        except RobotKinematicsError as err:
+            ctl.event("hypotheses", "instant", f"cycle {self.cycle}: place pose unreachable: {err}")
+            ctl.publish_grasp_pose(choice.out)
+            return False
+        ctl.publish_grasp_pose(choice.out)
+        ctl.publish_place_pose(X_place)
+        self.choice, self.X_WG_place, self.q_place, self.q_preplace = choice, X_place, q_place, q_pre
+        self.switch_cycle = self.cycle
+        h = choice.scored[0]
+        ctl.event("switch", "instant", f"cycle {self.cycle} step {ctl.frame.step} estimation step {self.step}: "
+                  f"skld {d.skld:.2f} < {self.rule.threshold:.2f}, hypothesis {h.hypothesis.label} score {h.score:.2f}")
+        return True
+
+
+def transfer_and_place(ctl: Controller, est: OnlineInertialEstimator, part, reference, threshold, X_GS,
+                       exc: SinusoidalExcitation | None, transfer_limits, q_drop: np.ndarray, mass_kg: float) -> Generator[None, None, str]:
+    cfg = ctl.config
+    R_WG = ctl.arm.X_WG(ctl.setpoint.position_rad)[:3, :3]
+    q_nominal = ctl.arm.ik_gripper(feeder_preplace_nominal(ctl, R_WG), ctl.setpoint.position_rad)
+    est.start(ctl.frame)
+    estimation = _Estimation(ctl, est, part, reference, threshold, X_GS)
+    ctl.event("transfer", "start", f"held {mass_kg * 1000:.1f} g, excitation {'on' if exc is not None else 'off'}")
+    outcome = yield from move_joints(ctl, q_nominal, limits=transfer_limits, superposition=exc, abort=estimation)
+    while outcome != "aborted" and estimation.step < cfg.max_estimation_steps and exc is not None:
+        estimation.step += 1
+        ctl.event("estimation_step", "start", f"step {estimation.step}: the transfer ended before the stop rule fired")
+        outcome = yield from excite_in_place(ctl, exc, cfg.estimation_step_s, abort=estimation)
+        ctl.event("estimation_step", "end", "switch" if outcome == "aborted" else "not converged")
+    if outcome != "aborted":
+        ctl.event("transfer", "end", "not converged: to the reject place")
+        ctl.event("reject", "start")
+        yield from move_joints(ctl, q_drop)
+        yield from grip(ctl, "close")  # an inner grasp releases by closing
+        ctl.event("reject", "end")
+        return "rejected: grasp pose not estimated"
+    # The switch: this cycle already commands the time-optimal place trajectory.
+    ctl.event("place_motion", "start", f"switch at estimation cycle {estimation.switch_cycle}")
+    yield from move_joints(ctl, estimation.q_preplace)
+    ctl.event("transfer", "end", "at the pre-place pose")
+    ctl.event("place", "start")
+    f_ref = yield from measure_force(ctl, cfg.tare_cycles)
+    outcome = yield from move_linear(ctl, estimation.X_WG_place, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_ref)
+    ctl.event("release", "start", outcome)
+    yield from grip(ctl, "close")
+    ctl.event("release", "end")
+    yield from move_linear(ctl, lowered(estimation.X_WG_place, cfg.place_clearance_m))
+    ctl.event("place", "end", outcome)
+    return "placed" if outcome == "done" else f"placed after a contact ({outcome})"

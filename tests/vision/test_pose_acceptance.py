@@ -339,3 +339,16 @@ def test_excluded_points_and_alternatives(cell_and_walls, gripper):
     both = np.array([[p.pose.x_m, p.pose.y_m, p.pose.z_m] for p in valid])
     res3 = est.compute([depth], exclude_p_W=both, exclude_radius_m=0.03)
     assert res3.status is PoseStatus.NO_VALID_POSE
+
+
+def test_thin_and_too_wide_parts_are_rejected_early(estimator, cell_and_walls):
+    cell, wall_h = cell_and_walls
+    thin = Box(-0.08, 0.0, 0.3, 0.06, 0.025, 0.009)  # 9 mm < epsilon_p = 12 mm: no jaw can get deep enough
+    plate = Box(0.07, 0.0, 0.0, 0.12, 0.10, 0.03)  # wider than the open jaws in every direction
+    depth, _ = scene_depth(cell, wall_h, [thin, plate])
+    res = estimator.compute([depth])
+    assert res.status is PoseStatus.NO_VALID_POSE
+    p_thin = cell.project_W(np.array([-0.08, 0.0, 0.009]))[0]
+    near_thin = [h for h in res.hypotheses if np.hypot(*(np.array(h.pixel) - p_thin)) < 12]
+    assert near_thin and all("epsilon_p" in h.reason for h in near_thin)
+    assert any(h.reason == "part wider than the open jaws" for h in res.hypotheses)

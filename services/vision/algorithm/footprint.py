@@ -37,14 +37,26 @@ class JawEvaluation:
     d_jaw_m: float  # descent below z_top before a jaw touches something (m)
     contact_radii_m: tuple[float, ...]
     reason: str
-    footprints: tuple[np.ndarray, ...] = ()  # per jaw: (h, w) bool masks (for debug overlays)
 
 
-def _radial(patch: LocalPatch, centre: tuple[float, float], angle: float) -> tuple[np.ndarray, np.ndarray]:
-    dx = patch.X_m - np.float32(centre[0])
-    dy = patch.Y_m - np.float32(centre[1])
+@dataclass(frozen=True)
+class JawScene:
+    """The patch as flat point arrays, built once per hypothesis and shared by every angle tried."""
+
+    X_m: np.ndarray  # all pixels' points (camera x, y) and their (filled) depth
+    Y_m: np.ndarray
+    depth_m: np.ndarray
+    contact_X_m: np.ndarray  # the points the jaws close on (part) or open against (hole wall)
+    contact_Y_m: np.ndarray
+
+    @classmethod
+    def from_patch(cls, patch: LocalPatch, contact_mask: np.ndarray) -> "JawScene":
+        return cls(patch.X_m.ravel(), patch.Y_m.ravel(), patch.depth_m.ravel(), patch.X_m[contact_mask], patch.Y_m[contact_mask])
+
+
+def _rho_tau(dx: np.ndarray, dy: np.ndarray, angle: float) -> tuple[np.ndarray, np.ndarray]:
     ca, sa = np.float32(np.cos(angle)), np.float32(np.sin(angle))
-    return dx * ca + dy * sa, -dx * sa + dy * ca
+    return dx * ca + dy * sa, dy * ca - dx * sa
 
 
 def _opposed_pair(gripper: GripperGeometry) -> bool:
@@ -52,13 +64,15 @@ def _opposed_pair(gripper: GripperGeometry) -> bool:
     return len(a) == 2 and abs(((a[1] - a[0]) % 360.0) - 180.0) < 1e-6
 
 
-def _contacts(patch: LocalPatch, contact_mask: np.ndarray, centre, phi: float, gripper: GripperGeometry, grasp: GraspType):
+def _contacts(scene: JawScene, centre, phi: float, gripper: GripperGeometry, grasp: GraspType) -> list[float]:
     """Per jaw contact radius (outer: farthest part point; inner: nearest wall point), NaN if none."""
     half_w = np.float32(gripper.jaw_width_m / 2.0)
+    dx = scene.contact_X_m - np.float32(centre[0])
+    dy = scene.contact_Y_m - np.float32(centre[1])
     radii = []
     for a_deg in gripper.jaw_angles_deg:
-        rho, tau = _radial(patch, centre, phi + np.deg2rad(a_deg))
-        sel = contact_mask & (np.abs(tau) <= half_w) & (rho > 0)
+        rho, tau = _rho_tau(dx, dy, phi + np.deg2rad(a_deg))
+        sel = (np.abs(tau) <= half_w) & (rho > 0)
         if not sel.any():
             radii.append(np.nan)
         else:
@@ -67,8 +81,7 @@ def _contacts(patch: LocalPatch, contact_mask: np.ndarray, centre, phi: float, g
 
 
 def evaluate_jaws(
-    patch: LocalPatch,
-    contact_mask: np.ndarray,
+    scene: JawScene,
     centre_m: tuple[float, float],
     z_top_m: float,
     phi_C_rad: float,
@@ -84,7 +97,7 @@ def evaluate_jaws(
     """
     t = gripper.jaw_thickness_m
     centre = (float(centre_m[0]), float(centre_m[1]))
-    radii = _contacts(patch, contact_mask, centre, phi_C_rad, gripper, grasp)
+    radii = _contacts(scene, centre, phi_C_rad, gripper, grasp)
     if grasp is GraspType.OUTER:
         radii = [0.0 if np.isnan(r) else r for r in radii]
     elif any(np.isnan(r) for r in radii):
@@ -94,24 +107,30 @@ def evaluate_jaws(
         centre = (centre[0] + delta * np.cos(phi_C_rad), centre[1] + delta * np.sin(phi_C_rad))
         radii = [radii[0] - delta, radii[1] + delta]
     r_open_out = gripper.gap_max_m / 2.0 + t
-    masks = []
-    d_jaw = np.inf
-    half_w = np.float32(gripper.jaw_width_m / 2.0)
-    for r_c, a_deg in zip(radii, gripper.jaw_angles_deg):
+    spans = []
+    for r_c in radii:
         if grasp is GraspType.OUTER:
             if r_c + margin_m > gripper.gap_max_m / 2.0:
                 return JawEvaluation(centre, 0.0, tuple(radii), "part wider than the open jaws")
-            lo, hi = max(r_c + margin_m, gripper.gap_min_m / 2.0), r_open_out
+            spans.append((max(r_c + margin_m, gripper.gap_min_m / 2.0), r_open_out + pad_m))
         else:
             if r_c < gripper.gap_min_m / 2.0 + t + margin_m:
                 return JawEvaluation(centre, 0.0, tuple(radii), "hole narrower than the closed jaws")
             if r_c - t > gripper.gap_max_m / 2.0:
                 return JawEvaluation(centre, 0.0, tuple(radii), "hole wider than the open jaws")
-            lo, hi = gripper.gap_min_m / 2.0, r_c - margin_m
-        rho, tau = _radial(patch, centre, phi_C_rad + np.deg2rad(a_deg))
-        fp = (np.abs(tau) <= half_w + np.float32(pad_m)) & (rho >= np.float32(lo)) & (rho <= np.float32(hi + (pad_m if grasp is GraspType.OUTER else 0.0)))
+            spans.append((gripper.gap_min_m / 2.0, r_c - margin_m))
+    # only pixels within reach of a jaw matter
+    dx = scene.X_m - np.float32(centre[0])
+    dy = scene.Y_m - np.float32(centre[1])
+    reach = np.float32(np.hypot(r_open_out + pad_m, gripper.jaw_width_m / 2.0 + pad_m))
+    near = (dx * dx + dy * dy) <= reach * reach
+    dx, dy, depth = dx[near], dy[near], scene.depth_m[near]
+    half_w = np.float32(gripper.jaw_width_m / 2.0 + pad_m)
+    d_jaw = np.inf
+    for (lo, hi), a_deg in zip(spans, gripper.jaw_angles_deg):
+        rho, tau = _rho_tau(dx, dy, phi_C_rad + np.deg2rad(a_deg))
+        fp = (np.abs(tau) <= half_w) & (rho >= np.float32(lo)) & (rho <= np.float32(hi))
         if not fp.any():
             return JawEvaluation(centre, 0.0, tuple(radii), "jaw footprint has no pixels")
-        masks.append(fp)
-        d_jaw = min(d_jaw, float(patch.depth_m[fp].min()) - z_top_m)
-    return JawEvaluation(centre, float(d_jaw), tuple(radii), "", tuple(masks))
+        d_jaw = min(d_jaw, float(depth[fp].min()) - z_top_m)
+    return JawEvaluation(centre, float(d_jaw), tuple(radii), "")

@@ -23,7 +23,7 @@ from binpick.geometry.transforms import apply_X
 from services.vision.algorithm.calibration import DepthCorrection, estimate_depth_correction
 from services.vision.algorithm.cell_model import CellModel
 from services.vision.algorithm.correlation import SearchImageBuilder, correlate
-from services.vision.algorithm.footprint import evaluate_jaws
+from services.vision.algorithm.footprint import JawScene, evaluate_jaws
 from services.vision.algorithm.frames import AveragedDepth, average_frames, check_frames
 from services.vision.algorithm.kernel import GraspType, KernelCache, kernel_radii_m
 from services.vision.algorithm.order_stats import median
@@ -212,8 +212,9 @@ class GripperPoseEstimator:
         last_reason, last_phi, last_da = "", nan, nan
         d_max = g.finger_length_m - p.palm_margin_m
         pad = 0.75 * z_top / cam.fx  # about half a pixel's diagonal at the grasp depth (m)
+        scene = JawScene.from_patch(patch, contact)
         for phi in angles:
-            jaws = evaluate_jaws(patch, contact, centre, z_top, phi, g, p.grasp, p.contact_margin_m, pad)
+            jaws = evaluate_jaws(scene, centre, z_top, phi, g, p.grasp, p.contact_margin_m, pad)
             phi_W = self._phi_W(phi)
             if jaws.reason:
                 last_reason, last_phi, last_da = jaws.reason, phi_W, nan

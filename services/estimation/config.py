@@ -33,7 +33,7 @@ class ControllerConfig:
     # Known parts, inner grasps (programs/known_parts.py); unused by the unknown-object program.
     known_part: str = "piston_rod"          # CAD file config/parts/<name>.json and <name>_reference.json
     inner_grasp_depth_m: float = 0.003      # jaw tips below the hole's top edge (clear of the feeder's pins)
-    depart_above_walls_m: float = 0.07      # inner grasp: depart until the TCP is this far above the bin's walls
+    depart_above_walls_m: float = 0.15      # inner grasp: depart until the TCP is this far above the bin's walls
     rest_cycles: int = 50                   # gripper-alone samples at rest before the grasp (JR3 offset)
     excitation: bool = True                 # sinusoids on the hand joints during the transfer
     excitation_amplitude_rad: float = 0.1   # known_part/excitation_choice.make_excitation: the chosen candidate

@@ -24,13 +24,14 @@ from services.estimation.arm import ArmModel
 from services.estimation.config import ControllerConfig
 from services.estimation.controller import Controller
 from services.estimation.frame_assembler import FrameAssembler
+from services.estimation.programs.known_parts import known_parts
 from services.estimation.programs.unknown_objects import unknown_objects
 from services.estimation.setpoint import ControlOutput
 from services.estimation.vision_link import VisionHypothesis, VisionPose
 
 log = logging.getLogger("binpick.controller")
 
-PROGRAMS = {"unknown-objects": unknown_objects}
+PROGRAMS = {"unknown-objects": unknown_objects, "known-parts": known_parts}
 _STATUS = {
     vision_pb2.GripperPoseResult.POSE: "pose",
     vision_pb2.GripperPoseResult.NO_VALID_POSE: "no valid pose",

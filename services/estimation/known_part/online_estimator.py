@@ -7,7 +7,8 @@ Turns the controller's SensorFrames into estimates of phi_obj in S:
 * **regressor V** from the JR3's accelerometers (specific force and angular acceleration at S) and the
   ADIS gyro rotated into S with the cell's X_SI;
 * **instruments Z** from the encoders through :class:`EncoderKalmanFilter` and the forward kinematics;
-* **recursive IV** on [phi; offset] (16 parameters) with the prior from the rest offset and the
+* **IV** on [phi; offset] (16 parameters; the recursive estimate in information form, see
+  :mod:`.batch_iv`) with the prior on the offset from the rest reference and the
   effective weight (residual covariance incl. the regressor's own noise, at the current estimate);
 * **Eq. 4**: the gripper's nominal phi at the measured jaw gap subtracted.
 
@@ -25,7 +26,6 @@ from services.estimation.inertial import (
     N_PARAMS_WITH_OFFSET,
     EncoderInstrumentSource,
     EncoderKalmanFilter,
-    RecursiveInstrumentalVariables,
     augment_with_offset,
     data_matrix_from_inertial,
     effective_wrench_covariance,
@@ -35,6 +35,7 @@ from services.estimation.inertial import (
 )
 from services.estimation.sensor_frame import SensorFrame
 
+from .batch_iv import InformationFormIV
 from .sensor_noise import SensorNoise
 
 G_W = np.array([0.0, 0.0, -9.81])
@@ -65,21 +66,6 @@ class ObjectEstimate:
     covariance: np.ndarray   # (10, 10)
     offset: np.ndarray       # (6,) JR3 offset [N; N m]
     samples: int             # samples in the recursion
-
-
-class _OffsetPriorIV(RecursiveInstrumentalVariables):
-    """The recursive IV estimator in its batch-start mode with prior information on the offsets only:
-    the normal equations start from Cb^-1 on the offset block (and Cb^-1 b on the right), as if the
-    rest reference were one more measurement of the offsets alone."""
-
-    def __init__(self, n_params: int, b: np.ndarray, cov_b: np.ndarray):
-        super().__init__(n_params)
-        info = np.linalg.inv(cov_b)
-        k = n_params - len(b)
-        # The parent's batch phase accumulates A = sum Z^T W V, rhs = sum Z^T W y and S = sum Z^T W Z.
-        self._A[k:, k:] += info
-        self._b[k:] += info @ b
-        self._S[k:, k:] += info
 
 
 class OnlineInertialEstimator:
@@ -142,10 +128,10 @@ class OnlineInertialEstimator:
         drift = np.array([s.offset_drift_std[0]] * 3 + [s.offset_drift_std[1]] * 3)
         cov_b = cov_b + np.diag(drift**2)
         self._phi_gripper = self.cell.phi_gripper_S(float(frame.gripper_width_m))
-        # No prior on phi (a loose one makes the IV recursion unstable on these signals): the batch
-        # start solves the normal equations once they determine phi; the rest offset enters them as
-        # prior information on the offset block only.
-        self._est = _OffsetPriorIV(N_PARAMS_WITH_OFFSET, b, cov_b)
+        # No prior on phi; the rest offset enters the normal equations as prior information on the
+        # offset block only.
+        self._est = InformationFormIV(N_PARAMS_WITH_OFFSET)
+        self._est.add_prior(slice(10, N_PARAMS_WITH_OFFSET), b, cov_b)
         self._phi_current = self._phi_gripper.copy()
         quantum = 2.0 * np.pi / s.encoder_counts_per_rev
         kf = EncoderKalmanFilter(6, self.dt_s, quantum, s.kalman_snap_var, order=4, q0_rad=np.asarray(frame.q_rad, float))

@@ -229,10 +229,11 @@ def part_xml(p: PartSpec, friction: tuple[float, float, float]) -> list[str]:
     R, t = p.X_WO[:3, :3], p.X_WO[:3, 3]
     fr = f(friction)
     out = [f'<body name="{p.name}" pos="{f(t)}" quat="{quat(R)}">', f'<freejoint name="{p.name}"/>']
+    group = "" if p.prims_visible else ' group="3"'
     for k, g in enumerate(p.prims):
         out.append(
             f'<geom name="{p.name}_g{k}" type="{g.kind}" size="{f(g.size)}" pos="{f(g.pos_O)}" '
-            f'quat="{quat(g.R_OL)}" density="{p.density_kg_m3:.12g}" {PART} friction="{fr}" rgba="{f(g.rgba)}"/>'
+            f'quat="{quat(g.R_OL)}" density="{p.density_kg_m3:.12g}" {PART}{group} friction="{fr}" rgba="{f(g.rgba)}"/>'
         )
     for k, m in enumerate(p.meshes):
         mesh = f"{p.name}_m{k}"

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from binpick.cell.parts import PartCAD, load_part
-from sim.parts.piston_rod import STEEL_RGBA, piston_rod_primitives
+from sim.parts.piston_rod import STEEL_RGBA, piston_rod_primitives, piston_rod_visual_obj
 from sim.parts.primitives import Primitive, ring_of_boxes, rot_z
-from sim.parts.spec import PartSpec
+from sim.parts.spec import MeshGeom, PartSpec
 
 STEEL_KG_M3 = 7850.0
 ALUMINIUM_KG_M3 = 2700.0
@@ -17,10 +17,26 @@ WOOD_KG_M3 = 650.0  # beech toy blocks
 
 
 def piston_rod(name: str, cad: PartCAD | None = None, density_scale: float = 1.0) -> PartSpec:
-    """A piston rod as in its CAD file; density_scale models one instance's manufacturing spread."""
+    """A piston rod as in its CAD file; density_scale models one instance's manufacturing spread.
+
+    Contacts use the ring of boxes (a mesh would be one convex hull and fill the bores); the depth
+    camera sees one surface mesh with round bores.
+    """
     cad = cad if cad is not None else load_part("piston_rod")
+    asset = f"{name}_visual.obj"
     return PartSpec(name, "piston_rod", cad.density_kg_m3 * density_scale,
-                    tuple(piston_rod_primitives(cad.geometry)))
+                    tuple(piston_rod_primitives(cad.geometry)), meshes=(MeshGeom(asset, 1.0, "visual"),),
+                    assets={asset: _visual_obj(cad)}, rgba=STEEL_RGBA, prims_visible=False)
+
+
+_VISUAL_CACHE: dict = {}
+
+
+def _visual_obj(cad: PartCAD) -> bytes:
+    key = repr(sorted(cad.geometry.items()))
+    if key not in _VISUAL_CACHE:
+        _VISUAL_CACHE[key] = piston_rod_visual_obj(cad.geometry)
+    return _VISUAL_CACHE[key]
 
 
 def box(name: str, size_m, density_kg_m3: float, kind: str, rgba=STEEL_RGBA) -> PartSpec:

@@ -12,7 +12,15 @@ from pathlib import Path
 import numpy as np
 
 from binpick.cell.parts import CONFIG_DIR
-from sim.parts.primitives import Primitive, mass_properties, principal_axes, ring_of_boxes
+from sim.parts.primitives import (
+    Primitive,
+    _annulus_mesh,
+    _box_mesh,
+    mass_properties,
+    obj_text,
+    principal_axes,
+    ring_of_boxes,
+)
 
 STEEL_RGBA = (0.55, 0.57, 0.6, 1.0)
 
@@ -37,6 +45,21 @@ def piston_rod_primitives(geometry: dict) -> list[Primitive]:
         )
     )
     return prims
+
+
+def piston_rod_visual_obj(geometry: dict, n_segments: int = 48) -> bytes:
+    """One surface mesh of the rod with round bores, for rendering: one draw call instead of 33 boxes."""
+    t_half = 0.5 * geometry["thickness_m"]
+    big, small, shank = geometry["big_end"], geometry["small_end"], geometry["shank"]
+    xs = float(small["centre_x_m"])
+    r_bo, r_so = 0.5 * big["outer_d_m"], 0.5 * small["outer_d_m"]
+    v_big, f_big = _annulus_mesh((0.0, 0.0, 0.0), 0.5 * big["bore_d_m"], r_bo, t_half, n_segments, 1)
+    v_small, f_small = _annulus_mesh((xs, 0.0, 0.0), 0.5 * small["bore_d_m"], r_so, t_half, n_segments,
+                                     1 + len(v_big))
+    x0, x1 = r_bo - 0.002, xs - r_so + 0.002
+    v_sh, f_sh = _box_mesh((0.5 * (x0 + x1), 0.0, 0.0), (0.5 * (x1 - x0), 0.5 * shank["width_m"],
+                           0.5 * shank["thickness_m"]), 1 + len(v_big) + len(v_small))
+    return obj_text([(v_big, f_big), (v_small, f_small), (v_sh, f_sh)])
 
 
 def cad_fields(geometry: dict, density_kg_m3: float) -> dict:

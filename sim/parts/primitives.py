@@ -116,3 +116,43 @@ def ring_of_boxes(
             Primitive("box", (radial_half, tangential_half, half_height_m), pos, rot_z(th), rgba=rgba)
         )
     return out
+
+
+def _annulus_mesh(centre, r_in: float, r_out: float, half_h: float, n: int, v0: int):
+    """Vertices and 1-based faces of a closed ring about z (n segments), vertex indices from v0."""
+    th = 2.0 * np.pi * np.arange(n) / n
+    c, s_ = np.cos(th), np.sin(th)
+    verts = []
+    for r in (r_out, r_in):
+        for z in (half_h, -half_h):
+            verts += [(centre[0] + r * ci, centre[1] + r * si, centre[2] + z) for ci, si in zip(c, s_)]
+    ot, ob, it, ib = (v0 + k * n for k in range(4))
+    faces = []
+    for k in range(n):
+        a, b = k, (k + 1) % n
+        faces += [(ot + a, ob + a, ob + b), (ot + a, ob + b, ot + b)]  # outer wall
+        faces += [(it + a, it + b, ib + b), (it + a, ib + b, ib + a)]  # inner wall (faces the bore)
+        faces += [(ot + a, ot + b, it + b), (ot + a, it + b, it + a)]  # top
+        faces += [(ob + a, ib + b, ob + b), (ob + a, ib + a, ib + b)]  # bottom
+    return verts, faces
+
+
+def _box_mesh(centre, half, v0: int):
+    sx, sy, sz = half
+    verts = [(centre[0] + x * sx, centre[1] + y * sy, centre[2] + z * sz)
+             for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]
+    q = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    faces = []
+    for a, b, c, d in q:
+        faces += [(v0 + a, v0 + b, v0 + c), (v0 + a, v0 + c, v0 + d)]
+    return verts, faces
+
+
+def obj_text(parts: list[tuple[list, list]]) -> bytes:
+    """OBJ file bytes from (vertices, 1-based faces) pairs."""
+    lines = []
+    for verts, faces in parts:
+        lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in verts]
+    for _, faces in parts:
+        lines += [f"f {a} {b} {c}" for a, b, c in faces]
+    return ("\n".join(lines) + "\n").encode()

@@ -36,6 +36,7 @@ class PartSpec:
         assets: {file name: bytes} for the meshes.
         X_WO: initial pose (4x4) in W.
         rgba: colour of mesh geoms.
+        prims_visible: render the primitives (else they are in the hidden collision group 3).
     """
 
     name: str
@@ -46,7 +47,8 @@ class PartSpec:
     assets: dict = field(default_factory=dict, compare=False)
     X_WO: np.ndarray = field(default_factory=lambda: np.eye(4), compare=False)
     rgba: tuple[float, float, float, float] = (0.7, 0.6, 0.5, 1.0)
+    prims_visible: bool = True  # False: the primitives only collide; a visual mesh is rendered
 
     def with_pose(self, X_WO: np.ndarray) -> "PartSpec":
         return PartSpec(self.name, self.kind, self.density_kg_m3, self.prims, self.meshes, self.assets,
-                        np.asarray(X_WO, dtype=float).copy(), self.rgba)
+                        np.asarray(X_WO, dtype=float).copy(), self.rgba, self.prims_visible)

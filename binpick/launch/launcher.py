@@ -131,6 +131,9 @@ class Launcher:
                 self._poll_until(lambda: run.state in (State.ALIVE, State.EXITED, State.FAILED))
                 if run.state == State.FAILED and run.spec.critical:
                     raise LaunchError(f"{run.spec.name} did not come up: {self.failed}")
+        if wait and not self.stop_requested.is_set():
+            up = [name for name, run in self.runs.items() if run.state == State.ALIVE]
+            self._say("launcher", "alive", f"{len(up)} of {len(self.runs)} services alive ({', '.join(up)}); Ctrl-C stops them")
 
     def wait_alive(self, names: Iterable[str] | None = None, timeout_s: float = 30.0) -> bool:
         """Supervise until the named services (default: all) are alive; False on timeout or failure."""

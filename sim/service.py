@@ -32,6 +32,7 @@ from binpick.transport import AliveWatcher  # noqa: E402
 from sim import messages  # noqa: E402
 from sim.commands import Command, GripperCommand, JointCommand  # noqa: E402
 from sim.config import EmulatorConfig, PhysicsConfig  # noqa: E402
+from sim.depth import frame_step  # noqa: E402
 from sim.outputs import DepthFrame, StepOutput  # noqa: E402
 from sim.realtime import RealtimeRunner  # noqa: E402
 from sim.scenarios import SCENARIOS, build  # noqa: E402
@@ -97,7 +98,7 @@ class Inbox:
 
 
 class Publishers:
-    def __init__(self, frame: ServiceFrame, camera):
+    def __init__(self, frame: ServiceFrame, camera, steps_per_s: int, depth_rate_hz: int):
         self.wrench = frame.publisher(keys.JR3_WRENCH)
         self.imu = frame.publisher(keys.ADIS_IMU)
         self.joints = frame.publisher(keys.JOINT_STATE)
@@ -109,6 +110,8 @@ class Publishers:
         self.truth_grasp = frame.publisher(keys.TRUTH_GRASP)
         self.camera = camera
         self.frame = frame
+        self._next_truth_frame = 0
+        self._schedule = (steps_per_s, depth_rate_hz)
 
     def step(self, o: StepOutput) -> None:
         self.frame.last_stamp_ns = o.stamp_ns
@@ -120,7 +123,10 @@ class Publishers:
         self.truth_grasp.put(messages.truth_grasp_msg(o))
         if o.depth is not None:
             self.depth_frame(o.depth)
+        # Part poses at the depth camera's schedule (also when frames are rendered in a thread).
+        if o.step >= frame_step(self._next_truth_frame, *self._schedule):
             self.truth_parts.put(messages.truth_parts_msg(o))
+            self._next_truth_frame += 1
 
     def depth_frame(self, f: DepthFrame) -> None:
         self.depth.put(messages.depth_msg(f))
@@ -220,7 +226,7 @@ def main(argv: list[str]) -> int:
         emu = build(a.scenario, a.seed, cfg, n_parts=a.parts, objects_dir=a.objects,
                     depth=depth_mode if cfg.depth else "off",
                     depth_sink=(lambda f: pubs_box["p"].depth_frame(f)) if depth_mode == "async" else None)
-        pubs = Publishers(frame, emu.cell.camera)
+        pubs = Publishers(frame, emu.cell.camera, emu.steps_per_s, emu.config.depth_rate_hz)
         pubs_box["p"] = pubs
         inbox = Inbox()
         frame.subscriber(keys.ROBOT_COMMAND, on_message=inbox.on_robot_command)

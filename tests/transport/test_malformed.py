@@ -3,9 +3,11 @@ from __future__ import annotations
 
 import time
 
+import pytest
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 
 from binpick import codec, keys
+from binpick.errors import MalformedMessage
 from binpick.launch.probe import probe_wrench
 from binpick.msgs.v1 import cycle_pb2, stats_pb2
 from binpick.transport import DropCounter, TypedPublisher, TypedSubscriber, close_session, get, open_session
@@ -81,3 +83,11 @@ def test_malformed_payloads_counted_and_dropped_in_this_process_and_in_a_service
         assert f"  received: {baseline + N_GOOD}" in status.stdout.splitlines()
     finally:
         close_session(pub_session)
+
+
+@pytest.mark.xfail(strict=True, reason="binpick/codec.py accepts a Wrench on a RawImage key as an empty image "
+                                       "(width = height = step = 0 passes its size check); reported to the lead")
+def test_a_wrench_on_the_depth_key_is_not_an_image():
+    wrench = probe_wrench(3)
+    with pytest.raises(MalformedMessage):
+        codec.decode(RawImage, codec.encode(wrench))

@@ -9,7 +9,7 @@ from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from binpick import codec, keys
 from binpick.errors import MalformedMessage
 from binpick.launch.probe import probe_wrench
-from binpick.msgs.v1 import cycle_pb2, stats_pb2
+from binpick.msgs.v1 import cycle_pb2, sensors_pb2, stats_pb2
 from binpick.transport import DropCounter, TypedPublisher, TypedSubscriber, close_session, get, open_session
 
 from conftest import run_binpick
@@ -88,6 +88,7 @@ def test_malformed_payloads_counted_and_dropped_in_this_process_and_in_a_service
 @pytest.mark.xfail(strict=True, reason="binpick/codec.py accepts a Wrench on a RawImage key as an empty image "
                                        "(width = height = step = 0 passes its size check); reported to the lead")
 def test_a_wrench_on_the_depth_key_is_not_an_image():
-    wrench = probe_wrench(3)
+    wrench = sensors_pb2.Wrench(force_n={"x": 1.0}, torque_nm={"z": -2.0})
+    wrench.header.stamp_ns, wrench.header.frame_id = 2_000_000, "S"
     with pytest.raises(MalformedMessage):
         codec.decode(RawImage, codec.encode(wrench))

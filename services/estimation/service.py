@@ -56,7 +56,7 @@ def vision_pose_from_msg(msg: vision_pb2.GripperPoseResult) -> VisionPose:
 
 
 class ControllerService:
-    def __init__(self, frame: ServiceFrame, controller: Controller, lockstep: bool):
+    def __init__(self, frame: ServiceFrame, controller: Controller, lockstep: bool, exit_when_done: bool = False):
         self.frame = frame
         self.ctl = controller
         self.lockstep = lockstep
@@ -76,6 +76,8 @@ class ControllerService:
         self.compute = frame.stats.latency("cycle_compute")
         self.overruns = 0
         self.command = robot_pb2.RobotCommand()
+        self.exit_when_done = exit_when_done
+        self.finish_logged = False
 
     def _take_vision(self, received) -> None:
         self.ctl.deliver_vision(vision_pose_from_msg(received.msg))
@@ -99,11 +101,11 @@ class ControllerService:
                 sensor_frame = self.assembler.add(received.msg)
                 if sensor_frame is None:
                     continue
-                t0 = time.perf_counter()
                 deadline = self.ctl.vision_deadline_ns()
                 if self.lockstep and deadline is not None and sensor_frame.stamp_ns >= deadline:
                     if not self._block_for_vision():
                         break
+                t0 = time.perf_counter()  # the cycle's own compute: controller + encoding + publishing
                 out = self.ctl.on_frame(sensor_frame)
                 self._publish(out, sensor_frame.stamp_ns)
                 dt_ms = (time.perf_counter() - t0) * 1e3
@@ -117,12 +119,16 @@ class ControllerService:
                 if idle_cycles >= 250 and dt_ms < 1.0:
                     gc.collect(0)
                     idle_cycles = 0
-                if out.finished:
-                    log.info("run finished at %.3f s sim time: %s", sensor_frame.t_s, self.ctl.finish_reason)
-                    return self.ctl.finish_reason
+                if out.finished and not self.finish_logged:
+                    # the servo loop keeps answering (holding the arm) like a real controller, unless asked to exit
+                    self.finish_logged = True
+                    log.info("program finished at %.3f s sim time: %s", sensor_frame.t_s, self.ctl.finish_reason)
+                    stats.set_value("finished", 1.0)
+                    if self.exit_when_done:
+                        return self.ctl.finish_reason
         finally:
             gc.enable()
-        return "stopped"
+        return self.ctl.finish_reason if self.ctl.finished else "stopped"
 
     def _block_for_vision(self) -> bool:
         """Lockstep: hold the cell (send nothing) until the vision reply is in."""
@@ -218,11 +224,8 @@ def main(argv: list[str]) -> int:
     arm = ArmModel(load_cell())
     with ServiceFrame.from_args("controller", args) as frame:
         controller = Controller(arm, config, PROGRAMS[args.program], lockstep=lockstep)
-        service = ControllerService(frame, controller, lockstep)
+        service = ControllerService(frame, controller, lockstep, exit_when_done=args.exit_when_done)
         reason = service.run()
-        frame.stats.set_value("finished", 1.0)
         log.info("controller: %s; cycle compute p50 %.3f ms p99 %.3f ms max %.3f ms, %d overruns",
                  reason, service.compute.percentile(50), service.compute.percentile(99), service.compute.max_ms, service.overruns)
-        if not args.exit_when_done:
-            frame.stop.wait()
     return 0

@@ -10,22 +10,11 @@ import numpy as np
 
 from binpick.cell.cell import CellDescription
 from binpick.cell.gripper import GripperGeometry
-from services.vision.algorithm.cell_model import BinGeometry, CellModel
+from services.vision.algorithm.cell_model import CellModel
 from services.vision.algorithm.kernel import GraspType
 from services.vision.algorithm.params import VisionParams
 from services.vision.algorithm.pipeline import GripperPoseEstimator
 from services.vision.algorithm.result import VisionResult
-
-
-def cell_model_of(cell: CellDescription) -> CellModel:
-    """What Algorithm 1 is told about the cell: the nominal (calibrated) description only."""
-    c, half = cell.bin.floor_centre_W, 0.5 * cell.bin.inner_size_m
-    return CellModel(
-        camera=cell.camera,
-        X_WC=cell.X_WC,
-        bin=BinGeometry(c[0] - half[0], c[0] + half[0], c[1] - half[1], c[1] + half[1], float(c[2])),
-        markers_W=np.array([m.p_W for m in cell.markers]) if cell.markers else None,
-    )
 
 
 @dataclass(frozen=True)
@@ -41,6 +30,8 @@ class PoseRequest:
     grasp: GraspType
     n_frames: int
     min_frame_stamp_ns: int
+    exclude_p_W: np.ndarray | None = None  # (K, 3) failed grasps: no pose near them
+    exclude_radius_m: float = 0.0
 
 
 @dataclass
@@ -51,9 +42,12 @@ class PoseReply:
 
 
 class VisionEngine:
-    def __init__(self, cell: CellDescription, gripper: GripperGeometry, n_frames: int = 3, buffer_frames: int = 12, seed: int = 0):
-        model = cell_model_of(cell)
-        self.estimators = {g: GripperPoseEstimator(model, gripper, VisionParams(grasp=g, seed=seed)) for g in GraspType}
+    def __init__(self, cell: CellDescription, gripper: GripperGeometry, n_frames: int = 3, buffer_frames: int = 12, seed: int = 0,
+                 alternatives: int = 3):
+        model = CellModel.from_description(cell)  # the nominal cell: what the services are told
+        # alternatives: valid poses kept per frame set, so a failed grasp retries without a new image
+        self.estimators = {g: GripperPoseEstimator(model, gripper, VisionParams(grasp=g, seed=seed, max_valid_poses=alternatives))
+                           for g in GraspType}
         self.n_frames = n_frames
         self.frames: deque[DepthSample] = deque(maxlen=buffer_frames)
         self.pending: list[PoseRequest] = []
@@ -74,7 +68,7 @@ class VisionEngine:
             if len(fresh) < req.n_frames:
                 waiting.append(req)
                 continue
-            result = self.estimators[req.grasp].compute([f.depth_mm for f in fresh])
+            result = self.estimators[req.grasp].compute([f.depth_mm for f in fresh], req.exclude_p_W, req.exclude_radius_m)
             replies.append(PoseReply(req, result, fresh))
         self.pending = waiting
         return replies

@@ -36,8 +36,8 @@ def result_msg(reply: PoseReply, include_timings: bool = True) -> vision_pb2.Gri
         hyp = msg.hypotheses.add(u_px=h.pixel[0], v_px=h.pixel[1], score=h.score_m,
                                  phi_rad=0.0 if np.isnan(h.phi_rad) else h.phi_rad,
                                  approach_depth_m=0.0 if np.isnan(h.d_a_m) else h.d_a_m, reject_reason=h.reason)
-        if not h.reason and res.pose is not None and h.pixel == res.pose.pixel:
-            set_pose(hyp.X_WG, res.pose.X_WG)
+        if not h.reason and h.pose is not None:
+            set_pose(hyp.X_WG, h.pose.X_WG)
     if res.features is not None:
         msg.region_direction_rad = res.features.angle_rad
         msg.region_extent_major_m = res.features.length_m

@@ -61,8 +61,9 @@ def main(argv: list[str]) -> int:
                 continue
             if isinstance(received.msg, vision_pb2.GripperPoseRequest):
                 req = received.msg
+                exclude = np.array([[p.x, p.y, p.z] for p in req.exclude_p_w]) if req.exclude_p_w else None
                 engine.submit(PoseRequest(int(req.header.stamp_ns), GraspType.INNER if req.grasp_type == vision_pb2.INNER else GraspType.OUTER,
-                                          int(req.n_frames), int(req.min_frame_stamp_ns)))
+                                          int(req.n_frames), int(req.min_frame_stamp_ns), exclude, req.exclude_radius_m))
                 stats.count("requests")
             else:
                 sample = depth_sample(received)

@@ -44,7 +44,7 @@ class ControllerConfig:
     stop_min_cycles: int = 50               # estimation cycles before the stop rule may fire
     estimation_step_s: float = 1.5          # another estimation step at the pre-place pose (Fig. 6)
     max_estimation_steps: int = 2           # then the part goes to the reject place (drop-off bin)
-    place_clearance_m: float = 0.05         # pre-place height of the TCP above its place pose
+    place_clearance_m: float = 0.10         # pre-place height of the TCP above its place pose
     place_drop_m: float = 0.001             # release this far above the seated pose
 
     @classmethod

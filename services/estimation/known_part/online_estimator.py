@@ -50,12 +50,19 @@ class EstimatorSettings:
         kalman_snap_var: process noise of the constant-jerk Kalman filter (rad^2/s^8).
         settle_cycles: cycles the Kalman filter runs before its output is used.
         offset_drift_std: extra one-sigma on the rest offset for drift since the reference (N, N m).
+        plausible_mass_rel, plausible_com_m: when the current estimate may set the effective weight.
+        gate_chi2: samples whose normalised innovation e^T R_eff^-1 e exceeds this are left out
+            (counted in ``rejected``), once ``gate_after_samples`` samples are in.
     """
 
     encoder_counts_per_rev: int = 2**20
     kalman_snap_var: float = 1e4
     settle_cycles: int = 10
     offset_drift_std: tuple[float, float] = (0.05, 0.003)
+    plausible_mass_rel: float = 0.3
+    plausible_com_m: float = 0.3
+    gate_chi2: float = 200.0
+    gate_after_samples: int = 250
 
 
 @dataclass(frozen=True)
@@ -119,8 +126,14 @@ class OnlineInertialEstimator:
         return offset_from_rest(np.array(self._rest_y), np.array(self._rest_g), phi_g)
 
     # ---- the estimation motion ------------------------------------------------------------------
-    def start(self, frame: SensorFrame) -> None:
-        """Begin the recursion at the part's grasp (jaw gap from ``frame``); needs rest samples."""
+    def start(self, frame: SensorFrame, phi_obj_nominal_S: np.ndarray) -> None:
+        """Begin the estimation at the part's grasp (jaw gap from ``frame``); needs rest samples.
+
+        ``phi_obj_nominal_S`` (10,): the part's CAD parameters at a nominal grasp, in S. The
+        effective weight is evaluated at the current estimate while that is plausible (mass within
+        ``plausible_mass_rel`` of the nominal, centre of mass within ``plausible_com_m`` of S), else
+        at the nominal: a weight taken at a wild early estimate feeds back into the next estimates
+        (measured: it made the IV diverge on 3 of 6 emulator runs)."""
         if not self._rest_y:
             raise ValueError("no rest samples: call add_rest with the gripper alone first")
         s = self.settings
@@ -132,11 +145,14 @@ class OnlineInertialEstimator:
         # offset block only.
         self._est = InformationFormIV(N_PARAMS_WITH_OFFSET)
         self._est.add_prior(slice(10, N_PARAMS_WITH_OFFSET), b, cov_b)
-        self._phi_current = self._phi_gripper.copy()
+        self._phi_nominal = self._phi_gripper + np.asarray(phi_obj_nominal_S, float)
+        self._m_nominal = float(phi_obj_nominal_S[0])
+        self._phi_current = self._phi_nominal.copy()
         quantum = 2.0 * np.pi / s.encoder_counts_per_rev
         kf = EncoderKalmanFilter(6, self.dt_s, quantum, s.kalman_snap_var, order=4, q0_rad=np.asarray(frame.q_rad, float))
         self._src = EncoderInstrumentSource(kf, self.cell.X_FS, self.params, g_B=self.g_B)
         self._cycles = 0
+        self.rejected = 0
         self.last = None
 
     @property
@@ -158,10 +174,19 @@ class OnlineInertialEstimator:
         self._y[3:] = frame.torque_S_nm
         R_eff = effective_wrench_covariance(self._phi_current, w_S, n.wrench_cov, n.jr3_accel_sigma_mps2**2,
                                             n.gyro_sigma_radps**2, n.jr3_angaccel_sigma_radps2**2)
+        if est.started and est.n_updates >= self.settings.gate_after_samples:
+            # An outlier gate: a contact (the part touching something) is no inertial wrench.
+            e = self._y - self._Va @ est.phi
+            if float(e @ np.linalg.solve(R_eff, e)) > self.settings.gate_chi2:
+                self.rejected += 1
+                return self.last
         if not est.update(self._Va, self._Za, self._y, noise_cov=R_eff):
             return None
         phi_tot, b, cov_tot, _ = split_offset(est.phi, est.covariance)
-        self._phi_current = phi_tot
+        m_obj = phi_tot[0] - self._phi_gripper[0]
+        plausible = (abs(m_obj - self._m_nominal) < self.settings.plausible_mass_rel * self._m_nominal
+                     and np.linalg.norm(phi_tot[1:4]) < self.settings.plausible_com_m * phi_tot[0])
+        self._phi_current = phi_tot if plausible else self._phi_nominal
         phi_obj, cov_obj = subtract_gripper(phi_tot, cov_tot, self._phi_gripper)
         self.last = ObjectEstimate(phi_obj, cov_obj, b, est.n_updates)
         return self.last

@@ -18,6 +18,7 @@ from collections.abc import Generator
 import numpy as np
 
 from binpick.robot.errors import RobotKinematicsError
+from binpick.dynamics.load_model import transform_phi
 from binpick.geometry.transforms import inv_X
 from services.estimation.controller import Controller
 from services.estimation.grasp import NoFeasibleHypothesisError
@@ -229,7 +230,11 @@ def transfer_and_place(ctl: Controller, est: OnlineInertialEstimator, part, refe
     cfg = ctl.config
     R_WG = ctl.arm.X_WG(ctl.setpoint.position_rad)[:3, :3]
     q_nominal = ctl.arm.ik_gripper(feeder_preplace_nominal(ctl, R_WG), ctl.setpoint.position_rad)
-    est.start(ctl.frame)
+    # The part's CAD parameters with its big bore on the TCP axis at the grasp depth (yaw unknown: 0),
+    # where the estimator evaluates its effective weight until its own estimate is plausible.
+    X_GO_nominal = np.eye(4)
+    X_GO_nominal[2, 3] = 0.5 * part.thickness_m - cfg.inner_grasp_depth_m
+    est.start(ctl.frame, transform_phi(part.phi_O, inv_X(X_GS) @ X_GO_nominal))
     estimation = _Estimation(ctl, est, part, reference, threshold, X_GS)
     ctl.event("transfer", "start", f"held {mass_kg * 1000:.1f} g, excitation {'on' if exc is not None else 'off'}")
     outcome = yield from move_joints(ctl, q_nominal, limits=transfer_limits, superposition=exc, abort=estimation)

@@ -55,6 +55,8 @@ def _check(msg: Message) -> None:
     elif "timestamp" in fields and not msg.HasField("timestamp"):
         raise MalformedMessage(f"{name}: no timestamp")
     if name == "foxglove.RawImage":
+        if msg.width == 0 or msg.height == 0 or not msg.encoding:
+            raise MalformedMessage(f"{name}: an image needs a width, a height and an encoding")
         expected = msg.step * msg.height
         if msg.step < msg.width or len(msg.data) != expected:
             raise MalformedMessage(

@@ -219,7 +219,7 @@ def main(argv: list[str]) -> int:
     if a.objects and a.scenario != "user":
         a.scenario = "user"
     cfg = EmulatorConfig(depth=not a.no_depth, physics=PhysicsConfig(flexible_joints=not a.rigid))
-    with ServiceFrame.from_args("sim", a) as frame:
+    with ServiceFrame.from_args("sim", a, ready_on_enter=False) as frame:
         log.info("building scenario %s seed %d (config %s)", a.scenario, a.seed, replace(cfg, seed=a.seed).config_hash())
         depth_mode = "sync" if a.mode == "lockstep" else "async"
         pubs_box: dict = {}
@@ -232,6 +232,7 @@ def main(argv: list[str]) -> int:
         frame.subscriber(keys.ROBOT_COMMAND, on_message=inbox.on_robot_command)
         frame.subscriber(keys.GRIPPER_COMMAND, on_message=inbox.on_gripper_command)
         log.info("%d parts in the bin; mode %s", len(emu.parts), a.mode)
+        frame.ready()  # alive = the scene is built and commands are listened to
         try:
             if a.mode == "lockstep":
                 names = set() if a.wait_for in ("", "none") else {n.strip() for n in a.wait_for.split(",") if n.strip()}

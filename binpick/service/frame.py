@@ -34,20 +34,30 @@ def add_common_args(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("cell and transport")
     group.add_argument("--cell", default=keys.DEFAULT_CELL, help="cell name, the second chunk of every key (default: %(default)s)")
     group.add_argument("--zenoh-config", type=Path, help="Zenoh JSON5 config file (deploy/zenoh/*.json5); the options below override it")
-    group.add_argument("--zenoh-mode", choices=("peer", "client", "router"), default="peer", help="Zenoh session mode (default: %(default)s)")
+    group.add_argument("--zenoh-mode", choices=("peer", "client", "router"), default=None,
+                       help="Zenoh session mode (default: the config file's, else peer)")
     group.add_argument("--connect", action="append", metavar="ENDPOINT",
-                       help=f"endpoint to connect to, repeatable (default: {DEFAULT_ROUTER_ENDPOINT})")
-    group.add_argument("--listen", action="append", metavar="ENDPOINT", help="endpoint to listen on, repeatable (default: tcp/127.0.0.1:0)")
+                       help=f"endpoint to connect to, repeatable (default: the config file's, else {DEFAULT_ROUTER_ENDPOINT})")
+    group.add_argument("--listen", action="append", metavar="ENDPOINT",
+                       help="endpoint to listen on, repeatable (default: the config file's, else tcp/127.0.0.1:0)")
     group.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
 
 
 def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
+    """Options given on the command line override the config file; without a file, the defaults apply."""
+    if args.zenoh_config is not None:
+        return ZenohSettings(
+            mode=args.zenoh_mode,
+            connect=tuple(args.connect) if args.connect else None,
+            listen=tuple(args.listen) if args.listen else None,
+            config_file=args.zenoh_config,
+            multicast_scouting=None,
+        )
     default = ZenohSettings()
     return ZenohSettings(
-        mode=args.zenoh_mode,
+        mode=args.zenoh_mode or default.mode,
         connect=tuple(args.connect) if args.connect else default.connect,
         listen=tuple(args.listen) if args.listen else default.listen,
-        config_file=args.zenoh_config,
     )
 
 
@@ -66,7 +76,8 @@ class ServiceFrame:
     and on exit undeclares everything and closes the session without hanging.
     """
 
-    def __init__(self, service: str, settings: ZenohSettings | None = None, cell: str = keys.DEFAULT_CELL, handle_signals: bool = True):
+    def __init__(self, service: str, settings: ZenohSettings | None = None, cell: str = keys.DEFAULT_CELL, handle_signals: bool = True,
+                 ready_on_enter: bool = True):
         self.service = service
         self.cell = cell
         self.settings = settings or ZenohSettings()
@@ -74,25 +85,37 @@ class ServiceFrame:
         self.drops = DropCounter()
         self.stop = threading.Event()
         self._handle_signals = handle_signals
+        self._ready_on_enter = ready_on_enter
+        self._token = None
         self._declared: list = []
         self._started = time.monotonic()
         self.last_stamp_ns = 0
         self.session: zenoh.Session | None = None
 
     @classmethod
-    def from_args(cls, service: str, args: argparse.Namespace) -> "ServiceFrame":
+    def from_args(cls, service: str, args: argparse.Namespace, ready_on_enter: bool = True) -> "ServiceFrame":
+        """``ready_on_enter=False``: the service calls :meth:`ready` once its publishers and
+        subscribers are declared, so "alive" means ready, not just connected."""
         setup_logging(service, args.log_level)
-        return cls(service, settings_from_args(args), cell=args.cell)
+        return cls(service, settings_from_args(args), cell=args.cell, ready_on_enter=ready_on_enter)
 
     def __enter__(self) -> "ServiceFrame":
         if self._handle_signals and threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 signal.signal(sig, self._on_signal)
         self.session = open_session(self.settings)
-        self._token = declare_alive(self.session, self.service, self.cell)
         self._declared.append(QueryServer(self.session, keys.stats_key(self.service, self.cell), self._answer_stats))
-        log.info("%s up in cell %s (zenoh %s, connect %s)", self.service, self.cell, self.settings.mode, list(self.settings.connect))
+        log.info("%s connected in cell %s (zenoh %s, connect %s)", self.service, self.cell, self.settings.mode or "from file",
+                 list(self.settings.connect or ()))
+        if self._ready_on_enter:
+            self.ready()
         return self
+
+    def ready(self) -> None:
+        """Declare the liveliness token: the service is up and listening."""
+        if self._token is None:
+            self._token = declare_alive(self.session, self.service, self.cell)
+            log.info("%s ready", self.service)
 
     def _on_signal(self, signum: int, _frame) -> None:
         log.info("%s: %s received, stopping", self.service, signal.Signals(signum).name)
@@ -133,10 +156,11 @@ class ServiceFrame:
                 item.undeclare()
             except Exception:
                 pass
-        try:
-            self._token.undeclare()
-        except Exception:
-            pass
+        if self._token is not None:
+            try:
+                self._token.undeclare()
+            except Exception:
+                pass
         if not close_session(self.session):
             log.warning("%s: zenoh session did not close within 3 s; exiting anyway", self.service)
         log.info("%s stopped", self.service)

@@ -46,11 +46,11 @@ class QueryServer:
                 query.drop()
 
     def undeclare(self) -> None:
+        # No join: the worker sits in recv() until the session closes its channel; it is a daemon.
         try:
             self._queryable.undeclare()
         except Exception:
             pass
-        self._thread.join(timeout=1.0)
 
 
 class LatestValue:

@@ -22,18 +22,18 @@ DEFAULT_ROUTER_ENDPOINT = "tcp/127.0.0.1:7447"
 class ZenohSettings:
     """What a session needs: a JSON5 file (optional) plus explicit overrides on top of it."""
 
-    mode: str = "peer"
-    connect: tuple[str, ...] = (DEFAULT_ROUTER_ENDPOINT,)
-    listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
+    mode: str | None = "peer"                    # None: the config file's (peer without a file)
+    connect: tuple[str, ...] | None = (DEFAULT_ROUTER_ENDPOINT,)  # None: the config file's
+    listen: tuple[str, ...] | None = ("tcp/127.0.0.1:0",)        # None: the config file's
     config_file: Path | None = None
-    multicast_scouting: bool = False
+    multicast_scouting: bool | None = False       # None: the config file's
     extra: dict = field(default_factory=dict)  # further "path": value pairs, e.g. {"transport/shared_memory/enabled": false}
 
     def with_router(self, endpoint: str) -> "ZenohSettings":
         return replace(self, connect=(endpoint,))
 
     def to_config(self) -> zenoh.Config:
-        if self.mode not in ("peer", "client", "router"):
+        if self.mode is not None and self.mode not in ("peer", "client", "router"):
             raise ConfigError(f"zenoh mode must be peer, client or router, not {self.mode!r}")
         if self.config_file is not None:
             path = Path(self.config_file)
@@ -45,11 +45,15 @@ class ZenohSettings:
                 raise ConfigError(f"zenoh config file {path}: {exc}") from exc
         else:
             config = zenoh.Config()
-        config.insert_json5("mode", json.dumps(self.mode))
-        config.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
+        from_file = self.config_file is not None
+        mode = self.mode if self.mode is not None or from_file else "peer"
+        if mode is not None:
+            config.insert_json5("mode", json.dumps(mode))
+        if self.multicast_scouting is not None or not from_file:
+            config.insert_json5("scouting/multicast/enabled", json.dumps(bool(self.multicast_scouting)))
         if self.connect:
             config.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
-        if self.listen and self.mode != "client":
+        if self.listen and mode != "client":
             config.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
         for path, value in self.extra.items():
             config.insert_json5(path, json.dumps(value))

@@ -222,9 +222,10 @@ def main(argv: list[str]) -> int:
     config = ControllerConfig.load(args.config, overrides)
     lockstep = args.run_mode == "lockstep"
     arm = ArmModel(load_cell())
-    with ServiceFrame.from_args("controller", args) as frame:
+    with ServiceFrame.from_args("controller", args, ready_on_enter=False) as frame:
         controller = Controller(arm, config, PROGRAMS[args.program], lockstep=lockstep)
         service = ControllerService(frame, controller, lockstep, exit_when_done=args.exit_when_done)
+        frame.ready()
         reason = service.run()
         log.info("controller: %s; cycle compute p50 %.3f ms p99 %.3f ms max %.3f ms, %d overruns",
                  reason, service.compute.percentile(50), service.compute.percentile(99), service.compute.max_ms, service.overruns)

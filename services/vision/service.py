@@ -46,7 +46,7 @@ def main(argv: list[str]) -> int:
     cell = load_cell()
     engine = VisionEngine(cell, load_gripper(args.gripper), n_frames=args.frames, seed=args.seed)
     inbox: queue.SimpleQueue = queue.SimpleQueue()
-    with ServiceFrame.from_args("vision", args) as frame:
+    with ServiceFrame.from_args("vision", args, ready_on_enter=False) as frame:
         frame.subscriber(keys.KINECT_DEPTH, on_message=inbox.put)
         frame.subscriber(keys.VISION_REQUEST, on_message=inbox.put)
         pub_result = frame.publisher(keys.VISION_RESULT)
@@ -54,6 +54,7 @@ def main(argv: list[str]) -> int:
         pub_corr = frame.publisher(keys.VISION_CORRELATION)
         stats = frame.stats
         compute = stats.latency("pose_total")
+        frame.ready()
         while not frame.stop.is_set():
             try:
                 received = inbox.get(timeout=0.2)

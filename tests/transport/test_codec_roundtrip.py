@@ -125,7 +125,7 @@ def test_round_trip_every_field(msg_type, data):
 @given(stamp=st.integers(0, 2**63 - 1))
 def test_stamp_round_trip_header_and_foxglove_timestamp(stamp):
     wrench = sensors_pb2.Wrench()
-    image = RawImage()
+    image = RawImage(width=1, height=1, step=2, encoding="16UC1", data=b"\x00\x00")  # an image needs a size
     for msg in (wrench, image):
         codec.set_stamp_ns(msg, stamp)
         assert codec.stamp_ns(codec.decode(type(msg), codec.encode(msg))) == stamp

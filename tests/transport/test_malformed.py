@@ -85,8 +85,6 @@ def test_malformed_payloads_counted_and_dropped_in_this_process_and_in_a_service
         close_session(pub_session)
 
 
-@pytest.mark.xfail(strict=True, reason="binpick/codec.py accepts a Wrench on a RawImage key as an empty image "
-                                       "(width = height = step = 0 passes its size check); reported to the lead")
 def test_a_wrench_on_the_depth_key_is_not_an_image():
     wrench = sensors_pb2.Wrench(force_n={"x": 1.0}, torque_nm={"z": -2.0})
     wrench.header.stamp_ns, wrench.header.frame_id = 2_000_000, "S"

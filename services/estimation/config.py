@@ -25,7 +25,7 @@ class ControllerConfig:
     dropoff_height_m: float = 0.22          # release height above the drop-off floor
     retry_clearance_m: float = 0.05         # a next-best hypothesis must lie this far from a failed one
     vision_frames: int = 3                  # n of the paper's n-frame averaging
-    vision_latency_ms: float = 5.0          # lockstep: a pose takes effect this long after its newest frame
+    vision_latency_ms: float = 11.5         # lockstep: modelled compute time of a pose (p99 of `binpick bench vision --source emulator`)
     vision_timeout_s: float = 2.0           # sim time without a reply before asking again
     max_consecutive_failures: int = 4       # then the run stops: the pile cannot be grasped
     max_attempts: int = 0                   # 0: until the bin is empty
@@ -39,8 +39,9 @@ class ControllerConfig:
     excitation_amplitude_rad: float = 0.1   # known_part/excitation_choice.make_excitation: the chosen candidate
     excitation_base_frequency_hz: float = 0.7
     excitation_ramp_s: float = 0.4
-    stop_confidence: float = 0.95           # threshold = 2 chi2_4(confidence) on J_KL
+    stop_confidence: float = 0.95           # threshold = 2 chi2_4(confidence) on J_KL, unless the reference file has one
     stop_rule: bool = True                  # False: never switch (dedicated estimation runs for the reference)
+    refine_inner_grasp: bool = False        # the inner grasp's constrained fit after Eq. 6 (known_part/inner_grasp_fit.py)
     stop_min_cycles: int = 50               # estimation cycles before the stop rule may fire
     estimation_step_s: float = 1.5          # another estimation step at the pre-place pose (Fig. 6)
     max_estimation_steps: int = 2           # then the part goes to the reject place (drop-off bin)

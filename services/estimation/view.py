@@ -16,12 +16,17 @@ class CameraView:
         self.X_CW = inv_X(cell.X_WC)
         cam = cell.camera
         self.camera = cam
-        # The bin's opening, grown by a margin, as a pixel rectangle: arm points projecting into it occlude parts.
+        # The bin's opening and the calibration markers, grown by a margin, as one pixel rectangle:
+        # arm points projecting into it occlude parts or a marker (and a marker hidden from the
+        # camera would spoil the depth calibration of the frame).
         c = cell.bin.floor_centre_W
         half = 0.5 * cell.bin.inner_size_m + cell.bin.wall_thickness_m + margin_m
         top = c[2] + cell.bin.wall_height_m
-        corners = np.array([[c[0] + sx * half[0], c[1] + sy * half[1], z] for sx in (-1, 1) for sy in (-1, 1) for z in (c[2], top)])
-        uv = self._project(corners)
+        corners = [[c[0] + sx * half[0], c[1] + sy * half[1], z] for sx in (-1, 1) for sy in (-1, 1) for z in (c[2], top)]
+        for marker in cell.markers:
+            r = marker.radius_m + margin_m
+            corners += [[marker.p_W[0] + sx * r, marker.p_W[1] + sy * r, marker.p_W[2]] for sx in (-1, 1) for sy in (-1, 1)]
+        uv = self._project(np.array(corners))
         self.u_range = (uv[:, 0].min(), uv[:, 0].max())
         self.v_range = (uv[:, 1].min(), uv[:, 1].max())
         self.floor_z_W = c[2]

@@ -42,7 +42,8 @@ from services.estimation.controller import Controller
 from services.estimation.inertial import invariant_features
 from services.estimation.known_part.excitation_choice import make_excitation
 from services.estimation.known_part.grasp_pose import known_part_description
-from services.estimation.known_part.reference import reference_path, save_reference
+from services.estimation.known_part.reference import load_threshold, reference_path, save_reference
+from services.estimation.inertial import StopRule
 from services.estimation.motion import JointLimits, JointMotion
 from services.estimation.programs.known_parts import known_parts
 from services.vision.engine import VisionEngine
@@ -121,6 +122,7 @@ def yaw_error_deg(X_GO_est: np.ndarray, X_GO_true: np.ndarray) -> float:
 
 
 def run_trial(seed: int, config: ControllerConfig, emu_config: EmulatorConfig, max_sim_s: float = 40.0) -> dict:
+    config = replace(config, max_attempts=1)  # one rod per trial
     cell = load_cell()
     emu = CellEmulator(replace(emu_config, seed=seed), parts=(rod_in_bin(seed, cell),), q_init_rad=np.array(Q_PARK_RAD), depth="off")
     arm = ArmModel(cell)
@@ -151,6 +153,7 @@ def run_trial(seed: int, config: ControllerConfig, emu_config: EmulatorConfig, m
     result.update(seated=ok, seat_position_error_mm=dp * 1e3, seat_angle_error_deg=da)
     result["skld"] = [[(s - rec.inertial[0][0]) * 1e-9, float(i.skld)] for s, _, i in rec.inertial] if rec.inertial else []
     result["switched"] = "switch:instant" in steps
+    result["threshold"] = load_threshold(PART) or StopRule.threshold_for(config.stop_confidence)
     if result["switched"]:
         t_sw = truth_at["switch:instant"]
         _, gp = rec.grasp_pose
@@ -158,7 +161,12 @@ def run_trial(seed: int, config: ControllerConfig, emu_config: EmulatorConfig, m
         phi = [i for _, _, i in rec.inertial][-1].phi
         # the estimate of the switch cycle is the last one published
         result["yaw_error_deg"] = yaw_error_deg(X_GO, t_sw.X_GO)
+        eq6 = [h for h in gp.hypotheses if h.reject_reason == "refined by the constrained fit"]
+        if eq6:
+            result["yaw_error_eq6_deg"] = yaw_error_deg(eq6[0].X_GO, t_sw.X_GO)
         result["position_error_mm"] = float(np.linalg.norm(X_GO[:3, 3] - t_sw.X_GO[:3, 3]) * 1e3)
+        result["position_error_G_mm"] = ((X_GO[:3, 3] - t_sw.X_GO[:3, 3]) * 1e3).tolist()
+        result["tilt_true_deg"] = float(np.degrees(np.arccos(min(1.0, abs(t_sw.X_GO[2, 2])))))
         m_true = float(t_sw.phi_S[0])
         result["mass_error_rel"] = float((phi[0] - m_true) / m_true)
         result["com_error_mm"] = float(np.linalg.norm(phi[1:4] / phi[0] - t_sw.phi_S[1:4] / m_true) * 1e3)
@@ -187,11 +195,16 @@ def frozen_config(config: ControllerConfig, emu_config: EmulatorConfig) -> tuple
     return frozen, hashlib.sha256(json.dumps(frozen, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
-def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: EmulatorConfig, argv: list[str]) -> int:
-    cfg = replace(config, stop_rule=False, max_estimation_steps=2, estimation_step_s=2.0, max_attempts=1)
+def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: EmulatorConfig, argv: list[str],
+                   t_ref_s: float = 1.4, quantile: float = 0.8) -> int:
+    """Dedicated runs (stop rule off): Sigma_fQ = mean feature covariance at ``t_ref_s`` after the
+    transfer start, threshold = the ``quantile`` of the runs' J_KL there (f_Q from CAD)."""
+    from services.estimation.inertial import symmetric_kl_divergence
+
+    cfg = replace(config, stop_rule=False, max_estimation_steps=1, estimation_step_s=2.0, max_attempts=1)
     part = known_part_description(PART)
     f_cad = invariant_features(part.phi_O)
-    feats = []
+    at_ref = []
     for k in range(runs):
         r_seed = seed + k
         cell = load_cell()
@@ -203,18 +216,25 @@ def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: E
         if not rec.inertial:
             print(f"run {k} (seed {r_seed}): no estimate", file=sys.stderr)
             continue
-        f = invariant_features(rec.inertial[-1][2].phi)
-        feats.append(f)
-        print(f"run {k} (seed {r_seed}): f = {np.array2string(f, precision=6)} after {rec.inertial[-1][2].samples} samples")
-    F = np.array(feats)
-    D = F - f_cad
-    cov = D.T @ D / len(F)  # scatter about the CAD values: the estimator's error incl. its bias
-    meta = {"command": "python -m experiments.piston_rods " + " ".join(argv), "runs": len(F),
-            "method": "dedicated estimation runs in the emulator (known-parts program, stop rule off, transfer + 2 x 2 s "
-                      "estimation steps); cov = mean of (f - f_CAD)(f - f_CAD)^T over the runs",
-            "features_of_runs": F.tolist(), "emulator_config_hash": emu_config.config_hash()}
+        t0 = rec.inertial[0][0]
+        e = min(rec.inertial, key=lambda r: abs((r[0] - t0) * 1e-9 - t_ref_s))[2]
+        if not np.all(np.isfinite(e.feature_covariance)):
+            print(f"run {k} (seed {r_seed}): no feature covariance at {t_ref_s} s", file=sys.stderr)
+            continue
+        at_ref.append((e.features, e.feature_covariance))
+        print(f"run {k} (seed {r_seed}): f = {np.array2string(e.features, precision=6)}, std {np.array2string(np.sqrt(np.diag(e.feature_covariance)), precision=6)}")
+    cov = np.mean([c for _, c in at_ref], axis=0)
+    cov_inv = np.linalg.inv(cov)
+    J = np.array([symmetric_kl_divergence(f, c, f_cad, cov, cov_inv) for f, c in at_ref])
+    threshold = float(np.quantile(J, quantile))
+    meta = {"command": "python -m experiments.piston_rods " + " ".join(argv), "runs": len(at_ref),
+            "method": f"dedicated estimation runs in the emulator (known-parts program, stop rule off); cov = mean of the "
+                      f"estimator's feature covariance {t_ref_s} s after the transfer start; threshold = {quantile:.0%} quantile "
+                      f"of the runs' J_KL there",
+            "t_ref_s": t_ref_s, "threshold": threshold, "J_of_runs": J.tolist(),
+            "features_of_runs": [f.tolist() for f, _ in at_ref], "emulator_config_hash": emu_config.config_hash()}
     path = save_reference(PART, f_cad, cov, meta)
-    print(f"wrote {path}: f_CAD {f_cad}, std {np.sqrt(np.diag(cov))}")
+    print(f"wrote {path}: f_CAD {f_cad}, std {np.sqrt(np.diag(cov))}, threshold {threshold:.2f} (J of the runs {np.round(np.sort(J), 1)})")
     return 0
 
 
@@ -230,7 +250,7 @@ def plots(results: list[dict], out: Path) -> list[str]:
         t, j = np.array(trial["skld"]).T
         fig, ax = plt.subplots(figsize=(6, 3.5))
         ax.semilogy(t, np.where(np.isfinite(j), j, np.nan))
-        ax.axhline(2 * 9.487729036781154, color="r", ls="--", label="threshold 2 chi2_4(0.95)")
+        ax.axhline(trial["threshold"], color="r", ls="--", label=f"threshold {trial['threshold']:.1f}")
         ax.set_xlabel("time since the transfer start (s)")
         ax.set_ylabel("SKLD J_KL")
         ax.set_title(f"trial seed {trial['seed']}: switch at {trial['transfer_start_to_switch_s']:.3f} s")
@@ -268,6 +288,7 @@ def summarise(results: list[dict]) -> dict:
         "switched": len(sw),
         "seated": int(sum(r["seated"] for r in results)),
         "abs_angle_error_deg": stat("yaw_error_deg", abs),
+        "abs_angle_error_eq6_deg": stat("yaw_error_eq6_deg", abs),
         "abs_mass_error_rel": stat("mass_error_rel", abs),
         "com_error_mm": stat("com_error_mm"),
         "grasp_position_error_mm": stat("position_error_mm"),

@@ -24,6 +24,8 @@ class ControllerConfig:
     settle_s: float = 0.06                  # rest before a weight measurement
     dropoff_height_m: float = 0.22          # release height above the drop-off floor
     retry_clearance_m: float = 0.05         # a next-best hypothesis must lie this far from a failed one
+    failure_memory_picks: int = 3           # a failed spot stays excluded from fresh frames until this many placements
+    failure_repeat_limit: int = 2           # a spot that failed this often stays excluded for the rest of the run
     vision_frames: int = 3                  # n of the paper's n-frame averaging
     vision_latency_ms: float = 11.5         # lockstep: modelled compute time of a pose (p99 of `binpick bench vision --source emulator`)
     vision_timeout_s: float = 2.0           # sim time without a reply before asking again

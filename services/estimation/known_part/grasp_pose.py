@@ -25,6 +25,8 @@ from services.estimation.grasp import (
 )
 from services.estimation.setpoint import GraspHypothesisOut, GraspPoseOut
 
+from .inner_grasp_fit import fit_inner_grasp
+
 # The parts catalogue carries no symmetries yet: rotations about the COM (in O axes) that map a
 # known part onto itself. The rod is symmetric about its long axis x_O (the COM lies on it).
 PART_SYMMETRIES: dict[str, tuple[np.ndarray, ...]] = {"piston_rod": (np.diag([1.0, -1.0, -1.0]),)}
@@ -46,6 +48,7 @@ class GraspPoseChoice:
 
 def choose_grasp_pose(
     phi_obj_S: np.ndarray,
+    cov_obj: np.ndarray | None,
     part: PartDescription,
     X_GS: np.ndarray,
     gripper: GripperGeometry,
@@ -55,7 +58,9 @@ def choose_grasp_pose(
     visual: VisualEvidence | None = None,
 ) -> GraspPoseChoice:
     """Hypotheses of Eq. (6) from phi_obj (10,) in S, pruned by the grasp checks (and the depth
-    image's region features when given); the best survivor is the grasp pose.
+    image's region features when given); the best survivor is the grasp pose. For an inner grasp
+    with ``cov_obj`` given, the survivor is refined by the constrained fit of :mod:`.inner_grasp_fit`
+    (published as an extra hypothesis labelled "<label>+fit", the chosen one).
 
     Raises:
         NoFeasibleHypothesisError: every hypothesis was pruned (estimate more).
@@ -72,7 +77,13 @@ def choose_grasp_pose(
             msgs.append(GraspHypothesisOut(h.X_GO, s.score, h.label))
     best = scored[0]
     chosen = [h.label for h in hyps].index(best.hypothesis.label)
-    return GraspPoseChoice(best.hypothesis.X_GO, scored, GraspPoseOut(msgs, chosen, float(skld), True))
+    X_GO = best.hypothesis.X_GO
+    if grasp_type is GraspType.INNER and cov_obj is not None:
+        X_GO = fit_inner_grasp(phi_obj_S, cov_obj, part, inv_X(X_GS), X_GO)
+        msgs[chosen] = GraspHypothesisOut(msgs[chosen].X_GO, msgs[chosen].score, msgs[chosen].label, "refined by the constrained fit")
+        msgs.append(GraspHypothesisOut(X_GO, best.score, best.hypothesis.label + "+fit"))
+        chosen = len(msgs) - 1
+    return GraspPoseChoice(X_GO, scored, GraspPoseOut(msgs, chosen, float(skld), True))
 
 
 def place_pose(X_WF: np.ndarray, X_GO: np.ndarray, part: PartDescription) -> np.ndarray:

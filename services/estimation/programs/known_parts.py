@@ -18,20 +18,16 @@ from collections.abc import Generator
 import numpy as np
 
 from binpick.robot.errors import RobotKinematicsError
-from binpick.dynamics.load_model import transform_phi
-from binpick.geometry.transforms import inv_X
 from services.estimation.controller import Controller
-from services.estimation.grasp import NoFeasibleHypothesisError
 from services.estimation.inertial import StopRule
 from services.estimation.known_part.estimation_step import excite_in_place
 from services.estimation.known_part.excitation_choice import make_excitation
-from services.estimation.known_part.grasp_pose import choose_grasp_pose, known_part_description, place_pose
-from services.estimation.known_part.online_estimator import OnlineInertialEstimator
-from services.estimation.known_part.reference import load_reference
+from services.estimation.known_part.grasp_pose import known_part_description, place_pose
+from services.estimation.known_part.reference import load_reference, load_threshold
+from services.estimation.known_part.transfer_estimation import TransferEstimation
 from services.estimation.motion import SinusoidalExcitation
 from services.estimation.primitives import grip, measure_force, move_joints, move_linear, wait_s
 from services.estimation.programs.unknown_objects import GRAVITY_MPS2, dropoff_pose, wait_vision
-from services.estimation.setpoint import InertialEstimateOut
 
 GRASP = "inner"
 
@@ -53,7 +49,7 @@ def feeder_preplace_nominal(ctl: Controller, R_WG: np.ndarray) -> np.ndarray:
     return X
 
 
-def inner_pick(ctl: Controller, est: OnlineInertialEstimator, X_WG_top: np.ndarray) -> Generator[None, None, tuple[str, float]]:
+def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -> Generator[None, None, tuple[str, float]]:
     """Approach with the jaws closed, take the rest reference, open the jaws inside the hole, depart;
     returns (outcome, measured mass kg)."""
     cfg = ctl.config
@@ -72,11 +68,13 @@ def inner_pick(ctl: Controller, est: OnlineInertialEstimator, X_WG_top: np.ndarr
     yield from wait_s(ctl, cfg.settle_s)
     est.reset()
     f_sum = np.zeros(3)
+    ctl.event("rest", "start", f"{cfg.rest_cycles} samples of the gripper alone")
     for _ in range(cfg.rest_cycles):
         yield
         est.add_rest(ctl.frame)
         f_sum += ctl.frame.force_S_n
     f_tare = f_sum / cfg.rest_cycles
+    ctl.event("rest", "end")
     outcome = yield from move_linear(ctl, X_grasp, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare)
     ctl.event("approach", "end", outcome)
     if outcome == "contact":
@@ -112,9 +110,11 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
     part = known_part_description(cfg.known_part)
     # Dedicated estimation runs (no switch) make the reference file; they need none.
     reference = load_reference(cfg.known_part) if cfg.stop_rule else part.reference_features
-    threshold = StopRule.threshold_for(cfg.stop_confidence)
-    X_GS = inv_X(cell.X_SG)
-    est = OnlineInertialEstimator(cell, ctl.arm.params, dt_s=cfg.dt_s)
+    calibrated = load_threshold(cfg.known_part) if cfg.stop_rule else None
+    threshold = calibrated if calibrated is not None else StopRule.threshold_for(cfg.stop_confidence)
+    est = TransferEstimation(cell, part, reference, threshold, cfg.inner_grasp_depth_m, cfg.stop_min_cycles,
+                             switch=cfg.stop_rule, params=ctl.arm.params, dt_s=cfg.dt_s,
+                             refine=cfg.refine_inner_grasp)
     exc = (make_excitation(cfg.excitation_amplitude_rad, cfg.excitation_base_frequency_hz, cfg.excitation_ramp_s)
            if cfg.excitation else None)
     transfer_limits = ctl.limits.reduced(*exc.peaks()) if exc is not None else ctl.limits
@@ -161,7 +161,7 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
                 ctl.request_vision(GRASP, failed_at, cfg.retry_clearance_m)
             continue
         candidates = []
-        result = yield from transfer_and_place(ctl, est, part, reference, threshold, X_GS, exc, transfer_limits, q_drop, mass_kg)
+        result = yield from transfer_and_place(ctl, est, exc, transfer_limits, q_drop, mass_kg)
         ctl.event("attempt", "end", result)
         failures_in_row = 0 if result == "placed" else failures_in_row + 1
         if cfg.max_attempts and attempts >= cfg.max_attempts:
@@ -169,14 +169,12 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
 
 
 class _Estimation:
-    """The per-cycle work during the estimation motion: one estimator update, the stop rule, the
-    inertial estimate published; in the cycle the rule fires the grasp pose and the place pose."""
+    """The abort hook of the transfer: the next vision request once the arm is out of view, one
+    :class:`TransferEstimation` cycle with its estimate published, and in the cycle the rule fires the
+    grasp pose, the place pose and the switch (returns True)."""
 
-    def __init__(self, ctl, est, part, reference, threshold, X_GS):
-        self.ctl, self.est, self.part, self.X_GS = ctl, est, part, X_GS
-        self.rule = StopRule(reference, threshold, min_updates=ctl.config.stop_min_cycles)
-        self.cycle = 0
-        self.step = 0              # estimation step: 0 the transfer, 1.. the extra steps
+    def __init__(self, ctl: Controller, estimation: TransferEstimation):
+        self.ctl, self.estimation = ctl, estimation
         self.vision_requested = False
         self.choice = None
         self.X_WG_place = None
@@ -190,57 +188,46 @@ class _Estimation:
             self.vision_requested = True
             ctl.event("vision_request", "instant", "arm out of view")
             ctl.request_vision(GRASP)
-        e = self.est.update(ctl.frame)
-        self.cycle += 1
-        if e is None:
-            return False
-        d = self.rule.update(e.phi, e.covariance, cycle=self.cycle)
-        ctl.publish_inertial(InertialEstimateOut(e.phi, e.covariance, d.f_mean, d.f_cov, d.skld, e.samples, self.step))
-        if not d.fired_now or not cfg.stop_rule:
-            return False
-        try:
-            choice = choose_grasp_pose(e.phi, self.part, self.X_GS, ctl.arm.cell.gripper.geometry,
-                                       float(ctl.frame.gripper_width_m), d.skld)
-        except NoFeasibleHypothesisError as err:
+        r = self.estimation.cycle(ctl.frame)
+        k = self.estimation.cycle_index
+        if r.inertial is not None:
+            ctl.publish_inertial(r.inertial)
+        if r.note:
             ctl.count("hypotheses_all_pruned")
-            ctl.event("hypotheses", "instant", f"cycle {self.cycle}: {err}; estimating on")
-            self.rule.reset()
+            ctl.event("hypotheses", "instant", f"cycle {k}: {r.note}")
+        if not r.fired_now:
             return False
-        X_place = place_pose(ctl.arm.cell.feeder.X_WF, choice.X_GO, self.part)
-        X_place = lowered(X_place, cfg.place_drop_m)
+        choice = r.choice
+        ctl.publish_grasp_pose(choice.out)
+        X_place = lowered(place_pose(ctl.arm.cell.feeder.X_WF, choice.X_GO, self.estimation.part), cfg.place_drop_m)
         try:
             q_place = ctl.arm.ik_gripper(X_place, ctl.setpoint.position_rad)
             q_pre = ctl.arm.ik_gripper(lowered(X_place, cfg.place_clearance_m), q_place)
         except RobotKinematicsError as err:
-            ctl.event("hypotheses", "instant", f"cycle {self.cycle}: place pose unreachable: {err}")
-            ctl.publish_grasp_pose(choice.out)
+            ctl.event("hypotheses", "instant", f"cycle {k}: place pose unreachable: {err}")
+            self.estimation.rule.reset()
             return False
-        ctl.publish_grasp_pose(choice.out)
         ctl.publish_place_pose(X_place)
         self.choice, self.X_WG_place, self.q_place, self.q_preplace = choice, X_place, q_place, q_pre
-        self.switch_cycle = self.cycle
+        self.switch_cycle = k
         h = choice.scored[0]
-        ctl.event("switch", "instant", f"cycle {self.cycle} step {ctl.frame.step} estimation step {self.step}: "
-                  f"skld {d.skld:.2f} < {self.rule.threshold:.2f}, hypothesis {h.hypothesis.label} score {h.score:.2f}")
+        ctl.event("switch", "instant", f"cycle {k} step {ctl.frame.step} estimation step {self.estimation.estimation_step}: "
+                  f"skld {r.inertial.skld:.2f} < {self.estimation.threshold:.2f}, hypothesis {h.hypothesis.label} score {h.score:.2f}")
         return True
 
 
-def transfer_and_place(ctl: Controller, est: OnlineInertialEstimator, part, reference, threshold, X_GS,
-                       exc: SinusoidalExcitation | None, transfer_limits, q_drop: np.ndarray, mass_kg: float) -> Generator[None, None, str]:
+def transfer_and_place(ctl: Controller, est: TransferEstimation, exc: SinusoidalExcitation | None, transfer_limits,
+                       q_drop: np.ndarray, mass_kg: float) -> Generator[None, None, str]:
     cfg = ctl.config
     R_WG = ctl.arm.X_WG(ctl.setpoint.position_rad)[:3, :3]
     q_nominal = ctl.arm.ik_gripper(feeder_preplace_nominal(ctl, R_WG), ctl.setpoint.position_rad)
-    # The part's CAD parameters with its big bore on the TCP axis at the grasp depth (yaw unknown: 0),
-    # where the estimator evaluates its effective weight until its own estimate is plausible.
-    X_GO_nominal = np.eye(4)
-    X_GO_nominal[2, 3] = 0.5 * part.thickness_m - cfg.inner_grasp_depth_m
-    est.start(ctl.frame, transform_phi(part.phi_O, inv_X(X_GS) @ X_GO_nominal))
-    estimation = _Estimation(ctl, est, part, reference, threshold, X_GS)
+    est.start(ctl.frame)
+    estimation = _Estimation(ctl, est)
     ctl.event("transfer", "start", f"held {mass_kg * 1000:.1f} g, excitation {'on' if exc is not None else 'off'}")
     outcome = yield from move_joints(ctl, q_nominal, limits=transfer_limits, superposition=exc, abort=estimation)
-    while outcome != "aborted" and estimation.step < cfg.max_estimation_steps and exc is not None:
-        estimation.step += 1
-        ctl.event("estimation_step", "start", f"step {estimation.step}: the transfer ended before the stop rule fired")
+    while outcome != "aborted" and est.estimation_step < cfg.max_estimation_steps and exc is not None:
+        est.estimation_step += 1
+        ctl.event("estimation_step", "start", f"step {est.estimation_step}: the transfer ended before the stop rule fired")
         outcome = yield from excite_in_place(ctl, exc, cfg.estimation_step_s, abort=estimation)
         ctl.event("estimation_step", "end", "switch" if outcome == "aborted" else "not converged")
     if outcome != "aborted":

@@ -87,6 +87,37 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
     return "held", mass_kg
 
 
+class FailureMemory:
+    """Spots (world points) where grasps failed, kept across frames so a fresh frame does not send the
+    arm back to a part that just failed (a part jammed in the pile fails the same way every time).
+
+    A spot is excluded until ``memory_picks`` parts were placed after its last failure (the pile has
+    changed around it by then), or for the rest of the run once it failed ``repeat_limit`` times.
+    Failures within ``radius_m`` (x-y) of a remembered spot count for that spot.
+    """
+
+    def __init__(self, radius_m: float, memory_picks: int, repeat_limit: int):
+        self.radius_m = radius_m
+        self.memory_picks = memory_picks
+        self.repeat_limit = repeat_limit
+        self.placed = 0
+        self._spots: list[list] = []  # [p_W (3,), failures, placed count at the last failure]
+
+    def fail(self, p_W: np.ndarray) -> None:
+        for spot in self._spots:
+            if np.hypot(*(spot[0][:2] - p_W[:2])) <= self.radius_m:
+                spot[0], spot[1], spot[2] = np.array(p_W, dtype=float), spot[1] + 1, self.placed
+                return
+        self._spots.append([np.array(p_W, dtype=float), 1, self.placed])
+
+    def place(self) -> None:
+        self.placed += 1
+
+    def excluded(self) -> list[np.ndarray]:
+        """The spots no pose may be chosen near now."""
+        return [p for p, n, at in self._spots if n >= self.repeat_limit or self.placed - at < self.memory_picks]
+
+
 def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
     cfg = ctl.config
     grasp_type = "outer"
@@ -98,7 +129,8 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
     attempts = failures_in_row = 0
     reply: VisionPose | None = None
     candidates: list = []
-    failed_at: list[np.ndarray] = []
+    failed_at: list[np.ndarray] = []  # failed grasps of the current frame set
+    memory = FailureMemory(cfg.retry_clearance_m, cfg.failure_memory_picks, cfg.failure_repeat_limit)
     while True:
         if not candidates:
             t0 = ctl.now_ns
@@ -111,7 +143,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
                 failures_in_row += 1
                 if failures_in_row >= cfg.max_consecutive_failures:
                     return f"no graspable part ({reply.status}: {reply.reason})"
-                ctl.request_vision(grasp_type, failed_at, cfg.retry_clearance_m)
+                ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
                 continue
             candidates = [(reply.X_WG, reply.approach_depth_m)] + [
                 (h.X_WG, h.approach_depth_m) for h in reply.hypotheses
@@ -126,6 +158,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             ctl.event("attempt", "end", f"failed: {outcome}")
             failures_in_row += 1
             failed_at.append(X_WG[:3, 3].copy())
+            memory.fail(X_WG[:3, 3])
             # next-best hypothesis of the same frame if it lies clear of every failed one
             candidates = [c for c in candidates if min(np.linalg.norm(c[0][:2, 3] - p[:2]) for p in failed_at) > cfg.retry_clearance_m]
             if failures_in_row >= cfg.max_consecutive_failures:
@@ -134,7 +167,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
                 return "attempts used up"
             if not candidates:
                 yield from move_joints(ctl, q_drop)
-                ctl.request_vision(grasp_type, failed_at, cfg.retry_clearance_m)
+                ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
             continue
         candidates = []
         requested = False
@@ -144,7 +177,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             if not requested and not cfg.sequential and not ctl.view.arm_occludes_bin(ctl.setpoint.position_rad):
                 requested = True
                 ctl.event("vision_request", "instant", "arm out of view")
-                ctl.request_vision(grasp_type)
+                ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
             return False
 
         ctl.event("transfer", "start", f"held {mass_kg * 1000:.1f} g")
@@ -156,7 +189,11 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
         ctl.event("release", "end")
         ctl.event("attempt", "end", "failed: slipped" if dropped else "placed")
         failures_in_row = failures_in_row + 1 if dropped else 0
+        if dropped:
+            memory.fail(X_WG[:3, 3])
+        else:
+            memory.place()
         if not requested:
-            ctl.request_vision(grasp_type)
+            ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
         if cfg.max_attempts and attempts >= cfg.max_attempts:
             return "attempts used up"

@@ -1,0 +1,94 @@
+"""One grasp's estimation, cycle by cycle, without the controller: SensorFrames in, the published
+estimate, the stop rule's decision and (in the cycle it fires) the grasp pose out.
+
+The known-part program runs it inside the transfer motion; the MCAP replay test feeds it the
+recorded frames; both therefore run the same code on the same frames.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from binpick.cell.cell import CellDescription
+from binpick.dynamics.load_model import transform_phi
+from binpick.geometry.transforms import inv_X
+from binpick.robot import RX60, ArmParameters
+from services.estimation.grasp import NoFeasibleHypothesisError, PartDescription
+from services.estimation.inertial import ReferenceFeatures, StopRule
+from services.estimation.sensor_frame import SensorFrame
+from services.estimation.setpoint import InertialEstimateOut
+
+from .grasp_pose import GraspPoseChoice, choose_grasp_pose
+from .online_estimator import OnlineInertialEstimator
+
+
+@dataclass
+class CycleResult:
+    """What one estimation cycle gives: the estimate to publish (None while the filter settles or
+    before the data determine phi), whether the rule fired now, the grasp pose if it did, and a note
+    (e.g. why a firing was not taken)."""
+
+    inertial: InertialEstimateOut | None = None
+    fired_now: bool = False
+    choice: GraspPoseChoice | None = None
+    note: str = ""
+
+
+class TransferEstimation:
+    """``add_rest`` (gripper alone, still) -> ``start`` (part held) -> ``cycle`` every control cycle.
+
+    Args:
+        cell: nominal cell (X_FS, X_SI, X_SG, the gripper's phi).
+        part: the known part's CAD description.
+        reference: f_Q and Sigma_fQ of the stop rule.
+        threshold: J_KL threshold.
+        grasp_depth_m: jaw tips below the part's top face at the grasp (the nominal grasp's depth).
+        min_cycles: cycles before the rule may fire.
+        switch: False: never report a firing (dedicated estimation runs).
+        refine: refine the chosen hypothesis by the inner grasp's constrained fit.
+    """
+
+    def __init__(self, cell: CellDescription, part: PartDescription, reference: ReferenceFeatures, threshold: float,
+                 grasp_depth_m: float, min_cycles: int = 0, switch: bool = True, params: ArmParameters = RX60,
+                 dt_s: float = 0.002, refine: bool = True):
+        self.cell, self.part, self.refine = cell, part, refine
+        self.reference, self.threshold, self.min_cycles, self.switch = reference, threshold, min_cycles, switch
+        self.X_GS = inv_X(cell.X_SG)
+        self.estimator = OnlineInertialEstimator(cell, params, dt_s=dt_s)
+        X_GO = np.eye(4)
+        X_GO[2, 3] = 0.5 * part.thickness_m - grasp_depth_m  # the big bore on the TCP axis, yaw 0
+        self.phi_obj_nominal_S = transform_phi(part.phi_O, cell.X_SG @ X_GO)
+        self.rule = StopRule(reference, threshold, min_updates=min_cycles)
+        self.cycle_index = 0
+        self.estimation_step = 0
+
+    def reset(self) -> None:
+        self.estimator.reset()
+
+    def add_rest(self, frame: SensorFrame) -> None:
+        self.estimator.add_rest(frame)
+
+    def start(self, frame: SensorFrame) -> None:
+        self.estimator.start(frame, self.phi_obj_nominal_S)
+        self.rule = StopRule(self.reference, self.threshold, min_updates=self.min_cycles)
+        self.cycle_index = 0
+        self.estimation_step = 0
+
+    def cycle(self, frame: SensorFrame) -> CycleResult:
+        e = self.estimator.update(frame)
+        self.cycle_index += 1
+        if e is None:
+            return CycleResult()
+        d = self.rule.update(e.phi, e.covariance, cycle=self.cycle_index)
+        out = CycleResult(InertialEstimateOut(e.phi, e.covariance, d.f_mean, d.f_cov, d.skld, e.samples, self.estimation_step))
+        if not (d.fired_now and self.switch):
+            return out
+        try:
+            out.choice = choose_grasp_pose(e.phi, e.covariance if self.refine else None, self.part, self.X_GS, self.cell.gripper.geometry,
+                                           float(frame.gripper_width_m), d.skld)
+            out.fired_now = True
+        except NoFeasibleHypothesisError as err:
+            out.note = f"{err}; estimating on"
+            self.rule.reset()
+        return out

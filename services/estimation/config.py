@@ -36,6 +36,8 @@ class ControllerConfig:
     known_part: str = "piston_rod"          # CAD file config/parts/<name>.json and <name>_reference.json
     inner_grasp_depth_m: float = 0.003      # jaw tips below the hole's top edge (clear of the feeder's pins)
     depart_above_walls_m: float = 0.15      # inner grasp: depart until the TCP is this far above the bin's walls
+    regrasp_angle_deg: float = 25.0         # grasp again aligned with the part when its COM lies further off x_G (90: never)
+    regrasp_lift_m: float = 0.02            # lift for the static torque that says where the COM lies
     rest_cycles: int = 50                   # gripper-alone samples at rest before the grasp (JR3 offset)
     excitation: bool = True                 # sinusoids on the hand joints during the transfer
     excitation_amplitude_rad: float = 0.1   # known_part/excitation_choice.make_excitation: the chosen candidate
@@ -48,6 +50,8 @@ class ControllerConfig:
     estimation_step_s: float = 1.5          # another estimation step at the pre-place pose (Fig. 6)
     max_estimation_steps: int = 2           # then the part goes to the reject place (drop-off bin)
     place_clearance_m: float = 0.10         # pre-place height of the TCP above its place pose
+    place_settle_s: float = 0.4             # rest at the pre-place pose before the descent
+    place_speed_scale: float = 0.4          # descent onto the pins at this share of linear_speed_mps
     place_drop_m: float = 0.001             # release this far above the seated pose
 
     @classmethod

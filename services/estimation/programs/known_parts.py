@@ -17,6 +17,7 @@ from collections.abc import Generator
 
 import numpy as np
 
+from binpick.geometry.transforms import rot_z
 from binpick.robot.errors import RobotKinematicsError
 from services.estimation.controller import Controller
 from services.estimation.inertial import StopRule
@@ -67,13 +68,14 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
     # The gripper alone, still: the JR3 offset reference for the estimation (and the contact tare).
     yield from wait_s(ctl, cfg.settle_s)
     est.reset()
-    f_sum = np.zeros(3)
+    w_sum = np.zeros(6)
     ctl.event("rest", "start", f"{cfg.rest_cycles} samples of the gripper alone")
     for _ in range(cfg.rest_cycles):
         yield
         est.add_rest(ctl.frame)
-        f_sum += ctl.frame.force_S_n
-    f_tare = f_sum / cfg.rest_cycles
+        w_sum += np.r_[ctl.frame.force_S_n, ctl.frame.torque_S_nm]
+    w_tare = w_sum / cfg.rest_cycles
+    f_tare = w_tare[:3]
     ctl.event("rest", "end")
     outcome = yield from move_linear(ctl, X_grasp, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare)
     ctl.event("approach", "end", outcome)
@@ -88,6 +90,11 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
         yield from move_linear(ctl, X_pre)
         return "empty", 0.0
     ctl.event("grasp", "end", f"opened to {ctl.frame.gripper_width_m * 1000:.1f} mm")
+    if cfg.regrasp_angle_deg < 90.0:
+        outcome = yield from align_jaws_with_part(ctl, X_grasp, w_tare)
+        if outcome != "held":
+            yield from move_linear(ctl, X_pre)
+            return outcome, 0.0
     ctl.event("depart", "start")
     # The part hangs below the jaw tips: lift it clear of the bin's walls before the transfer.
     box = ctl.arm.cell.bin
@@ -102,6 +109,54 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
         yield from grip(ctl, "close")
         return "lost", mass_kg
     return "held", mass_kg
+
+
+def measure_wrench(ctl: Controller, cycles: int) -> Generator[None, None, np.ndarray]:
+    """Mean JR3 wrench [f (N); tau (N m)] in S over ``cycles`` cycles at rest, after settling."""
+    yield from wait_s(ctl, ctl.config.settle_s)
+    total = np.zeros(6)
+    for _ in range(cycles):
+        yield
+        total += np.r_[ctl.frame.force_S_n, ctl.frame.torque_S_nm]
+    return total / cycles
+
+
+def align_jaws_with_part(ctl: Controller, X_grasp: np.ndarray, w_tare: np.ndarray) -> Generator[None, None, str]:
+    """Lift the part a little and find from the static torque where its centre of mass lies about the
+    approach axis; if it lies far from the jaws' closing direction x_G (the part could roll about the
+    line through the two jaw contacts: a shallow inner grasp resists that only weakly), set it down,
+    close the jaws, turn the gripper about z_G so x_G points at the centre of mass, and grasp again.
+    Returns "held" or "lost"."""
+    cfg = ctl.config
+    X_lift = lowered(X_grasp, cfg.regrasp_lift_m)
+    yield from move_linear(ctl, X_lift)
+    w = (yield from measure_wrench(ctl, cfg.tare_cycles)) - w_tare
+    f, tau = w[:3], w[3:]
+    if float(np.linalg.norm(f)) < cfg.min_part_mass_kg * GRAVITY_MPS2:
+        return "lost"
+    # tau = c x f: the centre of mass's component across f (horizontal) is f x tau / |f|^2 (in S = G axes).
+    c_S = np.cross(f, tau) / float(f @ f)
+    c_G = ctl.arm.cell.X_SG[:3, :3].T @ c_S
+    delta = float(np.arctan2(c_G[1], c_G[0]))
+    delta = float(np.mod(delta + 0.5 * np.pi, np.pi) - 0.5 * np.pi)  # the jaws are symmetric: within +-90 deg
+    if abs(np.rad2deg(delta)) <= cfg.regrasp_angle_deg:
+        yield from move_linear(ctl, X_grasp)
+        return "held"
+    ctl.event("regrasp", "start", f"centre of mass {np.rad2deg(delta):+.0f} deg from the jaws' closing direction")
+    yield from move_linear(ctl, X_grasp)
+    yield from grip(ctl, "close")
+    X_turn = X_grasp.copy()
+    X_turn[:3, :3] = X_grasp[:3, :3] @ rot_z(delta)
+    try:
+        q_turn = ctl.arm.ik_gripper(X_turn, ctl.setpoint.position_rad)
+    except RobotKinematicsError as exc:
+        ctl.event("regrasp", "end", f"cannot turn: {exc}")
+        yield from grip(ctl, "open")
+        return "held"
+    yield from move_joints(ctl, q_turn)
+    yield from grip(ctl, "open")
+    ctl.event("regrasp", "end", f"turned {np.rad2deg(delta):+.0f} deg, opened to {ctl.frame.gripper_width_m * 1000:.1f} mm")
+    return "held"
 
 
 def known_parts(ctl: Controller) -> Generator[None, None, str]:
@@ -242,8 +297,11 @@ def transfer_and_place(ctl: Controller, est: TransferEstimation, exc: Sinusoidal
     yield from move_joints(ctl, estimation.q_preplace)
     ctl.event("transfer", "end", "at the pre-place pose")
     ctl.event("place", "start")
+    # The part swings in the shallow inner grasp after the fast place motion: let it settle.
+    yield from wait_s(ctl, cfg.place_settle_s)
     f_ref = yield from measure_force(ctl, cfg.tare_cycles)
-    outcome = yield from move_linear(ctl, estimation.X_WG_place, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_ref)
+    outcome = yield from move_linear(ctl, estimation.X_WG_place, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_ref,
+                                     speed_scale=cfg.place_speed_scale)
     ctl.event("release", "start", outcome)
     yield from grip(ctl, "close")
     ctl.event("release", "end")

@@ -190,10 +190,14 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
         ctl.event("attempt", "end", "failed: slipped" if dropped else "placed")
         failures_in_row = failures_in_row + 1 if dropped else 0
         if dropped:
+            # the pose asked for during the transfer may lie on the part that just slipped: ask again
             memory.fail(X_WG[:3, 3])
+            ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
         else:
             memory.place()
-        if not requested:
-            ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
+            if not requested:
+                ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
+        if failures_in_row >= cfg.max_consecutive_failures:
+            return f"stopped after {failures_in_row} failed attempts in a row"
         if cfg.max_attempts and attempts >= cfg.max_attempts:
             return "attempts used up"

@@ -26,7 +26,8 @@ from dataclasses import replace
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from binpick import keys  # noqa: E402
+from binpick import keys
+from binpick.msgs.v1 import robot_pb2  # noqa: E402
 from binpick.service import ServiceFrame, add_common_args  # noqa: E402
 from binpick.transport import AliveWatcher  # noqa: E402
 from sim import messages  # noqa: E402
@@ -54,6 +55,10 @@ class Inbox:
         jc = messages.joint_command(received.msg)
         jc = JointCommand(jc.step, jc.position_rad, jc.velocity_radps, reset_fault=True)
         with self._cond:
+            if received.msg.HasField("gripper_action"):
+                # carried in the joint command: applied in exactly the step it answers
+                close = received.msg.gripper_action == robot_pb2.GripperCommand.CLOSE
+                self.gripper.append((jc.step, GripperCommand(close=close)))
             self.joint[jc.step] = jc
             self.latest_joint = jc
             self._cond.notify_all()

@@ -64,7 +64,6 @@ class ControllerService:
         for topic in (keys.JR3_WRENCH, keys.ADIS_IMU, keys.JOINT_STATE, keys.GRIPPER_STATE, keys.VISION_RESULT):
             frame.subscriber(topic, on_message=self.inbox.put)
         self.pub_command = frame.publisher(keys.ROBOT_COMMAND)
-        self.pub_gripper = frame.publisher(keys.GRIPPER_COMMAND)
         self.pub_request = frame.publisher(keys.VISION_REQUEST)
         self.pub_events = frame.publisher(keys.CYCLE_EVENTS)
         self.pub_inertial = frame.publisher(keys.INERTIAL_ESTIMATE)
@@ -151,10 +150,6 @@ class ControllerService:
         return False
 
     def _publish(self, out: ControlOutput, stamp_ns: int) -> None:
-        if out.gripper is not None:
-            msg = robot_pb2.GripperCommand(action=robot_pb2.GripperCommand.CLOSE if out.gripper == "close" else robot_pb2.GripperCommand.OPEN)
-            msg.header.stamp_ns, msg.header.step = stamp_ns, out.step
-            self.pub_gripper.put(msg)
         if out.vision_request is not None:
             req = out.vision_request
             msg = vision_pb2.GripperPoseRequest(
@@ -180,6 +175,10 @@ class ControllerService:
         cmd.position_rad[:] = out.position_rad.tolist()
         cmd.velocity_radps[:] = out.velocity_rad_s.tolist()
         cmd.acceleration_radps2[:] = out.acceleration_rad_s2.tolist()
+        if out.gripper is not None:
+            cmd.gripper_action = robot_pb2.GripperCommand.CLOSE if out.gripper == "close" else robot_pb2.GripperCommand.OPEN
+        else:
+            cmd.ClearField("gripper_action")
         self.pub_command.put(cmd)
 
 

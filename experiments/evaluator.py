@@ -27,6 +27,9 @@ class Attempt:
     controller_says: str = ""
     success: bool | None = None
     part: str = ""
+    target: str = ""  # the part the attempt was on: the first one held, else the one nearest the jaws' lowest point
+    _low_z: float = float("inf")
+    _near: str = ""
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -56,6 +59,7 @@ class GraspEvaluator:
     _last_stamp_ns: int = 0
 
     _parts: dict = field(default_factory=dict)
+    kinds: dict = field(default_factory=dict)  # part name -> kind (from the truth), for per-kind figures
 
     def _parts_in(self, box: OpenBox) -> set[str]:
         names = set()
@@ -68,6 +72,8 @@ class GraspEvaluator:
     def on_step(self, out: StepOutput, events: list[CycleEventOut]) -> None:
         """In-process runs: one emulator step with the events the controller emitted in it."""
         self.observe_parts(out.stamp_ns, out.truth.X_WO)
+        self.kinds = out.truth.kinds
+        self.observe_target(out.truth.grasped, out.truth.X_WG)
         self.observe_joints(out.stamp_ns, out.robot.velocity_radps)
         self.observe_events(out.stamp_ns, [(e.phase, e.edge, e.detail) for e in events])
 
@@ -79,6 +85,31 @@ class GraspEvaluator:
                 arrived = a.in_bin & self._parts_in(self.dropoff)
                 a.success = bool(arrived)
                 a.part = ",".join(sorted(arrived))
+
+    def observe_target(self, grasped: str, X_WG: np.ndarray) -> None:
+        """Which part the open attempt is on (for per-kind figures only; success never depends on it)."""
+        a = self._open
+        if a is None or a.end_ns is not None or a.target:
+            return
+        if grasped:
+            a.target = grasped
+            return
+        p = X_WG[:3, 3]
+        if p[2] < a._low_z and self._parts:
+            a._low_z = float(p[2])
+            a._near = min(self._parts, key=lambda n: float(np.hypot(*(self._parts[n][:2, 3] - p[:2]))))
+
+    def by_kind(self) -> dict:
+        """Attempts and successes per kind of the part attempted (judged attempts only)."""
+        out: dict = {}
+        for a in self.attempts:
+            if a.success is None:
+                continue
+            kind = self.kinds.get(a.target or a._near, "unknown")
+            row = out.setdefault(kind, {"attempts": 0, "successes": 0})
+            row["attempts"] += 1
+            row["successes"] += int(a.success)
+        return out
 
     def observe_joints(self, stamp_ns: int, qd_rad_s: np.ndarray) -> None:
         """Joint velocities (robot/joint_state) for the dead time: stand-still between release and approach."""
@@ -121,4 +152,5 @@ class GraspEvaluator:
             "dead_time_s_median": float(np.median(self.dead_times_s)) if self.dead_times_s else float("nan"),
             "dead_time_s_mean": float(np.mean(self.dead_times_s)) if self.dead_times_s else float("nan"),
             "controller_failures": sorted({a.controller_says for a in judged if not a.success}),
+            "by_kind": self.by_kind(),
         }

@@ -13,7 +13,14 @@ jaw i is the nearest part point in its band; the footprint hull over the opening
 from gap_min / 2 to wall - margin.
 
 d_a = (smallest depth of any pixel in the jaw footprints) - z_top: how far the jaw tips may descend
-below the grasped surface before a jaw touches anything. For a gripper with two opposed jaws the
+below the grasped surface before a jaw touches anything. A clearance margin grows every footprint
+on its outer and tangential sides (the arm lands a few millimetres off the commanded pose: its
+structure sags and the camera's calibration is not exact), the contact margin on the side facing
+the part.
+
+The contact level is how far below z_top the jaws first touch the part: the lowest of the part's
+points at the outermost radius of each jaw's band (their median depth, within ``contact_band_m``). Jaw tips that stop
+above it close on a flank sloping away below them and squeeze the part out. For a gripper with two opposed jaws the
 centre is first moved along the closing direction so both contacts are equally far (the gripper
 centres itself on the part, or in the hole, as it closes or opens).
 """
@@ -37,6 +44,7 @@ class JawEvaluation:
     d_jaw_m: float  # descent below z_top before a jaw touches something (m)
     contact_radii_m: tuple[float, ...]
     reason: str
+    contact_level_m: float = 0.0  # depth below z_top of the jaws' first contact with the part (m)
 
 
 @dataclass(frozen=True)
@@ -48,10 +56,12 @@ class JawScene:
     depth_m: np.ndarray
     contact_X_m: np.ndarray  # the points the jaws close on (part) or open against (hole wall)
     contact_Y_m: np.ndarray
+    contact_depth_m: np.ndarray | None = None  # their depth (m); None: contact level 0
 
     @classmethod
     def from_patch(cls, patch: LocalPatch, contact_mask: np.ndarray) -> "JawScene":
-        return cls(patch.X_m.ravel(), patch.Y_m.ravel(), patch.depth_m.ravel(), patch.X_m[contact_mask], patch.Y_m[contact_mask])
+        return cls(patch.X_m.ravel(), patch.Y_m.ravel(), patch.depth_m.ravel(), patch.X_m[contact_mask], patch.Y_m[contact_mask],
+                   patch.depth_m[contact_mask])
 
 
 def _rho_tau(dx: np.ndarray, dy: np.ndarray, angle: float) -> tuple[np.ndarray, np.ndarray]:
@@ -64,20 +74,30 @@ def _opposed_pair(gripper: GripperGeometry) -> bool:
     return len(a) == 2 and abs(((a[1] - a[0]) % 360.0) - 180.0) < 1e-6
 
 
-def _contacts(scene: JawScene, centre, phi: float, gripper: GripperGeometry, grasp: GraspType) -> list[float]:
-    """Per jaw contact radius (outer: farthest part point; inner: nearest wall point), NaN if none."""
+def _contacts(scene: JawScene, centre, phi: float, gripper: GripperGeometry, grasp: GraspType,
+              band_m: float = 0.002) -> tuple[list[float], list[float]]:
+    """Per jaw contact radius (outer: farthest part point; inner: nearest wall point), NaN if none,
+    and the median depth (m, camera z) of the contact points within band_m of it (NaN if unknown;
+    the median: the part's edge pixels mix its depth with the floor's)."""
     half_w = np.float32(gripper.jaw_width_m / 2.0)
     dx = scene.contact_X_m - np.float32(centre[0])
     dy = scene.contact_Y_m - np.float32(centre[1])
-    radii = []
+    radii, depths = [], []
     for a_deg in gripper.jaw_angles_deg:
         rho, tau = _rho_tau(dx, dy, phi + np.deg2rad(a_deg))
         sel = (np.abs(tau) <= half_w) & (rho > 0)
         if not sel.any():
             radii.append(np.nan)
+            depths.append(np.nan)
+            continue
+        r = float(rho[sel].max() if grasp is GraspType.OUTER else rho[sel].min())
+        radii.append(r)
+        if scene.contact_depth_m is None:
+            depths.append(np.nan)
         else:
-            radii.append(float(rho[sel].max() if grasp is GraspType.OUTER else rho[sel].min()))
-    return radii
+            near = sel & (np.abs(rho - np.float32(r)) <= np.float32(band_m))
+            depths.append(float(np.median(scene.contact_depth_m[near])))
+    return radii, depths
 
 
 def evaluate_jaws(
@@ -89,15 +109,19 @@ def evaluate_jaws(
     grasp: GraspType,
     margin_m: float,
     pad_m: float = 0.0,
+    clearance_m: float = 0.0,
+    contact_band_m: float = 0.002,
 ) -> JawEvaluation:
     """Jaw contacts, self-centring, footprints and d_jaw for a grasp at centre_m with closing angle phi.
 
     pad_m widens each footprint sideways and outwards (pixel centres sample the scene; an obstacle
     can reach into a footprint by up to half a pixel without any of its pixel centres inside).
+    clearance_m widens it further on the same sides (positioning error of the arm); margin_m is the
+    gap kept between a jaw and the part it closes on (outer) or the wall it opens against (inner).
     """
     t = gripper.jaw_thickness_m
     centre = (float(centre_m[0]), float(centre_m[1]))
-    radii = _contacts(scene, centre, phi_C_rad, gripper, grasp)
+    radii, contact_depths = _contacts(scene, centre, phi_C_rad, gripper, grasp, contact_band_m)
     if grasp is GraspType.OUTER:
         radii = [0.0 if np.isnan(r) else r for r in radii]
     elif any(np.isnan(r) for r in radii):
@@ -107,12 +131,14 @@ def evaluate_jaws(
         centre = (centre[0] + delta * np.cos(phi_C_rad), centre[1] + delta * np.sin(phi_C_rad))
         radii = [radii[0] - delta, radii[1] + delta]
     r_open_out = gripper.gap_max_m / 2.0 + t
+    level = [d - z_top_m for d in contact_depths if not np.isnan(d)]
+    contact_level = max(max(level), 0.0) if level else 0.0
     spans = []
     for r_c in radii:
         if grasp is GraspType.OUTER:
             if r_c + margin_m > gripper.gap_max_m / 2.0:
                 return JawEvaluation(centre, 0.0, tuple(radii), "part wider than the open jaws")
-            spans.append((max(r_c + margin_m, gripper.gap_min_m / 2.0), r_open_out + pad_m))
+            spans.append((max(r_c + margin_m, gripper.gap_min_m / 2.0), r_open_out + pad_m + clearance_m))
         else:
             if r_c < gripper.gap_min_m / 2.0 + t + margin_m:
                 return JawEvaluation(centre, 0.0, tuple(radii), "hole narrower than the closed jaws")
@@ -122,10 +148,11 @@ def evaluate_jaws(
     # only pixels within reach of a jaw matter
     dx = scene.X_m - np.float32(centre[0])
     dy = scene.Y_m - np.float32(centre[1])
-    reach = np.float32(np.hypot(r_open_out + pad_m, gripper.jaw_width_m / 2.0 + pad_m))
+    grow = pad_m + clearance_m
+    reach = np.float32(np.hypot(r_open_out + grow, gripper.jaw_width_m / 2.0 + grow))
     near = (dx * dx + dy * dy) <= reach * reach
     dx, dy, depth = dx[near], dy[near], scene.depth_m[near]
-    half_w = np.float32(gripper.jaw_width_m / 2.0 + pad_m)
+    half_w = np.float32(gripper.jaw_width_m / 2.0 + grow)
     d_jaw = np.inf
     for (lo, hi), a_deg in zip(spans, gripper.jaw_angles_deg):
         rho, tau = _rho_tau(dx, dy, phi_C_rad + np.deg2rad(a_deg))
@@ -133,4 +160,4 @@ def evaluate_jaws(
         if not fp.any():
             return JawEvaluation(centre, 0.0, tuple(radii), "jaw footprint has no pixels")
         d_jaw = min(d_jaw, float(depth[fp].min()) - z_top_m)
-    return JawEvaluation(centre, float(d_jaw), tuple(radii), "")
+    return JawEvaluation(centre, float(d_jaw), tuple(radii), "", float(contact_level))

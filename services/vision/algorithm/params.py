@@ -16,7 +16,12 @@ class VisionParams:
     suppress_radius_m: float = 0.015  # local area suppressed around an evaluated hypothesis
     max_hypotheses: int = 25  # evaluated at most per pose request
     max_valid_poses: int = 1  # > 1: keep evaluating for alternatives (retries without a new image)
-    contact_margin_m: float = 0.0035  # clearance between a jaw and the part (or hole wall) it closes on
+    contact_margin_m: float = 0.0035  # inner grasps: clearance between a jaw and the hole wall it opens against
+    # Outer grasps. The arm lands 3-7 mm off the commanded pose (structural sag, calibration error):
+    outer_contact_margin_m: float = 0.006  # clearance between an open jaw and the part it closes on
+    clearance_margin_m: float = 0.006  # jaw footprints and palm grown by this on their outer and tangential sides
+    min_contact_overlap_m: float = 0.008  # d_a must reach this far below the jaws' contact level on the part
+    quality_cap_m: float = 0.02  # overlap beyond this counts no more when valid poses are ranked
     palm_margin_m: float = 0.005  # descent capped at finger_length - palm_margin (palm above the part)
     z_window_m: float = 0.004  # radius of the window whose median depth is the grasped surface
     marker_window_px: int = 3  # half size of the window a marker's depth is measured in

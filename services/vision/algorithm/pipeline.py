@@ -70,8 +70,10 @@ class GripperPoseEstimator:
 
         exclude_p_W (K, 3): world points (e.g. failed grasps) near which no pose may be chosen: a
         hypothesis or pose within exclude_radius_m of one of them (in x-y) is rejected.
-        With params.max_valid_poses > 1 the search goes on after the first valid pose, and the further
-        valid ones are in the hypothesis list (with their poses) as alternatives for retries.
+        With params.max_valid_poses > 1 the search goes on after the first valid pose, the further
+        valid ones are in the hypothesis list (with their poses) as alternatives for retries, and the
+        pose returned is the best of them by grasp quality (outer grasps: how far the jaws reach below
+        their contact level on the part, up to params.quality_cap_m; ties: the first evaluated).
         """
         sw = _Stopwatch()
         t_start = sw._last
@@ -114,6 +116,7 @@ class GripperPoseEstimator:
         self._too_wide: list[set[tuple[int, int]]] = []  # pixels of parts found too wide for the jaws
         excl = np.zeros((0, 2)) if exclude_p_W is None else np.asarray(exclude_p_W, dtype=float).reshape(-1, 3)[:, :2]
         n_valid = 0
+        valid: list[tuple[float, int, GripperPose, RegionFeatures | None]] = []
         for k in range(p.max_hypotheses):
             try:
                 r, c, score = next(queue)
@@ -137,14 +140,24 @@ class GripperPoseEstimator:
             res.hypotheses.append(hyp)
             sw.lap("evaluation")
             if pose is not None:
+                valid.append((self._quality(pose), -n_valid, pose, feats))
                 n_valid += 1
-                if res.pose is None:
-                    res.status, res.pose, res.features = PoseStatus.POSE, pose, feats
                 if n_valid >= p.max_valid_poses:
                     break
+        if valid:
+            # of the valid poses found, the one whose jaws reach deepest below their contact on the part
+            _, _, pose, feats = max(valid, key=lambda v: (v[0], v[1]))
+            res.status, res.pose, res.features = PoseStatus.POSE, pose, feats
         if res.pose is None:
             res.reason = "no hypothesis passed" if res.hypotheses else "no hypothesis above the score threshold"
         return self._finish(res, sw, t_start)
+
+    def _quality(self, pose: GripperPose) -> float:
+        """Ranking of valid poses (m): outer grasps by the jaws' reach below their contact level, capped
+        (beyond it every grasp holds alike, and the evaluation order, best correlation first, decides)."""
+        if self.params.grasp is not GraspType.OUTER:
+            return 0.0
+        return min(pose.overlap_m, self.params.quality_cap_m)
 
     def _excluded(self, u: float, v: float, depth0: float, excl_xy: np.ndarray, radius_m: float) -> bool:
         """True if the hypothesis pixel's world point lies within radius_m (x-y) of an excluded point."""
@@ -212,9 +225,12 @@ class GripperPoseEstimator:
         last_reason, last_phi, last_da = "", nan, nan
         d_max = g.finger_length_m - p.palm_margin_m
         pad = 0.75 * z_top / cam.fx  # about half a pixel's diagonal at the grasp depth (m)
+        outer = p.grasp is GraspType.OUTER
+        margin = p.outer_contact_margin_m if outer else p.contact_margin_m
+        clearance = p.clearance_margin_m if outer else 0.0
         scene = JawScene.from_patch(patch, contact)
         for phi in angles:
-            jaws = evaluate_jaws(scene, centre, z_top, phi, g, p.grasp, p.contact_margin_m, pad)
+            jaws = evaluate_jaws(scene, centre, z_top, phi, g, p.grasp, margin, pad, clearance)
             phi_W = self._phi_W(phi)
             if jaws.reason:
                 last_reason, last_phi, last_da = jaws.reason, phi_W, nan
@@ -223,11 +239,16 @@ class GripperPoseEstimator:
             if d_a <= g.epsilon_p_m:
                 last_reason, last_phi, last_da = f"approach depth {d_a * 1000:.1f} mm <= epsilon_p", phi_W, d_a
                 continue
-            collides, _ = palm_collides(patch, palm_footprint(patch, jaws.centre_m, phi, g, pad), z_top, d_a, g)
+            if outer and d_a - jaws.contact_level_m < p.min_contact_overlap_m:
+                # the jaws would close on the part above its widest level and squeeze it out
+                last_reason, last_phi, last_da = (
+                    f"jaw tips reach {(d_a - jaws.contact_level_m) * 1000:.1f} mm below the contact level < min overlap", phi_W, d_a)
+                continue
+            collides, _ = palm_collides(patch, palm_footprint(patch, jaws.centre_m, phi, g, pad + clearance), z_top, d_a, g)
             if collides:
                 last_reason, last_phi, last_da = "palm collision", phi_W, d_a
                 continue
-            best = (phi, d_a, jaws.centre_m)
+            best = (phi, d_a, jaws.centre_m, jaws.contact_level_m)
             break
         if best is None:
             if last_reason == "part wider than the open jaws":
@@ -235,11 +256,12 @@ class GripperPoseEstimator:
                 rr, cc = np.nonzero(est.region)
                 self._too_wide.append((set(zip((rr + patch.r0).tolist(), (cc + patch.c0).tolist()))))
             return reject(last_reason, last_phi, last_da)
-        phi, d_a, (x_c, y_c) = best
+        phi, d_a, (x_c, y_c), level = best
         p_C = np.array([x_c, y_c, z_top])
         X_WG, phi_W = grasp_pose_W(self.cell.X_WC, p_C, phi, self.period)
         uv = cam.project(p_C)
-        pose = GripperPose(X_WG, float(X_WG[0, 3]), float(X_WG[1, 3]), float(X_WG[2, 3]), phi_W, float(d_a), (float(uv[0]), float(uv[1])), float(z_top), p.grasp.value)
+        pose = GripperPose(X_WG, float(X_WG[0, 3]), float(X_WG[1, 3]), float(X_WG[2, 3]), phi_W, float(d_a), (float(uv[0]), float(uv[1])), float(z_top), p.grasp.value,
+                           float(level))
         feats = self._features(patch, est)
         return Hypothesis((u, v), score, phi_W, float(d_a), "", pose), pose, feats
 

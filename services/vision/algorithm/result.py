@@ -34,6 +34,12 @@ class GripperPose:
     pixel: tuple[float, float]  # (u, v) full resolution
     depth_m: float  # corrected depth of the grasped surface
     grasp: str
+    contact_level_m: float = 0.0  # outer grasps: depth below the top where the jaws first touch the part
+
+    @property
+    def overlap_m(self) -> float:
+        """How far the jaw tips may reach below the contact level (m); the grasp-quality measure."""
+        return self.d_a_m - self.contact_level_m
 
 
 @dataclass(frozen=True)

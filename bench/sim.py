@@ -125,6 +125,57 @@ def run(n_parts: int, pile: str, seconds: float, seed: int) -> dict:
     return result
 
 
+def run_service_with_recorder(n_parts: int, pile: str, seconds: float, seed: int) -> dict:
+    """The emulator as the cell runs it: `binpick sim --mode realtime` with the controller moving the
+    arm and the recorder writing every key (depth included) to MCAP, all separate processes; the
+    real-time factor and late ticks come from the emulator's stats key."""
+    import tempfile
+    import time as _time
+
+    from bench.control import read_stats
+    from binpick import keys
+    from binpick.launch.deployment import parse_deployment
+    from binpick.launch.launcher import Launcher
+    from binpick.transport import ZenohSettings, close_session, open_session
+    from experiments.demo import free_port
+
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    run_dir = Path(tempfile.mkdtemp(prefix="bench_sim_"))
+    deployment = {
+        "router": {"embedded": True, "endpoint": endpoint},
+        "restart_policy": {"max_restarts": 0},
+        "services": [
+            {"name": "recorder", "argv": ["binpick", "record", "-o", "{run_dir}/bench.mcap"]},
+            {"name": "controller", "argv": ["binpick", "controller", "--mode", "realtime"]},
+            {"name": "vision", "argv": ["binpick", "vision", "--no-debug-images"]},
+            {"name": "sim", "argv": ["binpick", "sim", "--mode", "realtime", "--scenario", pile, "--parts", str(n_parts),
+                                     "--seed", str(seed)], "env": {"MUJOCO_GL": "egl"}, "startup_timeout_s": 90},
+        ],
+    }
+    launcher = Launcher(parse_deployment(deployment), run_dir=run_dir, out=lambda line: None)
+    launcher.start()
+    session = open_session(ZenohSettings(connect=(endpoint,)))
+    try:
+        t_end = _time.monotonic() + seconds
+        while _time.monotonic() < t_end and not launcher.failed:
+            launcher.poll()
+            _time.sleep(0.1)
+        sim = read_stats(session, "sim", keys.DEFAULT_CELL)
+        rec = read_stats(session, "recorder", keys.DEFAULT_CELL)
+    finally:
+        close_session(session)
+        launcher.stop()
+    out = {"wall_s": seconds, "run_dir": str(run_dir)}
+    if sim is not None:
+        out["real_time_factor"] = sim.values.get("real_time_factor")
+        out["late_ticks"] = sim.values.get("late_ticks")
+        out["steps"] = sim.counters.get("steps")
+    if rec is not None:
+        out["recorded_messages"] = int(sum(v for k, v in rec.counters.items() if k.startswith("recorded/")))
+        out["recorded_depth_frames"] = int(rec.counters.get(f"recorded/{keys.KINECT_DEPTH.key()}", 0))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="binpick bench sim", description=__doc__.splitlines()[0])
     ap.add_argument("--parts", type=int, default=20)
@@ -132,8 +183,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=4.0, help="sim seconds per run")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", default="out/bench_sim.json")
+    ap.add_argument("--service-seconds", type=float, default=30.0,
+                    help="wall seconds of the service phase (sim + controller + vision + recorder processes); 0 skips it")
     a = ap.parse_args(argv)
     res = run(a.parts, a.pile, a.seconds, a.seed)
+    if a.service_seconds > 0:
+        res["service_realtime_with_recorder"] = run_service_with_recorder(a.parts, a.pile, a.service_seconds, a.seed)
     text = json.dumps(res, indent=2)
     print(text)
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)

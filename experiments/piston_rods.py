@@ -196,7 +196,7 @@ def frozen_config(config: ControllerConfig, emu_config: EmulatorConfig) -> tuple
 
 
 def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: EmulatorConfig, argv: list[str],
-                   t_ref_s: float = 1.4, quantile: float = 0.8) -> int:
+                   t_ref_s: float = 2.0, quantile: float = 0.8) -> int:
     """Dedicated runs (stop rule off): Sigma_fQ = mean feature covariance at ``t_ref_s`` after the
     transfer start, threshold = the ``quantile`` of the runs' J_KL there (f_Q from CAD)."""
     from services.estimation.inertial import symmetric_kl_divergence

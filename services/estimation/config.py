@@ -36,7 +36,7 @@ class ControllerConfig:
     known_part: str = "piston_rod"          # CAD file config/parts/<name>.json and <name>_reference.json
     inner_grasp_depth_m: float = 0.003      # jaw tips below the hole's top edge (clear of the feeder's pins)
     depart_above_walls_m: float = 0.15      # inner grasp: depart until the TCP is this far above the bin's walls
-    regrasp_angle_deg: float = 25.0         # grasp again aligned with the part when its COM lies further off x_G (90: never)
+    regrasp_angle_deg: float = 90.0         # grasp again aligned with the part when its COM lies further off x_G (90: never)
     regrasp_lift_m: float = 0.02            # lift for the static torque that says where the COM lies
     rest_cycles: int = 50                   # gripper-alone samples at rest before the grasp (JR3 offset)
     excitation: bool = True                 # sinusoids on the hand joints during the transfer
@@ -46,7 +46,7 @@ class ControllerConfig:
     stop_confidence: float = 0.95           # threshold = 2 chi2_4(confidence) on J_KL, unless the reference file has one
     stop_rule: bool = True                  # False: never switch (dedicated estimation runs for the reference)
     refine_inner_grasp: bool = False        # the inner grasp's constrained fit after Eq. 6 (known_part/inner_grasp_fit.py)
-    stop_min_cycles: int = 50               # estimation cycles before the stop rule may fire
+    stop_min_cycles: int = 250              # estimation cycles before the stop rule may fire
     estimation_step_s: float = 1.5          # another estimation step at the pre-place pose (Fig. 6)
     max_estimation_steps: int = 2           # then the part goes to the reject place (drop-off bin)
     place_clearance_m: float = 0.10         # pre-place height of the TCP above its place pose

@@ -280,9 +280,15 @@ def summarise(results: list[dict]) -> dict:
         v = np.array([f(r[key]) for r in results if key in r], float)
         return {"mean": float(v.mean()), "median": float(np.median(v)), "max": float(v.max()), "n": int(v.size)} if v.size else None
 
-    plain = np.array([r["transfer_plain_s"] for r in results if "transfer_plain_s" in r])
-    actual = np.array([r["transfer_s"] for r in results if "transfer_plain_s" in r])
-    excited = np.array([r["transfer_excited_planned_s"] for r in results if "transfer_plain_s" in r])
+    # transfer times of the trials that switched (a rejected part's transfer ends at the reject place)
+    timed = [r for r in sw if "transfer_plain_s" in r]
+    plain = np.array([r["transfer_plain_s"] for r in timed])
+    actual = np.array([r["transfer_s"] for r in timed])
+    excited = np.array([r["transfer_excited_planned_s"] for r in timed])
+    outcomes: dict[str, int] = {}
+    for r in results:
+        for a in r["attempts"] or ["no attempt"]:
+            outcomes[a] = outcomes.get(a, 0) + 1
     return {
         "trials": len(results),
         "switched": len(sw),
@@ -294,7 +300,8 @@ def summarise(results: list[dict]) -> dict:
         "grasp_position_error_mm": stat("position_error_mm"),
         "grasp_to_switch_s": stat("grasp_to_switch_s"),
         "transfer_start_to_switch_s": stat("transfer_start_to_switch_s"),
-        "transfer_s_actual": stat("transfer_s"),
+        "transfer_s_actual": {"mean": float(actual.mean()), "median": float(np.median(actual)), "n": int(actual.size)} if actual.size else None,
+        "outcomes": outcomes,
         "transfer_s_without_excitation": float(plain.mean()) if plain.size else None,
         "transfer_s_with_excitation_no_switch": float(excited.mean()) if excited.size else None,
         "transfer_increase_actual": float(actual.mean() / plain.mean() - 1) if plain.size else None,
@@ -338,7 +345,7 @@ def main(argv: list[str]) -> int:
         json.dump(report, f, indent=1, default=float)
     s = summary
     print(f"\npiston rods, {s['trials']} trials, configuration hash {digest}")
-    print(f"  switched {s['switched']}, seated in the feeder (ground truth) {s['seated']}/{s['trials']}")
+    print(f"  switched {s['switched']}, seated in the feeder (ground truth) {s['seated']}/{s['trials']}; outcomes {s['outcomes']}")
     if s["abs_angle_error_deg"]:
         print(f"  mean |angle error| about the approach axis {s['abs_angle_error_deg']['mean']:.2f} deg (max {s['abs_angle_error_deg']['max']:.2f}); paper 2.7 deg")
         print(f"  mean |mass error| {100 * s['abs_mass_error_rel']['mean']:.2f} %, mean centre-of-mass error {s['com_error_mm']['mean']:.2f} mm")
@@ -346,7 +353,8 @@ def main(argv: list[str]) -> int:
     if s["transfer_s_without_excitation"]:
         print(f"  transfer time: without excitation {s['transfer_s_without_excitation']:.3f} s, with excitation and no switch "
               f"{s['transfer_s_with_excitation_no_switch']:.3f} s ({100 * s['transfer_increase_without_switch']:+.1f} %), "
-              f"actual with the switch {s['transfer_s_actual']['mean']:.3f} s ({100 * s['transfer_increase_actual']:+.1f} %); paper about +20 %")
+              f"actual with the switch {s['transfer_s_actual']['mean']:.3f} s ({100 * s['transfer_increase_actual']:+.1f} %); paper about +20 % "
+              f"(trials that switched)")
     print(f"  wrote {out / 'piston_rods.json'} and {', '.join(files)}")
     return 0
 

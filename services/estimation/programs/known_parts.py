@@ -159,6 +159,21 @@ def align_jaws_with_part(ctl: Controller, X_grasp: np.ndarray, w_tare: np.ndarra
     return "held"
 
 
+def away_from_limits(q_rad: np.ndarray, ctl: Controller, margin_rad: float = 0.35) -> np.ndarray:
+    """The same pose with a wrist joint moved by a full turn when that keeps it further from its
+    limits: a time-optimal motion that starts moving (the switch) may overshoot a target next to a
+    limit."""
+    q = q_rad.copy()
+    lo, hi = ctl.limits.lower_rad, ctl.limits.upper_rad
+    for j in (3, 5):
+        if min(q[j] - lo[j], hi[j] - q[j]) >= margin_rad:
+            continue
+        for alt in (q[j] - 2 * np.pi, q[j] + 2 * np.pi):
+            if min(alt - lo[j], hi[j] - alt) > min(q[j] - lo[j], hi[j] - q[j]):
+                q[j] = alt
+    return q
+
+
 def known_parts(ctl: Controller) -> Generator[None, None, str]:
     cfg = ctl.config
     cell = ctl.arm.cell
@@ -256,7 +271,7 @@ class _Estimation:
         ctl.publish_grasp_pose(choice.out)
         X_place = lowered(place_pose(ctl.arm.cell.feeder.X_WF, choice.X_GO, self.estimation.part), cfg.place_drop_m)
         try:
-            q_place = ctl.arm.ik_gripper(X_place, ctl.setpoint.position_rad)
+            q_place = away_from_limits(ctl.arm.ik_gripper(X_place, ctl.setpoint.position_rad), ctl)
             q_pre = ctl.arm.ik_gripper(lowered(X_place, cfg.place_clearance_m), q_place)
         except RobotKinematicsError as err:
             ctl.event("hypotheses", "instant", f"cycle {k}: place pose unreachable: {err}")
@@ -276,6 +291,9 @@ def transfer_and_place(ctl: Controller, est: TransferEstimation, exc: Sinusoidal
     cfg = ctl.config
     R_WG = ctl.arm.X_WG(ctl.setpoint.position_rad)[:3, :3]
     q_nominal = ctl.arm.ik_gripper(feeder_preplace_nominal(ctl, R_WG), ctl.setpoint.position_rad)
+    # the sinusoids swing the wrist about the target: keep it a full amplitude (and more) from its limits
+    reach = float(np.abs(exc.amplitude_rad).sum(axis=1).max()) if exc is not None else 0.0
+    q_nominal = away_from_limits(q_nominal, ctl, margin_rad=0.35 + reach)
     est.start(ctl.frame)
     estimation = _Estimation(ctl, est)
     ctl.event("transfer", "start", f"held {mass_kg * 1000:.1f} g, excitation {'on' if exc is not None else 'off'}")

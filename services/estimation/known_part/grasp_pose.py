@@ -56,6 +56,8 @@ def choose_grasp_pose(
     skld: float,
     grasp_type: GraspType = GraspType.INNER,
     visual: VisualEvidence | None = None,
+    degenerate_rel_gap: float = 0.15,
+    n_about_axis: int = 12,
 ) -> GraspPoseChoice:
     """Hypotheses of Eq. (6) from phi_obj (10,) in S, pruned by the grasp checks (and the depth
     image's region features when given); the best survivor is the grasp pose. For an inner grasp
@@ -65,7 +67,9 @@ def choose_grasp_pose(
     Raises:
         NoFeasibleHypothesisError: every hypothesis was pruned (estimate more).
     """
-    hyps = pose_hypotheses(phi_obj_S, part, X_GS)
+    # The rod's two larger moments lie within 7 % of each other (Fig. 5c): the roll about the distinct
+    # axis is ill-determined early on, so rotations about it are tried and the grasp checks choose.
+    hyps = pose_hypotheses(phi_obj_S, part, X_GS, degenerate_rel_gap=degenerate_rel_gap, n_about_axis=n_about_axis)
     scored = score_hypotheses(hyps, part, gripper, grasp_type, visual=visual, jaw_gap_m=jaw_gap_m)
     by_label = {s.hypothesis.label: s for s in scored}
     msgs = []
@@ -78,12 +82,40 @@ def choose_grasp_pose(
     best = scored[0]
     chosen = [h.label for h in hyps].index(best.hypothesis.label)
     X_GO = best.hypothesis.X_GO
+    if grasp_type is GraspType.INNER and degenerate_rel_gap > 0.0:
+        X_GO = level_about_long_axis(X_GO, part)
     if grasp_type is GraspType.INNER and cov_obj is not None:
         X_GO = fit_inner_grasp(phi_obj_S, cov_obj, part, inv_X(X_GS), X_GO)
         msgs[chosen] = GraspHypothesisOut(msgs[chosen].X_GO, msgs[chosen].score, msgs[chosen].label, "refined by the constrained fit")
         msgs.append(GraspHypothesisOut(X_GO, best.score, best.hypothesis.label + "+fit"))
         chosen = len(msgs) - 1
     return GraspPoseChoice(X_GO, scored, GraspPoseOut(msgs, chosen, float(skld), True))
+
+
+def level_about_long_axis(X_GO: np.ndarray, part: PartDescription) -> np.ndarray:
+    """Turn the hypothesis about the part's distinct principal axis (through the COM) so its bore
+    axis z_O comes as close to +-z_G as that axis allows: the inner grasp's constraint, for the roll
+    the nearly equal moments leave open (the COM and the distinct axis stay)."""
+    a_O = part.R_OP[:, 0]  # the distinct (smallest-moment) axis in O
+    R = X_GO[:3, :3]
+    a_G = R @ a_O
+    z_target = np.array([0.0, 0.0, 1.0 if R[2, 2] >= 0.0 else -1.0])
+    z_new = z_target - (z_target @ a_G) * a_G
+    n = float(np.linalg.norm(z_new))
+    if n < 1e-6:
+        return X_GO
+    z_new /= n
+    z_old = R[:, 2] - (R[:, 2] @ a_G) * a_G
+    z_old /= np.linalg.norm(z_old)
+    # rotation about a_G taking z_old to z_new
+    angle = float(np.arctan2(np.cross(z_old, z_new) @ a_G, z_old @ z_new))
+    K = np.array([[0.0, -a_G[2], a_G[1]], [a_G[2], 0.0, -a_G[0]], [-a_G[1], a_G[0], 0.0]])
+    R_turn = np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * K @ K
+    p_GC = R @ part.p_OC + X_GO[:3, 3]
+    out = np.eye(4)
+    out[:3, :3] = R_turn @ R
+    out[:3, 3] = p_GC - out[:3, :3] @ part.p_OC
+    return out
 
 
 def place_pose(X_WF: np.ndarray, X_GO: np.ndarray, part: PartDescription) -> np.ndarray:

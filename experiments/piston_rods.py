@@ -161,7 +161,7 @@ def run_trial(seed: int, config: ControllerConfig, emu_config: EmulatorConfig, m
         phi = [i for _, _, i in rec.inertial][-1].phi
         # the estimate of the switch cycle is the last one published
         result["yaw_error_deg"] = yaw_error_deg(X_GO, t_sw.X_GO)
-        eq6 = [h for h in gp.hypotheses if h.reject_reason == "refined by the constrained fit"]
+        eq6 = [h for h in gp.hypotheses if h.reject_reason.startswith("refined")]
         if eq6:
             result["yaw_error_eq6_deg"] = yaw_error_deg(eq6[0].X_GO, t_sw.X_GO)
         result["position_error_mm"] = float(np.linalg.norm(X_GO[:3, 3] - t_sw.X_GO[:3, 3]) * 1e3)

@@ -61,8 +61,9 @@ def choose_grasp_pose(
 ) -> GraspPoseChoice:
     """Hypotheses of Eq. (6) from phi_obj (10,) in S, pruned by the grasp checks (and the depth
     image's region features when given); the best survivor is the grasp pose. For an inner grasp
-    with ``cov_obj`` given, the survivor is refined by the constrained fit of :mod:`.inner_grasp_fit`
-    (published as an extra hypothesis labelled "<label>+fit", the chosen one).
+    it is levelled about the distinct axis (:func:`level_about_long_axis`) and, with ``cov_obj``
+    given, refined by the constrained fit of :mod:`.inner_grasp_fit`; the refined pose is published
+    as an extra hypothesis "<label>+level(+fit)", the chosen one.
 
     Raises:
         NoFeasibleHypothesisError: every hypothesis was pruned (estimate more).
@@ -82,12 +83,17 @@ def choose_grasp_pose(
     best = scored[0]
     chosen = [h.label for h in hyps].index(best.hypothesis.label)
     X_GO = best.hypothesis.X_GO
+    steps = []
     if grasp_type is GraspType.INNER and degenerate_rel_gap > 0.0:
         X_GO = level_about_long_axis(X_GO, part)
+        steps.append("level")
     if grasp_type is GraspType.INNER and cov_obj is not None:
         X_GO = fit_inner_grasp(phi_obj_S, cov_obj, part, inv_X(X_GS), X_GO)
-        msgs[chosen] = GraspHypothesisOut(msgs[chosen].X_GO, msgs[chosen].score, msgs[chosen].label, "refined by the constrained fit")
-        msgs.append(GraspHypothesisOut(X_GO, best.score, best.hypothesis.label + "+fit"))
+        steps.append("fit")
+    if steps:
+        # the published grasp pose is the refined one: a hypothesis of its own, the chosen one
+        msgs[chosen] = GraspHypothesisOut(msgs[chosen].X_GO, msgs[chosen].score, msgs[chosen].label, "refined: " + ", ".join(steps))
+        msgs.append(GraspHypothesisOut(X_GO, best.score, best.hypothesis.label + "+" + "+".join(steps)))
         chosen = len(msgs) - 1
     return GraspPoseChoice(X_GO, scored, GraspPoseOut(msgs, chosen, float(skld), True))
 

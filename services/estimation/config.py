@@ -34,7 +34,7 @@ class ControllerConfig:
     sequential: bool = False                # baseline: vision only after the place motion, robot waits
     # Known parts, inner grasps (programs/known_parts.py); unused by the unknown-object program.
     known_part: str = "piston_rod"          # CAD file config/parts/<name>.json and <name>_reference.json
-    inner_grasp_depth_m: float = 0.003      # jaw tips below the hole's top edge (clear of the feeder's pins)
+    inner_grasp_depth_m: float = 0.012      # jaw tips below the hole's top edge (the feeder's 6 mm pins fit below them in the 20 mm bore)
     depart_above_walls_m: float = 0.15      # inner grasp: depart until the TCP is this far above the bin's walls
     regrasp_angle_deg: float = 90.0         # grasp again aligned with the part when its COM lies further off x_G (90: never)
     regrasp_lift_m: float = 0.02            # lift for the static torque that says where the COM lies

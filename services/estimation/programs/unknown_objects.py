@@ -10,18 +10,27 @@ import numpy as np
 
 from binpick.robot.errors import RobotKinematicsError
 from services.estimation.controller import Controller
-from services.estimation.primitives import grip, hold, measure_force, move_joints, move_linear
+from services.estimation.primitives import grip, hold, move_joints, move_linear, wait_s
 from services.estimation.vision_link import VisionPose
 
 GRAVITY_MPS2 = 9.81
 
 
-def dropoff_pose(ctl: Controller) -> np.ndarray:
-    """Gripper pose above the drop-off bin's centre, approach axis down."""
+# Drop positions as shares of the drop-off's inner half-size: the centre, then the corners and the
+# edges' middles, so dropped parts spread over the floor instead of stacking up into a tower that
+# topples over the walls.
+DROP_PATTERN = ((0.0, 0.0), (0.5, 0.5), (-0.5, -0.5), (0.5, -0.5), (-0.5, 0.5), (0.5, 0.0), (-0.5, 0.0), (0.0, 0.5), (0.0, -0.5))
+
+
+def dropoff_pose(ctl: Controller, index: int | None = None) -> np.ndarray:
+    """Gripper pose above the drop-off bin, approach axis down: above its centre, or (index) above
+    drop position index of DROP_PATTERN (cycled)."""
     box = ctl.arm.cell.dropoff
     X = np.eye(4)
     X[:3, :3] = np.diag([1.0, -1.0, -1.0])
-    X[:3, 3] = box.floor_centre_W + np.array([0.0, 0.0, ctl.config.dropoff_height_m])
+    sx, sy = (0.0, 0.0) if index is None else DROP_PATTERN[index % len(DROP_PATTERN)]
+    half = 0.5 * np.asarray(box.inner_size_m, dtype=float)
+    X[:3, 3] = box.floor_centre_W + np.array([sx * half[0], sy * half[1], ctl.config.dropoff_height_m])
     return X
 
 
@@ -43,6 +52,30 @@ def grasp_depth_m(ctl: Controller, approach_depth_m: float) -> float:
     return float(min(approach_depth_m - cfg.grasp_depth_margin_m, cfg.max_grasp_depth_m, g.finger_length_m - 0.005))
 
 
+def measure_load(ctl: Controller, cycles: int) -> Generator[None, None, tuple[np.ndarray, float]]:
+    """Mean JR3 force (S, N) over ``cycles`` cycles after settling, and the load's mass (kg) from it.
+
+    The mass is the force along the JR3 accelerometer's mean specific force s = a - g, divided by
+    |s|: f = m s for a rigid load moving with the sensor, so the arm's structure still ringing after
+    a move (a few cm/s^2 at 10-20 Hz, not averaged out in 50 ms) does not read as weight. The JR3's
+    force bias adds the same offset to every measurement in one orientation and cancels in a difference.
+    Without a plausible accelerometer reading (|s| far from g) s is gravity from the arm model.
+    """
+    yield from wait_s(ctl, ctl.config.settle_s)
+    f = np.zeros(3)
+    s = np.zeros(3)
+    for _ in range(cycles):
+        yield
+        f += ctl.frame.force_S_n
+        s += ctl.frame.a_S_jr3_mps2
+    f, s = f / cycles, s / cycles
+    if abs(float(np.linalg.norm(s)) - GRAVITY_MPS2) > 2.0:
+        # no plausible accelerometer reading (the arm is at rest: |s| = g): gravity from the arm model
+        R_WS = ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3]
+        s = R_WS.T @ np.array([0.0, 0.0, GRAVITY_MPS2])
+    return f, float(f @ s / float(s @ s))
+
+
 def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_type: str = "outer") -> Generator[None, None, tuple[str, float]]:
     """Approach along the optical axis, grasp, depart, and verify; returns (outcome, measured mass kg)."""
     cfg = ctl.config
@@ -58,7 +91,7 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
         return "unreachable", 0.0
     ctl.event("approach", "start")
     yield from move_joints(ctl, q_pre)
-    f_tare = yield from measure_force(ctl, cfg.tare_cycles)
+    f_tare, m_tare = yield from measure_load(ctl, cfg.tare_cycles)
     outcome = yield from move_linear(ctl, X_grasp, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare)
     ctl.event("approach", "end", outcome)
     if outcome == "contact":
@@ -75,11 +108,8 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
     ctl.event("grasp", "end", "closed")
     ctl.event("depart", "start")
     yield from move_linear(ctl, X_pre)
-    f_held = yield from measure_force(ctl, cfg.tare_cycles)
-    R_WS = ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3]
-    down_S = R_WS.T @ np.array([0.0, 0.0, -1.0])
-    # At rest the sensor holds the load up: f = -m g, so a part adds m * 9.81 N against gravity.
-    mass_kg = float(-(f_held - f_tare) @ down_S / GRAVITY_MPS2)
+    _, m_held = yield from measure_load(ctl, cfg.tare_cycles)
+    mass_kg = m_held - m_tare
     ctl.event("depart", "end", f"measured mass {mass_kg * 1000:.1f} g")
     if mass_kg < cfg.min_part_mass_kg:
         yield from grip(ctl, "open")
@@ -122,6 +152,8 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
     cfg = ctl.config
     grasp_type = "outer"
     q_drop = ctl.arm.ik_gripper(dropoff_pose(ctl), ctl.setpoint.position_rad)
+    q_drops = [ctl.arm.ik_gripper(dropoff_pose(ctl, i), q_drop) for i in range(len(DROP_PATTERN))]
+    drops = 0
     ctl.event("run", "start", "sequential" if cfg.sequential else "pipelined")
     yield from grip(ctl, "open")
     yield from move_joints(ctl, q_drop)
@@ -181,7 +213,8 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             return False
 
         ctl.event("transfer", "start", f"held {mass_kg * 1000:.1f} g")
-        yield from move_joints(ctl, q_drop, abort=out_of_view)
+        yield from move_joints(ctl, q_drops[drops % len(q_drops)], abort=out_of_view)
+        drops += 1
         dropped = ctl.frame.gripper_width_m < ctl.arm.cell.gripper.geometry.gap_min_m + cfg.jaw_empty_margin_m
         ctl.event("transfer", "end", "slipped: jaws closed on nothing" if dropped else "")
         ctl.event("release", "start")

@@ -11,9 +11,6 @@ and writes them to a JSON file.
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
 import time
 
 import numpy as np
@@ -38,25 +35,11 @@ from services.estimation.inertial import (
     subtract_gripper,
 )
 
+from bench.microbench import report, time_calls
+
 DT_S = 0.002
 
 
-def _time_calls(fn, args_list) -> dict[str, float]:
-    """Time fn(*args) once per entry (after a warm-up pass over the first 100), in microseconds."""
-    for args in args_list[:100]:
-        fn(*args)
-    out = np.empty(len(args_list))
-    for i, args in enumerate(args_list):
-        t0 = time.perf_counter_ns()
-        fn(*args)
-        out[i] = time.perf_counter_ns() - t0
-    us = out / 1e3
-    return {
-        "median_us": float(np.median(us)),
-        "p99_us": float(np.percentile(us, 99)),
-        "max_us": float(us.max()),
-        "calls": len(args_list),
-    }
 
 
 def _signals(rng, n):
@@ -108,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--calls", type=int, default=5000, help="cycles per measurement (default 5000)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
     parser.add_argument(
-        "--out", default="results/bench/estimation.json", help="JSON file to write the figures to"
+        "--out", default="out/bench_estimation.json", help="JSON file to write the figures to"
     )
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
@@ -187,33 +170,17 @@ def main(argv: list[str] | None = None) -> int:
 
     ks = [(k,) for k in range(50, n)]
     results = {
-        "data_matrix_V": _time_calls(lambda k: data_matrix(sf[k], np.zeros(3), w[k], al[k], out=V), ks),
-        "encoder_source_Z (KF + FK + V)": _time_calls(lambda k: src2.update(q_enc[k]), ks),
-        "riv_update_10 (incl. V)": _time_calls(riv_step, ks),
-        "riv_update_16_offsets (incl. V)": _time_calls(riv16_step, ks),
-        "rls_update_10 (incl. V)": _time_calls(rls_step, ks),
-        "riv_covariance_10": _time_calls(lambda k: riv.covariance, ks),
-        "stop_rule_update (UT + SKLD)": _time_calls(stop_step, ks),
-        "full_cycle (Z, V, riv16, Eq.4, stop rule)": _time_calls(cycle, ks),
-        "hypotheses_and_scoring (once per part)": _time_calls(hypotheses, ks[:300]),
+        "data_matrix_V": time_calls(lambda k: data_matrix(sf[k], np.zeros(3), w[k], al[k], out=V), ks),
+        "encoder_source_Z (KF + FK + V)": time_calls(lambda k: src2.update(q_enc[k]), ks),
+        "riv_update_10 (incl. V)": time_calls(riv_step, ks),
+        "riv_update_16_offsets (incl. V)": time_calls(riv16_step, ks),
+        "rls_update_10 (incl. V)": time_calls(rls_step, ks),
+        "riv_covariance_10": time_calls(lambda k: riv.covariance, ks),
+        "stop_rule_update (UT + SKLD)": time_calls(stop_step, ks),
+        "full_cycle (Z, V, riv16, Eq.4, stop rule)": time_calls(cycle, ks),
+        "hypotheses_and_scoring (once per part)": time_calls(hypotheses, ks[:300]),
     }
-    report = {
-        "benchmark": "estimation",
-        "seed": args.seed,
-        "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count()},
-        "results": results,
-    }
-    width = max(map(len, results))
-    print(f"{'step':<{width}}  median_us  p99_us  max_us")
-    for name, r in results.items():
-        print(f"{name:<{width}}  {r['median_us']:9.1f}  {r['p99_us']:6.1f}  {r['max_us']:6.0f}")
-    out_dir = os.path.dirname(args.out)
-    if out_dir:
-        os.makedirs(out_dir, exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump(report, f, indent=2)
-    print(f"written to {args.out}")
-    return 0
+    return report("estimation", args.seed, results, args.out, label="step")
 
 
 if __name__ == "__main__":

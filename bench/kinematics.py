@@ -8,34 +8,16 @@ Prints median, p99 and max per call in microseconds and writes them to a JSON fi
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
 import time
 
 import numpy as np
 
 from binpick.dynamics.load_model import data_matrix
 from binpick.robot import RX60, forward_kinematics, geometric_jacobian, tool_motion
+from bench.microbench import report, time_calls
 from binpick.robot.inverse import inverse_kinematics
 
 
-def _time_calls(fn, args_list) -> dict[str, float]:
-    """Time fn(*args) once per entry (after a warm-up pass), in microseconds."""
-    for args in args_list[:100]:
-        fn(*args)
-    out = np.empty(len(args_list))
-    for i, args in enumerate(args_list):
-        t0 = time.perf_counter_ns()
-        fn(*args)
-        out[i] = time.perf_counter_ns() - t0
-    us = out / 1e3
-    return {
-        "median_us": float(np.median(us)),
-        "p99_us": float(np.percentile(us, 99)),
-        "max_us": float(us.max()),
-        "calls": len(args_list),
-    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -43,7 +25,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--calls", type=int, default=5000, help="calls per function (default 5000)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random joint states")
     parser.add_argument(
-        "--out", default="results/bench/kinematics.json", help="JSON file to write the figures to"
+        "--out", default="out/bench_kinematics.json", help="JSON file to write the figures to"
     )
     args = parser.parse_args(argv)
 
@@ -60,38 +42,22 @@ def main(argv: list[str] | None = None) -> int:
     X_buf = np.empty((4, 4))
 
     results = {
-        "forward_kinematics": _time_calls(lambda x: forward_kinematics(x, out=X_buf), [(x,) for x in q]),
-        "geometric_jacobian": _time_calls(geometric_jacobian, [(x,) for x in q]),
-        "geometric_jacobian_tool": _time_calls(
+        "forward_kinematics": time_calls(lambda x: forward_kinematics(x, out=X_buf), [(x,) for x in q]),
+        "geometric_jacobian": time_calls(geometric_jacobian, [(x,) for x in q]),
+        "geometric_jacobian_tool": time_calls(
             lambda x: geometric_jacobian(x, X_FT=X_FT), [(x,) for x in q]
         ),
-        "tool_motion": _time_calls(
+        "tool_motion": time_calls(
             lambda x, y, z: tool_motion(x, y, z, X_FT=X_FT), list(zip(q, qd, qdd))
         ),
-        "data_matrix": _time_calls(
+        "data_matrix": time_calls(
             lambda *s: data_matrix(*s, out=V_buf), list(zip(a, g, w, al))
         ),
-        "inverse_kinematics": _time_calls(
+        "inverse_kinematics": time_calls(
             lambda X, s: inverse_kinematics(X, q_seed=s), list(zip(poses, q))
         ),
     }
-    report = {
-        "benchmark": "kinematics",
-        "seed": args.seed,
-        "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count()},
-        "results": results,
-    }
-    width = max(map(len, results))
-    print(f"{'function':<{width}}  median_us  p99_us  max_us")
-    for name, r in results.items():
-        print(f"{name:<{width}}  {r['median_us']:9.1f}  {r['p99_us']:6.1f}  {r['max_us']:6.0f}")
-    out_dir = os.path.dirname(args.out)
-    if out_dir:
-        os.makedirs(out_dir, exist_ok=True)
-    with open(args.out, "w") as f:
-        json.dump(report, f, indent=2)
-    print(f"written to {args.out}")
-    return 0
+    return report("kinematics", args.seed, results, args.out, label="function")
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ from services.estimation.inertial import (
     subtract_gripper,
 )
 
-from bench.microbench import report, time_calls
+from bench._microbench import report, time_calls
 
 DT_S = 0.002
 

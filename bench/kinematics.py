@@ -14,7 +14,7 @@ import numpy as np
 
 from binpick.dynamics.load_model import data_matrix
 from binpick.robot import RX60, forward_kinematics, geometric_jacobian, tool_motion
-from bench.microbench import report, time_calls
+from bench._microbench import report, time_calls
 from binpick.robot.inverse import inverse_kinematics
 
 

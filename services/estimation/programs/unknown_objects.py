@@ -76,6 +76,21 @@ def measure_load(ctl: Controller, cycles: int) -> Generator[None, None, tuple[np
     return f, float(f @ s / float(s @ s))
 
 
+def unreachable(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) -> str:
+    """Why the pick's pre-grasp or grasp pose cannot be reached ("" if both can): checked before an
+    attempt starts, so a pose the arm refuses costs no attempt and no motion."""
+    X_pre = X_WG_top.copy()
+    X_pre[2, 3] += ctl.config.approach_clearance_m
+    X_grasp = X_WG_top.copy()
+    X_grasp[2, 3] -= grasp_depth_m(ctl, approach_depth_m)
+    try:
+        q_pre = ctl.arm.ik_gripper(X_pre, ctl.setpoint.position_rad)
+        ctl.arm.ik_gripper(X_grasp, q_pre)
+    except RobotKinematicsError as exc:
+        return str(exc)
+    return ""
+
+
 def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_type: str = "outer") -> Generator[None, None, tuple[str, float]]:
     """Approach along the optical axis, grasp, depart, and verify; returns (outcome, measured mass kg)."""
     cfg = ctl.config
@@ -183,6 +198,21 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             ]
             failed_at = []
         X_WG, d_a = candidates.pop(0)
+        why = unreachable(ctl, X_WG, d_a)
+        if why:
+            # refused before any motion: no grasp was tried, so no attempt; the spot is remembered so
+            # the next frame does not offer it again, and a run of refusals still ends the run
+            ctl.event("skip", "instant", f"unreachable pose x={X_WG[0, 3]:.3f} y={X_WG[1, 3]:.3f}: {why}")
+            ctl.count("unreachable_poses")
+            memory.fail(X_WG[:3, 3])
+            failed_at.append(X_WG[:3, 3].copy())
+            failures_in_row += 1
+            if failures_in_row >= cfg.max_consecutive_failures:
+                return f"stopped after {failures_in_row} failed attempts in a row"
+            if not candidates:
+                yield from move_joints(ctl, q_drop)
+                ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
+            continue
         attempts += 1
         ctl.event("attempt", "start", f"attempt {attempts} at x={X_WG[0, 3]:.3f} y={X_WG[1, 3]:.3f} z={X_WG[2, 3]:.3f} m")
         outcome, mass_kg = yield from pick(ctl, X_WG, d_a, grasp_type)

@@ -39,6 +39,7 @@ def run_mode(mode: str, attempts: int, pile: str, n_parts: int, seed: int, emula
     per_attempt, dead, cycle, vision_ms, vision_corr, vision_eval = [], [], [], [], [], []
     refused = held = 0
     piles = 0
+    by_kind: dict = {}
     finish = []
     sim_s = 0.0
     while len(per_attempt) < attempts:
@@ -55,6 +56,10 @@ def run_mode(mode: str, attempts: int, pile: str, n_parts: int, seed: int, emula
         finish.append(log.finish_reason)
         s = evaluator.summary()
         per_attempt.extend(bool(a.success) for a in evaluator.attempts if a.success is not None)
+        for kind, counts in evaluator.by_kind().items():
+            total = by_kind.setdefault(kind, {"attempts": 0, "successes": 0})
+            total["attempts"] += counts["attempts"]
+            total["successes"] += counts["successes"]
         dead.extend(evaluator.dead_times_s)
         starts = [a.start_ns for a in evaluator.attempts]
         cycle.extend((np.diff(starts) * 1e-9).tolist())
@@ -85,6 +90,8 @@ def run_mode(mode: str, attempts: int, pile: str, n_parts: int, seed: int, emula
         "vision_ms_p99": float(np.percentile(vision_ms, 99)) if vision_ms else float("nan"),
         "vision_correlation_ms_median": float(np.median(vision_corr)) if vision_corr else float("nan"),
         "vision_evaluation_ms_median": float(np.median(vision_eval)) if vision_eval else float("nan"),
+        "by_kind": {k: {**v, "success_rate": v["successes"] / v["attempts"] if v["attempts"] else float("nan")}
+                    for k, v in sorted(by_kind.items())},
         "commands_refused": refused,
         "commands_held": held,
         "sim_time_s": sim_s,
@@ -147,6 +154,8 @@ def main(argv: list[str]) -> int:
     path = args.out / "summary.json"
     path.write_text(json.dumps(report, indent=2))
     print(table(results))
+    for r in results:
+        print(f"{r['mode']} by part kind: " + ", ".join(f"{k} {v['successes']}/{v['attempts']}" for k, v in r["by_kind"].items()))
     if "cycle_time_gain" in report:
         print(f"cycle time pipelined / sequential: {report['cycle_time_ratio_pipelined_over_sequential']:.3f} "
               f"(gain {100 * report['cycle_time_gain']:.1f}%)")

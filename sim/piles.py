@@ -71,7 +71,13 @@ def pile_parts(pile_type: str, n_parts: int, rng: np.random.Generator,
             elif k == 3:
                 out.append(meshes.ycb(name, str(rng.choice(meshes.YCB_BIN_SIZED)), rng))
             else:
-                out.append(meshes.blob(name, int(rng.integers(300)), rng))
+                index = int(rng.integers(300))
+                for k in range(300):  # a blob whose file is unusable (e.g. NaN vertices) gives way to the next one
+                    try:
+                        out.append(meshes.blob(name, (index + k) % 300, rng))
+                        break
+                    except SceneError:
+                        continue
     elif pile_type == "user":
         if objects_dir is None:
             raise SceneError("pile type 'user' needs objects_dir")
@@ -84,17 +90,50 @@ def pile_parts(pile_type: str, n_parts: int, rng: np.random.Generator,
     return out
 
 
+def bounding_radius_m(part: PartSpec) -> float:
+    """Radius of a sphere about the part's centre (``mesh_centre_O``) that holds all of it (m)."""
+    centre = meshes.mesh_centre_O(part)
+    r = 0.0
+    for prim in part.prims:
+        half = np.asarray(prim.size, dtype=float)
+        if prim.kind == "box":
+            extent = float(np.linalg.norm(half))
+        elif prim.kind in ("cylinder", "capsule"):
+            extent = float(np.hypot(half[0], half[1])) + (half[0] if prim.kind == "capsule" else 0.0)
+        else:
+            extent = float(half[0])
+        r = max(r, float(np.linalg.norm(np.asarray(prim.pos_O, dtype=float) - centre)) + extent)
+    for m in part.meshes:
+        if m.asset.endswith(".obj"):
+            v = meshes.obj_vertices(part.assets[m.asset]) * m.scale
+            r = max(r, float(np.linalg.norm(v - centre, axis=1).max()))
+    return r if r > 0.0 else 0.05
+
+
 def _spawn(parts: list[PartSpec], cell: CellDescription, rng: np.random.Generator) -> list[PartSpec]:
+    """Drop poses on a narrow grid of columns (so the parts heap up in the middle), each part raised
+    until its bounding sphere clears the floor and every part placed before it: nothing starts
+    inside the bin or inside another part."""
     b = cell.bin
-    # A narrow column of drop points so the parts heap up in the middle instead of spreading out.
     nx, ny = 3, 3
     hx, hy = 0.25 * b.inner_size_m
     xs, ys = np.linspace(-hx, hx, nx), np.linspace(-hy, hy, ny)
     out = []
+    placed: list[tuple[np.ndarray, float]] = []
     for i, p in enumerate(parts):
-        layer, cell_i = divmod(i, nx * ny)
-        gx, gy = xs[cell_i % nx], ys[cell_i // nx]
-        c = b.floor_centre_W + np.array([gx, gy, 0.06 + 0.07 * layer]) + np.r_[rng.uniform(-0.015, 0.015, 2), 0.0]
+        cell_i = i % (nx * ny)
+        r = bounding_radius_m(p)
+        c = b.floor_centre_W + np.array([xs[cell_i % nx], ys[cell_i // nx], r + 0.005]) + np.r_[rng.uniform(-0.015, 0.015, 2), 0.0]
+        moved = True
+        while moved:  # raising past one part may reach another: repeat until clear of all
+            moved = False
+            for other, r_other in placed:
+                gap = r + r_other + 0.003
+                dxy = float(np.linalg.norm(c[:2] - other[:2]))
+                if dxy < gap and np.linalg.norm(c - other) < gap - 1e-9:
+                    c[2] = other[2] + float(np.sqrt(gap * gap - dxy * dxy))
+                    moved = True
+        placed.append((c.copy(), r))
         R = random_rotation(rng)
         X = np.eye(4)
         X[:3, :3] = R

@@ -27,11 +27,29 @@ BLOB_MASS_KG = 0.1
 
 
 def obj_vertices(data: bytes) -> np.ndarray:
-    """(N, 3) vertices of an OBJ file's text."""
+    """(N, 3) vertices of an OBJ file's text; a file with no vertex, or a NaN or infinite one, is refused."""
     rows = [ln.split()[1:4] for ln in data.decode("utf-8", "replace").splitlines() if ln.startswith("v ")]
     if not rows:
         raise SceneError("OBJ file has no vertices")
-    return np.array(rows, dtype=float)
+    v = np.array(rows, dtype=float)
+    if not np.all(np.isfinite(v)):
+        raise SceneError(f"OBJ file has {int((~np.isfinite(v)).any(axis=1).sum())} vertices that are not finite numbers")
+    return v
+
+
+def hull_obj(vertices: np.ndarray) -> bytes:
+    """The convex hull of ``vertices`` as OBJ text, faces wound outwards: what MuJoCo collides with,
+    so that what the camera sees is what the jaws touch."""
+    hull = ConvexHull(vertices)
+    centre = vertices[hull.vertices].mean(axis=0)
+    lines = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in vertices[hull.vertices]]
+    index = {int(v): k + 1 for k, v in enumerate(hull.vertices)}
+    for tri in hull.simplices:
+        a, b, c = (vertices[i] for i in tri)
+        if np.dot(np.cross(b - a, c - a), a - centre) < 0:
+            tri = tri[[0, 2, 1]]
+        lines.append("f " + " ".join(str(index[int(i)]) for i in tri))
+    return ("\n".join(lines) + "\n").encode()
 
 
 def hull_volume_m3(vertices: np.ndarray) -> float:
@@ -57,18 +75,23 @@ def ycb(name: str, obj: str, rng: np.random.Generator, root: Path = OBJECTS_DIR)
 
 
 def blob(name: str, index: int, rng: np.random.Generator, root: Path = OBJECTS_DIR) -> PartSpec:
+    """Procedural blob ``index``: contacts and rendering both use its convex hull (a blob's mesh is
+    concave, and MuJoCo would collide with the hull while the camera saw the mesh)."""
     path = root / "random" / f"{index:03d}" / f"{index:03d}.obj"
-    data = path.read_bytes()
-    vol = hull_volume_m3(obj_vertices(data) * BLOB_SCALE)
+    vertices = obj_vertices(path.read_bytes())
+    vol = hull_volume_m3(vertices * BLOB_SCALE)
     return PartSpec(name, "blob", BLOB_MASS_KG / vol, meshes=(MeshGeom(f"{name}.obj", BLOB_SCALE, "both"),),
-                    assets={f"{name}.obj": data}, rgba=_colour(rng))
+                    assets={f"{name}.obj": hull_obj(vertices)}, rgba=_colour(rng))
 
 
 def user_mesh(name: str, path: Path, rng: np.random.Generator, density_kg_m3: float = 700.0,
               scale: float = 1.0) -> PartSpec:
-    """A user's mesh (OBJ or STL, metres): contacts with its convex hull, rendered as the mesh."""
+    """A user's mesh (OBJ or STL, metres): contacts with its convex hull; an OBJ is rendered as that
+    hull too (what the camera sees is what the jaws touch), an STL as the mesh."""
     data = Path(path).read_bytes()
     ext = Path(path).suffix.lower()
+    if ext == ".obj":
+        data = hull_obj(obj_vertices(data))
     return PartSpec(name, "user", density_kg_m3, meshes=(MeshGeom(f"{name}{ext}", scale, "both"),),
                     assets={f"{name}{ext}": data}, rgba=_colour(rng))
 

@@ -163,4 +163,7 @@ class ServiceFrame:
                 pass
         if not close_session(self.session):
             log.warning("%s: zenoh session did not close within 3 s; exiting anyway", self.service)
+        for item in self._declared:
+            if isinstance(item, (QueryServer, LatestValue)):
+                item.join()
         log.info("%s stopped", self.service)

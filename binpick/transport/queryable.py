@@ -46,11 +46,16 @@ class QueryServer:
                 query.drop()
 
     def undeclare(self) -> None:
-        # No join: the worker sits in recv() until the session closes its channel; it is a daemon.
+        # No join here: the worker sits in recv() until the session closes its channel (see join).
         try:
             self._queryable.undeclare()
         except Exception:
             pass
+
+    def join(self, timeout_s: float = 1.0) -> None:
+        """After the session is closed: wait for the worker to leave recv(), so no thread is still
+        inside Zenoh when the interpreter exits."""
+        self._thread.join(timeout_s)
 
 
 class LatestValue:
@@ -68,6 +73,9 @@ class LatestValue:
 
     def undeclare(self) -> None:
         self._server.undeclare()
+
+    def join(self, timeout_s: float = 1.0) -> None:
+        self._server.join(timeout_s)
 
 
 def get(session: zenoh.Session, selector: str, timeout_s: float = 2.0, payload: bytes | None = None) -> list[zenoh.Reply]:

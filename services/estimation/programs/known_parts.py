@@ -28,7 +28,7 @@ from services.estimation.known_part.reference import load_reference, load_thresh
 from services.estimation.known_part.transfer_estimation import TransferEstimation
 from services.estimation.motion import SinusoidalExcitation
 from services.estimation.primitives import grip, measure_force, move_joints, move_linear, wait_s
-from services.estimation.programs.unknown_objects import GRAVITY_MPS2, dropoff_pose, wait_vision
+from services.estimation.programs.unknown_objects import GRAVITY_MPS2, alternatives, dropoff_pose, wait_vision_logged
 
 GRASP = "inner"
 
@@ -198,10 +198,7 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
     failed_at: list[np.ndarray] = []
     while True:
         if not candidates:
-            t0 = ctl.now_ns
-            ctl.event("wait_vision", "start")
-            reply = yield from wait_vision(ctl, GRASP)
-            ctl.event("wait_vision", "end", reply.status, dead_time_s=(ctl.now_ns - t0) * 1e-9)
+            reply = yield from wait_vision_logged(ctl, GRASP)
             if reply.status == "bin empty":
                 return "bin empty"
             if reply.status != "pose":
@@ -210,8 +207,7 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
                     return f"no graspable part ({reply.status}: {reply.reason})"
                 ctl.request_vision(GRASP, failed_at, cfg.retry_clearance_m)
                 continue
-            candidates = [reply.X_WG] + [h.X_WG for h in reply.hypotheses
-                                         if h.valid and np.linalg.norm(h.X_WG[:2, 3] - reply.X_WG[:2, 3]) > 1e-6]
+            candidates = [X_WG for X_WG, _ in alternatives(reply)]
             failed_at = []
         X_WG = candidates.pop(0)
         attempts += 1

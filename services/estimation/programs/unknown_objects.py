@@ -46,6 +46,23 @@ def wait_vision(ctl: Controller, grasp_type: str) -> Generator[None, None, Visio
         yield from hold(ctl)
 
 
+def wait_vision_logged(ctl: Controller, grasp_type: str) -> Generator[None, None, VisionPose]:
+    """:func:`wait_vision` between "wait_vision" events; the end event carries the robot's dead time."""
+    t0 = ctl.now_ns
+    ctl.event("wait_vision", "start")
+    reply = yield from wait_vision(ctl, grasp_type)
+    ctl.event("wait_vision", "end", reply.status, dead_time_s=(ctl.now_ns - t0) * 1e-9)
+    return reply
+
+
+def alternatives(reply: VisionPose) -> list[tuple[np.ndarray, float]]:
+    """(X_WG, approach depth) of the chosen pose, then of the other valid poses of the same frames."""
+    return [(reply.X_WG, reply.approach_depth_m)] + [
+        (h.X_WG, h.approach_depth_m) for h in reply.hypotheses
+        if h.valid and np.linalg.norm(h.X_WG[:2, 3] - reply.X_WG[:2, 3]) > 1e-6
+    ]
+
+
 def grasp_depth_m(ctl: Controller, approach_depth_m: float) -> float:
     cfg = ctl.config
     g = ctl.arm.cell.gripper.geometry
@@ -180,10 +197,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
     memory = FailureMemory(cfg.retry_clearance_m, cfg.failure_memory_picks, cfg.failure_repeat_limit)
     while True:
         if not candidates:
-            t0 = ctl.now_ns
-            ctl.event("wait_vision", "start")
-            reply = yield from wait_vision(ctl, grasp_type)
-            ctl.event("wait_vision", "end", reply.status, dead_time_s=(ctl.now_ns - t0) * 1e-9)
+            reply = yield from wait_vision_logged(ctl, grasp_type)
             if reply.status == "bin empty":
                 return "bin empty"
             if reply.status != "pose":
@@ -192,10 +206,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
                     return f"no graspable part ({reply.status}: {reply.reason})"
                 ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
                 continue
-            candidates = [(reply.X_WG, reply.approach_depth_m)] + [
-                (h.X_WG, h.approach_depth_m) for h in reply.hypotheses
-                if h.valid and np.linalg.norm(h.X_WG[:2, 3] - reply.X_WG[:2, 3]) > 1e-6
-            ]
+            candidates = alternatives(reply)
             failed_at = []
         X_WG, d_a = candidates.pop(0)
         why = unreachable(ctl, X_WG, d_a)

@@ -28,7 +28,7 @@ from services.estimation.known_part.reference import load_reference, load_thresh
 from services.estimation.known_part.transfer_estimation import TransferEstimation
 from services.estimation.motion import SinusoidalExcitation
 from services.estimation.primitives import grip, measure_force, move_joints, move_linear, wait_s
-from services.estimation.programs.unknown_objects import GRAVITY_MPS2, alternatives, dropoff_pose, wait_vision_logged
+from services.estimation.programs.unknown_objects import GRAVITY_MPS2, alternatives, dropoff_pose, wait_for_pose
 
 GRASP = "inner"
 
@@ -198,15 +198,9 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
     failed_at: list[np.ndarray] = []
     while True:
         if not candidates:
-            reply = yield from wait_vision_logged(ctl, GRASP)
-            if reply.status == "bin empty":
-                return "bin empty"
-            if reply.status != "pose":
-                failures_in_row += 1
-                if failures_in_row >= cfg.max_consecutive_failures:
-                    return f"no graspable part ({reply.status}: {reply.reason})"
-                ctl.request_vision(GRASP, failed_at, cfg.retry_clearance_m)
-                continue
+            reply, failures_in_row, stop = yield from wait_for_pose(ctl, GRASP, failures_in_row, lambda: failed_at)
+            if reply is None:
+                return stop
             candidates = [X_WG for X_WG, _ in alternatives(reply)]
             failed_at = []
         X_WG = candidates.pop(0)

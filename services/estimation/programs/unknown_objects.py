@@ -4,7 +4,7 @@ during the transfer, so it is ready when the place motion ends (``sequential``: 
 motion, the robot waiting, as a conventional cell does)."""
 from __future__ import annotations
 
-from collections.abc import Generator
+from collections.abc import Callable, Generator
 
 import numpy as np
 
@@ -53,6 +53,24 @@ def wait_vision_logged(ctl: Controller, grasp_type: str) -> Generator[None, None
     reply = yield from wait_vision(ctl, grasp_type)
     ctl.event("wait_vision", "end", reply.status, dead_time_s=(ctl.now_ns - t0) * 1e-9)
     return reply
+
+
+def wait_for_pose(ctl: Controller, grasp_type: str, failures_in_row: int,
+                  exclude_p_W: Callable[[], list[np.ndarray]]) -> Generator[None, None, tuple[VisionPose | None, int, str]]:
+    """Wait for replies until one carries a pose. A reply without one counts as a failure in a row
+    and asks again, away from ``exclude_p_W()``. Returns (reply, failures in a row, "") or, when the
+    run should end, (None, failures in a row, the reason)."""
+    cfg = ctl.config
+    while True:
+        reply = yield from wait_vision_logged(ctl, grasp_type)
+        if reply.status == "bin empty":
+            return None, failures_in_row, "bin empty"
+        if reply.status == "pose":
+            return reply, failures_in_row, ""
+        failures_in_row += 1
+        if failures_in_row >= cfg.max_consecutive_failures:
+            return None, failures_in_row, f"no graspable part ({reply.status}: {reply.reason})"
+        ctl.request_vision(grasp_type, exclude_p_W(), cfg.retry_clearance_m)
 
 
 def alternatives(reply: VisionPose) -> list[tuple[np.ndarray, float]]:
@@ -197,15 +215,9 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
     memory = FailureMemory(cfg.retry_clearance_m, cfg.failure_memory_picks, cfg.failure_repeat_limit)
     while True:
         if not candidates:
-            reply = yield from wait_vision_logged(ctl, grasp_type)
-            if reply.status == "bin empty":
-                return "bin empty"
-            if reply.status != "pose":
-                failures_in_row += 1
-                if failures_in_row >= cfg.max_consecutive_failures:
-                    return f"no graspable part ({reply.status}: {reply.reason})"
-                ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
-                continue
+            reply, failures_in_row, stop = yield from wait_for_pose(ctl, grasp_type, failures_in_row, memory.excluded)
+            if reply is None:
+                return stop
             candidates = alternatives(reply)
             failed_at = []
         X_WG, d_a = candidates.pop(0)

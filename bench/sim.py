@@ -125,6 +125,22 @@ def run(n_parts: int, pile: str, seconds: float, seed: int) -> dict:
     return result
 
 
+def _cpu_s_by_group(groups: dict[str, int]) -> dict[str, float]:
+    """CPU seconds (user + system) used so far by every process in each named process group (Linux /proc)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    by_pgid = {pgid: name for name, pgid in groups.items()}
+    out = {name: 0.0 for name in groups}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # the process ended while we looked
+        name = by_pgid.get(int(fields[2]))  # fields after the command: state, ppid, pgrp, ...
+        if name is not None:
+            out[name] += (int(fields[11]) + int(fields[12])) / tick
+    return out
+
+
 def run_service_with_recorder(n_parts: int, pile: str, seconds: float, seed: int) -> dict:
     """The emulator as the cell runs it: `binpick sim --mode realtime` with the controller moving the
     arm and the recorder writing every key (depth included) to MCAP, all separate processes; the
@@ -156,16 +172,22 @@ def run_service_with_recorder(n_parts: int, pile: str, seconds: float, seed: int
     launcher.start()
     session = open_session(ZenohSettings(connect=(endpoint,)))
     try:
-        t_end = _time.monotonic() + seconds
+        groups = {name: pids[0] for name, pids in launcher.pids().items() if pids}
+        cpu0, t0 = _cpu_s_by_group(groups), _time.monotonic()
+        t_end = t0 + seconds
         while _time.monotonic() < t_end and not launcher.failed:
             launcher.poll()
             _time.sleep(0.1)
+        cpu1, t1 = _cpu_s_by_group(groups), _time.monotonic()
         sim = read_stats(session, "sim", keys.DEFAULT_CELL)
         rec = read_stats(session, "recorder", keys.DEFAULT_CELL)
     finally:
         close_session(session)
         launcher.stop()
-    out = {"wall_s": seconds, "run_dir": str(run_dir)}
+    out = {"wall_s": seconds, "run_dir": str(run_dir),
+           # cores each service used over the window (its process group: the sim's render child included)
+           "cores_by_service": {n: round((cpu1.get(n, 0.0) - cpu0.get(n, 0.0)) / (t1 - t0), 3) for n in groups},
+           "load_average_1min": os.getloadavg()[0]}
     if sim is not None:
         out["real_time_factor"] = sim.values.get("real_time_factor")
         out["late_ticks"] = sim.values.get("late_ticks")

@@ -26,6 +26,7 @@ from sim.calibration import TrueCell, perturb_cell
 from sim.commands import NO_FAULT, Command, Fault, FaultCode, check_setpoint
 from sim.config import EmulatorConfig
 from sim.depth import DepthCamera, DepthWorker, frame_step
+from sim.depth_process import DepthProcess
 from sim.errors import SimError
 from sim.mjcf.builder import CellModelSpec, build_mjcf
 from sim.outputs import DepthFrame, GripperSample, RobotStateSample, StepOutput, Truth
@@ -40,9 +41,19 @@ _JAW_SPEED_STOPPED_MPS = 0.002
 
 
 def _X(pos: np.ndarray, mat: np.ndarray) -> np.ndarray:
-    X = np.eye(4)
+    X = np.empty((4, 4))
     X[:3, :3] = np.asarray(mat).reshape(3, 3)
     X[:3, 3] = pos
+    X[3] = (0.0, 0.0, 0.0, 1.0)
+    return X
+
+
+def _X_many(pos: np.ndarray, mat: np.ndarray) -> np.ndarray:
+    """(n, 4, 4) poses from (n, 3) positions and (n, 9) row-major rotations, in one go."""
+    X = np.zeros((len(pos), 4, 4))
+    X[:, :3, :3] = mat.reshape(-1, 3, 3)
+    X[:, :3, 3] = pos
+    X[:, 3, 3] = 1.0
     return X
 
 
@@ -58,9 +69,10 @@ class CellEmulator:
         gripper_closed: start with the gripper closed.
         depth: "sync" (frames rendered inside step, in StepOutput.depth), "async" (rendered in a
             thread from a snapshot of the frame's step and handed to ``depth_sink``; for real-time
-            mode, the frames are the same as in sync mode), or "off".
-        depth_sink: receives each DepthFrame in "async" mode (called from the render thread).
-        depth_block: in "async" mode, wait for the render thread instead of dropping a frame when
+            mode, the frames are the same as in sync mode), "process" (the same, rendered in a child
+            process so rendering does not share the physics loop's GIL), or "off".
+        depth_sink: receives each DepthFrame in "async"/"process" mode (called from a worker thread).
+        depth_block: in "async"/"process" mode, wait for the renderer instead of dropping a frame when
             it is 4 frames behind (no frame is lost; stepping slows down instead).
         initial_gap_m: initial inner jaw gap (m), e.g. a part's width for a test grasp.
     """
@@ -145,19 +157,24 @@ class CellEmulator:
         self.encoders = Encoders(config.encoders.counts_per_rev)
         self.step_index = 0
         self._next_frame = 0
+        self._enc_idx: np.ndarray | None = None
         self._depth: DepthCamera | None = None
-        self._depth_worker: DepthWorker | None = None
+        self._depth_worker: DepthWorker | DepthProcess | None = None
         kinect_seed = seed * 7919 + 11
         if config.depth and depth == "sync":
             self._depth = DepthCamera(m, self.cell.camera, kinect_seed, self.cell.camera_zfar_m)
-        elif config.depth and depth == "async":
+        elif config.depth and depth in ("async", "process"):
             if depth_sink is None:
-                raise SimError("depth='async' needs a depth_sink")
-            self._depth_worker = DepthWorker(m, self.cell.camera, kinect_seed, self.cell.camera_zfar_m, depth_sink,
-                                             block_when_full=depth_block)
-        elif depth not in ("sync", "async", "off"):
-            raise SimError(f"depth must be 'sync', 'async' or 'off', not {depth!r}")
+                raise SimError(f"depth={depth!r} needs a depth_sink")
+            worker = DepthWorker if depth == "async" else DepthProcess
+            self._depth_worker = worker(m, self.cell.camera, kinect_seed, self.cell.camera_zfar_m, depth_sink,
+                                        block_when_full=depth_block)
+        elif depth not in ("sync", "async", "process", "off"):
+            raise SimError(f"depth must be 'sync', 'async', 'process' or 'off', not {depth!r}")
         self.physics_s = 0.0
+        self._part_body_ids = np.array(list(self.part_body.values()), dtype=int)
+        self._phi_g_key: bytes | None = None
+        self._phi_g = np.zeros(10)
         mujoco.mj_forward(m, self.data)
         self._qpos_sampled = self.data.qpos.copy()
         self._enc_last = self.encoders.position_rad(self.data.sensordata[self._enc_slice()])
@@ -165,6 +182,11 @@ class CellEmulator:
 
     # ------------------------------------------------------------------ set-up
     def _enc_slice(self) -> np.ndarray:
+        if self._enc_idx is None:
+            self._enc_idx = self._enc_slice_uncached()
+        return self._enc_idx
+
+    def _enc_slice_uncached(self) -> np.ndarray:
         return np.concatenate([np.arange(self._sens[f"enc{i + 1}"].start, self._sens[f"enc{i + 1}"].stop)
                                for i in range(6)])
 
@@ -308,6 +330,15 @@ class CellEmulator:
         R = R_AW @ d.ximat[body].reshape(3, 3)
         return phi_from_body(m.body_mass[body], p, np.diag(m.body_inertia[body]), R)
 
+    def _phi_gripper_S(self, X_WS: np.ndarray) -> np.ndarray:
+        """True phi of tool and jaws in S; it only changes when the jaws move, so it is cached on their
+        positions to 0.1 um (a jaw that moved less changes phi by under 1e-8 kg m)."""
+        key = np.rint(self.data.qpos[self.jaw_qadr] * 1e7).tobytes()
+        if key != self._phi_g_key:
+            self._phi_g = sum(self._body_phi(b, X_WS) for b in (self.tool_body, self.jaw_a_body, self.jaw_b_body))
+            self._phi_g_key = key
+        return self._phi_g.copy()
+
     def _jaws_touch_part(self) -> bool:
         d, gb = self.data, self.model.geom_bodyid
         for i in range(d.ncon):
@@ -384,7 +415,7 @@ class CellEmulator:
 
     def _truth(self, X_WS, wrench, a_S, g_S, w_S, alpha_S, q_motor) -> Truth:
         d = self.data
-        X_WO = {n: _X(d.xpos[b], d.xmat[b]) for n, b in self.part_body.items()}
+        X_WO = dict(zip(self.part_body, _X_many(d.xpos[self._part_body_ids], d.xmat[self._part_body_ids])))
         X_WG = self._frame(self.site_G)
         held = self._grasped_part()
         X_GO = phi = None
@@ -392,7 +423,7 @@ class CellEmulator:
             b = self.part_body[held]
             X_GO = inv_X(X_WG) @ X_WO[held]
             phi = self._body_phi(b, X_WS)
-        phi_g = sum(self._body_phi(b, X_WS) for b in (self.tool_body, self.jaw_a_body, self.jaw_b_body))
+        phi_g = self._phi_gripper_S(X_WS)
         q_link = q_motor.copy()
         if self.config.physics.flexible_joints:
             q_link = q_link + d.qpos[self.flex_qadr]
@@ -400,8 +431,9 @@ class CellEmulator:
                      a_S, g_S, w_S, alpha_S, q_link, self.jr3.bias_wrench + self.jr3.drift_wrench)
 
     @property
-    def depth_camera(self) -> DepthCamera | None:
-        """The camera that renders frames (sync or async mode), for its timing statistics."""
+    def depth_camera(self):
+        """The camera that renders frames (a DepthCamera; in process mode its DepthTimings), for its
+        timing statistics ``render_s`` and ``noise_s``."""
         if self._depth is not None:
             return self._depth
         return self._depth_worker.cam if self._depth_worker is not None else None

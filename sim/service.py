@@ -216,6 +216,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--parts", type=int, default=None, help="parts in the pile (default: per scenario)")
     ap.add_argument("--objects", default=None, help="folder of .obj/.stl meshes (scenario 'user')")
     ap.add_argument("--no-depth", action="store_true", help="do not render the Kinect")
+    ap.add_argument("--depth-render", choices=("process", "thread"), default="process",
+                    help="realtime: render the Kinect in a child process (own GIL) or a thread (default: %(default)s)")
     ap.add_argument("--rigid", action="store_true", help="rigid joints (no structural flexibility)")
     ap.add_argument("--duration", type=float, default=None, help="stop after this many sim seconds")
     ap.add_argument("--wait-for", default="controller",
@@ -226,11 +228,11 @@ def main(argv: list[str]) -> int:
     cfg = EmulatorConfig(depth=not a.no_depth, physics=PhysicsConfig(flexible_joints=not a.rigid))
     with ServiceFrame.from_args("sim", a, ready_on_enter=False) as frame:
         log.info("building scenario %s seed %d (config %s)", a.scenario, a.seed, replace(cfg, seed=a.seed).config_hash())
-        depth_mode = "sync" if a.mode == "lockstep" else "async"
+        depth_mode = "sync" if a.mode == "lockstep" else ("process" if a.depth_render == "process" else "async")
         pubs_box: dict = {}
         emu = build(a.scenario, a.seed, cfg, n_parts=a.parts, objects_dir=a.objects,
                     depth=depth_mode if cfg.depth else "off",
-                    depth_sink=(lambda f: pubs_box["p"].depth_frame(f)) if depth_mode == "async" else None)
+                    depth_sink=(lambda f: pubs_box["p"].depth_frame(f)) if depth_mode != "sync" else None)
         pubs = Publishers(frame, emu.cell.camera, emu.steps_per_s, emu.config.depth_rate_hz)
         pubs_box["p"] = pubs
         inbox = Inbox()

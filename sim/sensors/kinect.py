@@ -81,10 +81,26 @@ class KinectDepthModel:
         self._un = ((np.arange(w, dtype=np.float32) - camera.cx) / (w / 2.0))[None, :]
         self._vn = ((np.arange(h, dtype=np.float32) - camera.cy) / (h / 2.0))[:, None]
         self._cols = np.arange(w, dtype=np.float32)[None, :]
+        self._lut = self._depth_table()
         # White noise bank (2H x 2W, unit variance, scaled by sigma_d); each frame reads a window at a
         # seeded random offset with a random sign: drawing 300k normals per frame would cost ~3 ms.
         bank_rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0xBA4C]))
         self._bank = bank_rng.standard_normal(size=(2 * h, 2 * w), dtype=np.float32) * np.float32(self.sigma_d_px)
+
+    def _depth_table(self) -> np.ndarray:
+        """uint16 mm for every quantised disparity level n (0 where the depth is out of range).
+
+        z = f b / (n q), in float32 as a per-pixel computation would do it, so the table gives the
+        same millimetres; levels past the table's end are closer than min_range_m."""
+        p = self.params
+        n_max = int(np.ceil(self._fb / p.subpixel / p.min_range_m)) + 2
+        n = np.arange(n_max, dtype=np.int32)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.float32(self._fb / p.subpixel) / n.astype(np.float32)
+        valid = (n > 0) & (z >= p.min_range_m) & (z <= p.max_range_m)
+        mm = (np.where(valid, z, np.float32(0.0)) * np.float32(1000.0) + np.float32(0.5)).astype(np.uint16)
+        mm[-1] = 0  # clipped levels: nearer than the table reaches
+        return mm
 
     # -- drift -------------------------------------------------------------------------------
     def drift_disparity_px(self, stamp_ns: int) -> tuple[float, float, float]:
@@ -131,7 +147,9 @@ class KinectDepthModel:
         edge = (cv2.dilate(np.minimum(z_far, np.float32(2 * p.max_range_m)), None) - cv2.erode(z_far, None)) > p.edge_threshold_m
 
         # 1. lateral jitter on edge pixels: take a random neighbour's depth
-        ys, xs = np.nonzero(edge)
+        found = cv2.findNonZero(edge.view(np.uint8))  # (x, y) in row-major order, as np.nonzero; faster
+        found = np.empty((0, 2), np.intp) if found is None else found.reshape(-1, 2).astype(np.intp)
+        xs, ys = found[:, 0], found[:, 1]
         if ys.size:
             off = np.clip(np.rint(rng.normal(0.0, p.lateral_sigma_px, size=(2, ys.size))), -1, 1).astype(np.intp)
             src_vals = z_far[np.clip(ys + off[0], 0, h - 1), np.clip(xs + off[1], 0, w - 1)]
@@ -146,8 +164,9 @@ class KinectDepthModel:
             # A pixel u is hidden when a pixel k columns towards the projector has a smaller projector
             # column (u_P = u - s d). Only k < s (d_max - d_min) can do that, so a one-sided running
             # minimum over that many columns (an erosion) is exact.
-            d_hit = d_true[hit]
-            k_max = int(np.ceil(abs(s) * (float(d_hit.max()) - float(d_hit.min())))) + 1
+            d_max = float(np.max(d_true, where=hit, initial=0.0))
+            d_min = float(np.min(d_true, where=hit, initial=np.inf))
+            k_max = int(np.ceil(abs(s) * (d_max - d_min))) + 1
             shadow = np.zeros_like(hit)
             if s > 0:  # projector on +x: occluders are to the right
                 u_p[~hit] = np.inf
@@ -163,18 +182,20 @@ class KinectDepthModel:
 
         # 3.+4. disparity with drift and noise, quantised to 1/subpixel levels
         off0, tu, tv = self.drift_disparity_px(stamp_ns)
-        inv_q = np.float32(1.0 / p.subpixel)
-        noise = self._noise_window(rng)
-        d = d_true + (np.float32(off0) + np.float32(tu) * self._un + np.float32(tv) * self._vn + noise)
-        n = (d * inv_q + np.float32(0.5)).astype(np.int32)  # round half up; d > 0 where it matters
-        with np.errstate(divide="ignore", invalid="ignore"):
-            z_meas = np.float32(self._fb * inv_q) / n.astype(np.float32)
+        # same order of float32 additions as d_true + (off0 + tu u + tv v + noise), so the same levels
+        d = np.add(np.float32(off0) + np.float32(tu) * self._un, np.float32(tv) * self._vn)
+        d += self._noise_window(rng)  # d is a new array: the bank is never written
+        d += d_true
+        d *= np.float32(1.0 / p.subpixel)
+        d += np.float32(0.5)
+        n = d.astype(np.int32)  # round half up; d > 0 where it matters
+        np.clip(n, 0, self._lut.size - 1, out=n)
 
-        # 5. invalid pixels
-        valid = hit & ~shadow & (n > 0) & (z_meas >= p.min_range_m) & (z_meas <= p.max_range_m)
+        # 5. invalid pixels: out of range is in the table (no hit gives a tiny disparity, too far);
+        # shadows and edge dropouts are set explicitly
+        out = self._lut[n]
+        out[shadow] = 0
         if ys.size and p.edge_dropout_prob > 0.0:
             drop = rng.random(ys.size) < p.edge_dropout_prob
-            valid[ys[drop], xs[drop]] = False
-        z_meas[~valid] = 0.0
-        out = (z_meas * np.float32(1000.0) + np.float32(0.5)).astype(np.uint16)
+            out[ys[drop], xs[drop]] = 0
         return out

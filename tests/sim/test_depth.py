@@ -95,15 +95,15 @@ def test_depth_schedule_is_30_hz_of_sim_time():
     e.close()
 
 
-def test_async_depth_frames_equal_sync_frames():
+def test_async_and_process_depth_frames_equal_sync_frames():
     from sim.commands import Command, JointCommand
     from sim.scenes import hand_excitation
 
-    frames = []
     runs = {}
-    for mode in ("sync", "async"):
+    for mode in ("sync", "async", "process"):
+        frames = []
         e = CellEmulator(replace(CFG, seed=9), q_init_rad=np.array(Q_PARK_RAD), depth=mode,
-                         depth_sink=frames.append if mode == "async" else None)
+                         depth_sink=frames.append if mode != "sync" else None)
         q0 = e.last_output.robot.setpoint_rad.copy()
         got = []
         for n in range(40):
@@ -111,10 +111,28 @@ def test_async_depth_frames_equal_sync_frames():
             o = e.step(Command(JointCommand(e.step_index, q, qd)))
             if o.depth is not None:
                 got.append(o.depth)
-        e.close()
+        e.close()  # waits for the frames in flight
         runs[mode] = got if mode == "sync" else list(frames)
     assert [f.step for f in runs["sync"]] == [17, 34]
-    assert [f.step for f in runs["async"]] == [0, 17, 34]
-    for a, b in zip(runs["sync"], runs["async"][1:]):
-        assert a.stamp_ns == b.stamp_ns
-        np.testing.assert_array_equal(a.depth_mm, b.depth_mm)
+    for mode in ("async", "process"):
+        assert [f.step for f in runs[mode]] == [0, 17, 34]
+        for a, b in zip(runs["sync"], runs[mode][1:]):
+            assert a.stamp_ns == b.stamp_ns
+            np.testing.assert_array_equal(a.depth_mm, b.depth_mm)
+
+
+def test_a_dead_render_process_is_a_clear_error():
+    from sim.commands import Command
+    from sim.errors import SimError
+
+    frames = []
+    e = CellEmulator(replace(CFG, seed=9), q_init_rad=np.array(Q_PARK_RAD), depth="process", depth_sink=frames.append)
+    worker = e._depth_worker
+    worker._proc.kill()
+    worker._proc.join(timeout=5.0)
+    worker._thread.join(timeout=5.0)  # the receiver notices the end of the stream
+    assert not worker.alive
+    with pytest.raises(SimError, match="depth render process"):
+        for _ in range(40):  # the next frame's submit raises
+            e.step(Command(None, None))
+    e.close()

@@ -5,8 +5,8 @@ Regenerate (after a change that is meant to change the estimates) with
     .venv/bin/python -m tests.known_part.fixture
 
 It runs one piston-rod trial in the in-process cell (seed SEED, the known-part program with the
-frozen controller settings, reference and stop threshold written into the file), and keeps the gripper-alone rest
-samples and the transfer from its start to two cycles after the switch: the four sensor streams
+frozen controller settings, reference and stop threshold written into the file), and keeps the gripper alone
+from the approach's start to the rest's end (the online gripper calibration and the rest samples) and the transfer from its start to two cycles after the switch: the four sensor streams
 (JR3, ADIS, joint state, gripper state) as the emulator service publishes them, the cycle events
 that mark the phases (rest start, transfer start, switch), every estimation/inertial message the
 controller published in those cycles (covariances in every COV_EVERY-th one only, to keep the file
@@ -104,8 +104,9 @@ def build(path: Path = PATH, seed: int = SEED) -> dict:
     sim.close()
     if "switch:instant" not in marks:
         raise RuntimeError(f"seed {seed}: the stop rule did not fire during the transfer; choose another seed")
-    rest, start, switch = marks["rest:start"][0], marks["transfer:start"][0], marks["switch:instant"][0]
-    steps = list(range(rest, rest + config.rest_cycles + 1)) + list(range(start, switch + 3))
+    approach, rest = marks["approach:start"][0], marks["rest:start"][0]
+    start, switch = marks["transfer:start"][0], marks["switch:instant"][0]
+    steps = list(range(approach, rest + config.rest_cycles + 1)) + list(range(start, switch + 3))
     path.parent.mkdir(parents=True, exist_ok=True)
     sink = SampleSink(McapWriter(path, compression="zstd", overwrite=True))
 
@@ -117,7 +118,7 @@ def build(path: Path = PATH, seed: int = SEED) -> dict:
         for topic, conv in zip(SENSOR_TOPICS, (wrench_msg, imu_msg, joint_state_msg, gripper_state_msg)):
             put(topic, conv(o))
         for name, (step, stamp, detail) in marks.items():
-            if step == k and name in ("rest:start", "transfer:start", "switch:instant"):
+            if step == k and name in ("approach:start", "rest:start", "transfer:start", "switch:instant"):
                 put(keys.CYCLE_EVENTS, event_msg(*name.split(":"), stamp, step, detail))
     n = 0
     for stamp, step, e in rec.inertial:
@@ -178,7 +179,10 @@ def replay(rec: Recorded):
                              cfg.inner_grasp_depth_m, cfg.stop_min_cycles, switch=cfg.stop_rule, dt_s=cfg.dt_s,
                              refine=cfg.refine_inner_grasp)
     est.reset()
-    r = rec.marks["rest:start"]
+    a, r = rec.marks["approach:start"], rec.marks["rest:start"]
+    est.begin_approach(rec.frames[a])
+    for k in range(a + 1, r + 1):
+        est.approach_cycle(rec.frames[k])
     for k in range(r + 1, r + cfg.rest_cycles + 1):
         est.add_rest(rec.frames[k])
     t = rec.marks["transfer:start"]

@@ -24,9 +24,11 @@ def replayed(recorded):
 
 
 def test_fixture_is_one_transfer_with_its_switch(recorded):
-    assert {"rest:start", "transfer:start", "switch:instant"} <= set(recorded.marks)
-    assert recorded.marks["rest:start"] < recorded.marks["transfer:start"] < recorded.marks["switch:instant"]
-    assert PATH.stat().st_size < 400_000
+    assert {"approach:start", "rest:start", "transfer:start", "switch:instant"} <= set(recorded.marks)
+    m = recorded.marks
+    assert m["approach:start"] < m["rest:start"] < m["transfer:start"] < m["switch:instant"]
+    # the approach (the gripper calibration's ~1.5 s of frames) and the transfer to the switch
+    assert PATH.stat().st_size < 700_000
 
 
 def test_replay_switches_in_the_recorded_cycle(recorded, replayed):

@@ -36,6 +36,7 @@ from services.estimation.inertial import (
 from services.estimation.sensor_frame import SensorFrame
 
 from .batch_iv import InformationFormIV
+from .gripper_calibration import GripperCalibrationResult
 from .sensor_noise import SensorNoise
 
 G_W = np.array([0.0, 0.0, -9.81])
@@ -126,8 +127,14 @@ class OnlineInertialEstimator:
         return offset_from_rest(np.array(self._rest_y), np.array(self._rest_g), phi_g)
 
     # ---- the estimation motion ------------------------------------------------------------------
-    def start(self, frame: SensorFrame, phi_obj_nominal_S: np.ndarray) -> None:
+    def start(self, frame: SensorFrame, phi_obj_nominal_S: np.ndarray,
+              calibration: GripperCalibrationResult | None = None) -> None:
         """Begin the estimation at the part's grasp (jaw gap from ``frame``); needs rest samples.
+
+        With ``calibration`` (the wrist load estimated during the approach, see
+        :mod:`.gripper_calibration`) Eq. 4 subtracts the calibrated gripper (moved to the jaw gap
+        with the nominal jaws) and its covariance, the offset prior is the approach's offset, and
+        the accelerometers' biases are taken off their signals.
 
         ``phi_obj_nominal_S`` (10,): the part's CAD parameters at a nominal grasp, in S. The
         effective weight is evaluated at the current estimate while that is plausible (mass within
@@ -137,10 +144,21 @@ class OnlineInertialEstimator:
         if not self._rest_y:
             raise ValueError("no rest samples: call add_rest with the gripper alone first")
         s = self.settings
-        b, cov_b = self.rest_offset()
         drift = np.array([s.offset_drift_std[0]] * 3 + [s.offset_drift_std[1]] * 3)
+        gap_m = float(frame.gripper_width_m)
+        if calibration is None:
+            b, cov_b = self.rest_offset()
+            self._phi_gripper = self.cell.phi_gripper_S(gap_m)
+            self._cov_gripper = None
+            self._sf_bias = np.zeros(3)
+            self._alpha_bias = np.zeros(3)
+        else:
+            b, cov_b = calibration.offset, calibration.offset_cov
+            self._phi_gripper = calibration.phi + self.cell.phi_gripper_S(gap_m) - self.cell.phi_gripper_S(calibration.gap_m)
+            self._cov_gripper = calibration.cov
+            self._sf_bias = calibration.sf_bias_S
+            self._alpha_bias = calibration.alpha_bias_S
         cov_b = cov_b + np.diag(drift**2)
-        self._phi_gripper = self.cell.phi_gripper_S(float(frame.gripper_width_m))
         # No prior on phi; the rest offset enters the normal equations as prior information on the
         # offset block only.
         self._est = InformationFormIV(N_PARAMS_WITH_OFFSET)
@@ -167,7 +185,7 @@ class OnlineInertialEstimator:
         if self._cycles <= self.settings.settle_cycles:
             return None
         w_S = self.R_SI @ frame.w_I_radps
-        data_matrix_from_inertial(frame.a_S_jr3_mps2, w_S, frame.alpha_S_jr3_radps2, out=self._V)
+        data_matrix_from_inertial(frame.a_S_jr3_mps2 - self._sf_bias, w_S, frame.alpha_S_jr3_radps2 - self._alpha_bias, out=self._V)
         augment_with_offset(self._V, out=self._Va)
         augment_with_offset(Z, out=self._Za)
         self._y[:3] = frame.force_S_n
@@ -187,6 +205,6 @@ class OnlineInertialEstimator:
         plausible = (abs(m_obj - self._m_nominal) < self.settings.plausible_mass_rel * self._m_nominal
                      and np.linalg.norm(phi_tot[1:4]) < self.settings.plausible_com_m * phi_tot[0])
         self._phi_current = phi_tot if plausible else self._phi_nominal
-        phi_obj, cov_obj = subtract_gripper(phi_tot, cov_tot, self._phi_gripper)
+        phi_obj, cov_obj = subtract_gripper(phi_tot, cov_tot, self._phi_gripper, self._cov_gripper)
         self.last = ObjectEstimate(phi_obj, cov_obj, b, est.n_updates)
         return self.last

@@ -19,6 +19,7 @@ from services.estimation.inertial import ReferenceFeatures, StopRule
 from services.estimation.sensor_frame import SensorFrame
 from services.estimation.setpoint import InertialEstimateOut
 
+from .gripper_calibration import GripperCalibration
 from .grasp_pose import GraspPoseChoice, choose_grasp_pose
 from .online_estimator import OnlineInertialEstimator
 
@@ -36,7 +37,9 @@ class CycleResult:
 
 
 class TransferEstimation:
-    """``add_rest`` (gripper alone, still) -> ``start`` (part held) -> ``cycle`` every control cycle.
+    """``begin_approach`` / ``approach_cycle`` (gripper alone, moving: the online gripper
+    calibration of :mod:`.gripper_calibration`) -> ``add_rest`` (gripper alone, still) -> ``start``
+    (part held) -> ``cycle`` every control cycle. Without the approach the nominal gripper is used.
 
     Args:
         cell: nominal cell (X_FS, X_SI, X_SG, the gripper's phi).
@@ -56,6 +59,8 @@ class TransferEstimation:
         self.reference, self.threshold, self.min_cycles, self.switch = reference, threshold, min_cycles, switch
         self.X_GS = inv_X(cell.X_SG)
         self.estimator = OnlineInertialEstimator(cell, params, dt_s=dt_s)
+        self.calibration = GripperCalibration(cell, params, dt_s=dt_s)
+        self._calibrating = False
         X_GO = np.eye(4)
         X_GO[2, 3] = 0.5 * part.thickness_m - grasp_depth_m  # the big bore on the TCP axis, yaw 0
         self.phi_obj_nominal_S = transform_phi(part.phi_O, cell.X_SG @ X_GO)
@@ -65,12 +70,28 @@ class TransferEstimation:
 
     def reset(self) -> None:
         self.estimator.reset()
+        self._calibrating = False
+
+    def begin_approach(self, frame: SensorFrame) -> None:
+        """The gripper alone starts its approach: begin the online gripper calibration."""
+        self.calibration.start(frame)
+        self._calibrating = True
+
+    def approach_cycle(self, frame: SensorFrame) -> bool:
+        """One cycle of the gripper alone (approach, settling, rest); returns False (an abort hook)."""
+        if self._calibrating:
+            self.calibration.update(frame)
+        return False
 
     def add_rest(self, frame: SensorFrame) -> None:
         self.estimator.add_rest(frame)
+        self.approach_cycle(frame)
 
     def start(self, frame: SensorFrame) -> None:
-        self.estimator.start(frame, self.phi_obj_nominal_S)
+        cal = self.calibration.result() if self._calibrating else None
+        self._calibrating = False
+        self.gripper_calibration = cal
+        self.estimator.start(frame, self.phi_obj_nominal_S, cal)
         self.rule = StopRule(self.reference, self.threshold, min_updates=self.min_cycles)
         self.cycle_index = 0
         self.estimation_step = 0

@@ -64,10 +64,18 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
         ctl.event("approach", "instant", f"unreachable: {exc}")
         return "unreachable", 0.0
     ctl.event("approach", "start")
-    yield from move_joints(ctl, q_pre)
-    # The gripper alone, still: the JR3 offset reference for the estimation (and the contact tare).
-    yield from wait_s(ctl, cfg.settle_s)
+    # The gripper alone in free motion: its inertial parameters and the accelerometers' biases are
+    # calibrated on the way (Eq. 4 then subtracts the calibrated gripper).
+    # Every frame from the approach's start to the rest's end is fed, once each (move_joints asks its
+    # hook after each cycle but the last).
     est.reset()
+    est.begin_approach(ctl.frame)
+    yield from move_joints(ctl, q_pre, abort=lambda: est.approach_cycle(ctl.frame))
+    est.approach_cycle(ctl.frame)
+    # The gripper alone, still: the JR3 offset reference for the estimation (and the contact tare).
+    for _ in range(max(1, int(round(cfg.settle_s / cfg.dt_s)))):
+        yield
+        est.approach_cycle(ctl.frame)
     w_sum = np.zeros(6)
     ctl.event("rest", "start", f"{cfg.rest_cycles} samples of the gripper alone")
     for _ in range(cfg.rest_cycles):

@@ -95,10 +95,16 @@ class CalibrationError:
 
 @dataclass(frozen=True)
 class DriveLimits:
-    """When a setpoint is refused: beyond these multiples of the arm's velocity/acceleration limits."""
+    """When a setpoint is refused: beyond these multiples of the arm's velocity/acceleration limits.
+
+    ``max_command_age_steps``: a command answering a step at most this many steps back is still
+    applied (counted as late) if nothing newer came; older ones are held. 0 (lockstep): only a command
+    answering the current step counts. Real time allows a few steps of latency, as a drive interface
+    with a setpoint timeout does, so a controller that answers one cycle late still moves the arm."""
 
     velocity_margin: float = 1.10
     acceleration_margin: float = 2.0
+    max_command_age_steps: int = 0
 
 
 @dataclass(frozen=True)

@@ -146,7 +146,8 @@ class CellEmulator:
         self.q_sp = q0.copy()  # last accepted setpoint
         self.qd_sp = np.zeros(6)
         self.v_last = np.zeros(6)
-        self.cycles_since_accept = 1
+        self._last_accepted_step = -1  # the step the last accepted command answered
+        self.n_late_applied = 0
         self.fault: Fault = NO_FAULT
         self.n_received = self.n_held = self.n_refused = 0
         g = self.cell.gripper
@@ -256,7 +257,8 @@ class CellEmulator:
             self._hold()
             return
         self.n_received += 1
-        if jc.step != self.step_index:
+        age = self.step_index - jc.step
+        if age < 0 or age > self.config.drive.max_command_age_steps or jc.step <= self._last_accepted_step:
             self.n_held += 1
             self._hold()
             return
@@ -264,7 +266,10 @@ class CellEmulator:
             self.n_refused += 1
             self._hold()
             return
-        dt = self.cycle_s * self.cycles_since_accept
+        # Time between setpoints on the controller's own clock (the steps the commands answer): a
+        # late command is one cycle of the controller's trajectory, however late it came.
+        gap = jc.step - self._last_accepted_step
+        dt = self.cycle_s * gap
         fault = check_setpoint(
             jc.position_rad, jc.velocity_radps, self.q_sp, self.v_last, self.lower, self.upper,
             self.v_max, self.a_max, dt, self.config.drive.velocity_margin,
@@ -277,17 +282,19 @@ class CellEmulator:
             self._hold()
             return
         self.fault = NO_FAULT
+        if age > 0:
+            self.n_late_applied += 1
         q_new = np.asarray(jc.position_rad, dtype=float)
-        self.v_last = (q_new - self.q_sp) / dt
+        # after a gap the mean velocity over it is not the trajectory's: take the feed-forward
+        self.v_last = (q_new - self.q_sp) / dt if gap == 1 or jc.velocity_radps is None else np.asarray(jc.velocity_radps, dtype=float)
+        self._last_accepted_step = jc.step
         self.q_prev_sp = self.q_sp
         self.q_sp = q_new.copy()
         self.qd_sp = np.zeros(6) if jc.velocity_radps is None else np.asarray(jc.velocity_radps, dtype=float)
-        self.cycles_since_accept = 1
 
     def _hold(self) -> None:
         self.q_prev_sp = self.q_sp
         self.qd_sp = np.zeros(6)
-        self.cycles_since_accept += 1
 
     def step(self, command: Command | None = None) -> StepOutput:
         """Advance one control cycle with this command (None = nothing arrived) and return its output."""

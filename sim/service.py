@@ -32,7 +32,7 @@ from binpick.service import ServiceFrame, add_common_args  # noqa: E402
 from binpick.transport import AliveWatcher  # noqa: E402
 from sim import messages  # noqa: E402
 from sim.commands import Command, GripperCommand, JointCommand  # noqa: E402
-from sim.config import EmulatorConfig, PhysicsConfig  # noqa: E402
+from sim.config import DriveLimits, EmulatorConfig, PhysicsConfig  # noqa: E402
 from sim.depth import frame_step  # noqa: E402
 from sim.outputs import DepthFrame, StepOutput  # noqa: E402
 from sim.realtime import RealtimeRunner  # noqa: E402
@@ -197,6 +197,7 @@ def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
         stats = runner.run(chunk if left is None else min(chunk, left))
         frame.stats.set_value("real_time_factor", stats.real_time_factor)
         frame.stats.set_value("late_ticks", stats.late_ticks)
+        frame.stats.set_value("commands_applied_late", emu.n_late_applied)
         if time.monotonic() - t_report > 10.0:
             log.info("real-time factor %.3f, late ticks %d, max lag %.1f ms", stats.real_time_factor,
                      stats.late_ticks, stats.max_lag_s * 1e3)
@@ -219,13 +220,17 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--depth-render", choices=("process", "thread"), default="process",
                     help="realtime: render the Kinect in a child process (own GIL) or a thread (default: %(default)s)")
     ap.add_argument("--rigid", action="store_true", help="rigid joints (no structural flexibility)")
+    ap.add_argument("--max-command-age", type=int, default=5, metavar="STEPS",
+                    help="realtime: a command answering a step at most this many steps back is still applied "
+                         "(counted as late); lockstep always needs the current step (default: %(default)s)")
     ap.add_argument("--duration", type=float, default=None, help="stop after this many sim seconds")
     ap.add_argument("--wait-for", default="controller",
                     help="lockstep: comma-separated services to wait for before step 0, or 'none' (default: %(default)s)")
     a = ap.parse_args(argv)
     if a.objects and a.scenario != "user":
         a.scenario = "user"
-    cfg = EmulatorConfig(depth=not a.no_depth, physics=PhysicsConfig(flexible_joints=not a.rigid))
+    drive = DriveLimits(max_command_age_steps=max(0, a.max_command_age) if a.mode == "realtime" else 0)
+    cfg = EmulatorConfig(depth=not a.no_depth, physics=PhysicsConfig(flexible_joints=not a.rigid), drive=drive)
     with ServiceFrame.from_args("sim", a, ready_on_enter=False) as frame:
         log.info("building scenario %s seed %d (config %s)", a.scenario, a.seed, replace(cfg, seed=a.seed).config_hash())
         depth_mode = "sync" if a.mode == "lockstep" else ("process" if a.depth_render == "process" else "async")

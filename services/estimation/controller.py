@@ -19,6 +19,9 @@ from services.estimation.setpoint import ControlOutput, CycleEventOut, GraspPose
 from services.estimation.view import CameraView
 from services.estimation.vision_link import VisionLink, VisionPose
 
+# Steps caught up after a stall, at most (100 ms); past that the trajectory falls behind sim time.
+_MAX_CATCH_UP_CYCLES = 50
+
 Program = Callable[["Controller"], Generator[None, None, str | None]]
 
 
@@ -38,10 +41,23 @@ class Controller:
         self.finished = False
         self.finish_reason = ""
         self.counters: dict[str, int] = {}
+        self.lockstep = lockstep
+        self._last_step: int | None = None
 
     # ---- the loop -------------------------------------------------------------------------------
     def on_frame(self, frame: SensorFrame) -> ControlOutput:
-        """Answer one step's sensor frame with the setpoints for the next step."""
+        """Answer one step's sensor frame with the setpoints for the next step.
+
+        In real time a frame can come several steps after the last one answered (the machine was
+        busy; the stale frames were skipped). The program then runs one cycle per elapsed step, on
+        the newest frame, so the trajectory stays on sim time: setpoints that lagged behind it would
+        look to the drives like a velocity jump. In lockstep every step is answered (one cycle)."""
+        cycles = 1
+        if not self.lockstep and self._last_step is not None:
+            cycles = min(max(frame.step - self._last_step, 1), _MAX_CATCH_UP_CYCLES)
+            if cycles > 1:
+                self.count("catch_up_cycles", cycles - 1)
+        self._last_step = frame.step
         self.frame = frame
         if self.motion is None:
             q0 = np.asarray(frame.q_rad, float).copy()
@@ -50,7 +66,9 @@ class Controller:
             self._program = self._program_factory(self)
         out = self._out = ControlOutput(frame.step, self.setpoint.position_rad, self.setpoint.velocity_rad_s,
                                         self.setpoint.acceleration_rad_s2)
-        if not self.finished:
+        for _ in range(cycles):
+            if self.finished:
+                break
             try:
                 next(self._program)
             except StopIteration as stop:

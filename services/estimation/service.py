@@ -78,6 +78,13 @@ class ControllerService:
         self.exit_when_done = exit_when_done
         self.finish_logged = False
 
+    def _take(self, received):
+        """A vision reply goes to the controller; a sensor sample to the assembler (its frame, once complete)."""
+        if received.key.endswith(keys.VISION_RESULT.suffix):
+            self._take_vision(received)
+            return None
+        return self.assembler.add(received.msg)
+
     def _take_vision(self, received) -> None:
         self.ctl.deliver_vision(vision_pose_from_msg(received.msg))
 
@@ -94,10 +101,18 @@ class ControllerService:
                 except queue.Empty:
                     gc.collect(0)
                     continue
-                if received.key.endswith(keys.VISION_RESULT.suffix):
-                    self._take_vision(received)
-                    continue
-                sensor_frame = self.assembler.add(received.msg)
+                sensor_frame = self._take(received)
+                if not self.lockstep:
+                    # answer the newest step only: a command for a step the emulator has passed is held anyway
+                    while True:
+                        try:
+                            newer = self._take(self.inbox.get_nowait())
+                        except queue.Empty:
+                            break
+                        if newer is not None:
+                            if sensor_frame is not None:
+                                stats.count("stale_frames_skipped")
+                            sensor_frame = newer
                 if sensor_frame is None:
                     continue
                 deadline = self.ctl.vision_deadline_ns()
@@ -114,6 +129,7 @@ class ControllerService:
                     stats.count("deadline_overruns")
                 self.frame.last_stamp_ns = sensor_frame.stamp_ns
                 stats.set_value("late_or_incomplete_samples", self.assembler.dropped_incomplete)
+                stats.set_value("catch_up_cycles", self.ctl.counters.get("catch_up_cycles", 0))
                 idle_cycles += 1
                 if idle_cycles >= 250 and dt_ms < 1.0:
                     gc.collect(0)

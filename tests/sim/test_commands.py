@@ -122,3 +122,28 @@ def test_check_setpoint_accepts_followable_and_refuses_the_rest(frac, vfrac, j, 
     f = check_setpoint(fast, None, q_last, np.zeros(6), _LO, _HI, _V, _A, dt, 1.1, 2.0, 0)
     if _LO[j] <= fast[j] <= _HI[j]:
         assert f.code == FaultCode.VELOCITY_JUMP
+
+
+def test_realtime_drives_apply_a_command_a_few_steps_late_and_count_it():
+    from dataclasses import replace
+
+    from sim.config import DriveLimits
+
+    e = CellEmulator(replace(CFG, drive=DriveLimits(max_command_age_steps=3)))
+    q0 = e.last_output.robot.setpoint_rad.copy()
+    v = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.5])
+    ramp = lambda k: q0 + v * 0.002 * sum(min(1.0, (i + 1) / 40.0) for i in range(k + 1))  # noqa: E731
+    # A controller that always answers one step late: every command is applied, none refused.
+    e.step(None)
+    for _ in range(60):
+        label = e.step_index - 1
+        o = e.step(Command(JointCommand(label, ramp(label), v)))
+    assert o.robot.fault.code == FaultCode.NONE and o.robot.commands_refused == 0
+    assert e.n_late_applied == 60
+    np.testing.assert_allclose(o.robot.setpoint_rad, ramp(e.step_index - 2))
+    # Older than the allowed age, or not newer than the last applied: held.
+    held = o.robot.setpoint_rad.copy()
+    o = e.step(Command(JointCommand(e.step_index - 4, ramp(e.step_index - 4), v)))
+    o = e.step(Command(JointCommand(e.step_index - 3, ramp(e.step_index - 3), v)))  # names a step already passed
+    np.testing.assert_array_equal(o.robot.setpoint_rad, held)
+    assert o.robot.commands_held == 3  # the first step's missing command and these two

@@ -1,0 +1,72 @@
+"""Real time on a busy machine: frames reach the controller several steps apart. The setpoints the
+drives accept must still form a motion they can follow (the emulator's own setpoint check), which
+needs the trajectory to stay on sim time rather than advance one cycle per answered frame."""
+from __future__ import annotations
+
+import numpy as np
+
+import services.estimation.controller as controller_module
+from binpick.cell.cell import load_cell
+from services.estimation.arm import ArmModel
+from services.estimation.config import ControllerConfig
+from services.estimation.controller import Controller
+from services.estimation.programs.unknown_objects import unknown_objects
+from sim.commands import FaultCode, check_setpoint
+from sim.config import DriveLimits
+from tests.controller.test_cycle_logic import DT_NS, PARTS, KinematicCell
+
+SKIPS = (1, 3, 1, 2, 1, 1, 4)  # steps between the frames the controller gets to answer
+
+
+def _accepted_setpoints(monkeypatch=None, max_catch_up: int | None = None, steps: int = 3000):
+    if max_catch_up is not None:
+        monkeypatch.setattr(controller_module, "_MAX_CATCH_UP_CYCLES", max_catch_up)
+    arm = ArmModel(load_cell())
+    cell = KinematicCell(arm, PARTS[:1])
+    ctl = Controller(arm, ControllerConfig(), unknown_objects, lockstep=False)
+    accepted = []
+    n = 0
+    while cell.step < steps:
+        frame = cell.frame()
+        if ctl.vision.pending_stamp_ns is not None and frame.stamp_ns >= ctl.vision.pending_stamp_ns + 5 * 33 * 1_000_000:
+            ctl.deliver_vision(cell.vision(ctl.vision.pending_stamp_ns))
+        out = ctl.on_frame(frame)
+        accepted.append((frame.step, out.position_rad.copy()))
+        cell.apply(out)  # the command answering frame.step is accepted ...
+        skip = SKIPS[n % len(SKIPS)]
+        cell.step += skip - 1  # ... then the drives hold it while the controller is busy
+        cell.qd = np.zeros(6)
+        n += 1
+    return ctl, accepted
+
+
+def _faults(accepted, arm_params) -> list[str]:
+    drive = DriveLimits()
+    v_max, a_max = np.array(arm_params.velocity_limit_rad_s), np.array(arm_params.acceleration_limit_rad_s2)
+    faults = []
+    (s_last, q_last), v_last = accepted[0], np.zeros(6)
+    for s, q in accepted[1:]:
+        dt = (s - s_last) * DT_NS * 1e-9
+        f = check_setpoint(q, None, q_last, v_last, arm_params.lower, arm_params.upper, v_max, a_max, dt,
+                           drive.velocity_margin, drive.acceleration_margin, s)
+        if f.code != FaultCode.NONE:
+            faults.append(f.message)
+            v_last = np.zeros(6)
+        else:
+            v_last = (q - q_last) / dt
+            s_last, q_last = s, q
+    return faults
+
+
+def test_setpoints_after_skipped_frames_stay_on_sim_time():
+    ctl, accepted = _accepted_setpoints()
+    moved = max(np.abs(q - accepted[0][1]).max() for _, q in accepted)
+    assert moved > 0.3  # the arm really travelled (rad)
+    assert _faults(accepted, ctl.arm.params) == []
+    skipped = sum(b[0] - a[0] - 1 for a, b in zip(accepted, accepted[1:]))
+    assert ctl.counters["catch_up_cycles"] == skipped > 0
+
+
+def test_without_catching_up_the_drives_would_refuse(monkeypatch):
+    ctl, accepted = _accepted_setpoints(monkeypatch, max_catch_up=1)
+    assert _faults(accepted, ctl.arm.params)  # what the realtime demo hit before: "velocity step ... in one cycle"

@@ -19,7 +19,7 @@ def _measure(mass_kg: float, bias_n: np.ndarray, phase_rad: float) -> tuple[np.n
         while True:
             # the wrist still rings at 12 Hz with 0.3 m/s^2 after the move (the structure's first modes)
             s = np.array([0.0, 0.0, 9.81]) + 0.3 * np.sin(2 * np.pi * 12.0 * t + phase_rad) * np.array([0.2, 0.1, 1.0])
-            ctl.frame = SimpleNamespace(force_S_n=mass_kg * s + bias_n, a_S_jr3_mps2=s)
+            ctl.frame = SimpleNamespace(force_S_n=mass_kg * s + bias_n, torque_S_nm=np.zeros(3), a_S_jr3_mps2=s)
             next(gen)
             t += cfg.dt_s
     except StopIteration as stop:

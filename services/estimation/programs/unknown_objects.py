@@ -87,8 +87,9 @@ def grasp_depth_m(ctl: Controller, approach_depth_m: float) -> float:
     return float(min(approach_depth_m - cfg.grasp_depth_margin_m, cfg.max_grasp_depth_m, g.finger_length_m - 0.005))
 
 
-def measure_load(ctl: Controller, cycles: int) -> Generator[None, None, tuple[np.ndarray, float]]:
-    """Mean JR3 force (S, N) over ``cycles`` cycles after settling, and the load's mass (kg) from it.
+def measure_wrench(ctl: Controller, cycles: int) -> Generator[None, None, tuple[np.ndarray, np.ndarray, float]]:
+    """Mean JR3 force (S, N) and torque (S, N m) over ``cycles`` cycles after settling, and the load's
+    mass (kg) from them.
 
     The mass is the force along the JR3 accelerometer's mean specific force s = a - g, divided by
     |s|: f = m s for a rigid load moving with the sensor, so the arm's structure still ringing after
@@ -98,17 +99,57 @@ def measure_load(ctl: Controller, cycles: int) -> Generator[None, None, tuple[np
     """
     yield from wait_s(ctl, ctl.config.settle_s)
     f = np.zeros(3)
+    tau = np.zeros(3)
     s = np.zeros(3)
     for _ in range(cycles):
         yield
         f += ctl.frame.force_S_n
+        tau += ctl.frame.torque_S_nm
         s += ctl.frame.a_S_jr3_mps2
-    f, s = f / cycles, s / cycles
+    f, tau, s = f / cycles, tau / cycles, s / cycles
     if abs(float(np.linalg.norm(s)) - GRAVITY_MPS2) > 2.0:
         # no plausible accelerometer reading (the arm is at rest: |s| = g): gravity from the arm model
         R_WS = ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3]
         s = R_WS.T @ np.array([0.0, 0.0, GRAVITY_MPS2])
-    return f, float(f @ s / float(s @ s))
+    return f, tau, float(f @ s / float(s @ s))
+
+
+def measure_load(ctl: Controller, cycles: int) -> Generator[None, None, tuple[np.ndarray, float]]:
+    """Mean JR3 force (S, N) and the load's mass (kg): :func:`measure_wrench` without the torque."""
+    f, _, m = yield from measure_wrench(ctl, cycles)
+    return f, m
+
+
+def com_offset_S(df_S_n: np.ndarray, dtau_S_nm: np.ndarray, min_force_n: float = 0.3) -> np.ndarray:
+    """The held part's centre of mass (S, m), its component across the force: the part adds the
+    wrench df, dtau = c x df at rest (the sensor holds it up), so c_perp = df x dtau / |df|^2. Zero
+    when the added force is below min_force_n (the torque's noise would dominate)."""
+    f2 = float(df_S_n @ df_S_n)
+    if f2 < min_force_n * min_force_n:
+        return np.zeros(3)
+    return np.cross(df_S_n, dtau_S_nm) / f2
+
+
+def drop_joints(ctl: Controller, index: int, c_S_m: np.ndarray, q_seed_rad: np.ndarray,
+                max_shift_m: float = 0.10) -> np.ndarray:
+    """Joint target of drop position ``index`` with the held part's centre of mass (c_S_m, in S)
+    above the drop position instead of the gripper axis: a part held far from its centre (a rod by
+    one end) then falls inside the drop-off, not onto its wall. The shift is limited to max_shift_m;
+    an unreachable shifted pose falls back to the plain one."""
+    X = dropoff_pose(ctl, index)
+    q0 = ctl.arm.ik_gripper(X, q_seed_rad)
+    c_W = ctl.arm.X_WS(q0)[:3, :3] @ np.asarray(c_S_m, dtype=float)
+    shift = c_W[:2]
+    n = float(np.linalg.norm(shift))
+    if n < 1e-4:
+        return q0
+    if n > max_shift_m:
+        shift = shift * (max_shift_m / n)
+    X[:2, 3] -= shift
+    try:
+        return ctl.arm.ik_gripper(X, q0)
+    except RobotKinematicsError:
+        return q0
 
 
 def unreachable(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) -> str:
@@ -126,8 +167,9 @@ def unreachable(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) 
     return ""
 
 
-def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_type: str = "outer") -> Generator[None, None, tuple[str, float]]:
-    """Approach along the optical axis, grasp, depart, and verify; returns (outcome, measured mass kg)."""
+def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_type: str = "outer") -> Generator[None, None, tuple[str, float, np.ndarray]]:
+    """Approach along the optical axis, grasp, depart, and verify; returns (outcome, measured mass kg,
+    the part's centre of mass across the gripper axis in S (m), see :func:`com_offset_S`)."""
     cfg = ctl.config
     X_pre = X_WG_top.copy()
     X_pre[2, 3] += cfg.approach_clearance_m
@@ -138,15 +180,15 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
         ctl.arm.ik_gripper(X_grasp, q_pre)
     except RobotKinematicsError as exc:
         ctl.event("approach", "instant", f"unreachable: {exc}")
-        return "unreachable", 0.0
+        return "unreachable", 0.0, np.zeros(3)
     ctl.event("approach", "start")
     yield from move_joints(ctl, q_pre)
-    f_tare, m_tare = yield from measure_load(ctl, cfg.tare_cycles)
+    f_tare, tau_tare, m_tare = yield from measure_wrench(ctl, cfg.tare_cycles)
     outcome = yield from move_linear(ctl, X_grasp, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare)
     ctl.event("approach", "end", outcome)
     if outcome == "contact":
         yield from move_linear(ctl, X_pre)
-        return "collision", 0.0
+        return "collision", 0.0, np.zeros(3)
     ctl.event("grasp", "start")
     yield from grip(ctl, "close")
     g = ctl.arm.cell.gripper.geometry
@@ -154,17 +196,18 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
         ctl.event("grasp", "end", "empty: jaws closed on nothing")
         yield from grip(ctl, "open")
         yield from move_linear(ctl, X_pre)
-        return "empty", 0.0
+        return "empty", 0.0, np.zeros(3)
     ctl.event("grasp", "end", "closed")
     ctl.event("depart", "start")
     yield from move_linear(ctl, X_pre)
-    _, m_held = yield from measure_load(ctl, cfg.tare_cycles)
+    f_held, tau_held, m_held = yield from measure_wrench(ctl, cfg.tare_cycles)
     mass_kg = m_held - m_tare
-    ctl.event("depart", "end", f"measured mass {mass_kg * 1000:.1f} g")
+    c_S = com_offset_S(f_held - f_tare, tau_held - tau_tare)
+    ctl.event("depart", "end", f"measured mass {mass_kg * 1000:.1f} g, centre of mass {1000 * float(np.linalg.norm(c_S)):.0f} mm off the axis")
     if mass_kg < cfg.min_part_mass_kg:
         yield from grip(ctl, "open")
-        return "lost", mass_kg
-    return "held", mass_kg
+        return "lost", mass_kg, np.zeros(3)
+    return "held", mass_kg, c_S
 
 
 class FailureMemory:
@@ -238,7 +281,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             continue
         attempts += 1
         ctl.event("attempt", "start", f"attempt {attempts} at x={X_WG[0, 3]:.3f} y={X_WG[1, 3]:.3f} z={X_WG[2, 3]:.3f} m")
-        outcome, mass_kg = yield from pick(ctl, X_WG, d_a, grasp_type)
+        outcome, mass_kg, c_S = yield from pick(ctl, X_WG, d_a, grasp_type)
         if outcome != "held":
             ctl.event("attempt", "end", f"failed: {outcome}")
             failures_in_row += 1
@@ -266,7 +309,8 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             return False
 
         ctl.event("transfer", "start", f"held {mass_kg * 1000:.1f} g")
-        yield from move_joints(ctl, q_drops[drops % len(q_drops)], abort=out_of_view)
+        k = drops % len(q_drops)
+        yield from move_joints(ctl, drop_joints(ctl, k, c_S, q_drops[k]), abort=out_of_view)
         drops += 1
         dropped = ctl.frame.gripper_width_m < ctl.arm.cell.gripper.geometry.gap_min_m + cfg.jaw_empty_margin_m
         ctl.event("transfer", "end", "slipped: jaws closed on nothing" if dropped else "")

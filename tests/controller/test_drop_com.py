@@ -1,0 +1,46 @@
+"""The held part's centre of mass from the wrench it adds (c x f at rest), and the drop pose that puts
+that centre, not the gripper axis, above the drop position."""
+from types import SimpleNamespace
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from binpick.cell.cell import load_cell
+from services.estimation.arm import ArmModel
+from services.estimation.config import ControllerConfig
+from services.estimation.programs.unknown_objects import DROP_PATTERN, com_offset_S, drop_joints, dropoff_pose
+
+coord = st.floats(-0.15, 0.15)
+
+
+@settings(max_examples=50, deadline=None)
+@given(coord, coord, coord, st.floats(0.04, 2.0))
+def test_com_across_the_force_recovered_exactly(cx, cy, cz, mass_kg):
+    c = np.array([cx, cy, cz])
+    f = mass_kg * np.array([0.0, 0.0, 9.81])  # gripper pointing down: the sensor holds the part up along z_S
+    tau = np.cross(c, f)
+    assert np.allclose(com_offset_S(f, tau), [cx, cy, 0.0], atol=1e-12)
+
+
+def test_light_load_gives_no_offset():
+    assert np.allclose(com_offset_S(np.array([0.0, 0.0, 0.1]), np.array([0.01, 0.0, 0.0])), 0.0)
+
+
+def test_drop_pose_puts_the_centre_of_mass_above_the_drop_position():
+    cell = load_cell()
+    arm = ArmModel(cell)
+    ctl = SimpleNamespace(arm=arm, config=ControllerConfig())
+    q_seed = arm.ik_gripper(dropoff_pose(ctl), np.array(arm.params.q_home_rad, float))
+    c_S = np.array([0.06, -0.03, 0.0])  # a rod held 67 mm from its centre of mass
+    for i in range(len(DROP_PATTERN)):
+        target = dropoff_pose(ctl, i)[:3, 3]
+        q = drop_joints(ctl, i, c_S, q_seed)
+        X_WS = arm.X_WS(q)
+        com_W = X_WS[:3, :3] @ c_S + X_WS[:3, 3]
+        assert np.allclose(com_W[:2], target[:2], atol=1e-6)
+        assert np.isclose(arm.X_WG(q)[2, 3], target[2], atol=1e-6)
+        assert np.allclose(arm.X_WG(q)[:3, 2], [0, 0, -1], atol=1e-6)
+    # without an offset the plain drop pose
+    q0 = drop_joints(ctl, 3, np.zeros(3), q_seed)
+    assert np.allclose(arm.X_WG(q0)[:3, 3], dropoff_pose(ctl, 3)[:3, 3], atol=1e-6)

@@ -48,13 +48,19 @@ def deployment(args, endpoint: str) -> dict:
     sim = ["binpick", "sim", "--scenario", args.scenario, "--seed", str(args.seed), "--mode", mode]
     if args.parts:
         sim += ["--parts", str(args.parts)]
+    vision = ["binpick", "vision"]
+    if mode == "realtime":
+        # the 2 ms loop and the emulator first when the machine is busy, then vision (pipelining)
+        controller += ["--nice", "-10"]
+        sim += ["--nice", "-10"]
+        vision += ["--nice", "-5"]
     services = []
     if not args.no_record:
         services.append({"name": "recorder", "argv": ["binpick", "record", "-k", "binpick/{cell}/**", "-o", "{run_dir}/demo.mcap"],
                          "startup_timeout_s": 20})
     services += [
         {"name": "controller", "argv": controller, "startup_timeout_s": 30},
-        {"name": "vision", "argv": ["binpick", "vision"], "startup_timeout_s": 30},
+        {"name": "vision", "argv": vision, "startup_timeout_s": 30},
         {"name": "sim", "argv": sim, "env": {"MUJOCO_GL": "egl"}, "startup_timeout_s": 90},
     ]
     return {

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import logging
 import signal
 import sys
@@ -41,6 +42,20 @@ def add_common_args(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--listen", action="append", metavar="ENDPOINT",
                        help="endpoint to listen on, repeatable (default: the config file's, else tcp/127.0.0.1:0)")
     group.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
+    group.add_argument("--nice", type=int, default=None, metavar="N",
+                       help="scheduling niceness of this service and all its threads; negative numbers win the CPU "
+                            "when the machine is busy (real-time services; needs root or CAP_SYS_NICE, else a warning)")
+
+
+def apply_niceness(nice: int | None) -> None:
+    """Set this process's niceness before any thread starts (Linux: threads inherit it at creation)."""
+    if nice is None:
+        return
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, nice)
+        log.info("niceness %d", os.getpriority(os.PRIO_PROCESS, 0))
+    except (PermissionError, OSError) as exc:
+        log.warning("cannot set niceness %d (%s); running at %d", nice, exc, os.getpriority(os.PRIO_PROCESS, 0))
 
 
 def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
@@ -97,6 +112,7 @@ class ServiceFrame:
         """``ready_on_enter=False``: the service calls :meth:`ready` once its publishers and
         subscribers are declared, so "alive" means ready, not just connected."""
         setup_logging(service, args.log_level)
+        apply_niceness(getattr(args, "nice", None))
         return cls(service, settings_from_args(args), cell=args.cell, ready_on_enter=ready_on_enter)
 
     def __enter__(self) -> "ServiceFrame":

@@ -178,7 +178,8 @@ def run_lockstep(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
         frame.stats.count("steps")
 
 
-def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, duration_s: float | None) -> None:
+def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, duration_s: float | None,
+                 max_catch_up_s: float = 0.006) -> None:
     def source() -> Command:
         return Command(inbox.take_latest(), inbox.take_gripper(None))
 
@@ -189,7 +190,9 @@ def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
             runner.stop()
 
     pubs.step(emu.last_output)
-    runner = RealtimeRunner(emu, source, sink)
+    # A short lag is caught up (a few ticks back to back); after a longer stall the grid restarts:
+    # a burst of 25 ticks would leave the controller no time to answer them, and real drives never burst.
+    runner = RealtimeRunner(emu, source, sink, max_catch_up_s=max_catch_up_s)
     t_report = time.monotonic()
     chunk = 1.0
     while not frame.stop.is_set():
@@ -223,6 +226,9 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--max-command-age", type=int, default=5, metavar="STEPS",
                     help="realtime: a command answering a step at most this many steps back is still applied "
                          "(counted as late); lockstep always needs the current step (default: %(default)s)")
+    ap.add_argument("--max-catch-up-ms", type=float, default=6.0, metavar="MS",
+                    help="realtime: catch up a lag up to this long with ticks back to back; after a longer stall "
+                         "sim time slips instead (default: %(default)s)")
     ap.add_argument("--duration", type=float, default=None, help="stop after this many sim seconds")
     ap.add_argument("--wait-for", default="controller",
                     help="lockstep: comma-separated services to wait for before step 0, or 'none' (default: %(default)s)")
@@ -250,7 +256,7 @@ def main(argv: list[str]) -> int:
                 names = set() if a.wait_for in ("", "none") else {n.strip() for n in a.wait_for.split(",") if n.strip()}
                 run_lockstep(emu, pubs, inbox, frame, a.duration, names)
             else:
-                run_realtime(emu, pubs, inbox, frame, a.duration)
+                run_realtime(emu, pubs, inbox, frame, a.duration, a.max_catch_up_ms / 1e3)
         finally:
             emu.close()
     return 0

@@ -1,13 +1,18 @@
 """``binpick bench sim``: real-time factor of the emulator with a 20-part pile, the arm moving and depth
 at 30 Hz, and the render and noise time per depth frame.
 
-Three runs over the same scene (seeded, so they are comparable):
+Runs over the same scene (seeded, so they are comparable):
   sync      depth rendered inside the step (lockstep mode's way), as fast as possible;
-  threaded  depth rendered in its own thread from a snapshot (real-time mode's way), as fast as
-            possible without dropping a frame: the throughput real-time mode has to work with;
-  realtime_threaded, realtime_sync
+  threaded, process
+            depth rendered from a snapshot in a thread / in a child process with its own GIL
+            (real-time mode's way; the service uses the process), as fast as possible without
+            dropping a frame: the throughput real-time mode has to work with;
+  realtime_process, realtime_threaded, realtime_sync
             paced by the wall clock (late ticks run back to back to catch up): achieved factor,
-            late ticks (a tick started over one cycle late), largest lag, dropped frames.
+            late ticks (a tick started over one cycle late), largest lag, dropped frames;
+  service_realtime_with_recorder (--service-seconds)
+            the cell as deployed: emulator, controller, vision and recorder as separate processes,
+            the factor from the emulator's stats key, and the cores each service used.
 The arm follows a transfer-like motion over the bin with the hand-joint excitation superposed.
 Prints a JSON document and writes it to --out (default out/bench_sim.json).
 """
@@ -81,28 +86,30 @@ def run(n_parts: int, pile: str, seconds: float, seed: int) -> dict:
     e.close()
 
     # threaded, unpaced, waiting for the render thread rather than dropping frames
-    got = []
-    e = _emulator(p.parts, seed, "async", got.append, block=True)
-    t0 = time.perf_counter()
-    for n in range(n_steps):
-        q, qd = traj((n + 1) * e.cycle_s)
-        e.step(Command(JointCommand(e.step_index, q, qd)))
-    wall_phys = time.perf_counter() - t0
-    cam = e.depth_camera
-    dropped = e.depth_frames_dropped
-    e.close()
-    wall = time.perf_counter() - t0
-    result["threaded"] = {
-        "real_time_factor": seconds / wall, "physics_thread_rtf": seconds / wall_phys,
-        "depth_frames": len(got), "dropped_frames": dropped,
-        "render_ms": {"median": _pct(cam.render_s[1:], 50), "p99": _pct(cam.render_s[1:], 99)},
-        "noise_ms": {"median": _pct(cam.noise_s[1:], 50), "p99": _pct(cam.noise_s[1:], 99)},
-    }
-
-    # realtime, paced: depth in its thread, and depth inside the step
-    for key, mode in (("realtime_threaded", "async"), ("realtime_sync", "sync")):
+    # unpaced, the render in a thread / a child process, stepping waiting for it rather than dropping frames
+    for key, mode in (("threaded", "async"), ("process", "process")):
         got = []
-        e = _emulator(p.parts, seed, mode, got.append if mode == "async" else None)
+        e = _emulator(p.parts, seed, mode, got.append, block=True)
+        t0 = time.perf_counter()
+        for n in range(n_steps):
+            q, qd = traj((n + 1) * e.cycle_s)
+            e.step(Command(JointCommand(e.step_index, q, qd)))
+        wall_phys = time.perf_counter() - t0
+        cam = e.depth_camera
+        dropped = e.depth_frames_dropped
+        e.close()
+        wall = time.perf_counter() - t0
+        result[key] = {
+            "real_time_factor": seconds / wall, "physics_thread_rtf": seconds / wall_phys,
+            "depth_frames": len(got), "dropped_frames": dropped,
+            "render_ms": {"median": _pct(cam.render_s[1:], 50), "p99": _pct(cam.render_s[1:], 99)},
+            "noise_ms": {"median": _pct(cam.noise_s[1:], 50), "p99": _pct(cam.noise_s[1:], 99)},
+        }
+
+    # realtime, paced: depth in a child process, in a thread, and inside the step
+    for key, mode in (("realtime_process", "process"), ("realtime_threaded", "async"), ("realtime_sync", "sync")):
+        got = []
+        e = _emulator(p.parts, seed, mode, got.append if mode != "sync" else None)
         state = {"n": 0}
 
         def source(e=e, state=state):
@@ -173,12 +180,12 @@ def run_service_with_recorder(n_parts: int, pile: str, seconds: float, seed: int
     session = open_session(ZenohSettings(connect=(endpoint,)))
     try:
         groups = {name: pids[0] for name, pids in launcher.pids().items() if pids}
-        cpu0, t0 = _cpu_s_by_group(groups), _time.monotonic()
+        cpu0, t0, own0 = _cpu_s_by_group(groups), _time.monotonic(), _time.process_time()
         t_end = t0 + seconds
         while _time.monotonic() < t_end and not launcher.failed:
             launcher.poll()
             _time.sleep(0.1)
-        cpu1, t1 = _cpu_s_by_group(groups), _time.monotonic()
+        cpu1, t1, own1 = _cpu_s_by_group(groups), _time.monotonic(), _time.process_time()
         sim = read_stats(session, "sim", keys.DEFAULT_CELL)
         rec = read_stats(session, "recorder", keys.DEFAULT_CELL)
     finally:
@@ -186,7 +193,8 @@ def run_service_with_recorder(n_parts: int, pile: str, seconds: float, seed: int
         launcher.stop()
     out = {"wall_s": seconds, "run_dir": str(run_dir),
            # cores each service used over the window (its process group: the sim's render child included)
-           "cores_by_service": {n: round((cpu1.get(n, 0.0) - cpu0.get(n, 0.0)) / (t1 - t0), 3) for n in groups},
+           "cores_by_service": {**{n: round((cpu1.get(n, 0.0) - cpu0.get(n, 0.0)) / (t1 - t0), 3) for n in groups},
+                                "router_and_launcher": round((own1 - own0) / (t1 - t0), 3)},
            "load_average_1min": os.getloadavg()[0]}
     if sim is not None:
         out["real_time_factor"] = sim.values.get("real_time_factor")

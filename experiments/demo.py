@@ -159,6 +159,8 @@ def main(argv: list[str]) -> int:
     watcher = session = None
     try:
         launcher.start()
+        print(f"  query the running cell from another shell: binpick status --connect {endpoint}; "
+              f"binpick get --connect {endpoint} 'binpick/{args.cell}/**/$*pose'", flush=True)
         session = open_session(ZenohSettings(connect=(endpoint,)))
         watcher = DemoWatcher(session, args.cell)
         last_note = 0.0

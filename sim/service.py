@@ -18,6 +18,7 @@ setpoint the drives can follow from the held one clears it.
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import os
 import threading
@@ -190,6 +191,10 @@ def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
             runner.stop()
 
     pubs.step(emu.last_output)
+    # The scene's objects never become garbage: out of the collector's way, so a full collection
+    # (tens of ms with MuJoCo, numpy and Zenoh objects about) does not stall a tick.
+    gc.collect()
+    gc.freeze()
     # A short lag is caught up (a few ticks back to back); after a longer stall the grid restarts:
     # a burst of 25 ticks would leave the controller no time to answer them, and real drives never burst.
     runner = RealtimeRunner(emu, source, sink, max_catch_up_s=max_catch_up_s)

@@ -29,5 +29,9 @@ class VisionParams:
     ransac_iterations: int = 64
     ransac_inlier_px: float = 1.5
     region_depth_m: float = 0.015  # outer grasps: the part region reaches at most this far below its top
+    # outer grasps: tighter regions tried in turn when the region is wider than the open jaws (a part
+    # merged with a touching, slightly lower neighbour); () = the paper's one region only. Measured
+    # (90 attempts, all_mixed seeds 0..): 51 -> 55 placed, 2.1 -> 2.8 attempts per pile
+    split_region_depths_m: tuple[float, ...] = (0.008, 0.004)
     fallback_angles: int = 6  # angles tried when the region has no clear axis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)

@@ -205,15 +205,47 @@ class GripperPoseEstimator:
             d_a_bound = float(patch.depth_m.max()) - float(win[win_valid].min())
             if d_a_bound <= g.epsilon_p_m:
                 return reject(f"approach depth <= {d_a_bound * 1000:.1f} mm <= epsilon_p (bound)", nan, d_a_bound)
-        rng = np.random.default_rng(np.random.SeedSequence([p.seed, k]))
+        # the paper's region at the hypothesis first; when it is wider than the open jaws, or the jaws
+        # placed on it hit something, it may be the part merged with a touching neighbour a little
+        # lower: then tighter regions (only the top of the pile there) get their own axis, centre and
+        # jaws; every footprint test still sees the full depth
+        depths = (p.region_depth_m,) + tuple(d for d in p.split_region_depths_m if d < p.region_depth_m) if p.grasp is GraspType.OUTER else (p.region_depth_m,)
+        for i_depth, region_depth in enumerate(depths):
+            rng = np.random.default_rng(np.random.SeedSequence([p.seed, k] + ([i_depth] if i_depth else [])))
+            out = self._orient_and_fit(patch, rc, cc, radius_px, rng, u, v, score, depth0, region_depth)
+            if out[0] is not None or not (out[1] == "part wider than the open jaws" or out[1].startswith("approach depth")):
+                break
+        best, last_reason, last_phi, last_da, est, z_top = out
+        if best is None:
+            if last_reason == "part wider than the open jaws":
+                # other maxima on the same part find the same region (and axis, or all axes tried)
+                rr, cc = np.nonzero(est.region)
+                self._too_wide.append((set(zip((rr + patch.r0).tolist(), (cc + patch.c0).tolist()))))
+            return reject(last_reason, last_phi, last_da)
+        phi, d_a, (x_c, y_c), level = best
+        p_C = np.array([x_c, y_c, z_top])
+        X_WG, phi_W = grasp_pose_W(self.cell.X_WC, p_C, phi, self.period)
+        uv = cam.project(p_C)
+        pose = GripperPose(X_WG, float(X_WG[0, 3]), float(X_WG[1, 3]), float(X_WG[2, 3]), phi_W, float(d_a), (float(uv[0]), float(uv[1])), float(z_top), p.grasp.value,
+                           float(level))
+        feats = self._features(patch, est)
+        return Hypothesis((u, v), score, phi_W, float(d_a), "", pose), pose, feats
+
+    def _orient_and_fit(self, patch: LocalPatch, rc: int, cc: int, radius_px: int, rng: np.random.Generator, u: float, v: float,
+                        score: float, depth0: float, region_depth_m: float):
+        """Phi from the region reaching region_depth_m below the top, then the jaws, d_a and the palm for
+        it: (best (phi, d_a, centre, contact level) or None, last reason, its Phi_W, its d_a, the
+        orientation estimate, z_top)."""
+        cam, p, g = self.cell.camera, self.params, self.gripper
+        nan = float("nan")
         est = estimate_orientation(
-            patch, rc, cc, radius_px, p.grasp, rng, cam.fx, cam.fy, p.ransac_iterations, p.ransac_inlier_px, region_depth_m=p.region_depth_m
+            patch, rc, cc, radius_px, p.grasp, rng, cam.fx, cam.fy, p.ransac_iterations, p.ransac_inlier_px, region_depth_m=region_depth_m
         )
         if est is None:
-            return reject("no region at the hypothesis")
+            return None, "no region at the hypothesis", nan, nan, None, None
         z_top, centre = self._surface_and_centre(patch, est, rc, cc, u, v, depth0)
         if z_top is None:
-            return reject("no valid surface at the hypothesis")
+            return None, "no valid surface at the hypothesis", nan, nan, est, None
         if est.ambiguous:  # no clear axis: the estimate first, then the others nearest to it first
             step = self.period / p.fallback_angles
             offsets = sorted(range(p.fallback_angles), key=lambda i: min(i, p.fallback_angles - i))
@@ -250,20 +282,7 @@ class GripperPoseEstimator:
                 continue
             best = (phi, d_a, jaws.centre_m, jaws.contact_level_m)
             break
-        if best is None:
-            if last_reason == "part wider than the open jaws":
-                # other maxima on the same part find the same region (and axis, or all axes tried)
-                rr, cc = np.nonzero(est.region)
-                self._too_wide.append((set(zip((rr + patch.r0).tolist(), (cc + patch.c0).tolist()))))
-            return reject(last_reason, last_phi, last_da)
-        phi, d_a, (x_c, y_c), level = best
-        p_C = np.array([x_c, y_c, z_top])
-        X_WG, phi_W = grasp_pose_W(self.cell.X_WC, p_C, phi, self.period)
-        uv = cam.project(p_C)
-        pose = GripperPose(X_WG, float(X_WG[0, 3]), float(X_WG[1, 3]), float(X_WG[2, 3]), phi_W, float(d_a), (float(uv[0]), float(uv[1])), float(z_top), p.grasp.value,
-                           float(level))
-        feats = self._features(patch, est)
-        return Hypothesis((u, v), score, phi_W, float(d_a), "", pose), pose, feats
+        return best, last_reason, last_phi, last_da, est, z_top
 
     def _phi_W(self, phi_C: float) -> float:
         R = self.cell.X_WC[:3, :3]

@@ -204,15 +204,7 @@ def _world_xml(spec: CellModelSpec) -> list[str]:
         hz = 0.5 * m.p_W[2]
         out.append(f'<geom name="marker_{m.name}" type="cylinder" pos="{f([m.p_W[0], m.p_W[1], hz])}" '
                    f'size="{m.radius_m:.12g} {hz:.12g}" {WORLD} rgba="1 1 1 1"/>')
-    fd = cell.feeder
-    R, p = fd.X_WF[:3, :3], fd.X_WF[:3, 3]
-    out.append(f'<geom name="feeder_base" type="box" pos="{f(R @ fd.base_centre_F + p)}" quat="{quat(R)}" '
-               f'size="{f(0.5 * fd.base_size_m)}" {WORLD} rgba="0.3 0.3 0.6 1"/>')
-    top_F = fd.base_centre_F[2] + 0.5 * fd.base_size_m[2]
-    for k, (c_F, r) in enumerate(fd.pins):
-        c = np.array([c_F[0], c_F[1], top_F + 0.5 * fd.pin_height_m])
-        out.append(f'<geom name="feeder_pin{k}" type="cylinder" pos="{f(R @ c + p)}" quat="{quat(R)}" '
-                   f'size="{r:.12g} {0.5 * fd.pin_height_m:.12g}" {WORLD} rgba="0.6 0.6 0.8 1"/>')
+    out += _feeder_xml(cell)
     cam = cell.camera
     R_W_mj = truth.X_WC[:3, :3] @ R_MJCAM_C
     # principalpixel is the offset from the image centre; cx = (W-1)/2 is the centre in index units.
@@ -222,6 +214,49 @@ def _world_xml(spec: CellModelSpec) -> list[str]:
         f'resolution="{cam.width} {cam.height}" sensorsize="{cam.width * 1e-5:.12g} {cam.height * 1e-5:.12g}" '
         f'focalpixel="{cam.fx:.12g} {cam.fy:.12g}" principalpixel="{f(pp)}"/>'
     )
+    return out
+
+
+# The feeder's pins end in a 45 deg chamfer (as a machine's locating pins do): a part released
+# within clearance + chamfer of its seat slides onto the pins. The chamfer is a frustum of flat
+# facets (boxes whose outer faces lie in the cone's tangent planes) on a straight stub, capped by
+# a cylinder: primitives only, no mesh.
+FEEDER_PIN_CHAMFER_M = 0.004
+FEEDER_PIN_FACETS = 16
+
+
+def _feeder_xml(cell: CellDescription, chamfer_m: float = FEEDER_PIN_CHAMFER_M,
+                facets: int = FEEDER_PIN_FACETS) -> list[str]:
+    """The feeder fixture: its base block and the pins (straight stub, chamfered tip) in F."""
+    fd = cell.feeder
+    R, p = fd.X_WF[:3, :3], fd.X_WF[:3, 3]
+    out = [f'<geom name="feeder_base" type="box" pos="{f(R @ fd.base_centre_F + p)}" quat="{quat(R)}" '
+           f'size="{f(0.5 * fd.base_size_m)}" {WORLD} rgba="0.3 0.3 0.6 1"/>']
+    top_F = fd.base_centre_F[2] + 0.5 * fd.base_size_m[2]
+    rgba = 'rgba="0.6 0.6 0.8 1"'
+    for k, (c_F, r) in enumerate(fd.pins):
+        c = min(chamfer_m, fd.pin_height_m - 0.002, 0.5 * r)  # keep a 2 mm straight stub
+        h_stub = fd.pin_height_m - c
+        stub = np.array([c_F[0], c_F[1], top_F + 0.5 * h_stub])
+        out.append(f'<geom name="feeder_pin{k}" type="cylinder" pos="{f(R @ stub + p)}" quat="{quat(R)}" '
+                   f'size="{r:.12g} {0.5 * h_stub:.12g}" {WORLD} {rgba}/>')
+        z0 = top_F + h_stub  # where the chamfer starts
+        core = np.array([c_F[0], c_F[1], z0 + 0.5 * c])
+        out.append(f'<geom name="feeder_pin{k}_tip" type="cylinder" pos="{f(R @ core + p)}" quat="{quat(R)}" '
+                   f'size="{r - c:.12g} {0.5 * c:.12g}" {WORLD} {rgba}/>')
+        half_t = 0.5 * min(c, h_stub * np.sqrt(0.5))  # facet thickness: stays inside stub and core
+        for j in range(facets):
+            th = 2.0 * np.pi * j / facets
+            u = np.array([np.cos(th), np.sin(th), 0.0])
+            n = np.sqrt(0.5) * (u + np.array([0.0, 0.0, 1.0]))        # outward-up facet normal
+            t = np.array([-np.sin(th), np.cos(th), 0.0])               # tangential
+            up = np.cross(n, t)                                        # up the slope
+            mid = np.array([c_F[0], c_F[1], 0.0]) + (r - 0.5 * c) * u + np.array([0.0, 0.0, z0 + 0.5 * c])
+            centre = mid - half_t * n
+            R_facet = np.column_stack([n, t, up])
+            size = [half_t, r * np.tan(np.pi / facets), 0.5 * c * np.sqrt(2.0)]
+            out.append(f'<geom name="feeder_pin{k}_facet{j}" type="box" pos="{f(R @ centre + p)}" '
+                       f'quat="{quat(R @ R_facet)}" size="{f(size)}" {WORLD} {rgba}/>')
     return out
 
 

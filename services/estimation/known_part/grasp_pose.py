@@ -26,6 +26,7 @@ from services.estimation.grasp import (
 from services.estimation.setpoint import GraspHypothesisOut, GraspPoseOut
 
 from .inner_grasp_fit import fit_inner_grasp
+from .inner_grasp_gap import grasp_pose_from_com_and_gap
 
 # The parts catalogue carries no symmetries yet: rotations about the COM (in O axes) that map a
 # known part onto itself. The rod is symmetric about its long axis x_O (the COM lies on it).
@@ -35,6 +36,11 @@ PART_SYMMETRIES: dict[str, tuple[np.ndarray, ...]] = {"piston_rod": (np.diag([1.
 def known_part_description(name: str) -> PartDescription:
     """The CAD description of a known part from config/parts/<name>.json with its symmetries."""
     return PartDescription.from_cad(load_part(name), symmetry_rotations_O=PART_SYMMETRIES.get(name, ()))
+
+
+def bore_sides(name: str) -> int:
+    """Side count of the part's bores as built (the CAD's ring of flat segments), 0 for round bores."""
+    return int(load_part(name).geometry.get("ring_segments", 0))
 
 
 @dataclass(frozen=True)
@@ -58,12 +64,17 @@ def choose_grasp_pose(
     visual: VisualEvidence | None = None,
     degenerate_rel_gap: float = 0.15,
     n_about_axis: int = 12,
+    bore_sides: int | None = None,
 ) -> GraspPoseChoice:
     """Hypotheses of Eq. (6) from phi_obj (10,) in S, pruned by the grasp checks (and the depth
     image's region features when given); the best survivor is the grasp pose. For an inner grasp
     it is levelled about the distinct axis (:func:`level_about_long_axis`) and, with ``cov_obj``
     given, refined by the constrained fit of :mod:`.inner_grasp_fit`; the refined pose is published
     as an extra hypothesis "<label>+level(+fit)", the chosen one.
+
+    With ``bore_sides`` given (0: round bores) and the jaw gap known, an inner grasp's pose is
+    instead set from the centre of mass and the jaw gap (:mod:`.inner_grasp_gap`; the flip and the
+    sign of the bore's offset from the best hypothesis), published as "<label>+com+gap".
 
     Raises:
         NoFeasibleHypothesisError: every hypothesis was pruned (estimate more).
@@ -84,10 +95,18 @@ def choose_grasp_pose(
     chosen = [h.label for h in hyps].index(best.hypothesis.label)
     X_GO = best.hypothesis.X_GO
     steps = []
-    if grasp_type is GraspType.INNER and degenerate_rel_gap > 0.0:
+    if grasp_type is GraspType.INNER and bore_sides is not None and jaw_gap_m is not None:
+        X_GS_ = np.asarray(X_GS, float)
+        c_G = X_GS_[:3, :3] @ (phi_obj_S[1:4] / phi_obj_S[0]) + X_GS_[:3, 3]
+        # the bore the hypothesis puts on the TCP axis
+        bore = min(part.bores, key=lambda b: float(np.linalg.norm((X_GO[:3, :3] @ b.p_O + X_GO[:3, 3])[:2])))
+        X_GO, _ = grasp_pose_from_com_and_gap(c_G, X_GO, part.p_OC, bore.p_O, 0.5 * bore.diameter_m, bore_sides,
+                                             gripper.jaw_thickness_m, gripper.jaw_width_m, float(jaw_gap_m))
+        steps.append("com+gap")
+    elif grasp_type is GraspType.INNER and degenerate_rel_gap > 0.0:
         X_GO = level_about_long_axis(X_GO, part)
         steps.append("level")
-    if grasp_type is GraspType.INNER and cov_obj is not None:
+    if grasp_type is GraspType.INNER and cov_obj is not None and not steps[-1:] == ["com+gap"]:
         X_GO = fit_inner_grasp(phi_obj_S, cov_obj, part, inv_X(X_GS), X_GO)
         steps.append("fit")
     if steps:

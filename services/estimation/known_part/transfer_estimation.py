@@ -20,7 +20,7 @@ from services.estimation.sensor_frame import SensorFrame
 from services.estimation.setpoint import InertialEstimateOut
 
 from .gripper_calibration import GripperCalibration
-from .grasp_pose import GraspPoseChoice, choose_grasp_pose
+from .grasp_pose import GraspPoseChoice, bore_sides, choose_grasp_pose
 from .online_estimator import OnlineInertialEstimator
 
 
@@ -50,12 +50,14 @@ class TransferEstimation:
         min_cycles: cycles before the rule may fire.
         switch: False: never report a firing (dedicated estimation runs).
         refine: refine the chosen hypothesis by the inner grasp's constrained fit.
+        use_gap: set an inner grasp from the centre of mass and the jaw gap (:mod:`.inner_grasp_gap`).
     """
 
     def __init__(self, cell: CellDescription, part: PartDescription, reference: ReferenceFeatures, threshold: float,
                  grasp_depth_m: float, min_cycles: int = 0, switch: bool = True, params: ArmParameters = RX60,
-                 dt_s: float = 0.002, refine: bool = True):
+                 dt_s: float = 0.002, refine: bool = True, use_gap: bool = True):
         self.cell, self.part, self.refine = cell, part, refine
+        self.bore_sides = bore_sides(part.name) if use_gap else None
         self.reference, self.threshold, self.min_cycles, self.switch = reference, threshold, min_cycles, switch
         self.X_GS = inv_X(cell.X_SG)
         self.estimator = OnlineInertialEstimator(cell, params, dt_s=dt_s)
@@ -107,7 +109,7 @@ class TransferEstimation:
             return out
         try:
             out.choice = choose_grasp_pose(e.phi, e.covariance if self.refine else None, self.part, self.X_GS, self.cell.gripper.geometry,
-                                           float(frame.gripper_width_m), d.skld)
+                                           float(frame.gripper_width_m), d.skld, bore_sides=self.bore_sides)
             out.fired_now = True
         except NoFeasibleHypothesisError as err:
             out.note = f"{err}; estimating on"

@@ -50,9 +50,9 @@ def feeder_preplace_nominal(ctl: Controller, R_WG: np.ndarray) -> np.ndarray:
     return X
 
 
-def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -> Generator[None, None, tuple[str, float]]:
+def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -> Generator[None, None, tuple[str, float, float]]:
     """Approach with the jaws closed, take the rest reference, open the jaws inside the hole, depart;
-    returns (outcome, measured mass kg)."""
+    returns (outcome, measured mass kg, direction of the part's centre of mass about z_G rad)."""
     cfg = ctl.config
     g = ctl.arm.cell.gripper.geometry
     X_pre = lowered(X_WG_top, cfg.approach_clearance_m)
@@ -62,7 +62,7 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
         ctl.arm.ik_gripper(X_grasp, q_pre)
     except RobotKinematicsError as exc:
         ctl.event("approach", "instant", f"unreachable: {exc}")
-        return "unreachable", 0.0
+        return "unreachable", 0.0, 0.0
     ctl.event("approach", "start")
     # The gripper alone in free motion: its inertial parameters and the accelerometers' biases are
     # calibrated on the way (Eq. 4 then subtracts the calibrated gripper).
@@ -89,34 +89,45 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
     ctl.event("approach", "end", outcome)
     if outcome == "contact":
         yield from move_linear(ctl, X_pre)
-        return "collision", 0.0
+        return "collision", 0.0, 0.0
     ctl.event("grasp", "start")
     yield from grip(ctl, "open")
     if ctl.frame.gripper_width_m > g.gap_max_m - cfg.jaw_empty_margin_m:
         ctl.event("grasp", "end", "empty: jaws opened fully, no bore")
         yield from grip(ctl, "close")
         yield from move_linear(ctl, X_pre)
-        return "empty", 0.0
+        return "empty", 0.0, 0.0
     ctl.event("grasp", "end", f"opened to {ctl.frame.gripper_width_m * 1000:.1f} mm")
     if cfg.regrasp_angle_deg < 90.0:
         outcome = yield from align_jaws_with_part(ctl, X_grasp, w_tare)
         if outcome != "held":
             yield from move_linear(ctl, X_pre)
-            return outcome, 0.0
+            return outcome, 0.0, 0.0
     ctl.event("depart", "start")
     # The part hangs below the jaw tips: lift it clear of the bin's walls before the transfer.
     box = ctl.arm.cell.bin
     X_depart = X_pre.copy()
     X_depart[2, 3] = max(X_pre[2, 3], box.floor_centre_W[2] + box.wall_height_m + cfg.depart_above_walls_m)
     yield from move_linear(ctl, X_depart)
-    f_held = yield from measure_force(ctl, cfg.tare_cycles)
+    w_held = (yield from measure_wrench(ctl, cfg.tare_cycles)) - w_tare
     down_S = ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3].T @ np.array([0.0, 0.0, -1.0])
-    mass_kg = float(-(f_held - f_tare) @ down_S / GRAVITY_MPS2)
-    ctl.event("depart", "end", f"measured mass {mass_kg * 1000:.1f} g")
+    mass_kg = float(-w_held[:3] @ down_S / GRAVITY_MPS2)
+    yaw = com_yaw_G(ctl, w_held)
+    ctl.event("depart", "end", f"measured mass {mass_kg * 1000:.1f} g, centre of mass at {np.rad2deg(yaw):+.0f} deg about z_G")
     if mass_kg < cfg.min_part_mass_kg:
         yield from grip(ctl, "close")
-        return "lost", mass_kg
-    return "held", mass_kg
+        return "lost", mass_kg, yaw
+    return "held", mass_kg, yaw
+
+
+def com_yaw_G(ctl: Controller, w_load_S: np.ndarray) -> float:
+    """Direction (rad about z_G, from x_G) in which the held load's centre of mass lies, from its
+    static wrench [f; tau] in S (the gripper's own taken off): tau = c x f, so the centre of mass's
+    component across f is f x tau / |f|^2."""
+    f, tau = w_load_S[:3], w_load_S[3:]
+    c_S = np.cross(f, tau) / max(float(f @ f), 1e-9)
+    c_G = ctl.arm.cell.X_SG[:3, :3].T @ c_S
+    return float(np.arctan2(c_G[1], c_G[0]))
 
 
 def measure_wrench(ctl: Controller, cycles: int) -> Generator[None, None, np.ndarray]:
@@ -214,7 +225,7 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
         X_WG = candidates.pop(0)
         attempts += 1
         ctl.event("attempt", "start", f"attempt {attempts} at x={X_WG[0, 3]:.3f} y={X_WG[1, 3]:.3f} z={X_WG[2, 3]:.3f} m")
-        outcome, mass_kg = yield from inner_pick(ctl, est, X_WG)
+        outcome, mass_kg, com_yaw = yield from inner_pick(ctl, est, X_WG)
         if outcome != "held":
             ctl.event("attempt", "end", f"failed: {outcome}")
             failures_in_row += 1
@@ -229,7 +240,7 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
                 ctl.request_vision(GRASP, failed_at, cfg.retry_clearance_m)
             continue
         candidates = []
-        result = yield from transfer_and_place(ctl, est, exc, transfer_limits, q_drop, mass_kg)
+        result = yield from transfer_and_place(ctl, est, exc, transfer_limits, q_drop, mass_kg, com_yaw)
         ctl.event("attempt", "end", result)
         failures_in_row = 0 if result == "placed" else failures_in_row + 1
         if cfg.max_attempts and attempts >= cfg.max_attempts:
@@ -284,11 +295,26 @@ class _Estimation:
         return True
 
 
+def expected_preplace(ctl: Controller, part, com_yaw_rad: float) -> np.ndarray:
+    """The pre-place pose X_WG for the grasp the static wrench suggests (before the estimate): the
+    big bore on the TCP axis at the nominal grasp depth, the part's x_O (towards its centre of mass)
+    at ``com_yaw_rad`` about z_G. The transfer heads there, so the switch only corrects it."""
+    X_GO = np.eye(4)
+    X_GO[:3, :3] = rot_z(com_yaw_rad)
+    X_GO[2, 3] = 0.5 * part.thickness_m - ctl.config.inner_grasp_depth_m
+    X_place = lowered(place_pose(ctl.arm.cell.feeder.X_WF, X_GO, part), ctl.config.place_drop_m)
+    return lowered(X_place, ctl.config.place_clearance_m)
+
+
 def transfer_and_place(ctl: Controller, est: TransferEstimation, exc: SinusoidalExcitation | None, transfer_limits,
-                       q_drop: np.ndarray, mass_kg: float) -> Generator[None, None, str]:
+                       q_drop: np.ndarray, mass_kg: float, com_yaw_rad: float | None = None) -> Generator[None, None, str]:
     cfg = ctl.config
     R_WG = ctl.arm.X_WG(ctl.setpoint.position_rad)[:3, :3]
-    q_nominal = ctl.arm.ik_gripper(feeder_preplace_nominal(ctl, R_WG), ctl.setpoint.position_rad)
+    X_target = feeder_preplace_nominal(ctl, R_WG) if com_yaw_rad is None else expected_preplace(ctl, est.part, com_yaw_rad)
+    try:
+        q_nominal = ctl.arm.ik_gripper(X_target, ctl.setpoint.position_rad)
+    except RobotKinematicsError:
+        q_nominal = ctl.arm.ik_gripper(feeder_preplace_nominal(ctl, R_WG), ctl.setpoint.position_rad)
     # the sinusoids swing the wrist about the target: keep it a full amplitude (and more) from its limits
     reach = float(np.abs(exc.amplitude_rad).sum(axis=1).max()) if exc is not None else 0.0
     q_nominal = away_from_limits(q_nominal, ctl, margin_rad=0.35 + reach)

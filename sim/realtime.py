@@ -30,6 +30,21 @@ class RealtimeStats:
         return self.sim_s / self.wall_s if self.wall_s > 0 else 0.0
 
 
+# Sleep until this long before a tick, then spin: sleep overshoots by ~80 us at 1 us timer slack
+# (~120 us at Linux's default 50 us), and every microsecond spun is CPU the other services lack.
+_SPIN_S = 0.00012
+
+
+def _reduce_timer_slack() -> None:
+    """Linux: wake from sleep within ~1 us of the deadline instead of up to 50 us late (best effort)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(29, 1000, 0, 0, 0)  # PR_SET_TIMERSLACK, ns
+    except OSError:
+        pass
+
+
 class RealtimeRunner:
     def __init__(self, emulator: CellEmulator, command_source: Callable[[], Command | None],
                  sink: Callable[[StepOutput], None], catch_up: bool = True, max_catch_up_s: float = 0.05):
@@ -55,13 +70,14 @@ class RealtimeRunner:
         e = self.emulator
         dt = e.cycle_s
         if self._t0 is None:
+            _reduce_timer_slack()
             self._t0 = self._next_tick = time.perf_counter()
         t0, sim0, next_tick = self._t0, self._sim0, self._next_tick
         end_step = None if duration_s is None else e.step_index + int(round(duration_s / dt))
         while not self._stop:
             now = time.perf_counter()
             if now < next_tick:
-                time.sleep(max(0.0, next_tick - now - 0.0002))
+                time.sleep(max(0.0, next_tick - now - _SPIN_S))
                 while time.perf_counter() < next_tick:
                     pass
             else:

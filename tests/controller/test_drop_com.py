@@ -44,3 +44,21 @@ def test_drop_pose_puts_the_centre_of_mass_above_the_drop_position():
     # without an offset the plain drop pose
     q0 = drop_joints(ctl, 3, np.zeros(3), q_seed)
     assert np.allclose(arm.X_WG(q0)[:3, 3], dropoff_pose(ctl, 3)[:3, 3], atol=1e-6)
+
+
+def test_depart_lifts_the_lowest_possible_part_point_over_the_bin_walls():
+    from services.estimation.programs.unknown_objects import WALL_CLEARANCE_M, depart_pose, grasp_depth_m
+
+    cell = load_cell()
+    ctl = SimpleNamespace(arm=SimpleNamespace(cell=cell), config=ControllerConfig())
+    box = cell.bin
+    wall_top = box.floor_centre_W[2] + box.wall_height_m
+    for z_top, d_a in ((0.07, 0.015), (0.09, 0.03), (0.16, 0.05), (0.30, 0.05)):
+        X = np.eye(4)
+        X[:3, 3] = [0.36, 0.0, z_top]
+        Xd = depart_pose(ctl, X, d_a)
+        lift = Xd[2, 3] - (z_top - grasp_depth_m(ctl, d_a))
+        # a part reaching from the jaws down to the floor ends above the walls by the clearance
+        assert box.floor_centre_W[2] + lift >= wall_top + WALL_CLEARANCE_M - 1e-12
+        assert Xd[2, 3] >= z_top + ctl.config.approach_clearance_m - 1e-12
+        assert np.allclose(Xd[:2, 3], X[:2, 3]) and np.allclose(Xd[:3, :3], X[:3, :3])

@@ -152,6 +152,21 @@ def drop_joints(ctl: Controller, index: int, c_S_m: np.ndarray, q_seed_rad: np.n
         return q0
 
 
+# The held part's lowest point may lie anywhere down to the bin floor: the depart lifts the gripper
+# by the walls' height plus this much before the transfer swings it sideways over a wall.
+WALL_CLEARANCE_M = 0.02
+
+
+def depart_pose(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) -> np.ndarray:
+    """Where the depart ends: the pre-grasp pose, or higher, so that the part, however far below the
+    jaws it reaches (at most to the bin floor), clears the bin's walls: a lift of at least the wall
+    height plus WALL_CLEARANCE_M above the grasp."""
+    X = X_WG_top.copy()
+    z_grasp = X_WG_top[2, 3] - grasp_depth_m(ctl, approach_depth_m)
+    X[2, 3] = max(X_WG_top[2, 3] + ctl.config.approach_clearance_m, z_grasp + ctl.arm.cell.bin.wall_height_m + WALL_CLEARANCE_M)
+    return X
+
+
 def unreachable(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) -> str:
     """Why the pick's pre-grasp or grasp pose cannot be reached ("" if both can): checked before an
     attempt starts, so a pose the arm refuses costs no attempt and no motion."""
@@ -162,6 +177,7 @@ def unreachable(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) 
     try:
         q_pre = ctl.arm.ik_gripper(X_pre, ctl.setpoint.position_rad)
         ctl.arm.ik_gripper(X_grasp, q_pre)
+        ctl.arm.ik_gripper(depart_pose(ctl, X_WG_top, approach_depth_m), q_pre)
     except RobotKinematicsError as exc:
         return str(exc)
     return ""
@@ -178,6 +194,7 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
     try:
         q_pre = ctl.arm.ik_gripper(X_pre, ctl.setpoint.position_rad)
         ctl.arm.ik_gripper(X_grasp, q_pre)
+        ctl.arm.ik_gripper(depart_pose(ctl, X_WG_top, approach_depth_m), q_pre)
     except RobotKinematicsError as exc:
         ctl.event("approach", "instant", f"unreachable: {exc}")
         return "unreachable", 0.0, np.zeros(3)
@@ -199,7 +216,7 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
         return "empty", 0.0, np.zeros(3)
     ctl.event("grasp", "end", "closed")
     ctl.event("depart", "start")
-    yield from move_linear(ctl, X_pre)
+    yield from move_linear(ctl, depart_pose(ctl, X_WG_top, approach_depth_m))
     f_held, tau_held, m_held = yield from measure_wrench(ctl, cfg.tare_cycles)
     mass_kg = m_held - m_tare
     c_S = com_offset_S(f_held - f_tare, tau_held - tau_tare)

@@ -61,6 +61,15 @@ class CellModel:
         b = self.bin
         return (t > 0) & (x > b.x_min_m) & (x < b.x_max_m) & (y > b.y_min_m) & (y < b.y_max_m)
 
+    def inside_bin(self, X_C_m: np.ndarray, Y_C_m: np.ndarray, Z_C_m: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
+        """Which camera-frame points (arrays of one shape, m) lie inside the bin's inner rectangle in
+        x-y (W), at least margin_m from its walls: the walls' tops and faces lie outside."""
+        R, p = self.X_WC[:3, :3], self.X_WC[:3, 3]
+        x = R[0, 0] * X_C_m + R[0, 1] * Y_C_m + R[0, 2] * Z_C_m + p[0]
+        y = R[1, 0] * X_C_m + R[1, 1] * Y_C_m + R[1, 2] * Z_C_m + p[1]
+        b = self.bin
+        return (x > b.x_min_m + margin_m) & (x < b.x_max_m - margin_m) & (y > b.y_min_m + margin_m) & (y < b.y_max_m - margin_m)
+
     def height_gain(self, factor: int = 1) -> tuple[np.ndarray, float]:
         """(g, h0) such that the height above the bin floor is h0 + depth_m * g per pixel (1/factor res)."""
         cam = self.camera

@@ -111,13 +111,19 @@ def estimate_orientation(
     ransac_inlier_px: float = 1.5,
     min_elongation: float = 0.75,
     region_depth_m: float = 0.015,
+    allowed: np.ndarray | None = None,
 ) -> OrientationEstimate | None:
-    """Orientation at patch pixel (r, c) from the window of radius radius_px; None if no region."""
+    """Orientation at patch pixel (r, c) from the window of radius radius_px; None if no region.
+
+    allowed (patch-shaped bool, outer grasps): the only pixels a part region may hold (the bin's
+    inside: a wall's top next to a part as high is not part of it)."""
     h, w = patch.shape
     r0, r1 = max(r - radius_px, 0), min(r + radius_px + 1, h)
     c0, c1 = max(c - radius_px, 0), min(c + radius_px + 1, w)
     hgt = patch.height_m[r0:r1, c0:c1]
     val = patch.valid[r0:r1, c0:c1]
+    if allowed is not None and grasp is GraspType.OUTER:
+        val = val & allowed[r0:r1, c0:c1]
     if val.sum() < 10:
         return None
     rc, cc = r - r0, c - c0

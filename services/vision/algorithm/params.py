@@ -33,5 +33,6 @@ class VisionParams:
     # merged with a touching, slightly lower neighbour); () = the paper's one region only. Measured
     # (90 attempts, all_mixed seeds 0..): 51 -> 55 placed, 2.1 -> 2.8 attempts per pile
     split_region_depths_m: tuple[float, ...] = (0.008, 0.004)
+    wall_margin_m: float = 0.003  # outer grasps: part regions end this far inside the bin's inner walls
     fallback_angles: int = 6  # angles tried when the region has no clear axis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)

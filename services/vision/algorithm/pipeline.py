@@ -205,6 +205,9 @@ class GripperPoseEstimator:
             d_a_bound = float(patch.depth_m.max()) - float(win[win_valid].min())
             if d_a_bound <= g.epsilon_p_m:
                 return reject(f"approach depth <= {d_a_bound * 1000:.1f} mm <= epsilon_p (bound)", nan, d_a_bound)
+        # a part region never holds the bin's walls (their tops can be as high as a part against them;
+        # they stay obstacles for every footprint); the margin covers the camera's calibration error
+        inside = self.cell.inside_bin(patch.X_m, patch.Y_m, patch.depth_m, p.wall_margin_m) if p.grasp is GraspType.OUTER else None
         # the paper's region at the hypothesis first; when it is wider than the open jaws, or the jaws
         # placed on it hit something, it may be the part merged with a touching neighbour a little
         # lower: then tighter regions (only the top of the pile there) get their own axis, centre and
@@ -212,7 +215,7 @@ class GripperPoseEstimator:
         depths = (p.region_depth_m,) + tuple(d for d in p.split_region_depths_m if d < p.region_depth_m) if p.grasp is GraspType.OUTER else (p.region_depth_m,)
         for i_depth, region_depth in enumerate(depths):
             rng = np.random.default_rng(np.random.SeedSequence([p.seed, k] + ([i_depth] if i_depth else [])))
-            out = self._orient_and_fit(patch, rc, cc, radius_px, rng, u, v, score, depth0, region_depth)
+            out = self._orient_and_fit(patch, rc, cc, radius_px, rng, u, v, score, depth0, region_depth, inside)
             if out[0] is not None or not (out[1] == "part wider than the open jaws" or out[1].startswith("approach depth")):
                 break
         best, last_reason, last_phi, last_da, est, z_top = out
@@ -232,14 +235,15 @@ class GripperPoseEstimator:
         return Hypothesis((u, v), score, phi_W, float(d_a), "", pose), pose, feats
 
     def _orient_and_fit(self, patch: LocalPatch, rc: int, cc: int, radius_px: int, rng: np.random.Generator, u: float, v: float,
-                        score: float, depth0: float, region_depth_m: float):
+                        score: float, depth0: float, region_depth_m: float, inside: np.ndarray | None):
         """Phi from the region reaching region_depth_m below the top, then the jaws, d_a and the palm for
         it: (best (phi, d_a, centre, contact level) or None, last reason, its Phi_W, its d_a, the
         orientation estimate, z_top)."""
         cam, p, g = self.cell.camera, self.params, self.gripper
         nan = float("nan")
         est = estimate_orientation(
-            patch, rc, cc, radius_px, p.grasp, rng, cam.fx, cam.fy, p.ransac_iterations, p.ransac_inlier_px, region_depth_m=region_depth_m
+            patch, rc, cc, radius_px, p.grasp, rng, cam.fx, cam.fy, p.ransac_iterations, p.ransac_inlier_px, region_depth_m=region_depth_m,
+            allowed=inside,
         )
         if est is None:
             return None, "no region at the hypothesis", nan, nan, None, None

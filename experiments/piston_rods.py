@@ -13,9 +13,10 @@ start to the same pre-place pose, planned offline; with excitation and no switch
 transfer's planned duration; actual: transfer start to arrival at the pre-place pose.
 
 ``--make-reference`` runs dedicated estimation runs instead (the same program with the stop rule off:
-the transfer plus the estimation steps, then the reject place) and writes
-config/parts/piston_rod_reference.json: f_Q from CAD, Sigma_fQ the scatter of the final features
-about it.
+the transfer plus an estimation step, then the reject place) and writes
+config/parts/piston_rod_reference.json: f_Q from CAD, Sigma_fQ the mean feature covariance the
+estimator reaches 1.2 s into the transfer, the threshold the 90 % quantile of the runs' smallest
+J_KL before 1.4 s (see :func:`make_reference`). Pass the same ``--set`` overrides as the trials.
 """
 from __future__ import annotations
 
@@ -196,15 +197,21 @@ def frozen_config(config: ControllerConfig, emu_config: EmulatorConfig) -> tuple
 
 
 def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: EmulatorConfig, argv: list[str],
-                   t_ref_s: float = 2.0, quantile: float = 0.8) -> int:
-    """Dedicated runs (stop rule off): Sigma_fQ = mean feature covariance at ``t_ref_s`` after the
-    transfer start, threshold = the ``quantile`` of the runs' J_KL there (f_Q from CAD)."""
+                   t_ref_s: float = 1.2, window_end_s: float = 1.4, confidence: float = 0.9) -> int:
+    """Dedicated runs (stop rule off, the same program and motion): Sigma_fQ = the mean of the
+    estimator's feature covariance ``t_ref_s`` after the transfer start (the precision the rule
+    waits for); the threshold such that the rule would have fired, in ``confidence`` of these runs of
+    the right part, between the earliest cycle it may (``stop_min_cycles``) and ``window_end_s``
+    (before the transfer ends): the ``confidence`` quantile of each run's smallest J_KL in that window.
+    f_Q from CAD. The runs' estimates carry what the emulator's calibration errors, the arm's
+    oscillation and the part tolerances leave in them, so the threshold sits above 2 chi2_4."""
     from services.estimation.inertial import symmetric_kl_divergence
 
-    cfg = replace(config, stop_rule=False, max_estimation_steps=1, estimation_step_s=2.0, max_attempts=1)
+    cfg = replace(config, stop_rule=False, max_estimation_steps=1, estimation_step_s=1.0, max_attempts=1)
     part = known_part_description(PART)
     f_cad = invariant_features(part.phi_O)
-    at_ref = []
+    series = []
+    t_min_s = config.stop_min_cycles * config.dt_s
     for k in range(runs):
         r_seed = seed + k
         cell = load_cell()
@@ -217,24 +224,32 @@ def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: E
             print(f"run {k} (seed {r_seed}): no estimate", file=sys.stderr)
             continue
         t0 = rec.inertial[0][0]
-        e = min(rec.inertial, key=lambda r: abs((r[0] - t0) * 1e-9 - t_ref_s))[2]
-        if not np.all(np.isfinite(e.feature_covariance)):
+        run = [((st - t0) * 1e-9, e.features, e.feature_covariance) for st, _, e in rec.inertial
+               if np.all(np.isfinite(e.feature_covariance)) and (st - t0) * 1e-9 <= window_end_s + 0.1]
+        at = [r for r in run if abs(r[0] - t_ref_s) < 0.0011]
+        if not at:
             print(f"run {k} (seed {r_seed}): no feature covariance at {t_ref_s} s", file=sys.stderr)
             continue
-        at_ref.append((e.features, e.feature_covariance))
-        print(f"run {k} (seed {r_seed}): f = {np.array2string(e.features, precision=6)}, std {np.array2string(np.sqrt(np.diag(e.feature_covariance)), precision=6)}")
-    cov = np.mean([c for _, c in at_ref], axis=0)
+        series.append(run)
+        _, f, c = at[0]
+        print(f"run {k} (seed {r_seed}): f = {np.array2string(f, precision=6)}, std {np.array2string(np.sqrt(np.diag(c)), precision=6)}")
+    cov = np.mean([next(c for t, _, c in run if abs(t - t_ref_s) < 0.0011) for run in series], axis=0)
     cov_inv = np.linalg.inv(cov)
-    J = np.array([symmetric_kl_divergence(f, c, f_cad, cov, cov_inv) for f, c in at_ref])
-    threshold = float(np.quantile(J, quantile))
-    meta = {"command": "python -m experiments.piston_rods " + " ".join(argv), "runs": len(at_ref),
+    J_min = []
+    for run in series:
+        J = [symmetric_kl_divergence(f, c, f_cad, cov, cov_inv) for t, f, c in run if t_min_s <= t <= window_end_s]
+        J_min.append(float(np.min(J)) if J else float("inf"))
+    J_min = np.array(J_min)
+    threshold = float(np.quantile(J_min, confidence))
+    meta = {"command": "python -m experiments.piston_rods " + " ".join(argv), "runs": len(series),
             "method": f"dedicated estimation runs in the emulator (known-parts program, stop rule off); cov = mean of the "
-                      f"estimator's feature covariance {t_ref_s} s after the transfer start; threshold = {quantile:.0%} quantile "
-                      f"of the runs' J_KL there",
-            "t_ref_s": t_ref_s, "threshold": threshold, "J_of_runs": J.tolist(),
-            "features_of_runs": [f.tolist() for f, _ in at_ref], "emulator_config_hash": emu_config.config_hash()}
+                      f"estimator's feature covariance {t_ref_s} s after the transfer start; threshold = {confidence:.0%} quantile "
+                      f"of the runs' smallest J_KL between {t_min_s:.2f} s and {window_end_s:.2f} s",
+            "t_ref_s": t_ref_s, "window_s": [t_min_s, window_end_s], "threshold": threshold, "J_min_of_runs": J_min.tolist(),
+            "features_at_t_ref": [next(f for t, f, _ in run if abs(t - t_ref_s) < 0.0011).tolist() for run in series],
+            "controller_overrides": [a for a in argv if "=" in a], "emulator_config_hash": emu_config.config_hash()}
     path = save_reference(PART, f_cad, cov, meta)
-    print(f"wrote {path}: f_CAD {f_cad}, std {np.sqrt(np.diag(cov))}, threshold {threshold:.2f} (J of the runs {np.round(np.sort(J), 1)})")
+    print(f"wrote {path}: f_CAD {f_cad}, std {np.sqrt(np.diag(cov))}, threshold {threshold:.2f} (smallest J of the runs {np.round(np.sort(J_min), 1)})")
     return 0
 
 

@@ -54,16 +54,31 @@ def test_grasp_pose_from_the_com_and_gap_recovers_a_known_grasp():
                                    cell.gripper.geometry.jaw_width_m)
         X_GO = make_X(Rf, np.array([dx[0], dy, -0.004]))
         c_G = X_GO[:3, :3] @ part.p_OC + X_GO[:3, 3]
-        # a hypothesis 1 deg off (the Eq. 6 axes) picks the side of the axis
-        X_hyp = make_X(rot_z(np.deg2rad(1.0)) @ Rf, X_GO[:3, 3])
-        X_est, dy_est = grasp_pose_from_com_and_gap(c_G, X_hyp, part.p_OC, bore.p_O, 0.5 * bore.diameter_m, n,
+        # a hypothesis 0.3 deg off (the Eq. 6 axes) picks the side of the axis
+        X_hyp = make_X(rot_z(np.deg2rad(0.3)) @ Rf, X_GO[:3, 3])
+        X_est, dy_est, decided = grasp_pose_from_com_and_gap(c_G, X_hyp, part.p_OC, bore.p_O, 0.5 * bore.diameter_m, n,
                                                      cell.gripper.geometry.jaw_thickness_m, cell.gripper.geometry.jaw_width_m,
                                                      float(g[0]))
-        assert abs(dy_est - dy) < 1e-4
+        assert decided and abs(dy_est - dy) < 1e-4
         a_est = np.arctan2(X_est[1, 0], X_est[0, 0])
         assert abs(np.angle(np.exp(1j * (a_est - yaw)))) < np.deg2rad(0.2)
         np.testing.assert_allclose(X_est[:3, 3], X_GO[:3, 3], atol=1.5e-4)
         np.testing.assert_allclose(X_est[2, 2], X_GO[2, 2], atol=1e-9)  # the flip kept
+
+
+def test_side_of_the_offset_waits_for_a_clear_hypothesis():
+    part = known_part_description("piston_rod")
+    bore, geo = part.bores[0], load_cell().gripper.geometry
+    yaw, dy = 0.3, 0.0025
+    g, dx = jaw_gap_for_offset(np.array([dy]), yaw, 0.5 * bore.diameter_m, 16, geo.jaw_thickness_m, geo.jaw_width_m)
+    X_GO = make_X(rot_z(yaw), np.array([dx[0], dy, -0.004]))
+    c_G = X_GO[:3, :3] @ part.p_OC + X_GO[:3, 3]
+    # the other side's angle is atan2(c_y + dy, c_x): a hypothesis half-way between decides nothing
+    yaw_other = np.arctan2(c_G[1] + dy, c_G[0] + dx[0])
+    X_mid = make_X(rot_z(0.5 * (yaw + yaw_other)), X_GO[:3, 3])
+    _, _, decided = grasp_pose_from_com_and_gap(c_G, X_mid, part.p_OC, bore.p_O, 0.5 * bore.diameter_m, 16,
+                                                geo.jaw_thickness_m, geo.jaw_width_m, float(g[0]))
+    assert not decided
 
 
 def test_choose_grasp_pose_uses_the_gap_for_inner_grasps():

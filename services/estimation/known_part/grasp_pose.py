@@ -17,6 +17,7 @@ from binpick.cell.parts import load_part
 from binpick.geometry.transforms import inv_X
 from services.estimation.grasp import (
     GraspType,
+    NoFeasibleHypothesisError,
     PartDescription,
     ScoredHypothesis,
     VisualEvidence,
@@ -77,7 +78,8 @@ def choose_grasp_pose(
     sign of the bore's offset from the best hypothesis), published as "<label>+com+gap".
 
     Raises:
-        NoFeasibleHypothesisError: every hypothesis was pruned (estimate more).
+        NoFeasibleHypothesisError: every hypothesis was pruned, or the side of the bore's offset is
+            not yet decided (estimate more).
     """
     # The rod's two larger moments lie within 7 % of each other (Fig. 5c): the roll about the distinct
     # axis is ill-determined early on, so rotations about it are tried and the grasp checks choose.
@@ -100,8 +102,10 @@ def choose_grasp_pose(
         c_G = X_GS_[:3, :3] @ (phi_obj_S[1:4] / phi_obj_S[0]) + X_GS_[:3, 3]
         # the bore the hypothesis puts on the TCP axis
         bore = min(part.bores, key=lambda b: float(np.linalg.norm((X_GO[:3, :3] @ b.p_O + X_GO[:3, 3])[:2])))
-        X_GO, _ = grasp_pose_from_com_and_gap(c_G, X_GO, part.p_OC, bore.p_O, 0.5 * bore.diameter_m, bore_sides,
-                                             gripper.jaw_thickness_m, gripper.jaw_width_m, float(jaw_gap_m))
+        X_GO, _, decided = grasp_pose_from_com_and_gap(c_G, X_GO, part.p_OC, bore.p_O, 0.5 * bore.diameter_m, bore_sides,
+                                                       gripper.jaw_thickness_m, gripper.jaw_width_m, float(jaw_gap_m))
+        if not decided:
+            raise NoFeasibleHypothesisError("the principal axes do not yet tell on which side of the TCP axis the bore sits")
         steps.append("com+gap")
     elif grasp_type is GraspType.INNER and degenerate_rel_gap > 0.0:
         X_GO = level_about_long_axis(X_GO, part)

@@ -72,17 +72,23 @@ def bore_offsets_from_gap(gap_m: float, yaw_rad: float, bore_radius_m: float, n_
     return out
 
 
+SIDE_MIN_SEPARATION_RAD = np.deg2rad(1.0)  # below this, either side of the axis is as good
+
+
 def _wrap(a: float) -> float:
     return float(np.angle(np.exp(1j * a)))
 
 
 def grasp_pose_from_com_and_gap(c_G: np.ndarray, X_GO_hyp: np.ndarray, p_OC: np.ndarray, bore_centre_O: np.ndarray,
                                 bore_radius_m: float, n_sides: int, jaw_thickness_m: float, jaw_width_m: float,
-                                gap_m: float) -> tuple[np.ndarray, float]:
+                                gap_m: float) -> tuple[np.ndarray, float, bool]:
     """X_GO (4x4) of a flat inner grasp: the bore's axis along z_G (the flip of ``X_GO_hyp`` kept),
     its centre at the offset the jaw gap gives, the angle from the centre of mass ``c_G`` (3,) in G.
 
-    Returns (X_GO, dy_m); falls back to a centred bore when the gap fits no offset.
+    Returns (X_GO, dy_m, decided): ``decided`` is False when the two sides of the axis give angles
+    more than ``SIDE_MIN_SEPARATION_RAD`` apart and the hypothesis' angle does not lie clearly
+    nearer one of them (within the middle half between them): estimate on. Falls back to a
+    centred bore when the gap fits no offset.
     """
     flip = np.eye(3) if X_GO_hyp[2, 2] >= 0.0 else np.diag([1.0, -1.0, -1.0])
     R_hyp = X_GO_hyp[:3, :3] @ flip.T
@@ -105,9 +111,14 @@ def grasp_pose_from_com_and_gap(c_G: np.ndarray, X_GO_hyp: np.ndarray, p_OC: np.
             dx, dy = min(same_side, key=lambda s: abs(s[1] - dy))
             yaw = yaw_for(dx, dy)
         cands.append((abs(_wrap(yaw - yaw_hyp)), yaw, dx, dy))
-    _, yaw, dx, dy = min(cands)
+    cands.sort()
+    _, yaw, dx, dy = cands[0]
+    decided = True
+    if len(cands) == 2:
+        sep = abs(_wrap(cands[0][1] - cands[1][1]))
+        decided = sep < SIDE_MIN_SEPARATION_RAD or (cands[1][0] - cands[0][0]) > 0.5 * sep
     R = rot_z(yaw) @ flip
     # the bore centre's height: the centre of mass's, less the part's own offset along z
     p_bore_G = np.array([dx, dy, float(c_G[2] - (R @ (np.asarray(p_OC, float) - np.asarray(bore_centre_O, float)))[2])])
     p_GO = p_bore_G - R @ np.asarray(bore_centre_O, float)
-    return make_X(R, p_GO), dy
+    return make_X(R, p_GO), dy, decided

@@ -54,6 +54,9 @@ class EstimatorSettings:
         plausible_mass_rel, plausible_com_m: when the current estimate may set the effective weight.
         gate_chi2: samples whose normalised innovation e^T R_eff^-1 e exceeds this are left out
             (counted in ``rejected``), once ``gate_after_samples`` samples are in.
+        gate_max_consecutive: after this many left out in a row the samples are taken again: a
+            contact is brief, a lasting misfit means the estimate is what is wrong (measured: a
+            gate that never reopened froze an early, poor estimate for the whole transfer).
     """
 
     encoder_counts_per_rev: int = 2**20
@@ -64,6 +67,7 @@ class EstimatorSettings:
     plausible_com_m: float = 0.3
     gate_chi2: float = 200.0
     gate_after_samples: int = 250
+    gate_max_consecutive: int = 25
 
 
 @dataclass(frozen=True)
@@ -171,6 +175,7 @@ class OnlineInertialEstimator:
         self._src = EncoderInstrumentSource(kf, self.cell.X_FS, self.params, g_B=self.g_B)
         self._cycles = 0
         self.rejected = 0
+        self._gated_in_row = 0
         self.last = None
 
     @property
@@ -196,8 +201,12 @@ class OnlineInertialEstimator:
             # An outlier gate: a contact (the part touching something) is no inertial wrench.
             e = self._y - self._Va @ est.phi
             if float(e @ np.linalg.solve(R_eff, e)) > self.settings.gate_chi2:
-                self.rejected += 1
-                return self.last
+                self._gated_in_row += 1
+                if self._gated_in_row <= self.settings.gate_max_consecutive:
+                    self.rejected += 1
+                    return self.last
+            else:
+                self._gated_in_row = 0
         if not est.update(self._Va, self._Za, self._y, noise_cov=R_eff):
             return None
         phi_tot, b, cov_tot, _ = split_offset(est.phi, est.covariance)

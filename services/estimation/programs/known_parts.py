@@ -31,6 +31,7 @@ from services.estimation.primitives import grip, measure_force, move_joints, mov
 from services.estimation.programs.unknown_objects import GRAVITY_MPS2, alternatives, dropoff_pose, wait_for_pose
 
 GRASP = "inner"
+MAX_REGRASPS = 2  # turns of the jaws towards the part's centre of mass before the depart
 
 
 def lowered(X_WG: np.ndarray, dz_m: float) -> np.ndarray:
@@ -107,6 +108,7 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
     # The part hangs below the jaw tips: lift it clear of the bin's walls before the transfer.
     box = ctl.arm.cell.bin
     X_depart = X_pre.copy()
+    X_depart[:3, :3] = ctl.arm.X_WG(ctl.setpoint.position_rad)[:3, :3]  # as turned by a regrasp
     X_depart[2, 3] = max(X_pre[2, 3], box.floor_centre_W[2] + box.wall_height_m + cfg.depart_above_walls_m)
     yield from move_linear(ctl, X_depart)
     w_held = (yield from measure_wrench(ctl, cfg.tare_cycles)) - w_tare
@@ -144,37 +146,35 @@ def align_jaws_with_part(ctl: Controller, X_grasp: np.ndarray, w_tare: np.ndarra
     """Lift the part a little and find from the static torque where its centre of mass lies about the
     approach axis; if it lies far from the jaws' closing direction x_G (the part could roll about the
     line through the two jaw contacts: a shallow inner grasp resists that only weakly), set it down,
-    close the jaws, turn the gripper about z_G so x_G points at the centre of mass, and grasp again.
-    Returns "held" or "lost"."""
+    close the jaws, turn the gripper about z_G so x_G points at the centre of mass, and grasp again
+    (up to ``MAX_REGRASPS`` times). Returns "held" or "lost"."""
     cfg = ctl.config
-    X_lift = lowered(X_grasp, cfg.regrasp_lift_m)
-    yield from move_linear(ctl, X_lift)
-    w = (yield from measure_wrench(ctl, cfg.tare_cycles)) - w_tare
-    f, tau = w[:3], w[3:]
-    if float(np.linalg.norm(f)) < cfg.min_part_mass_kg * GRAVITY_MPS2:
-        return "lost"
-    # tau = c x f: the centre of mass's component across f (horizontal) is f x tau / |f|^2 (in S = G axes).
-    c_S = np.cross(f, tau) / float(f @ f)
-    c_G = ctl.arm.cell.X_SG[:3, :3].T @ c_S
-    delta = float(np.arctan2(c_G[1], c_G[0]))
-    delta = float(np.mod(delta + 0.5 * np.pi, np.pi) - 0.5 * np.pi)  # the jaws are symmetric: within +-90 deg
-    if abs(np.rad2deg(delta)) <= cfg.regrasp_angle_deg:
+    for _ in range(MAX_REGRASPS + 1):
+        X_lift = lowered(X_grasp, cfg.regrasp_lift_m)
+        yield from move_linear(ctl, X_lift)
+        w = (yield from measure_wrench(ctl, cfg.tare_cycles)) - w_tare
+        if float(np.linalg.norm(w[:3])) < cfg.min_part_mass_kg * GRAVITY_MPS2:
+            return "lost"
+        delta = com_yaw_G(ctl, w)
+        delta = float(np.mod(delta + 0.5 * np.pi, np.pi) - 0.5 * np.pi)  # the jaws are symmetric: within +-90 deg
         yield from move_linear(ctl, X_grasp)
-        return "held"
-    ctl.event("regrasp", "start", f"centre of mass {np.rad2deg(delta):+.0f} deg from the jaws' closing direction")
-    yield from move_linear(ctl, X_grasp)
-    yield from grip(ctl, "close")
-    X_turn = X_grasp.copy()
-    X_turn[:3, :3] = X_grasp[:3, :3] @ rot_z(delta)
-    try:
-        q_turn = ctl.arm.ik_gripper(X_turn, ctl.setpoint.position_rad)
-    except RobotKinematicsError as exc:
-        ctl.event("regrasp", "end", f"cannot turn: {exc}")
+        if abs(np.rad2deg(delta)) <= cfg.regrasp_angle_deg:
+            return "held"
+        # A small lift leaves the part's far end on the floor (it cannot swing away), which also
+        # skews the measured direction by the floor's reaction: turn, then measure again.
+        ctl.event("regrasp", "start", f"centre of mass {np.rad2deg(delta):+.0f} deg from the jaws' closing direction")
+        yield from grip(ctl, "close")
+        X_grasp = X_grasp.copy()
+        X_grasp[:3, :3] = X_grasp[:3, :3] @ rot_z(delta)
+        try:
+            q_turn = ctl.arm.ik_gripper(X_grasp, ctl.setpoint.position_rad)
+        except RobotKinematicsError as exc:
+            ctl.event("regrasp", "end", f"cannot turn: {exc}")
+            yield from grip(ctl, "open")
+            return "held"
+        yield from move_joints(ctl, q_turn)
         yield from grip(ctl, "open")
-        return "held"
-    yield from move_joints(ctl, q_turn)
-    yield from grip(ctl, "open")
-    ctl.event("regrasp", "end", f"turned {np.rad2deg(delta):+.0f} deg, opened to {ctl.frame.gripper_width_m * 1000:.1f} mm")
+        ctl.event("regrasp", "end", f"turned {np.rad2deg(delta):+.0f} deg, opened to {ctl.frame.gripper_width_m * 1000:.1f} mm")
     return "held"
 
 
@@ -259,6 +259,7 @@ class _Estimation:
         self.X_WG_place = None
         self.q_place = self.q_preplace = None
         self.switch_cycle = None
+        self.last_note = ""
 
     def __call__(self) -> bool:
         ctl = self.ctl
@@ -273,7 +274,9 @@ class _Estimation:
             ctl.publish_inertial(r.inertial)
         if r.note:
             ctl.count("hypotheses_all_pruned")
-            ctl.event("hypotheses", "instant", f"cycle {k}: {r.note}")
+            if r.note != self.last_note:  # once per kind, not every cycle it repeats
+                ctl.event("hypotheses", "instant", f"cycle {k}: {r.note}")
+            self.last_note = r.note
         if not r.fired_now:
             return False
         choice = r.choice

@@ -94,3 +94,4 @@ def test_choose_grasp_pose_uses_the_gap_for_inner_grasps():
     assert ch.out.hypotheses[ch.out.chosen].label.endswith("+com+gap")
     np.testing.assert_allclose(ch.X_GO[:3, 3], X_GO[:3, 3], atol=1.5e-4)
     assert abs(np.angle(np.exp(1j * (np.arctan2(ch.X_GO[1, 0], ch.X_GO[0, 0]) - yaw)))) < np.deg2rad(0.2)
+

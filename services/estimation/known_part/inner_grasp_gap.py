@@ -87,7 +87,7 @@ def grasp_pose_from_com_and_gap(c_G: np.ndarray, X_GO_hyp: np.ndarray, p_OC: np.
 
     Returns (X_GO, dy_m, decided): ``decided`` is False when the two sides of the axis give angles
     more than ``SIDE_MIN_SEPARATION_RAD`` apart and the hypothesis' angle does not lie clearly
-    nearer one of them (within the middle half between them): estimate on. Falls back to a
+    nearer one of them (outside the middle half between them): estimate on. Falls back to a
     centred bore when the gap fits no offset.
     """
     flip = np.eye(3) if X_GO_hyp[2, 2] >= 0.0 else np.diag([1.0, -1.0, -1.0])

@@ -32,6 +32,15 @@ from services.estimation.programs.unknown_objects import GRAVITY_MPS2, alternati
 
 GRASP = "inner"
 MAX_REGRASPS = 2  # turns of the jaws towards the part's centre of mass before the depart
+# The descent onto the pins stops at this multiple of the contact force: the pins' chamfers push
+# the held part sideways (it slides in the jaws and the arm gives) until both bores are over their pins.
+PLACE_CONTACT_FORCE_SCALE = 2.5
+# Working the part onto the pins after the contact (see insert_compliant).
+INSERT_STEPS = 10
+INSERT_STEP_M = 0.001
+COMPLY_MM_PER_N = 0.08
+COMPLY_STEP_MAX_M = 0.0015
+COMPLY_DONE_N = 2.0
 
 
 def lowered(X_WG: np.ndarray, dz_m: float) -> np.ndarray:
@@ -176,6 +185,38 @@ def align_jaws_with_part(ctl: Controller, X_grasp: np.ndarray, w_tare: np.ndarra
         yield from grip(ctl, "open")
         ctl.event("regrasp", "end", f"turned {np.rad2deg(delta):+.0f} deg, opened to {ctl.frame.gripper_width_m * 1000:.1f} mm")
     return "held"
+
+
+def insert_compliant(ctl: Controller, f_ref_S: np.ndarray, X_WG_place: np.ndarray, f_stop_n: float) -> Generator[None, None, str]:
+    """After the descent stopped on a contact, work the held part down onto the pins: the pins'
+    chamfers push it towards its seat and the arm gives elastically, so releasing there would let
+    the arm spring back and drag the part off again. Each step measures the contact force on the
+    part, F_c = -(f - f_ref) (the sensor's force on the load less the load's weight), moves the
+    commanded TCP along its horizontal part (``COMPLY_MM_PER_N``, at most ``COMPLY_STEP_MAX_M``)
+    and down by up to ``INSERT_STEP_M`` towards the place pose unless the part is already pressed
+    with ``f_stop_n``. Ends when the place height is reached or the part is pressed home with
+    little sideways force. Returns "seated" (place height reached), "pressed" or "steps used"."""
+    for _ in range(INSERT_STEPS):
+        f_S = yield from measure_force(ctl, ctl.config.tare_cycles)
+        F_c_W = -(ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3] @ (f_S - f_ref_S))
+        F_h = np.array([F_c_W[0], F_c_W[1], 0.0])
+        X = ctl.arm.X_WG(ctl.setpoint.position_rad)
+        dz = X[2, 3] - X_WG_place[2, 3]
+        pressed = F_c_W[2] > 0.8 * f_stop_n
+        sideways_ok = float(np.linalg.norm(F_h)) < COMPLY_DONE_N
+        if dz <= 2e-4 and sideways_ok:
+            return "seated"
+        if pressed and sideways_ok:
+            return "pressed"
+        step = F_h * COMPLY_MM_PER_N * 1e-3
+        n = float(np.linalg.norm(step))
+        if n > COMPLY_STEP_MAX_M:
+            step *= COMPLY_STEP_MAX_M / n
+        X[:3, 3] += step
+        if not pressed and dz > 0.0:
+            X[2, 3] -= min(INSERT_STEP_M, dz)
+        yield from move_linear(ctl, X, watch_contact_n=f_stop_n, f_ref_S_n=f_ref_S)
+    return "steps used"
 
 
 def away_from_limits(q_rad: np.ndarray, ctl: Controller, margin_rad: float = 0.35) -> np.ndarray:
@@ -345,8 +386,11 @@ def transfer_and_place(ctl: Controller, est: TransferEstimation, exc: Sinusoidal
     # The part swings in the shallow inner grasp after the fast place motion: let it settle.
     yield from wait_s(ctl, cfg.place_settle_s)
     f_ref = yield from measure_force(ctl, cfg.tare_cycles)
-    outcome = yield from move_linear(ctl, estimation.X_WG_place, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_ref,
+    outcome = yield from move_linear(ctl, estimation.X_WG_place, watch_contact_n=PLACE_CONTACT_FORCE_SCALE * cfg.contact_force_n, f_ref_S_n=f_ref,
                                      speed_scale=cfg.place_speed_scale)
+    if outcome == "contact":
+        insert = yield from insert_compliant(ctl, f_ref, estimation.X_WG_place, PLACE_CONTACT_FORCE_SCALE * cfg.contact_force_n)
+        ctl.event("insert", "instant", insert)
     ctl.event("release", "start", outcome)
     yield from grip(ctl, "close")
     ctl.event("release", "end")

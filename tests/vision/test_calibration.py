@@ -83,3 +83,23 @@ def test_collinear_markers_give_an_offset_only(cell_and_walls):
     drifted = _affine_inverse_depth_drift(c2, depth, 0.003, 0.0, 0.0)
     corr = estimate_depth_correction(average_frames([drifted]), c2)
     assert corr.status == "offset only" and np.isclose(corr.a, 0.003, atol=3e-5)
+
+
+def test_an_occluded_marker_is_left_out_of_the_fit(cell_and_walls, gripper):
+    """The arm in front of one marker (its depth 20 cm short): the fit uses the other two (an offset),
+    and poses keep their height, instead of an exact three-marker fit through the occluder."""
+    cell, wall_h = cell_and_walls
+    x, y, h = 0.05, 0.04, 0.03
+    depth, _ = scene_depth(cell, wall_h, [Box(x, y, 0.4, 0.06, 0.025, h)])
+    drifted = _affine_inverse_depth_drift(cell, depth, 0.003, 0.0, 0.0)  # a pure offset the two can fit
+    uv, z = cell.project_W(cell.markers_W)
+    u, v = int(round(uv[1, 0])), int(round(uv[1, 1]))
+    occluded = drifted.copy()
+    occluded[v - 15 : v + 15, u - 15 : u + 15] = z[1] - 0.2
+    corr = estimate_depth_correction(average_frames([occluded]), cell)
+    assert corr.status == "offset only" and np.isclose(corr.a, 0.003, atol=5e-5)
+    res = GripperPoseEstimator(cell, gripper).compute([occluded])
+    assert res.status is PoseStatus.POSE and abs(res.pose.z_m - h) < 0.0015
+    # without the check the occluder enters an exact fit and the grasp height is centimetres off
+    bad = estimate_depth_correction(average_frames([occluded]), cell, max_error_m=1.0)
+    assert bad.status == "three markers" and abs(bad.b) + abs(bad.c) > 0.05

@@ -67,10 +67,14 @@ def measure_marker_depths(avg: AveragedDepth, cell: CellModel, window_px: int = 
     return uv, meas, z_exp
 
 
-def estimate_depth_correction(avg: AveragedDepth, cell: CellModel, window_px: int = 3) -> DepthCorrection:
-    """Fit the inverse-depth correction to the markers visible in the averaged depth."""
+def estimate_depth_correction(avg: AveragedDepth, cell: CellModel, window_px: int = 3, max_error_m: float = 0.02) -> DepthCorrection:
+    """Fit the inverse-depth correction to the markers visible in the averaged depth.
+
+    A marker measured more than max_error_m from its expected depth is not seen (the arm, or a part
+    it carries, is in front of it): the drift and the extrinsics' error are millimetres, and one
+    occluded marker in an exact three-marker fit would tilt every depth by centimetres."""
     uv, meas, z_exp = measure_marker_depths(avg, cell, window_px)
-    ok = np.isfinite(meas) & (meas > 0)
+    ok = np.isfinite(meas) & (meas > 0) & (np.abs(meas - z_exp) <= max_error_m)
     cam = cell.camera
     if ok.sum() == 0:
         return DepthCorrection(status="none", marker_pixels=uv, measured_depth_m=meas, expected_depth_m=z_exp)

@@ -87,7 +87,7 @@ class GripperPoseEstimator:
             return VisionResult(PoseStatus.INVALID_FRAME, reason, timings_s={"total": time.perf_counter() - t_start})
         avg = average_frames(frames)
         sw.lap("average")
-        correction = estimate_depth_correction(avg, self.cell, p.marker_window_px) if self.cell.markers_W is not None else DepthCorrection()
+        correction = estimate_depth_correction(avg, self.cell, p.marker_window_px, p.marker_max_error_m) if self.cell.markers_W is not None else DepthCorrection()
         sw.lap("calibration")
         img = self.search.build(avg, correction)
         roi = self.roi & img.valid

@@ -217,15 +217,16 @@ def _world_xml(spec: CellModelSpec) -> list[str]:
     return out
 
 
-# The feeder's pins end in a 45 deg chamfer (as a machine's locating pins do): a part released
-# within clearance + chamfer of its seat slides onto the pins. The chamfer is a frustum of flat
-# facets (boxes whose outer faces lie in the cone's tangent planes) on a straight stub, capped by
-# a cylinder: primitives only, no mesh.
-FEEDER_PIN_CHAMFER_M = 0.004
+# The feeder's pins end in a chamfer (as a machine's locating pins do): a part released within
+# clearance + chamfer of its seat slides onto the pins. The chamfer is a frustum of flat facets
+# (boxes whose outer faces lie in the cone's tangent planes) on a straight stub, capped by a
+# cylinder: primitives only, no mesh.
+FEEDER_PIN_CHAMFER_M = 0.004      # height of the chamfer
+FEEDER_PIN_CHAMFER_DEG = 60.0     # its slope from the horizontal
 FEEDER_PIN_FACETS = 16
 
 
-def _feeder_xml(cell: CellDescription, chamfer_m: float = FEEDER_PIN_CHAMFER_M,
+def _feeder_xml(cell: CellDescription, chamfer_m: float = FEEDER_PIN_CHAMFER_M, chamfer_deg: float = FEEDER_PIN_CHAMFER_DEG,
                 facets: int = FEEDER_PIN_FACETS) -> list[str]:
     """The feeder fixture: its base block and the pins (straight stub, chamfered tip) in F."""
     fd = cell.feeder
@@ -234,8 +235,10 @@ def _feeder_xml(cell: CellDescription, chamfer_m: float = FEEDER_PIN_CHAMFER_M,
            f'size="{f(0.5 * fd.base_size_m)}" {WORLD} rgba="0.3 0.3 0.6 1"/>']
     top_F = fd.base_centre_F[2] + 0.5 * fd.base_size_m[2]
     rgba = 'rgba="0.6 0.6 0.8 1"'
+    beta = np.deg2rad(chamfer_deg)
     for k, (c_F, r) in enumerate(fd.pins):
-        c = min(chamfer_m, fd.pin_height_m - 0.002, 0.5 * r)  # keep a 2 mm straight stub
+        c = min(chamfer_m, fd.pin_height_m - 0.002)  # keep a 2 mm straight stub
+        run = min(c / np.tan(beta), 0.5 * r)            # the chamfer's radial run
         h_stub = fd.pin_height_m - c
         stub = np.array([c_F[0], c_F[1], top_F + 0.5 * h_stub])
         out.append(f'<geom name="feeder_pin{k}" type="cylinder" pos="{f(R @ stub + p)}" quat="{quat(R)}" '
@@ -243,18 +246,18 @@ def _feeder_xml(cell: CellDescription, chamfer_m: float = FEEDER_PIN_CHAMFER_M,
         z0 = top_F + h_stub  # where the chamfer starts
         core = np.array([c_F[0], c_F[1], z0 + 0.5 * c])
         out.append(f'<geom name="feeder_pin{k}_tip" type="cylinder" pos="{f(R @ core + p)}" quat="{quat(R)}" '
-                   f'size="{r - c:.12g} {0.5 * c:.12g}" {WORLD} {rgba}/>')
-        half_t = 0.5 * min(c, h_stub * np.sqrt(0.5))  # facet thickness: stays inside stub and core
+                   f'size="{r - run:.12g} {0.5 * c:.12g}" {WORLD} {rgba}/>')
+        half_t = 0.5 * min(run, h_stub * np.cos(beta))  # facet thickness: stays inside stub and core
         for j in range(facets):
             th = 2.0 * np.pi * j / facets
             u = np.array([np.cos(th), np.sin(th), 0.0])
-            n = np.sqrt(0.5) * (u + np.array([0.0, 0.0, 1.0]))        # outward-up facet normal
-            t = np.array([-np.sin(th), np.cos(th), 0.0])               # tangential
-            up = np.cross(n, t)                                        # up the slope
-            mid = np.array([c_F[0], c_F[1], 0.0]) + (r - 0.5 * c) * u + np.array([0.0, 0.0, z0 + 0.5 * c])
+            n = np.sin(beta) * u + np.cos(beta) * np.array([0.0, 0.0, 1.0])  # outward-up facet normal
+            t = np.array([-np.sin(th), np.cos(th), 0.0])                       # tangential
+            up = np.cross(n, t)                                                # up the slope
+            mid = np.array([c_F[0], c_F[1], 0.0]) + (r - 0.5 * run) * u + np.array([0.0, 0.0, z0 + 0.5 * c])
             centre = mid - half_t * n
             R_facet = np.column_stack([n, t, up])
-            size = [half_t, r * np.tan(np.pi / facets), 0.5 * c * np.sqrt(2.0)]
+            size = [half_t, r * np.tan(np.pi / facets), 0.5 * np.hypot(c, run)]
             out.append(f'<geom name="feeder_pin{k}_facet{j}" type="box" pos="{f(R @ centre + p)}" '
                        f'quat="{quat(R @ R_facet)}" size="{f(size)}" {WORLD} {rgba}/>')
     return out

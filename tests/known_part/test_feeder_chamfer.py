@@ -1,5 +1,5 @@
-"""The feeder's chamfered pins: the surface follows the 45 deg cone (ray casts), and a rod dropped
-off its seat by more than the pins' clearance slides down the chamfers and seats."""
+"""The feeder's chamfered pins: the surface follows the chamfer's cone (ray casts), and a rod dropped
+off its seat by twice the pins' clearance slides down the chamfers and seats."""
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -10,7 +10,7 @@ import numpy as np
 from binpick.cell.cell import load_cell
 from sim.config import EmulatorConfig
 from sim.emulator import CellEmulator
-from sim.mjcf.builder import FEEDER_PIN_CHAMFER_M
+from sim.mjcf.builder import FEEDER_PIN_CHAMFER_DEG, FEEDER_PIN_CHAMFER_M
 from sim.parts import catalogue as cat
 from sim.scenes import Q_PARK_RAD, pose_change
 
@@ -23,21 +23,23 @@ def test_pin_tips_follow_the_chamfer_cone():
     fd = CELL.feeder
     top = fd.base_centre_F[2] + 0.5 * fd.base_size_m[2]
     c = min(FEEDER_PIN_CHAMFER_M, fd.pin_height_m - 0.002)
+    slope = np.tan(np.deg2rad(FEEDER_PIN_CHAMFER_DEG))
+    run = c / slope
     gid = np.zeros(1, np.int32)
     for centre, r in fd.pins:
-        for rho in (r - c + 0.0005, r - 0.5 * c, r - 0.0005):
+        for rho in (r - run + 0.0003, r - 0.5 * run, r - 0.0003):
             p_F = np.array([centre[0] + rho, centre[1], 0.05])  # on a facet's mid-line
             p_W = fd.X_WF[:3, :3] @ p_F + fd.X_WF[:3, 3]
             dist = mujoco.mj_ray(e.model, e.data, p_W, np.array([0.0, 0.0, -1.0]), None, 1, -1, gid)
             height = 0.05 - dist - top
-            assert abs(height - (fd.pin_height_m - (rho - (r - c)))) < 1e-5
+            assert abs(height - (fd.pin_height_m - slope * (rho - (r - run)))) < 1e-5
     e.close()
 
 
 def test_rod_dropped_off_its_seat_slides_onto_the_pins():
-    # (measured: a free rod dropped 3 mm off wedges between a chamfer and the base; held parts are
-    # guided further by the arm's compliance)
-    for dy in (0.0025, -0.0025):
+    # (measured: a free rod dropped 3.5 mm off wedges between a chamfer and the base, with 45 deg
+    # chamfers already 3 mm off)
+    for dy in (0.003, -0.003):
         X = CELL.feeder.X_WF.copy()
         X[1, 3] += dy        # beyond the pins' 1.5 mm clearance, within clearance + chamfer
         X[2, 3] += 0.0065    # just above the pins' tips

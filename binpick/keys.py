@@ -36,7 +36,7 @@ class Delivery(Enum):
     """How a stream travels: every stream is reliable; they differ in priority and batching."""
 
     LARGE = "large"      # depth frames: congestion control BLOCK, data priority
-    CONTROL = "control"  # 500 Hz control and sensor streams: BLOCK, express, real-time priority
+    CONTROL = "control"  # 500 Hz control and sensor streams: BLOCK, real-time priority, batched (bench express)
     EVENT = "event"      # low-rate results and events: BLOCK, interactive priority
 
 

@@ -21,10 +21,14 @@ from binpick.errors import MalformedMessage
 
 log = logging.getLogger(__name__)
 
+# Not express: the emulator's six messages of one step then share a batch. `binpick bench express`
+# measured batched against express on that pattern (2 subscriber processes): 35 vs 51 us of CPU
+# per put and lower latency too (p50 206 vs 232 us, p99 532 vs 819 us), so priority, not express,
+# is what keeps the 500 Hz streams ahead of depth frames.
 _QOS = {
     keys.Delivery.LARGE: dict(congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.DATA, express=False),
-    keys.Delivery.CONTROL: dict(congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.REAL_TIME, express=True),
-    keys.Delivery.EVENT: dict(congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.INTERACTIVE_HIGH, express=True),
+    keys.Delivery.CONTROL: dict(congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.REAL_TIME, express=False),
+    keys.Delivery.EVENT: dict(congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.INTERACTIVE_HIGH, express=False),
 }
 
 

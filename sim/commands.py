@@ -42,6 +42,7 @@ class JointCommand:
     position_rad: np.ndarray
     velocity_radps: np.ndarray | None = None
     reset_fault: bool = False
+    acceleration_radps2: np.ndarray | None = None  # feed-forward; real time extrapolates late commands with it
 
 
 @dataclass(frozen=True)

@@ -100,11 +100,15 @@ class DriveLimits:
     ``max_command_age_steps``: a command answering a step at most this many steps back is still
     applied (counted as late) if nothing newer came; older ones are held. 0 (lockstep): only a command
     answering the current step counts. Real time allows a few steps of latency, as a drive interface
-    with a setpoint timeout does, so a controller that answers one cycle late still moves the arm."""
+    with a setpoint timeout does, so a controller that answers one cycle late still moves the arm;
+    such a command is placed on sim time (moved on by its age along its own velocity and
+    acceleration), and for up to ``extrapolate_missing_steps`` cycles without any new command the
+    drive goes on along the last one before it holds. Both 0 in lockstep: a missing command holds."""
 
     velocity_margin: float = 1.10
     acceleration_margin: float = 2.0
     max_command_age_steps: int = 0
+    extrapolate_missing_steps: int = 0
 
 
 @dataclass(frozen=True)

@@ -148,6 +148,10 @@ class CellEmulator:
         self.v_last = np.zeros(6)
         self._last_accepted_step = -1  # the step the last accepted command answered
         self.n_late_applied = 0
+        self.n_extrapolated = 0
+        self._a_sp = np.zeros(6)  # acceleration feed-forward of the last applied command
+        self._extrapolate_left = 0
+        self._resync = False
         self.fault: Fault = NO_FAULT
         self.n_received = self.n_held = self.n_refused = 0
         g = self.cell.gripper
@@ -251,6 +255,9 @@ class CellEmulator:
         return self.step_index * int(round(self.cycle_s * 1e9))
 
     def _accept_joint_command(self, command: Command | None) -> None:
+        if self.config.drive.max_command_age_steps > 0:
+            self._accept_realtime(command.joints if command is not None else None)
+            return
         jc = command.joints if command is not None else None
         if jc is None:
             self.n_held += 1
@@ -291,6 +298,73 @@ class CellEmulator:
         self.q_prev_sp = self.q_sp
         self.q_sp = q_new.copy()
         self.qd_sp = np.zeros(6) if jc.velocity_radps is None else np.asarray(jc.velocity_radps, dtype=float)
+
+    def _accept_realtime(self, jc) -> None:
+        """Real time: setpoints on sim time, whatever the jitter of the commands' arrival.
+
+        A command answering step L arrives at step n (age n - L, up to max_command_age_steps); it
+        was computed for step L + 1, so it is moved on by its age along its own velocity and
+        acceleration. When none arrives, the drive goes on along the last command for up to
+        extrapolate_missing_steps cycles, then holds. Every setpoint is checked one cycle after the
+        one before it (the drives' own clock)."""
+        drive, dt = self.config.drive, self.cycle_s
+        fresh = jc is not None and 0 <= self.step_index - jc.step <= drive.max_command_age_steps \
+            and jc.step > self._last_accepted_step
+        if jc is not None:
+            self.n_received += 1
+        if fresh:
+            if self.fault.code != FaultCode.NONE and not jc.reset_fault:
+                self.n_refused += 1
+                self._hold()
+                return
+            age_s = (self.step_index - jc.step) * dt
+            v = np.zeros(6) if jc.velocity_radps is None else np.asarray(jc.velocity_radps, dtype=float)
+            a = np.zeros(6) if jc.acceleration_radps2 is None else np.asarray(jc.acceleration_radps2, dtype=float)
+            if v.shape != (6,) or a.shape != (6,):
+                v, a = np.full(6, np.nan), np.zeros(6)  # refused as malformed below
+            has_velocity = jc.velocity_radps is not None
+            q_new = np.asarray(jc.position_rad, dtype=float) + v * age_s + 0.5 * a * age_s**2
+            v_new, a_new = v + a * age_s, a
+            self._last_accepted_step = jc.step
+            if self.step_index > jc.step:
+                self.n_late_applied += 1
+            self._extrapolate_left = drive.extrapolate_missing_steps
+        elif self._extrapolate_left > 0 and self.fault.code == FaultCode.NONE:
+            self._extrapolate_left -= 1
+            self.n_extrapolated += 1
+            q_new = self.q_sp + self.qd_sp * dt + 0.5 * self._a_sp * dt**2
+            v_new, a_new = self.qd_sp + self._a_sp * dt, self._a_sp
+            has_velocity = True
+        else:
+            self.n_held += 1
+            self._hold()
+            self.v_last = np.zeros(6)
+            self._a_sp = np.zeros(6)
+            self._resync = True
+            return
+        # After a hold the arm stopped while the controller's trajectory went on: the first command
+        # re-engages with the velocity check alone (a jump no drive could follow is still refused).
+        a_margin = np.inf if self._resync else drive.acceleration_margin
+        fault = check_setpoint(q_new, v_new, self.q_sp, self.v_last, self.lower, self.upper, self.v_max, self.a_max,
+                               dt, drive.velocity_margin, a_margin, self.step_index)
+        if fault.code != FaultCode.NONE:
+            self.fault = fault
+            self.n_refused += 1
+            self.v_last = np.zeros(6)
+            self._a_sp = np.zeros(6)
+            self._extrapolate_left = 0
+            self._resync = True
+            self._hold()
+            return
+        self._resync = False
+        self.fault = NO_FAULT
+        # the velocity the next setpoint is checked against: the commanded one (a re-engaging jump's
+        # finite difference is no velocity the trajectory goes on with)
+        self.v_last = v_new if has_velocity else (q_new - self.q_sp) / dt
+        self.q_prev_sp = self.q_sp
+        self.q_sp = q_new
+        self.qd_sp = v_new
+        self._a_sp = a_new
 
     def _hold(self) -> None:
         self.q_prev_sp = self.q_sp

@@ -106,7 +106,8 @@ def joint_command(msg: robot_pb2.RobotCommand) -> JointCommand:
     """A RobotCommand as the emulator's JointCommand (a wrong length becomes a MALFORMED fault there)."""
     q = np.array(msg.position_rad, dtype=float)
     qd = np.array(msg.velocity_radps, dtype=float) if len(msg.velocity_radps) else None
-    return JointCommand(int(msg.header.step), q, qd)
+    qdd = np.array(msg.acceleration_radps2, dtype=float) if len(msg.acceleration_radps2) == 6 else None
+    return JointCommand(int(msg.header.step), q, qd, acceleration_radps2=qdd)
 
 
 def gripper_command(msg: robot_pb2.GripperCommand) -> GripperCommand:

@@ -54,7 +54,7 @@ class Inbox:
 
     def on_robot_command(self, received) -> None:
         jc = messages.joint_command(received.msg)
-        jc = JointCommand(jc.step, jc.position_rad, jc.velocity_radps, reset_fault=True)
+        jc = JointCommand(jc.step, jc.position_rad, jc.velocity_radps, reset_fault=True, acceleration_radps2=jc.acceleration_radps2)
         with self._cond:
             if received.msg.HasField("gripper_action"):
                 # carried in the joint command: applied in exactly the step it answers
@@ -206,6 +206,7 @@ def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
         frame.stats.set_value("real_time_factor", stats.real_time_factor)
         frame.stats.set_value("late_ticks", stats.late_ticks)
         frame.stats.set_value("commands_applied_late", emu.n_late_applied)
+        frame.stats.set_value("commands_extrapolated", emu.n_extrapolated)
         if time.monotonic() - t_report > 10.0:
             log.info("real-time factor %.3f, late ticks %d, max lag %.1f ms", stats.real_time_factor,
                      stats.late_ticks, stats.max_lag_s * 1e3)
@@ -231,6 +232,9 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--max-command-age", type=int, default=5, metavar="STEPS",
                     help="realtime: a command answering a step at most this many steps back is still applied "
                          "(counted as late); lockstep always needs the current step (default: %(default)s)")
+    ap.add_argument("--extrapolate-missing", type=int, default=3, metavar="STEPS",
+                    help="realtime: with no new command, go on along the last one for up to this many steps, "
+                         "then hold (default: %(default)s)")
     ap.add_argument("--max-catch-up-ms", type=float, default=6.0, metavar="MS",
                     help="realtime: catch up a lag up to this long with ticks back to back; after a longer stall "
                          "sim time slips instead (default: %(default)s)")
@@ -240,7 +244,9 @@ def main(argv: list[str]) -> int:
     a = ap.parse_args(argv)
     if a.objects and a.scenario != "user":
         a.scenario = "user"
-    drive = DriveLimits(max_command_age_steps=max(0, a.max_command_age) if a.mode == "realtime" else 0)
+    realtime = a.mode == "realtime"
+    drive = DriveLimits(max_command_age_steps=max(0, a.max_command_age) if realtime else 0,
+                        extrapolate_missing_steps=max(0, a.extrapolate_missing) if realtime else 0)
     cfg = EmulatorConfig(depth=not a.no_depth, physics=PhysicsConfig(flexible_joints=not a.rigid), drive=drive)
     with ServiceFrame.from_args("sim", a, ready_on_enter=False) as frame:
         log.info("building scenario %s seed %d (config %s)", a.scenario, a.seed, replace(cfg, seed=a.seed).config_hash())

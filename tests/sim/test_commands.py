@@ -124,26 +124,48 @@ def test_check_setpoint_accepts_followable_and_refuses_the_rest(frac, vfrac, j, 
         assert f.code == FaultCode.VELOCITY_JUMP
 
 
-def test_realtime_drives_apply_a_command_a_few_steps_late_and_count_it():
+def test_realtime_drives_keep_setpoints_on_sim_time_through_late_and_missing_commands():
+    """Real time: a command arriving late is moved on by its age along its own velocity and
+    acceleration, a missing one is extrapolated for up to 3 cycles, then the drive holds. On a
+    constant-acceleration trajectory both are exact, so the setpoints are the trajectory itself."""
     from dataclasses import replace
 
     from sim.config import DriveLimits
 
-    e = CellEmulator(replace(CFG, drive=DriveLimits(max_command_age_steps=3)))
+    e = CellEmulator(replace(CFG, drive=DriveLimits(max_command_age_steps=3, extrapolate_missing_steps=3)))
     q0 = e.last_output.robot.setpoint_rad.copy()
-    v = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.5])
-    ramp = lambda k: q0 + v * 0.002 * sum(min(1.0, (i + 1) / 40.0) for i in range(k + 1))  # noqa: E731
-    # A controller that always answers one step late: every command is applied, none refused.
-    e.step(None)
-    for _ in range(60):
-        label = e.step_index - 1
-        o = e.step(Command(JointCommand(label, ramp(label), v)))
-    assert o.robot.fault.code == FaultCode.NONE and o.robot.commands_refused == 0
-    assert e.n_late_applied == 60
-    np.testing.assert_allclose(o.robot.setpoint_rad, ramp(e.step_index - 2))
-    # Older than the allowed age, or not newer than the last applied: held.
+    acc = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 2.0])  # joint 6 speeding up at 2 rad/s^2
+    dt = e.cycle_s
+
+    def at(k):  # the trajectory at step k: position, velocity, acceleration
+        return q0 + 0.5 * acc * (k * dt) ** 2, acc * k * dt, acc
+
+    def command(label):  # what a controller answering step `label` sends: the setpoint for label + 1
+        q, v, a = at(label + 1)
+        return Command(JointCommand(label, q, v, acceleration_radps2=a))
+
+    ages = [0, 1, 1, 2, 0, None, None, 1, 3, None, 0, 0, 0, None, None, None, 1, 0] * 3  # None: nothing arrives
+    last = -1
+    for age in ages:
+        label = None if age is None else e.step_index - age
+        if label is not None and label <= last:
+            label = None  # a controller never answers a step twice
+        o = e.step(command(label) if label is not None else None)
+        last = label if label is not None else last
+        np.testing.assert_allclose(o.robot.setpoint_rad, at(e.step_index)[0], rtol=0, atol=1e-12)
+        assert o.robot.fault.code == FaultCode.NONE
+    assert e.n_late_applied >= 9 and e.n_extrapolated >= 15 and o.robot.commands_held == 0
+
+    # Four cycles with nothing, and a command older than the allowed age: the drive holds.
+    for _ in range(4):
+        o = e.step(None)
     held = o.robot.setpoint_rad.copy()
-    o = e.step(Command(JointCommand(e.step_index - 4, ramp(e.step_index - 4), v)))
-    o = e.step(Command(JointCommand(e.step_index - 3, ramp(e.step_index - 3), v)))  # names a step already passed
+    assert o.robot.commands_held == 1
+    o = e.step(command(e.step_index - 4))
     np.testing.assert_array_equal(o.robot.setpoint_rad, held)
-    assert o.robot.commands_held == 3  # the first step's missing command and these two
+    assert o.robot.commands_held == 2
+    # The next command re-engages the drives on the trajectory (the arm stood still meanwhile).
+    for _ in range(5):
+        o = e.step(command(e.step_index))
+    np.testing.assert_allclose(o.robot.setpoint_rad, at(e.step_index)[0], rtol=0, atol=1e-12)
+    assert o.robot.fault.code == FaultCode.NONE

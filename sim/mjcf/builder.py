@@ -222,7 +222,7 @@ def _world_xml(spec: CellModelSpec) -> list[str]:
 # (boxes whose outer faces lie in the cone's tangent planes) on a straight stub, capped by a
 # cylinder: primitives only, no mesh.
 FEEDER_PIN_CHAMFER_M = 0.004      # height of the chamfer
-FEEDER_PIN_CHAMFER_DEG = 60.0     # its slope from the horizontal
+FEEDER_PIN_CHAMFER_DEG = 45.0     # its slope from the horizontal
 FEEDER_PIN_FACETS = 16
 
 

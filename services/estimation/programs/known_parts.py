@@ -322,7 +322,7 @@ class _Estimation:
             return False
         choice = r.choice
         ctl.publish_grasp_pose(choice.out)
-        X_place = above_pins(ctl, lowered(place_pose(ctl.arm.cell.feeder.X_WF, choice.X_GO, self.estimation.part), cfg.place_drop_m))
+        X_place = lowered(place_pose(ctl.arm.cell.feeder.X_WF, choice.X_GO, self.estimation.part), cfg.place_drop_m)
         try:
             q_place = away_from_limits(ctl.arm.ik_gripper(X_place, ctl.setpoint.position_rad), ctl)
             q_pre = ctl.arm.ik_gripper(lowered(X_place, cfg.place_clearance_m), q_place)
@@ -337,18 +337,6 @@ class _Estimation:
         ctl.event("switch", "instant", f"cycle {k} step {ctl.frame.step} estimation step {self.estimation.estimation_step}: "
                   f"skld {r.inertial.skld:.2f} < {self.estimation.threshold:.2f}, hypothesis {h.hypothesis.label} score {h.score:.2f}")
         return True
-
-
-def above_pins(ctl: Controller, X_WG_place: np.ndarray, margin_m: float = 0.0005) -> np.ndarray:
-    """The place pose raised, if need be, so the jaw tips (the TCP) stay ``margin_m`` above the
-    feeder's pin tops: a grasp deeper than the pins are short would set the jaws on the grasped
-    bore's pin before the part is down; from there the part drops the rest onto the chamfered pins."""
-    fd = ctl.arm.cell.feeder
-    top_F = np.array([0.0, 0.0, fd.base_centre_F[2] + 0.5 * fd.base_size_m[2] + fd.pin_height_m])
-    z_top_W = float((fd.X_WF[:3, :3] @ top_F + fd.X_WF[:3, 3])[2])
-    X = X_WG_place.copy()
-    X[2, 3] = max(X[2, 3], z_top_W + margin_m)
-    return X
 
 
 def expected_preplace(ctl: Controller, part, com_yaw_rad: float) -> np.ndarray:

@@ -30,6 +30,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from binpick import keys
 from binpick.msgs.v1 import robot_pb2  # noqa: E402
 from binpick.service import ServiceFrame, add_common_args  # noqa: E402
+from binpick.service.frame import tune_for_realtime  # noqa: E402
 from binpick.transport import AliveWatcher  # noqa: E402
 from sim import messages  # noqa: E402
 from sim.commands import Command, GripperCommand, JointCommand  # noqa: E402
@@ -181,6 +182,8 @@ def run_lockstep(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
 
 def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, duration_s: float | None,
                  max_catch_up_s: float = 0.006) -> None:
+    tune_for_realtime()
+
     def source() -> Command:
         return Command(inbox.take_latest(), inbox.take_gripper(None))
 
@@ -229,10 +232,10 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--depth-render", choices=("process", "thread"), default="process",
                     help="realtime: render the Kinect in a child process (own GIL) or a thread (default: %(default)s)")
     ap.add_argument("--rigid", action="store_true", help="rigid joints (no structural flexibility)")
-    ap.add_argument("--max-command-age", type=int, default=5, metavar="STEPS",
+    ap.add_argument("--max-command-age", type=int, default=8, metavar="STEPS",
                     help="realtime: a command answering a step at most this many steps back is still applied "
                          "(counted as late); lockstep always needs the current step (default: %(default)s)")
-    ap.add_argument("--extrapolate-missing", type=int, default=3, metavar="STEPS",
+    ap.add_argument("--extrapolate-missing", type=int, default=8, metavar="STEPS",
                     help="realtime: with no new command, go on along the last one for up to this many steps, "
                          "then hold (default: %(default)s)")
     ap.add_argument("--max-catch-up-ms", type=float, default=6.0, metavar="MS",

@@ -218,8 +218,9 @@ def _limit_reason(q: np.ndarray, joints, params: ArmParameters) -> str:
 def _fit_limits(cands: np.ndarray, seed: np.ndarray, params: ArmParameters, X_BF: np.ndarray):
     """Per solution and joint, the in-range representative q + k 2 pi nearest the seed.
 
-    Returns (fitted (k, 6) with NaN rows for solutions that leave a joint's range, reasons per
-    failing solution).
+    Returns (fitted (k, 6) with NaN rows for solutions that leave a joint's range, and per failing
+    solution its angles and the joints at fault: formatted only if every solution fails, since the
+    controller runs this every cycle of a straight-line motion).
     """
     lo, hi = params.lower, params.upper
     vals = cands[:, None, :] + _SHIFTS[None, :, None]  # (k, 5, 6)
@@ -233,7 +234,7 @@ def _fit_limits(cands: np.ndarray, seed: np.ndarray, params: ArmParameters, X_BF
     reasons = []
     for i in np.flatnonzero(attention):
         if not joint_ok[i].all():
-            reasons.append(_limit_reason(cands[i], np.flatnonzero(~joint_ok[i]), params))
+            reasons.append((cands[i], np.flatnonzero(~joint_ok[i])))
             fitted[i] = np.nan
             continue
         # Clipped onto a limit: keep it only if the pose stays exact (the wrist absorbed it).
@@ -245,7 +246,7 @@ def _fit_limits(cands: np.ndarray, seed: np.ndarray, params: ArmParameters, X_BF
         ):
             fitted[i] = q
         else:
-            reasons.append(_limit_reason(picked[i], np.flatnonzero(picked[i] != fitted[i]), params))
+            reasons.append((picked[i], np.flatnonzero(picked[i] != fitted[i])))
             fitted[i] = np.nan
     return fitted, reasons
 
@@ -291,7 +292,7 @@ def inverse_kinematics_all(
     if len(ok) == 0:
         raise JointLimitViolation(
             f"pose is within reach but all {len(cands)} solutions leave the joint limits: "
-            + "; ".join(f"solution {i + 1}: {r}" for i, r in enumerate(reasons))
+            + "; ".join(f"solution {i + 1}: {_limit_reason(q, joints, params)}" for i, (q, joints) in enumerate(reasons))
         )
     return ok
 

@@ -47,6 +47,16 @@ def add_common_args(parser: argparse.ArgumentParser) -> None:
                             "when the machine is busy (real-time services; needs root or CAP_SYS_NICE, else a warning)")
 
 
+# Python hands the GIL to a waiting thread only after this long (default 5 ms): a Zenoh callback
+# bringing the next command would wait up to two control cycles behind a busy loop thread.
+REALTIME_GIL_SWITCH_S = 0.0002
+
+
+def tune_for_realtime() -> None:
+    """For services with a 2 ms loop: switch threads within 0.2 ms, so callbacks are not starved."""
+    sys.setswitchinterval(REALTIME_GIL_SWITCH_S)
+
+
 def apply_niceness(nice: int | None) -> None:
     """Set this process's niceness before any thread starts (Linux: threads inherit it at creation)."""
     if nice is None:

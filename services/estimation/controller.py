@@ -43,6 +43,9 @@ class Controller:
         self.counters: dict[str, int] = {}
         self.lockstep = lockstep
         self._last_step: int | None = None
+        self._fault: tuple[int, str] | None = None  # a refusal the drives reported, not yet recovered from
+        self._recovered_at_step = -1
+        self._attempt_open = False
 
     # ---- the loop -------------------------------------------------------------------------------
     def on_frame(self, frame: SensorFrame) -> ControlOutput:
@@ -66,6 +69,8 @@ class Controller:
             self._program = self._program_factory(self)
         out = self._out = ControlOutput(frame.step, self.setpoint.position_rad, self.setpoint.velocity_rad_s,
                                         self.setpoint.acceleration_rad_s2)
+        if self._fault is not None:
+            self._recover(frame)
         for _ in range(cycles):
             if self.finished:
                 break
@@ -81,6 +86,30 @@ class Controller:
         self._out = None
         return out
 
+    def on_drive_fault(self, fault_step: int, message: str) -> None:
+        """The drives refused a setpoint (robot/state). In real time a stall can leave the drives
+        holding while the trajectory went on; recovered from in the next cycle. Faults from before
+        the last recovery (still in flight) are ignored."""
+        if fault_step > self._recovered_at_step and self._fault is None:
+            self._fault = (fault_step, message)
+
+    def _recover(self, frame: SensorFrame) -> None:
+        """Stop the program, plan again from where the arm is, start the program afresh."""
+        fault_step, message = self._fault
+        self._fault = None
+        self._recovered_at_step = frame.step
+        self.count("drive_fault_recoveries")
+        if self._attempt_open:
+            self.event("attempt", "end", "failed: drive fault")
+        self.event("run", "instant", f"drive fault at step {fault_step} ({message}): program restarted from the arm's position")
+        if self._program is not None:
+            self._program.close()
+        q = np.asarray(frame.q_rad, float).copy()
+        self.motion = JointMotion(q, self.limits, self.config.dt_s)
+        self.setpoint = MotionSample(q, np.zeros_like(q), np.zeros_like(q))
+        self.vision = VisionLink(self.lockstep, self.config.vision_frames, self.config.vision_latency_ms, self.config.vision_timeout_s)
+        self._program = self._program_factory(self)
+
     def deliver_vision(self, reply: VisionPose) -> None:
         if not self.vision.deliver(reply, self.frame.stamp_ns if self.frame else 0):
             self.count("vision_replies_ignored")
@@ -94,6 +123,8 @@ class Controller:
         return self.frame.stamp_ns
 
     def event(self, phase: str, edge: str, detail: str = "", dead_time_s: float = 0.0) -> None:
+        if phase == "attempt" and edge in ("start", "end"):
+            self._attempt_open = edge == "start"
         self._out.events.append(CycleEventOut(phase, edge, detail, dead_time_s))
 
     def command_gripper(self, action: str) -> None:

@@ -20,6 +20,7 @@ from binpick.cell.cell import load_cell
 from binpick.msgs.convert import pose_in_frame, pose_X, set_pose, set_vec3
 from binpick.msgs.v1 import cycle_pb2, estimation_pb2, robot_pb2, vision_pb2
 from binpick.service import ServiceFrame, add_common_args
+from binpick.service.frame import tune_for_realtime
 from services.estimation.arm import ArmModel
 from services.estimation.config import ControllerConfig
 from services.estimation.controller import Controller
@@ -63,6 +64,8 @@ class ControllerService:
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
         for topic in (keys.JR3_WRENCH, keys.ADIS_IMU, keys.JOINT_STATE, keys.GRIPPER_STATE, keys.VISION_RESULT):
             frame.subscriber(topic, on_message=self.inbox.put)
+        if not lockstep:  # drive faults (a lockstep cell never stalls, so never refuses for it)
+            frame.subscriber(keys.ROBOT_STATE, on_message=self._on_robot_state)
         self.pub_command = frame.publisher(keys.ROBOT_COMMAND)
         self.pub_request = frame.publisher(keys.VISION_REQUEST)
         self.pub_events = frame.publisher(keys.CYCLE_EVENTS)
@@ -78,10 +81,18 @@ class ControllerService:
         self.exit_when_done = exit_when_done
         self.finish_logged = False
 
+    def _on_robot_state(self, received) -> None:
+        # only faults matter here: the rest of the state comes with the sensor frames
+        if received.msg.fault.code:
+            self.inbox.put(received)
+
     def _take(self, received):
         """A vision reply goes to the controller; a sensor sample to the assembler (its frame, once complete)."""
         if received.key.endswith(keys.VISION_RESULT.suffix):
             self._take_vision(received)
+            return None
+        if received.key.endswith(keys.ROBOT_STATE.suffix):
+            self.ctl.on_drive_fault(int(received.msg.fault.step), received.msg.fault.message)
             return None
         return self.assembler.add(received.msg)
 
@@ -90,6 +101,8 @@ class ControllerService:
 
     def run(self) -> str:
         stats = self.frame.stats
+        if not self.lockstep:
+            tune_for_realtime()
         gc.collect()
         gc.freeze()
         gc.disable()  # no collector pauses in the loop; collected when the loop is idle

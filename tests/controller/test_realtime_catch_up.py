@@ -70,3 +70,38 @@ def test_setpoints_after_skipped_frames_stay_on_sim_time():
 def test_without_catching_up_the_drives_would_refuse(monkeypatch):
     ctl, accepted = _accepted_setpoints(monkeypatch, max_catch_up=1)
     assert _faults(accepted, ctl.arm.params)  # what the realtime demo hit before: "velocity step ... in one cycle"
+
+
+def test_a_drive_fault_restarts_the_program_from_where_the_arm_stands():
+    """The drives refused a setpoint and held (a stall in real time): the controller ends the open
+    attempt as failed, plans again from the arm's position and the program clears the bin anyway."""
+    arm = ArmModel(load_cell())
+    cell = KinematicCell(arm, PARTS[:2])
+    ctl = Controller(arm, ControllerConfig(), unknown_objects, lockstep=False)
+    events, frozen_q, after = [], None, None
+    for n in range(60000):
+        frame = cell.frame()
+        if ctl.vision.pending_stamp_ns is not None and frame.stamp_ns >= ctl.vision.pending_stamp_ns + 5 * 33 * 1_000_000:
+            ctl.deliver_vision(cell.vision(ctl.vision.pending_stamp_ns))
+        if n == 1500:  # mid-cycle: the drives stop taking commands for 20 steps, then report why
+            frozen_q = cell.q.copy()
+        if frozen_q is not None and 1500 <= n < 1520:
+            out = ctl.on_frame(frame)
+            events.extend(out.events)
+            cell.step += 1
+            cell.qd = np.zeros(6)
+            if n == 1519:
+                ctl.on_drive_fault(frame.step - 19, "joint 1 jump in 2.0 ms")
+            continue
+        out = ctl.on_frame(frame)
+        events.extend(out.events)
+        if n == 1520:
+            after = out.position_rad.copy()
+        cell.apply(out)
+        if out.finished:
+            break
+    assert ctl.counters["drive_fault_recoveries"] == 1
+    assert any(e.phase == "run" and "drive fault" in e.detail for e in events)
+    # the first setpoint after the fault starts where the arm stood, not where the old trajectory was
+    assert np.abs(after - frozen_q).max() < 1e-3
+    assert ctl.finish_reason == "bin empty" and cell.placed == 2

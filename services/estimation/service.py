@@ -142,8 +142,10 @@ class ControllerService:
                     stats.count("deadline_overruns")
                 self.frame.last_stamp_ns = sensor_frame.stamp_ns
                 stats.set_value("late_or_incomplete_samples", self.assembler.dropped_incomplete)
-                stats.set_value("catch_up_cycles", self.ctl.counters.get("catch_up_cycles", 0))
                 idle_cycles += 1
+                if idle_cycles % 250 == 0:  # the program's own counters (catch-up cycles, recoveries, ...), twice a second
+                    for name, value in self.ctl.counters.items():
+                        stats.set_value(name, value)
                 if idle_cycles >= 250 and dt_ms < 1.0:
                     gc.collect(0)
                     idle_cycles = 0

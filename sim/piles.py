@@ -2,10 +2,10 @@
 
 Pile types: "identical_metal" (piston rods, Fig. 8a), "mixed_metal" (metal blanks, 8b), "toys"
 (plastic and wooden toys, 8c), "all_mixed" (everything, YCB objects and blobs included, 8d), and
-"user" (every mesh of a folder, ``objects_dir``). Parts are spawned on a jittered grid in layers
-above the bin with uniformly random orientations and settled in a model of the bin alone (2 ms
-steps, pyramidal cones: settling needs no grasp-quality friction) until they rest; parts that
-bounce out of the bin are left out.
+"user" (every mesh of a folder, ``objects_dir``). Parts are poured in layers: each layer spawned on
+a jittered grid just above the pile so far, with uniformly random orientations, and settled in a
+model of the bin alone (2 ms steps, pyramidal cones: settling needs no grasp-quality friction)
+until everything rests, before the next layer drops; parts that bounce out of the bin are left out.
 """
 
 from __future__ import annotations
@@ -110,20 +110,30 @@ def bounding_radius_m(part: PartSpec) -> float:
     return r if r > 0.0 else 0.05
 
 
-def _spawn(parts: list[PartSpec], cell: CellDescription, rng: np.random.Generator) -> list[PartSpec]:
+_LAYER_RISE_M = 0.12  # a part starting higher above its column's floor than this waits for the next layer
+
+
+def _spawn(parts: list[PartSpec], cell: CellDescription, rng: np.random.Generator,
+           base: list[tuple[np.ndarray, float]] = (), max_rise_m: float | None = None
+           ) -> tuple[list[PartSpec], list[PartSpec]]:
     """Drop poses on a narrow grid of columns (so the parts heap up in the middle), each part raised
-    until its bounding sphere clears the floor and every part placed before it: nothing starts
-    inside the bin or inside another part."""
+    until its bounding sphere clears the floor, the ``base`` spheres (centre, radius: the pile so
+    far) and every part placed before it: nothing starts inside the bin or inside another part.
+
+    A part that would start more than ``max_rise_m`` above its column's floor level is left for a
+    later layer. Returns (placed, left)."""
     b = cell.bin
     nx, ny = 3, 3
     hx, hy = 0.25 * b.inner_size_m
     xs, ys = np.linspace(-hx, hx, nx), np.linspace(-hy, hy, ny)
-    out = []
-    placed: list[tuple[np.ndarray, float]] = []
+    out, left = [], []
+    placed: list[tuple[np.ndarray, float]] = list(base)
     for i, p in enumerate(parts):
         cell_i = i % (nx * ny)
         r = bounding_radius_m(p)
         c = b.floor_centre_W + np.array([xs[cell_i % nx], ys[cell_i // nx], r + 0.005]) + np.r_[rng.uniform(-0.015, 0.015, 2), 0.0]
+        z_floor = float(c[2])
+        R = random_rotation(rng)  # drawn for every part, placed or not, so the draws do not depend on the layers
         moved = True
         while moved:  # raising past one part may reach another: repeat until clear of all
             moved = False
@@ -133,13 +143,15 @@ def _spawn(parts: list[PartSpec], cell: CellDescription, rng: np.random.Generato
                 if dxy < gap and np.linalg.norm(c - other) < gap - 1e-9:
                     c[2] = other[2] + float(np.sqrt(gap * gap - dxy * dxy))
                     moved = True
+        if max_rise_m is not None and c[2] - z_floor > max_rise_m and len(placed) > len(base):
+            left.append(p)
+            continue
         placed.append((c.copy(), r))
-        R = random_rotation(rng)
         X = np.eye(4)
         X[:3, :3] = R
         X[:3, 3] = c - R @ meshes.mesh_centre_O(p)
         out.append(p.with_pose(X))
-    return out
+    return out, left
 
 
 def settle(parts: list[PartSpec], cell: CellDescription, max_time_s: float = 3.0,
@@ -176,8 +188,16 @@ def make_pile(pile_type: str, seed: int, n_parts: int = 12, cell: CellDescriptio
     """A settled, seeded pile of n_parts in the cell's bin."""
     cell = cell if cell is not None else load_cell()
     rng = np.random.default_rng([seed, 7])
-    parts = _spawn(pile_parts(pile_type, n_parts, rng, objects_dir), cell, rng)
-    settled, t = settle(parts, cell)
+    todo = pile_parts(pile_type, n_parts, rng, objects_dir)
+    # Poured in layers, each settled before the next is dropped on it: a part falls at most about its
+    # own size, not from a 1.3 m stack of bounding spheres (hard landings pushed parts into others).
+    settled: list[PartSpec] = []
+    t = 0.0
+    while todo:
+        base = [(p.X_WO[:3, 3] + p.X_WO[:3, :3] @ meshes.mesh_centre_O(p), bounding_radius_m(p)) for p in settled]
+        layer, todo = _spawn(todo, cell, rng, base, max_rise_m=_LAYER_RISE_M)
+        settled, t_layer = settle(settled + layer, cell)
+        t += t_layer
     inside = [p for p in settled
               if cell.bin.contains_xy(p.X_WO[:3, 3]) and p.X_WO[2, 3] > cell.bin.floor_centre_W[2] - 0.01]
     names = {p.name for p in inside}

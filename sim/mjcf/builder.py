@@ -176,13 +176,14 @@ def _open_box_xml(name: str, box, rgba: str, stand: bool) -> list[str]:
     wt, wh = box.wall_thickness_m, box.wall_height_m
     out = []
     ft = box.floor_thickness_m
+    if stand and c[2] > ft:
+        # Floor and stand as one solid box down to the ground: a part hitting a thin floor plate hard
+        # could end up more than half-way through it, where the contact pushes it down into the
+        # stand and it stays stuck (seen: piston rods 7-13 mm into the floor in a third of the piles).
+        ft = float(c[2])
     if ft > 0.0:
         out.append(f'<geom name="{name}_floor" type="box" pos="{f(c - [0, 0, ft / 2])}" '
                    f'size="{f([hx + wt, hy + wt, ft / 2])}" {WORLD} rgba="{rgba}"/>')
-    if stand and c[2] - ft > 1e-6:
-        hs = 0.5 * (c[2] - ft)
-        out.append(f'<geom name="{name}_stand" type="box" pos="{f([c[0], c[1], hs])}" '
-                   f'size="{f([hx, hy, hs])}" {WORLD} rgba="0.4 0.4 0.4 1"/>')
     zc = c[2] + wh / 2
     for k, (dx, dy, sx, sy) in enumerate(
         ((hx + wt / 2, 0, wt / 2, hy + wt), (-hx - wt / 2, 0, wt / 2, hy + wt),

@@ -6,7 +6,11 @@ A subcommand's module exposes ``main(argv: list[str]) -> int`` with its own argp
 from __future__ import annotations
 
 import importlib
+import os
 import sys
+
+# Rendering (the emulator's Kinect, in-process experiments) runs on the CPU through Mesa's EGL.
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 # name: (module, one-line help). Modules are imported only when their command runs.
 COMMANDS: dict[str, tuple[str, str]] = {

@@ -36,8 +36,8 @@ class ControllerConfig:
     known_part: str = "piston_rod"          # CAD file config/parts/<name>.json and <name>_reference.json
     inner_grasp_depth_m: float = 0.012      # jaw tips below the hole's top edge (the feeder's 6 mm pins fit below them in the 20 mm bore)
     depart_above_walls_m: float = 0.15      # inner grasp: depart until the TCP is this far above the bin's walls
-    regrasp_angle_deg: float = 90.0         # grasp again aligned with the part when its COM lies further off x_G (90: never)
-    regrasp_lift_m: float = 0.02            # lift for the static torque that says where the COM lies
+    regrasp_angle_deg: float = 20.0         # grasp again aligned with the part when its COM lies further off x_G (90: never)
+    regrasp_lift_m: float = 0.003           # lift for the static torque that says where the COM lies
     rest_cycles: int = 50                   # gripper-alone samples at rest before the grasp (JR3 offset)
     excitation: bool = True                 # sinusoids on the hand joints during the transfer
     excitation_amplitude_rad: float = 0.1   # known_part/excitation_choice.make_excitation: the chosen candidate

@@ -134,7 +134,7 @@ def summary_table(summary: dict) -> str:
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="binpick demo", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", default="all_mixed", help="pile type (identical_metal, mixed_metal, toys, all_mixed; default: %(default)s)")
-    parser.add_argument("--parts", type=int, default=8, help="parts in the pile (default: %(default)s)")
+    parser.add_argument("--parts", type=int, default=12, help="parts in the pile (default: %(default)s, as the experiments)")
     parser.add_argument("--seed", type=int, default=0, help="scene seed (default: %(default)s)")
     parser.add_argument("--lockstep", action="store_true", help="deterministic lockstep instead of real time")
     parser.add_argument("--sequential", action="store_true", help="the baseline: vision only after each place, the robot waiting")

@@ -181,7 +181,7 @@ def run_lockstep(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
 
 
 def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, duration_s: float | None,
-                 max_catch_up_s: float = 0.006) -> None:
+                 max_catch_up_s: float = 0.016) -> None:
     tune_for_realtime()
 
     def source() -> Command:
@@ -198,8 +198,9 @@ def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
     # (tens of ms with MuJoCo, numpy and Zenoh objects about) does not stall a tick.
     gc.collect()
     gc.freeze()
-    # A short lag is caught up (a few ticks back to back); after a longer stall the grid restarts:
-    # a burst of 25 ticks would leave the controller no time to answer them, and real drives never burst.
+    # A lag up to the drives' extrapolation window (8 steps) is caught up with ticks back to back;
+    # after a longer stall the grid restarts: a burst of 25 ticks would leave the controller no time
+    # to answer them (measured: 16 ms gives a real-time factor of 0.99 with the whole cell, 6 ms 0.97).
     runner = RealtimeRunner(emu, source, sink, max_catch_up_s=max_catch_up_s)
     t_report = time.monotonic()
     chunk = 1.0
@@ -238,7 +239,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--extrapolate-missing", type=int, default=8, metavar="STEPS",
                     help="realtime: with no new command, go on along the last one for up to this many steps, "
                          "then hold (default: %(default)s)")
-    ap.add_argument("--max-catch-up-ms", type=float, default=6.0, metavar="MS",
+    ap.add_argument("--max-catch-up-ms", type=float, default=16.0, metavar="MS",
                     help="realtime: catch up a lag up to this long with ticks back to back; after a longer stall "
                          "sim time slips instead (default: %(default)s)")
     ap.add_argument("--duration", type=float, default=None, help="stop after this many sim seconds")

@@ -356,7 +356,10 @@ class CellEmulator:
             self._resync = True
             self._hold()
             return
-        self._resync = False
+        # After an extrapolated setpoint the next command corrects what the extrapolation missed (the
+        # trajectory's jerk): a small step the drive follows, which the one-cycle acceleration check
+        # would take for a jump; so it too is checked for velocity alone.
+        self._resync = not fresh
         self.fault = NO_FAULT
         # the velocity the next setpoint is checked against: the commanded one (a re-engaging jump's
         # finite difference is no velocity the trajectory goes on with)

@@ -233,10 +233,10 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--depth-render", choices=("process", "thread"), default="process",
                     help="realtime: render the Kinect in a child process (own GIL) or a thread (default: %(default)s)")
     ap.add_argument("--rigid", action="store_true", help="rigid joints (no structural flexibility)")
-    ap.add_argument("--max-command-age", type=int, default=8, metavar="STEPS",
+    ap.add_argument("--max-command-age", type=int, default=25, metavar="STEPS",
                     help="realtime: a command answering a step at most this many steps back is still applied "
                          "(counted as late); lockstep always needs the current step (default: %(default)s)")
-    ap.add_argument("--extrapolate-missing", type=int, default=8, metavar="STEPS",
+    ap.add_argument("--extrapolate-missing", type=int, default=25, metavar="STEPS",
                     help="realtime: with no new command, go on along the last one for up to this many steps, "
                          "then hold (default: %(default)s)")
     ap.add_argument("--max-catch-up-ms", type=float, default=16.0, metavar="MS",

@@ -198,9 +198,9 @@ def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
     # (tens of ms with MuJoCo, numpy and Zenoh objects about) does not stall a tick.
     gc.collect()
     gc.freeze()
-    # A lag up to the drives' extrapolation window (8 steps) is caught up with ticks back to back;
-    # after a longer stall the grid restarts: a burst of 25 ticks would leave the controller no time
-    # to answer them (measured: 16 ms gives a real-time factor of 0.99 with the whole cell, 6 ms 0.97).
+    # A lag up to 16 ms is caught up with ticks back to back (the drives extrapolate through such a
+    # burst); after a longer stall the grid restarts: a burst of 25 ticks would leave the controller
+    # no time to answer them (measured: 16 ms gives a real-time factor of 0.99 with the whole cell, 6 ms 0.97).
     runner = RealtimeRunner(emu, source, sink, max_catch_up_s=max_catch_up_s)
     t_report = time.monotonic()
     chunk = 1.0

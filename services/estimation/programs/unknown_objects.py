@@ -167,17 +167,24 @@ def depart_pose(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) 
     return X
 
 
-def unreachable(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) -> str:
-    """Why the pick's pre-grasp or grasp pose cannot be reached ("" if both can): checked before an
-    attempt starts, so a pose the arm refuses costs no attempt and no motion."""
+def pick_poses(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(X_pre, X_grasp, q_pre) of a pick: pre-grasp and grasp poses, and the joints at the pre-grasp;
+    raises RobotKinematicsError when the pre-grasp, grasp or depart pose cannot be reached."""
     X_pre = X_WG_top.copy()
     X_pre[2, 3] += ctl.config.approach_clearance_m
     X_grasp = X_WG_top.copy()
     X_grasp[2, 3] -= grasp_depth_m(ctl, approach_depth_m)
+    q_pre = ctl.arm.ik_gripper(X_pre, ctl.setpoint.position_rad)
+    ctl.arm.ik_gripper(X_grasp, q_pre)
+    ctl.arm.ik_gripper(depart_pose(ctl, X_WG_top, approach_depth_m), q_pre)
+    return X_pre, X_grasp, q_pre
+
+
+def unreachable(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) -> str:
+    """Why the pick's pre-grasp or grasp pose cannot be reached ("" if both can): checked before an
+    attempt starts, so a pose the arm refuses costs no attempt and no motion."""
     try:
-        q_pre = ctl.arm.ik_gripper(X_pre, ctl.setpoint.position_rad)
-        ctl.arm.ik_gripper(X_grasp, q_pre)
-        ctl.arm.ik_gripper(depart_pose(ctl, X_WG_top, approach_depth_m), q_pre)
+        pick_poses(ctl, X_WG_top, approach_depth_m)
     except RobotKinematicsError as exc:
         return str(exc)
     return ""
@@ -187,14 +194,8 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
     """Approach along the optical axis, grasp, depart, and verify; returns (outcome, measured mass kg,
     the part's centre of mass across the gripper axis in S (m), see :func:`com_offset_S`)."""
     cfg = ctl.config
-    X_pre = X_WG_top.copy()
-    X_pre[2, 3] += cfg.approach_clearance_m
-    X_grasp = X_WG_top.copy()
-    X_grasp[2, 3] -= grasp_depth_m(ctl, approach_depth_m)
     try:
-        q_pre = ctl.arm.ik_gripper(X_pre, ctl.setpoint.position_rad)
-        ctl.arm.ik_gripper(X_grasp, q_pre)
-        ctl.arm.ik_gripper(depart_pose(ctl, X_WG_top, approach_depth_m), q_pre)
+        X_pre, X_grasp, q_pre = pick_poses(ctl, X_WG_top, approach_depth_m)
     except RobotKinematicsError as exc:
         ctl.event("approach", "instant", f"unreachable: {exc}")
         return "unreachable", 0.0, np.zeros(3)

@@ -42,7 +42,8 @@ def test_a_service_that_never_comes_alive_is_stopped_and_start_fails(tmp_path, l
         [{"name": "ghost", "argv": sleeper, "liveliness": "ghost", "startup_timeout_s": 1.0}],
         cell="launch4",
         restart_policy={"max_restarts": 0},
-        shutdown={"sigint_grace_s": 1, "sigterm_grace_s": 1},
+        # SIGINT stops the sleeper at once; a long grace keeps a busy machine from escalating to SIGTERM
+        shutdown={"sigint_grace_s": 10, "sigterm_grace_s": 1},
     ))
     launcher = Launcher(d, run_dir=tmp_path / "run", out=lambda _line: None)
     launched.append(launcher)

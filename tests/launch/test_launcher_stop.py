@@ -37,13 +37,15 @@ def test_children_that_ignore_sigint_get_sigterm_then_sigkill(tmp_path, launched
 
 
 def test_a_service_that_never_comes_alive_is_stopped_and_start_fails(tmp_path, launched):
-    sleeper = [sys.executable, "-c", "import time; print('sleeping', flush=True); time.sleep(60)"]
+    # SIGINT handled as a service does it (a shell that starts jobs in the background hands its
+    # children SIGINT ignored, and a bare python then keeps ignoring it)
+    sleeper = [sys.executable, "-c", "import signal, time; signal.signal(signal.SIGINT, signal.default_int_handler); "
+               "print('sleeping', flush=True); time.sleep(60)"]
     d = parse_deployment(deployment(
         [{"name": "ghost", "argv": sleeper, "liveliness": "ghost", "startup_timeout_s": 1.0}],
         cell="launch4",
         restart_policy={"max_restarts": 0},
-        # SIGINT stops the sleeper at once; a long grace keeps a busy machine from escalating to SIGTERM
-        shutdown={"sigint_grace_s": 10, "sigterm_grace_s": 1},
+        shutdown={"sigint_grace_s": 1, "sigterm_grace_s": 1},
     ))
     launcher = Launcher(d, run_dir=tmp_path / "run", out=lambda _line: None)
     launched.append(launcher)

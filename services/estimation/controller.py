@@ -31,7 +31,8 @@ class Controller:
         self.config = config
         self.limits = JointLimits.of(arm.params, config.limit_scale)
         self.view = CameraView(arm)
-        self.vision = VisionLink(lockstep, config.vision_frames, config.vision_latency_ms, config.vision_timeout_s)
+        self.lockstep = lockstep
+        self.vision = self._new_vision_link()
         self._program_factory = program
         self._program: Generator | None = None
         self.frame: SensorFrame | None = None
@@ -41,7 +42,6 @@ class Controller:
         self.finished = False
         self.finish_reason = ""
         self.counters: dict[str, int] = {}
-        self.lockstep = lockstep
         self._last_step: int | None = None
         self._fault: tuple[int, str] | None = None  # a refusal the drives reported, not yet recovered from
         self._recovered_at_step = -1
@@ -63,10 +63,7 @@ class Controller:
         self._last_step = frame.step
         self.frame = frame
         if self.motion is None:
-            q0 = np.asarray(frame.q_rad, float).copy()
-            self.motion = JointMotion(q0, self.limits, self.config.dt_s)
-            self.setpoint = MotionSample(q0, np.zeros_like(q0), np.zeros_like(q0))
-            self._program = self._program_factory(self)
+            self._start_program(frame)
         out = self._out = ControlOutput(frame.step, self.setpoint.position_rad, self.setpoint.velocity_rad_s,
                                         self.setpoint.acceleration_rad_s2)
         if self._fault is not None:
@@ -104,10 +101,18 @@ class Controller:
         self.event("run", "instant", f"drive fault at step {fault_step} ({message}): program restarted from the arm's position")
         if self._program is not None:
             self._program.close()
+        self._start_program(frame)
+
+    def _new_vision_link(self) -> VisionLink:
+        c = self.config
+        return VisionLink(self.lockstep, c.vision_frames, c.vision_latency_ms, c.vision_timeout_s)
+
+    def _start_program(self, frame: SensorFrame) -> None:
+        """A new program run from the arm at rest where the frame has it (the first frame, or after a fault)."""
         q = np.asarray(frame.q_rad, float).copy()
         self.motion = JointMotion(q, self.limits, self.config.dt_s)
         self.setpoint = MotionSample(q, np.zeros_like(q), np.zeros_like(q))
-        self.vision = VisionLink(self.lockstep, self.config.vision_frames, self.config.vision_latency_ms, self.config.vision_timeout_s)
+        self.vision = self._new_vision_link()
         self._program = self._program_factory(self)
 
     def deliver_vision(self, reply: VisionPose) -> None:

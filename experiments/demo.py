@@ -22,7 +22,7 @@ from binpick.cell.cell import load_cell
 from binpick.launch.deployment import parse_deployment
 from binpick.launch.errors import LaunchError
 from binpick.launch.launcher import Launcher, new_run_dir
-from binpick.msgs.convert import pose_X
+from binpick.msgs.convert import pose_X, vec3
 from binpick.msgs.v1 import cycle_pb2
 from binpick.transport import TypedSubscriber, ZenohSettings, close_session, open_session
 from experiments.evaluator import GraspEvaluator
@@ -105,7 +105,8 @@ class DemoWatcher:
                 if msg.phase == "run" and edge == "end":
                     self.finished = msg.detail
             elif r.key.endswith(keys.TRUTH_PARTS.suffix):
-                self.evaluator.observe_parts(stamp, {p.name: pose_X(p.X_WO) for p in msg.parts})
+                self.evaluator.observe_parts(stamp, {p.name: pose_X(p.X_WO) for p in msg.parts},
+                                             {p.name: vec3(p.p_W_com) for p in msg.parts if p.HasField("p_W_com")})
             elif r.key.endswith(keys.JOINT_STATE.suffix):
                 self.evaluator.observe_joints(stamp, np.asarray(msg.velocity_radps))
             else:

@@ -59,27 +59,32 @@ class GraspEvaluator:
     _last_stamp_ns: int = 0
 
     _parts: dict = field(default_factory=dict)
+    _com: dict = field(default_factory=dict)
     kinds: dict = field(default_factory=dict)  # part name -> kind (from the truth), for per-kind figures
 
     def _parts_in(self, box: OpenBox) -> set[str]:
+        """Parts whose centre of mass (else frame origin, when no centre came) lies in the box."""
         names = set()
         for name, X in self._parts.items():
-            p = X[:3, 3]
+            p = self._com.get(name, X[:3, 3])
             if box.contains_xy(p) and box.floor_centre_W[2] - 0.02 < p[2] < box.floor_centre_W[2] + box.wall_height_m + 0.05:
                 names.add(name)
         return names
 
     def on_step(self, out: StepOutput, events: list[CycleEventOut]) -> None:
         """In-process runs: one emulator step with the events the controller emitted in it."""
-        self.observe_parts(out.stamp_ns, out.truth.X_WO)
+        self.observe_parts(out.stamp_ns, out.truth.X_WO, out.truth.p_W_com)
         self.kinds = out.truth.kinds
         self.observe_target(out.truth.grasped, out.truth.X_WG)
         self.observe_joints(out.stamp_ns, out.robot.velocity_radps)
         self.observe_events(out.stamp_ns, [(e.phase, e.edge, e.detail) for e in events])
 
-    def observe_parts(self, stamp_ns: int, X_WO: dict) -> None:
-        """True part poses (sim/truth/parts); judges attempts whose settle time has passed."""
+    def observe_parts(self, stamp_ns: int, X_WO: dict, p_W_com: dict | None = None) -> None:
+        """True part poses and centres of mass (sim/truth/parts); judges attempts whose settle time
+        has passed. A part is in a box when its centre of mass is: a part's frame O may lie off the
+        part (a YCB mesh's origin, a piston rod's big-end bore)."""
         self._parts = X_WO
+        self._com = p_W_com or {}
         for a in self.attempts:
             if a.success is None and a.end_ns is not None and stamp_ns >= a.end_ns + int(self.settle_s * 1e9):
                 arrived = a.in_bin & self._parts_in(self.dropoff)

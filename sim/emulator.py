@@ -511,8 +511,9 @@ class CellEmulator:
         q_link = q_motor.copy()
         if self.config.physics.flexible_joints:
             q_link = q_link + d.qpos[self.flex_qadr]
+        p_W_com = dict(zip(self.part_body, d.xipos[self._part_body_ids].copy()))
         return Truth(X_WO, dict(self.part_kind), held, X_GO, phi, phi_g, X_WG, X_WS, wrench,
-                     a_S, g_S, w_S, alpha_S, q_link, self.jr3.bias_wrench + self.jr3.drift_wrench)
+                     a_S, g_S, w_S, alpha_S, q_link, self.jr3.bias_wrench + self.jr3.drift_wrench, p_W_com)
 
     @property
     def depth_camera(self):

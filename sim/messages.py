@@ -90,6 +90,8 @@ def truth_parts_msg(o: StepOutput) -> truth_pb2.PartPoses:
     for name in sorted(o.truth.X_WO):
         p = m.parts.add(name=name, kind=o.truth.kinds[name])
         set_pose(p.X_WO, o.truth.X_WO[name])
+        if name in o.truth.p_W_com:
+            set_vec3(p.p_W_com, o.truth.p_W_com[name])
     return m
 
 

@@ -56,6 +56,7 @@ class Truth:
     alpha_S: np.ndarray
     q_link_rad: np.ndarray  # link-side joint angles (motor + structural deflection)
     jr3_offset: np.ndarray  # the JR3's bias + drift in this sample (6,)
+    p_W_com: dict = field(default_factory=dict)  # part name -> centre of mass in W (O may lie off the part)
 
 
 @dataclass(frozen=True)

@@ -37,3 +37,26 @@ def test_attempts_are_counted_per_kind_of_the_part_attempted():
     ev.observe_parts(t + 10**9, parts)
     assert [a.success for a in ev.attempts] == [False, True]
     assert ev.by_kind() == {"toy_wood": {"attempts": 1, "successes": 0}, "ycb": {"attempts": 1, "successes": 1}}
+
+
+def test_arrival_is_judged_by_the_centre_of_mass_not_the_part_frame():
+    """A part whose frame O lies off the part (a YCB mesh origin, a rod's big-end bore) counts where
+    its mass is: here O lies below the drop-off floor while the part rests on it."""
+    cell = load_cell()
+    ev = GraspEvaluator(cell.bin, cell.dropoff)
+    b0, d0 = cell.bin.floor_centre_W, cell.dropoff.floor_centre_W
+    in_bin = {"a": _X(b0[0], b0[1], b0[2] + 0.02)}
+    com = {"a": np.array([b0[0], b0[1], b0[2] + 0.02])}
+    ev.observe_parts(0, in_bin, com)
+    ev.observe_events(0, [("attempt", "start", "")])
+    dropped = {"a": _X(d0[0], d0[1], d0[2] - 0.036)}
+    ev.observe_events(10**9, [("attempt", "end", "placed")])
+    ev.observe_parts(3 * 10**9, dropped, {"a": np.array([d0[0], d0[1], d0[2] + 0.015])})
+    assert [a.success for a in ev.attempts] == [True]
+    # without the centre the same frame would be judged outside (below the floor)
+    ev2 = GraspEvaluator(cell.bin, cell.dropoff)
+    ev2.observe_parts(0, in_bin)
+    ev2.observe_events(0, [("attempt", "start", "")])
+    ev2.observe_events(10**9, [("attempt", "end", "placed")])
+    ev2.observe_parts(3 * 10**9, dropped)
+    assert [a.success for a in ev2.attempts] == [False]

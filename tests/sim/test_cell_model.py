@@ -74,6 +74,13 @@ def test_held_part_truth_phi_is_its_body_in_S():
     X_SO = inv_X(t.X_WS) @ t.X_WO["rod"]
     np.testing.assert_allclose(t.phi_S, transform_phi(cad.phi_O(), X_SO), rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(inv_X(t.X_WG) @ t.X_WO["rod"], t.X_GO, atol=1e-12)
+    # the rod's frame O is at its big-end bore; its centre of mass is 42 mm along x_O
+    X_WO = t.X_WO["rod"]
+    np.testing.assert_allclose(t.p_W_com["rod"], X_WO[:3, :3] @ cad.p_OC + X_WO[:3, 3], atol=1e-9)
+    from sim.messages import truth_parts_msg
+    from binpick.msgs.convert import vec3
+    (msg_part,) = truth_parts_msg(e.last_output).parts
+    np.testing.assert_allclose(vec3(msg_part.p_W_com), t.p_W_com["rod"], atol=1e-12)
 
 
 def test_truth_differs_from_the_nominal_cell_by_a_calibration_sized_error():

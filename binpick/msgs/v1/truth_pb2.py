@@ -25,7 +25,7 @@ _sym_db = _symbol_database.Default()
 from binpick.msgs.v1 import common_pb2 as binpick_dot_msgs_dot_v1_dot_common__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1b\x62inpick/msgs/v1/truth.proto\x12\nbinpick.v1\x1a\x1c\x62inpick/msgs/v1/common.proto\"G\n\tPartTruth\x12\x0c\n\x04name\x18\x01 \x01(\t\x12\x0c\n\x04kind\x18\x02 \x01(\t\x12\x1e\n\x04X_WO\x18\x03 \x01(\x0b\x32\x10.binpick.v1.Pose\"U\n\tPartPoses\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12$\n\x05parts\x18\x02 \x03(\x0b\x32\x15.binpick.v1.PartTruth\"m\n\nGraspTruth\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12\x0c\n\x04part\x18\x02 \x01(\t\x12\x1e\n\x04X_GO\x18\x03 \x01(\x0b\x32\x10.binpick.v1.Pose\x12\r\n\x05phi_S\x18\x04 \x03(\x01\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1b\x62inpick/msgs/v1/truth.proto\x12\nbinpick.v1\x1a\x1c\x62inpick/msgs/v1/common.proto\"m\n\tPartTruth\x12\x0c\n\x04name\x18\x01 \x01(\t\x12\x0c\n\x04kind\x18\x02 \x01(\t\x12\x1e\n\x04X_WO\x18\x03 \x01(\x0b\x32\x10.binpick.v1.Pose\x12$\n\x07p_W_com\x18\x04 \x01(\x0b\x32\x13.binpick.v1.Vector3\"U\n\tPartPoses\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12$\n\x05parts\x18\x02 \x03(\x0b\x32\x15.binpick.v1.PartTruth\"m\n\nGraspTruth\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12\x0c\n\x04part\x18\x02 \x01(\t\x12\x1e\n\x04X_GO\x18\x03 \x01(\x0b\x32\x10.binpick.v1.Pose\x12\r\n\x05phi_S\x18\x04 \x03(\x01\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -33,9 +33,9 @@ _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'binpick.msgs.v1.truth_pb2',
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
   _globals['_PARTTRUTH']._serialized_start=73
-  _globals['_PARTTRUTH']._serialized_end=144
-  _globals['_PARTPOSES']._serialized_start=146
-  _globals['_PARTPOSES']._serialized_end=231
-  _globals['_GRASPTRUTH']._serialized_start=233
-  _globals['_GRASPTRUTH']._serialized_end=342
+  _globals['_PARTTRUTH']._serialized_end=182
+  _globals['_PARTPOSES']._serialized_start=184
+  _globals['_PARTPOSES']._serialized_end=269
+  _globals['_GRASPTRUTH']._serialized_start=271
+  _globals['_GRASPTRUTH']._serialized_end=380
 # @@protoc_insertion_point(module_scope)

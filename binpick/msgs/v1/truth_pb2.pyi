@@ -8,14 +8,16 @@ from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
 DESCRIPTOR: _descriptor.FileDescriptor
 
 class PartTruth(_message.Message):
-    __slots__ = ("name", "kind", "X_WO")
+    __slots__ = ("name", "kind", "X_WO", "p_W_com")
     NAME_FIELD_NUMBER: _ClassVar[int]
     KIND_FIELD_NUMBER: _ClassVar[int]
     X_WO_FIELD_NUMBER: _ClassVar[int]
+    P_W_COM_FIELD_NUMBER: _ClassVar[int]
     name: str
     kind: str
     X_WO: _common_pb2.Pose
-    def __init__(self, name: _Optional[str] = ..., kind: _Optional[str] = ..., X_WO: _Optional[_Union[_common_pb2.Pose, _Mapping]] = ...) -> None: ...
+    p_W_com: _common_pb2.Vector3
+    def __init__(self, name: _Optional[str] = ..., kind: _Optional[str] = ..., X_WO: _Optional[_Union[_common_pb2.Pose, _Mapping]] = ..., p_W_com: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ...) -> None: ...
 
 class PartPoses(_message.Message):
     __slots__ = ("header", "parts")

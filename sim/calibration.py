@@ -34,6 +34,7 @@ class TrueCell:
     housing_mass_kg: float
     housing_com_S: np.ndarray  # true centre of mass of the gripper housing in S
     housing_inertia_scale: np.ndarray  # (3,) factors on the housing's principal moments
+    joint_stiffness_scale: np.ndarray  # (6,) factors on the arm's nominal joint stiffness
 
 
 def perturb_cell(cell: CellDescription, err: CalibrationError, rng: np.random.Generator | None) -> TrueCell:
@@ -41,7 +42,7 @@ def perturb_cell(cell: CellDescription, err: CalibrationError, rng: np.random.Ge
     g = cell.gripper
     housing_com = np.array([0.0, 0.0, 0.5 * g.housing_size_m[2]])
     if rng is None:
-        return TrueCell(cell.X_WC.copy(), cell.X_SI.copy(), g.housing_mass_kg, housing_com, np.ones(3))
+        return TrueCell(cell.X_WC.copy(), cell.X_SI.copy(), g.housing_mass_kg, housing_com, np.ones(3), np.ones(6))
     X_WC = cell.X_WC.copy()
     X_WC[:3, 3] += rng.normal(0.0, err.camera_position_m, 3)
     X_WC[:3, :3] = small_rotation(rng.normal(0.0, np.deg2rad(err.camera_rotation_deg), 3)) @ X_WC[:3, :3]
@@ -50,4 +51,6 @@ def perturb_cell(cell: CellDescription, err: CalibrationError, rng: np.random.Ge
     mass = g.housing_mass_kg * (1.0 + rng.normal(0.0, err.gripper_mass_rel))
     com = housing_com + rng.normal(0.0, err.gripper_com_m, 3)
     scale = 1.0 + rng.normal(0.0, err.gripper_inertia_rel, 3)
-    return TrueCell(X_WC, X_SI, float(mass), com, np.clip(scale, 0.5, 1.5))
+    # drawn last, so the draws above are those of a seed before the stiffness error existed
+    k_scale = 1.0 + rng.normal(0.0, err.joint_stiffness_rel, 6)
+    return TrueCell(X_WC, X_SI, float(mass), com, np.clip(scale, 0.5, 1.5), np.clip(k_scale, 0.5, 1.5))

@@ -17,8 +17,10 @@ class PhysicsConfig:
 
     The control cycle is ``cycle_s``; physics runs ``substeps`` steps of ``cycle_s / substeps`` inside it.
     Flexible joints: each joint is a motor-side hinge (servo, encoder, reflected rotor inertia) in
-    series with a link-side hinge of finite stiffness and damping, tuned so the locked-rotor mode of
-    joint i has frequency ``joint_mode_hz[i]`` and damping ratio ``joint_damping_ratio`` at q_home.
+    series with a link-side hinge of finite stiffness and damping. The stiffness is the arm's
+    nominal ``joint_stiffness_nm_per_rad`` (binpick.robot.parameters, what the controller knows)
+    times the truth's calibration error (``CalibrationError.joint_stiffness_rel``); the damping gives
+    the locked-rotor mode of each joint the ratio ``joint_damping_ratio`` at q_home.
     """
 
     cycle_s: float = 0.002
@@ -31,7 +33,6 @@ class PhysicsConfig:
     sleep: bool = True  # resting parts sleep (MuJoCo islands) until something touches them
     sleep_tolerance: float = 0.01
     flexible_joints: bool = True
-    joint_mode_hz: tuple[float, ...] = (9.0, 10.0, 12.0, 16.0, 18.0, 22.0)
     joint_damping_ratio: float = 0.04
     rotor_inertia_kgm2: tuple[float, ...] = (1.2, 1.2, 0.6, 0.06, 0.06, 0.03)
     servo_bandwidth_hz: tuple[float, ...] = (12.0, 12.0, 12.0, 15.0, 15.0, 15.0)
@@ -91,6 +92,7 @@ class CalibrationError:
     gripper_com_m: float = 0.001
     gripper_inertia_rel: float = 0.03
     imu_rotation_deg: float = 0.3
+    joint_stiffness_rel: float = 0.05  # of each joint's nominal stiffness
 
 
 @dataclass(frozen=True)

@@ -206,11 +206,14 @@ class CellEmulator:
         mujoco.mj_forward(self.model, d)
 
     def _tune_drives(self) -> None:
-        """Servo gains and joint stiffness/damping from the arm's inertia at q_home, jaws open.
+        """Servo gains from the arm's inertia at q_home, jaws open; joint stiffness the arm's nominal
+        times the truth's calibration error, damping for the configured ratio at that inertia.
 
         A fixed reference pose, so every scenario (and start pose) gets the same drives and structure.
         """
         m, d, phys = self.model, self.data, self.config.physics
+        if phys.flexible_joints and not self.arm.joint_stiffness_nm_per_rad:
+            raise SimError(f"flexible joints need the arm's joint stiffness; {self.arm.name!r} has none")
         qpos = d.qpos.copy()
         d.qpos[self.qadr] = self.arm.q_home_rad
         d.qpos[self.flex_qadr] = 0.0
@@ -232,8 +235,7 @@ class CellEmulator:
             m.actuator_biasprm[i, 2] = -self.kv[i]
             if phys.flexible_joints:
                 I_link = M[self.flex_dadr[i], self.flex_dadr[i]]
-                wn = 2.0 * np.pi * phys.joint_mode_hz[i]
-                k = I_link * wn * wn
+                k = self.arm.joint_stiffness_nm_per_rad[i] * self.truth_cell.joint_stiffness_scale[i]
                 m.jnt_stiffness[self.flex_jid[i]] = k
                 m.dof_damping[self.flex_dadr[i]] = 2.0 * phys.joint_damping_ratio * np.sqrt(k * I_link)
         self.joint_stiffness_nm_per_rad = m.jnt_stiffness[self.flex_jid].copy() if phys.flexible_joints else None

@@ -1,5 +1,7 @@
-"""The arm: parameters, forward and inverse kinematics (shared by emulator, controller, estimator)."""
+"""The arm: parameters, forward and inverse kinematics, gravity torques and joint deflection (shared by
+emulator, controller, estimator)."""
 
+from binpick.robot.deflection import joint_deflection, link_angles, motor_angles
 from binpick.robot.errors import JointLimitViolation, RobotKinematicsError, UnreachablePose
 from binpick.robot.forward import (
     ToolMotion,
@@ -11,6 +13,7 @@ from binpick.robot.forward import (
     tool_motion,
     tool_twist,
 )
+from binpick.robot.gravity import gravity_torques
 from binpick.robot.inverse import (
     check_joint_limits,
     inverse_kinematics,
@@ -35,6 +38,10 @@ __all__ = [
     "tool_acceleration",
     "tool_motion",
     "tool_twist",
+    "gravity_torques",
+    "joint_deflection",
+    "link_angles",
+    "motor_angles",
     "check_joint_limits",
     "inverse_kinematics",
     "inverse_kinematics_all",

@@ -25,6 +25,12 @@ Angerer and Hofbaur 2014), all lengths in metres:
 Link masses, centres of mass and inertias are estimates from primitive solids (capsules, cylinders)
 whose sizes follow the RX60's outline; each link lists its primitives so the emulator can build the
 same geoms. They are not Stäubli data.
+
+Joint stiffness: each joint is a motor-side drive (encoder) in series with a torsional spring of
+stiffness k_i (N m/rad) to its link, so under a static torque tau the link turns tau/k_i beyond the
+motor angle the encoder reads (see :mod:`binpick.robot.deflection`). The RX60's values are nominal
+estimates (locked-rotor modes of 9-22 Hz at q_home with the work cell's gripper), not Stäubli data;
+the emulator simulates them with a calibration-sized error.
 """
 
 from __future__ import annotations
@@ -129,6 +135,8 @@ class ArmParameters:
 
     Lengths in metres (OPW names), angles in rad, rates in rad/s, rad/s^2, rad/s^3. Tuples have one
     entry per joint, joint 1 first. ``links`` holds the fixed base (index 0) and links 1..6.
+    ``joint_stiffness_nm_per_rad`` holds the torsional stiffness between each motor and its link,
+    N m/rad; empty for an arm modelled as rigid.
     """
 
     name: str
@@ -146,6 +154,7 @@ class ArmParameters:
     jerk_limit_rad_s3: tuple[float, ...]
     q_home_rad: tuple[float, ...]
     links: tuple[LinkParameters, ...] = field(default=(), compare=True, repr=False)
+    joint_stiffness_nm_per_rad: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         for name in (
@@ -167,6 +176,9 @@ class ArmParameters:
             raise ValueError("upper arm c2 and forearm c3 must be positive")
         if self.links and len(self.links) != N_JOINTS + 1:
             raise ValueError(f"links needs the base and {N_JOINTS} links, got {len(self.links)}")
+        k = self.joint_stiffness_nm_per_rad
+        if k and (len(k) != N_JOINTS or any(not v > 0.0 for v in k)):
+            raise ValueError(f"joint_stiffness_nm_per_rad needs {N_JOINTS} positive entries (or none), got {k}")
 
     # Derived arrays, read-only, computed once per parameter set.
     @cached_property
@@ -228,6 +240,13 @@ class ArmParameters:
         out = np.array(self.joint_upper_rad, dtype=float)
         out.flags.writeable = False
         return out
+
+    @cached_property
+    def link_mass_moments(self) -> tuple[tuple[float, float, float, float], ...]:
+        """(m, m cx, m cy, m cz) of links 1..6 in their link frames (kg, kg m): what gravity acts on.
+
+        Plain floats for the scalar gravity-torque loop; empty without link data."""
+        return tuple(tuple(float(x) for x in link.phi[:4]) for link in self.links[1:])
 
     @property
     def reach_m(self) -> float:
@@ -303,4 +322,7 @@ RX60 = ArmParameters(
     # Forearm horizontal, flange pointing down, 0.31 m in front of the base axis.
     q_home_rad=(0.0, 0.0, math.pi / 2, 0.0, math.pi / 2, 0.0),
     links=_RX60_LINKS,
+    # Locked-rotor modes of about 9, 10, 12, 16, 18 and 22 Hz at q_home with the cell's gripper
+    # (k = I_link (2 pi f)^2, rounded): a stiff shoulder, a soft hand, as arms of this size are.
+    joint_stiffness_nm_per_rad=(1400.0, 5400.0, 2130.0, 200.0, 205.0, 21.0),
 )

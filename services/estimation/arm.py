@@ -1,6 +1,18 @@
-"""The arm as the controller sees it: RX60 kinematics plus the cell's base and wrist frames.
+"""The arm as the controller sees it: RX60 kinematics plus the cell's base and wrist frames, and the
+static deflection of its flexible joints.
 
-X_WG(q) = X_WB X_BF(q) X_FS X_SG. All poses 4x4, metres.
+X_WG(q) = X_WB X_BF(q_link(q)) X_FS X_SG. All poses 4x4, metres.
+
+The joint angles the controller commands and the encoders read are motor angles q; gravity turns each
+link beyond its motor by delta = tau(q_link) / k (binpick.robot.deflection), about 3 mm at the TCP
+over the bin. With ``compensate_deflection`` (the default) every pose method takes motor angles and
+gives the deflected (link-side) pose, and ``ik_gripper`` returns the motor angles that put the
+deflected gripper at the requested pose, so ``X_WG(ik_gripper(X)) == X``. Without it the arm is taken
+as rigid (q_link = q), as before.
+
+The gravity model: the arm's link mass estimates (binpick.robot.parameters) plus the wrist load of
+the nominal cell (JR3 both sides, IMU, gripper housing and jaws) and an optional payload phi in S
+(``set_payload``), e.g. a held part's estimate.
 """
 from __future__ import annotations
 
@@ -9,16 +21,43 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from binpick.cell.cell import CellDescription
+from binpick.dynamics.load_model import phi_from_body, transform_phi
 from binpick.geometry.transforms import inv_X
+from binpick.robot.deflection import link_angles, motor_angles
+from binpick.robot.errors import JointLimitViolation
 from binpick.robot.forward import forward_kinematics, link_frames
 from binpick.robot.inverse import inverse_kinematics
 from binpick.robot.parameters import RX60, ArmParameters
 
 
+def wrist_phi_F(cell: CellDescription) -> np.ndarray:
+    """Nominal phi (10,) in the flange frame F of everything the cell fixes on the flange: the JR3's
+    robot side (a cylinder on the flange face, the lower half of the sensor) and the wrist load of
+    ``cell.phi_gripper_S`` (JR3 tool side, IMU, housing, jaws). The jaws open and close symmetrically,
+    so mass and first moment do not depend on the gap; the inertia is taken with the jaws open."""
+    g = cell.gripper
+    r, h = 0.5 * g.jr3_diameter_m, g.jr3_height_m
+    m_r = g.jr3_mass_robot_side_kg
+    i_perp = m_r * (3.0 * r * r + (0.5 * h) ** 2) / 12.0
+    # the robot-side half spans z_F 0 .. h/2
+    phi_robot_side = phi_from_body(m_r, np.array([0.0, 0.0, 0.25 * h]), np.diag([i_perp, i_perp, 0.5 * m_r * r * r]))
+    return phi_robot_side + transform_phi(cell.phi_gripper_S(g.geometry.gap_max_m), cell.X_FS)
+
+
 @dataclass
 class ArmModel:
+    """Kinematics of the cell's arm for the controller (motor angles in, poses in W out).
+
+    Args:
+        cell: the nominal cell description (base pose, wrist frames, gripper masses).
+        params: arm parameters (kinematics, link masses, joint stiffness).
+        compensate_deflection: model the static deflection of the joints (needs the arm's joint
+            stiffness); False takes the arm as rigid.
+    """
+
     cell: CellDescription
     params: ArmParameters = RX60
+    compensate_deflection: bool = True
     X_FG: np.ndarray = field(init=False)
     X_GF: np.ndarray = field(init=False)
     X_BW: np.ndarray = field(init=False)
@@ -27,23 +66,65 @@ class ArmModel:
         self.X_FG = self.cell.X_FS @ self.cell.X_SG
         self.X_GF = inv_X(self.X_FG)
         self.X_BW = inv_X(self.cell.X_WB)
+        if self.compensate_deflection and not self.params.joint_stiffness_nm_per_rad:
+            raise ValueError(f"arm {self.params.name!r} has no joint stiffness to compensate")
+        self.g_B = self.X_BW[:3, :3] @ np.array([0.0, 0.0, -9.81])
+        self._phi_wrist_F = wrist_phi_F(self.cell)
+        self.payload_phi_S: np.ndarray | None = None
+        self.phi_tool_F = self._phi_wrist_F.copy()
+
+    def set_payload(self, phi_S: np.ndarray | None) -> None:
+        """A load held by the gripper, phi (10,) in S about S's origin (the estimator's convention), or
+        None when the gripper is empty; it changes the deflection the poses are computed with."""
+        self.payload_phi_S = None if phi_S is None else np.array(phi_S, dtype=float)
+        self.phi_tool_F = self._phi_wrist_F.copy()
+        if phi_S is not None:
+            self.phi_tool_F += transform_phi(self.payload_phi_S, self.cell.X_FS)
+
+    def q_link(self, q_rad: np.ndarray) -> np.ndarray:
+        """Link angles (6,), rad, of the arm at rest with motor angles q_rad (= q_rad when rigid)."""
+        if not self.compensate_deflection:
+            return np.asarray(q_rad, dtype=float)
+        return link_angles(q_rad, self.params, self.phi_tool_F, self.g_B)
+
+    def q_motor(self, q_link_rad: np.ndarray) -> np.ndarray:
+        """Motor angles (6,), rad, that hold the links at q_link_rad (= q_link_rad when rigid)."""
+        if not self.compensate_deflection:
+            return np.asarray(q_link_rad, dtype=float)
+        return motor_angles(q_link_rad, self.params, self.phi_tool_F, self.g_B)
 
     def X_WF(self, q_rad: np.ndarray) -> np.ndarray:
-        return self.cell.X_WB @ forward_kinematics(q_rad, self.params)
+        """Flange pose in W for motor angles q_rad (deflected when compensating)."""
+        return self.cell.X_WB @ forward_kinematics(self.q_link(q_rad), self.params)
 
     def X_WS(self, q_rad: np.ndarray) -> np.ndarray:
+        """JR3 sensor frame in W for motor angles q_rad."""
         return self.X_WF(q_rad) @ self.cell.X_FS
 
     def X_WG(self, q_rad: np.ndarray) -> np.ndarray:
+        """Gripper (TCP) frame in W for motor angles q_rad."""
         return self.X_WF(q_rad) @ self.X_FG
 
     def ik_gripper(self, X_WG: np.ndarray, q_seed_rad: np.ndarray) -> np.ndarray:
-        """Joint angles that put the gripper frame at X_WG, closest to q_seed; raises
-        UnreachablePose / JointLimitViolation with the reason."""
-        return inverse_kinematics(self.X_BW @ X_WG @ self.X_GF, self.params, q_seed=q_seed_rad)
+        """Motor angles that put the (deflected) gripper frame at X_WG, closest to q_seed (motor
+        angles); raises UnreachablePose / JointLimitViolation with the reason."""
+        q = inverse_kinematics(self.X_BW @ X_WG @ self.X_GF, self.params, q_seed=q_seed_rad)
+        if not self.compensate_deflection:
+            return q
+        q_m = self.q_motor(q)
+        lo, hi = self.params.lower, self.params.upper
+        if np.any(q_m < lo) or np.any(q_m > hi):
+            bad = [i + 1 for i in range(6) if not lo[i] <= q_m[i] <= hi[i]]
+            raise JointLimitViolation(
+                f"the motor angles that hold the deflected arm at the pose leave joint(s) {bad}'s range: "
+                f"{np.degrees(q_m[[i - 1 for i in bad]]).round(3).tolist()} deg"
+            )
+        return q_m
 
     def body_points_W(self, q_rad: np.ndarray, samples_per_link: int = 4) -> np.ndarray:
-        """Points along the arm's links and on the gripper (N x 3, world), for visibility checks."""
+        """Points along the arm's links and on the gripper (N x 3, world), for visibility checks.
+
+        Millimetres of deflection do not matter here: the links are taken at the motor angles."""
         frames = [self.cell.X_WB @ X for X in link_frames(q_rad, self.params)]
         joints = np.array([X[:3, 3] for X in frames])
         t = np.linspace(0.0, 1.0, samples_per_link, endpoint=False)[:, None]

@@ -1,7 +1,9 @@
 """``binpick bench kinematics``: per-call time of the arm kinematics and the load model.
 
 What the 2 ms control loop and the estimator call every cycle: forward kinematics, the Jacobian,
-the tool-frame motion for the load model, the data matrix V, and (less often) inverse kinematics.
+the tool-frame motion for the load model, the data matrix V, and (less often) inverse kinematics;
+and what deflection compensation adds to them: gravity torques, motor angles from link angles (one
+gravity evaluation, what an IK call adds) and link angles from motor angles (three, what a pose adds).
 Prints median, p99 and max per call in microseconds and writes them to a JSON file.
 """
 
@@ -13,7 +15,7 @@ import time
 import numpy as np
 
 from binpick.dynamics.load_model import data_matrix
-from binpick.robot import RX60, forward_kinematics, geometric_jacobian, tool_motion
+from binpick.robot import RX60, forward_kinematics, geometric_jacobian, gravity_torques, link_angles, motor_angles, tool_motion
 from bench._microbench import report, time_calls
 from binpick.robot.inverse import inverse_kinematics
 
@@ -38,6 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     X_FT[:3, 3] = [0.0, 0.0, 0.04]  # a sensor frame 40 mm beyond the flange
     poses = [forward_kinematics(qi) for qi in q]
     a, g, w, al = (rng.normal(size=(n, 3)) for _ in range(4))
+    phi_tool_F = np.array([0.9, 0.0, 0.002, 0.06])  # about the cell's gripper: 0.9 kg, 67 mm out
     V_buf = np.empty((6, 10))
     X_buf = np.empty((4, 4))
 
@@ -56,6 +59,9 @@ def main(argv: list[str] | None = None) -> int:
         "inverse_kinematics": time_calls(
             lambda X, s: inverse_kinematics(X, q_seed=s), list(zip(poses, q))
         ),
+        "gravity_torques": time_calls(lambda x: gravity_torques(x, RX60, phi_tool_F), [(x,) for x in q]),
+        "motor_angles": time_calls(lambda x: motor_angles(x, RX60, phi_tool_F), [(x,) for x in q]),
+        "link_angles": time_calls(lambda x: link_angles(x, RX60, phi_tool_F), [(x,) for x in q]),
     }
     return report("kinematics", args.seed, results, args.out, label="function")
 

@@ -113,7 +113,7 @@ class ArmModel:
             return q
         q_m = self.q_motor(q)
         lo, hi = self.params.lower, self.params.upper
-        if np.any(q_m < lo) or np.any(q_m > hi):
+        if ((q_m < lo) | (q_m > hi)).any():
             bad = [i + 1 for i in range(6) if not lo[i] <= q_m[i] <= hi[i]]
             raise JointLimitViolation(
                 f"the motor angles that hold the deflected arm at the pose leave joint(s) {bad}'s range: "

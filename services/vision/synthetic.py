@@ -190,7 +190,7 @@ def default_cell(camera: PinholeCamera | None = None) -> tuple[CellModel, float]
     0.40 x 0.30 m bin with 0.12 m walls; three markers on posts outside the bin. Returns (cell, wall height)."""
     cam = camera or PinholeCamera.kinect_v1()
     X_WC = X_WC_looking_down([0.0, 0.0, 1.09])
-    b = BinGeometry(-0.20, 0.20, -0.15, 0.15, 0.0)
+    b = BinGeometry(-0.20, 0.20, -0.15, 0.15, 0.0, 0.12)
     markers = np.array([[-0.40, 0.30, 0.05], [0.40, 0.30, 0.08], [-0.40, -0.30, 0.11]])
     return CellModel(cam, X_WC, b, markers), 0.12
 

@@ -90,16 +90,17 @@ def test_shallow_grasp_below_the_contact_level_is_rejected(cell_and_walls, gripp
 
 def test_close_neighbour_is_kept_clear_by_the_clearance_margin(cell_and_walls, gripper):
     """A tall wide block whose face is 3 mm beyond the open jaws' outer face: with a 6 mm clearance
-    margin no pose is chosen on the small box beside it; without the margin there is one."""
+    margin no pose is chosen on the small box beside it; without the margin there is one (at the
+    skeleton's angle: turned 60 deg the jaws would fit diagonally, see test_angle_search)."""
     cell, wall_h = cell_and_walls
     r_out = gripper.gap_max_m / 2 + gripper.jaw_thickness_m
     target = Box(0.0, 0.0, 0.0, 0.06, 0.02, 0.03)  # jaws close along y (across the short side)
     block = Box(0.0, r_out + 0.003 + 0.05, 0.0, 0.12, 0.10, 0.045)  # wider than the open jaws
     depth, _ = scene_depth(cell, wall_h, [target, block])
-    loose = GripperPoseEstimator(cell, gripper, VisionParams(clearance_margin_m=0.0, outer_contact_margin_m=0.0035))
+    loose = GripperPoseEstimator(cell, gripper, VisionParams(clearance_margin_m=0.0, outer_contact_margin_m=0.0035, angle_search_deg=0.0))
     res = loose.compute([depth])
     assert res.status is PoseStatus.POSE and abs(res.pose.x_m) < 0.003 and abs(res.pose.y_m) < 0.003
-    tight = GripperPoseEstimator(cell, gripper, VisionParams(clearance_margin_m=0.006, outer_contact_margin_m=0.0035))
+    tight = GripperPoseEstimator(cell, gripper, VisionParams(clearance_margin_m=0.006, outer_contact_margin_m=0.0035, angle_search_deg=0.0))
     res2 = tight.compute([depth])
     assert res2.pose is None or np.hypot(res2.pose.x_m, res2.pose.y_m) > 0.03
 

@@ -8,6 +8,7 @@ import numpy as np
 
 from binpick.geometry.camera import PinholeCamera
 from binpick.geometry.transforms import apply_X, inv_X
+from services.vision.algorithm.tool_outline import ToolOutline
 
 
 @dataclass(frozen=True)
@@ -19,6 +20,7 @@ class BinGeometry:
     y_min_m: float
     y_max_m: float
     floor_z_m: float
+    wall_top_z_m: float | None = None  # height of the walls' top in W (None: not told)
 
     def corners_W(self, z_m: float | None = None) -> np.ndarray:
         """(4, 3) inner corners at height z_m (default: the floor)."""
@@ -30,12 +32,14 @@ class BinGeometry:
 
 @dataclass(frozen=True)
 class CellModel:
-    """Camera intrinsics, told extrinsics X_WC, bin geometry and marker world coordinates p_W (3, 3) in m."""
+    """Camera intrinsics, told extrinsics X_WC, bin geometry and marker world coordinates p_W (3, 3) in m;
+    tool: the outline of the tool above the jaws (None: the gripper's palm only)."""
 
     camera: PinholeCamera
     X_WC: np.ndarray
     bin: BinGeometry
     markers_W: np.ndarray | None = None
+    tool: ToolOutline | None = None
 
     @property
     def X_CW(self) -> np.ndarray:
@@ -85,9 +89,9 @@ class CellModel:
         """From a binpick.cell.cell.CellDescription (the nominal cell the services are told about)."""
         b = desc.bin
         c, half = np.asarray(b.floor_centre_W, dtype=float), 0.5 * np.asarray(b.inner_size_m, dtype=float)
-        bin_geometry = BinGeometry(c[0] - half[0], c[0] + half[0], c[1] - half[1], c[1] + half[1], float(c[2]))
+        bin_geometry = BinGeometry(c[0] - half[0], c[0] + half[0], c[1] - half[1], c[1] + half[1], float(c[2]), float(c[2] + b.wall_height_m))
         markers = np.array([m.p_W for m in desc.markers], dtype=float) if desc.markers else None
-        return cls(desc.camera, np.asarray(desc.X_WC, dtype=float), bin_geometry, markers)
+        return cls(desc.camera, np.asarray(desc.X_WC, dtype=float), bin_geometry, markers, ToolOutline.from_cell(desc))
 
     def project_W(self, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(pixels (..., 2), depth z_C (...)) of world points p_W (..., 3)."""

@@ -63,6 +63,13 @@ class JawScene:
         return cls(patch.X_m.ravel(), patch.Y_m.ravel(), patch.depth_m.ravel(), patch.X_m[contact_mask], patch.Y_m[contact_mask],
                    patch.depth_m[contact_mask])
 
+    def near(self, centre_m: tuple[float, float], radius_m: float) -> "JawScene":
+        """The scene's points within radius_m (x-y) of centre_m only (the contact points all kept)."""
+        dx = self.X_m - np.float32(centre_m[0])
+        dy = self.Y_m - np.float32(centre_m[1])
+        keep = dx * dx + dy * dy <= np.float32(radius_m) ** 2
+        return JawScene(self.X_m[keep], self.Y_m[keep], self.depth_m[keep], self.contact_X_m, self.contact_Y_m, self.contact_depth_m)
+
 
 def _rho_tau(dx: np.ndarray, dy: np.ndarray, angle: float) -> tuple[np.ndarray, np.ndarray]:
     ca, sa = np.float32(np.cos(angle)), np.float32(np.sin(angle))

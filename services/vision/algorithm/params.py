@@ -35,5 +35,11 @@ class VisionParams:
     # (90 attempts, all_mixed seeds 0..): 51 -> 55 placed, 2.1 -> 2.8 attempts per pile
     split_region_depths_m: tuple[float, ...] = (0.008, 0.004)
     wall_margin_m: float = 0.003  # outer grasps: part regions end this far inside the bin's inner walls
-    fallback_angles: int = 6  # angles tried when the region has no clear axis
+    fallback_angles: int = 6  # angles tried when the region has no clear axis (angle_search_deg = 0)
+    # when the jaws at the skeleton's angle fail (overlap, d_a, tool collision), angles around it in
+    # steps of angle_step_deg up to +-angle_search_deg (the whole period for a region with no clear
+    # axis), the best by grasp quality; 0: the skeleton's angle only
+    angle_search_deg: float = 90.0
+    angle_step_deg: float = 15.0
+    centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)

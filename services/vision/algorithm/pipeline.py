@@ -6,7 +6,9 @@
     C = height correlated with K'_G (the gripper kernel scaled by s)
     for hypotheses = local maxima (outer) / minima (inner) of C, best first, area around each suppressed:
         z from the averaged depth; Phi from threshold + skeleton + RANSAC line in the patch
-        d_a from the jaw footprints; reject if d_a <= epsilon_p; reject if the palm collides
+        d_a from the jaw footprints; reject if d_a <= epsilon_p; reject if the tool above the jaws
+        (palm/housing, IMU, JR3) collides; when the skeleton's Phi fails, other angles around it
+        (the best by grasp quality)
         first valid one: pixel -> camera -> world, done
 
 Timings are measured with perf_counter and kept apart from every decision.
@@ -28,13 +30,14 @@ from services.vision.algorithm.frames import AveragedDepth, average_frames, chec
 from services.vision.algorithm.kernel import GraspType, KernelCache, kernel_radii_m
 from services.vision.algorithm.order_stats import median
 from services.vision.algorithm.orientation import OrientationEstimate, estimate_orientation
-from services.vision.algorithm.palm import palm_collides, palm_footprint
 from services.vision.algorithm.params import VisionParams
 from services.vision.algorithm.patch import LocalPatch, extract_patch
 from services.vision.algorithm.peaks import PeakQueue
 from services.vision.algorithm.ransac import fit_line_tls
 from services.vision.algorithm.result import GripperPose, Hypothesis, PoseStatus, RegionFeatures, VisionResult
-from services.vision.algorithm.transform import grasp_pose_W, symmetry_period_rad, wrap_angle
+from services.vision.algorithm.tool_collision import tool_clearance
+from services.vision.algorithm.tool_outline import ToolOutline
+from services.vision.algorithm.transform import canonical_phi_C, pose_from_phi_C, symmetry_period_rad, wrap_angle
 
 
 class _Stopwatch:
@@ -51,7 +54,9 @@ class _Stopwatch:
 class GripperPoseEstimator:
     """Algorithm 1 for one cell and gripper; keeps per-camera precomputation and the kernel cache."""
 
-    def __init__(self, cell: CellModel, gripper: GripperGeometry, params: VisionParams = VisionParams()):
+    def __init__(self, cell: CellModel, gripper: GripperGeometry, params: VisionParams = VisionParams(), tool: ToolOutline | None = None):
+        """tool: the outline above the jaws that must stay clear of the scene (default: the cell's
+        tool if it has one, else the paper's palm rectangle)."""
         self.cell = cell
         self.gripper = gripper
         self.params = params
@@ -60,7 +65,18 @@ class GripperPoseEstimator:
         self.roi = cell.roi_mask(params.search_factor)
         self.period = symmetry_period_rad(gripper.jaw_angles_deg)
         self.r_kernel_m = kernel_radii_m(gripper, params.grasp)[1]
-        self.r_patch_m = max(float(np.hypot(gripper.palm_x_m, gripper.palm_y_m)) / 2.0, gripper.outer_radius_max_m) + 0.004
+        self.tool = tool or cell.tool or ToolOutline.palm_only(gripper)
+        # every footprint lies within r_tool of the grasp centre (before the margins grow it)
+        self.r_tool_m = max(self.tool.reach_m, gripper.outer_radius_max_m)
+        grow = (params.clearance_margin_m if params.grasp is GraspType.OUTER else 0.0) + 0.004  # + pixel pad
+        # the grasp centre (region centroid, then self-centred) lies within the orientation window,
+        # up to r_kernel from the hypothesis; the patch holds the whole tool for centres up to
+        # centre_slack of the hypothesis, a centre farther away is refused (footprint leaves the patch)
+        self.r_reach_m = self.r_tool_m + grow
+        self.r_patch_m = self.r_reach_m + params.centre_slack_m
+        half_turns = int(round(2.0 * np.pi / self.period))
+        # the jaws' symmetric equivalents the tool may take (its outline need not share the symmetry)
+        self.tool_turns = [0.0] if self.tool.symmetric() else [k * self.period for k in range(half_turns)]
         self.fb_px_m = cell.camera.fx * abs(params.projector_offset_x_m)
         self.projector_side = 1 if params.projector_offset_x_m >= 0 else -1
 
@@ -155,9 +171,7 @@ class GripperPoseEstimator:
     def _quality(self, pose: GripperPose) -> float:
         """Ranking of valid poses (m): outer grasps by the jaws' reach below their contact level, capped
         (beyond it every grasp holds alike, and the evaluation order, best correlation first, decides)."""
-        if self.params.grasp is not GraspType.OUTER:
-            return 0.0
-        return min(pose.overlap_m, self.params.quality_cap_m)
+        return self._quality_of(pose.d_a_m, pose.contact_level_m)
 
     def _excluded(self, u: float, v: float, depth0: float, excl_xy: np.ndarray, radius_m: float) -> bool:
         """True if the hypothesis pixel's world point lies within radius_m (x-y) of an excluded point."""
@@ -177,12 +191,31 @@ class GripperPoseEstimator:
         x0, y0 = (u - cam.cx) / cam.fx * depth0, (v - cam.cy) / cam.fy * depth0
         R = self.r_patch_m
         z_far = depth0 + self.gripper.finger_length_m
-        corners = np.array([[x0 + sx * R, y0 + sy * R, z] for sx in (-1, 1) for sy in (-1, 1) for z in (m_d - 0.005, z_far)])
+        z_near = self._z_near(m_d)
+        corners = np.array([[x0 + sx * R, y0 + sy * R, z] for sx in (-1, 1) for sy in (-1, 1) for z in (z_near, z_far)])
         uv = cam.project(corners)
         c0, c1 = int(np.floor(uv[:, 0].min())) - 1, int(np.ceil(uv[:, 0].max())) + 2
         r0, r1 = int(np.floor(uv[:, 1].min())) - 1, int(np.ceil(uv[:, 1].max())) + 2
         inside = c0 >= 0 and r0 >= 0 and c1 <= cam.width and r1 <= cam.height
         return (max(r0, 0), min(r1, cam.height)), (max(c0, 0), min(c1, cam.width)), inside
+
+    def _z_near(self, m_d: float) -> float:
+        """Smallest depth any relevant point can have (m): M_d, or the bin walls' top if nearer."""
+        z = m_d
+        if self.cell.bin.wall_top_z_m is not None:
+            z = min(z, float(self.cell.X_WC[2, 3] - self.cell.bin.wall_top_z_m))
+        return z - 0.005
+
+    def _in_patch(self, patch: LocalPatch, centre_m: tuple[float, float], z_near: float, z_far: float) -> bool:
+        """True if every point within r_reach of the grasp centre, between depths z_near and z_far, is
+        seen by a pixel of the patch (the footprint tests are then complete)."""
+        cam, R = self.cell.camera, self.r_reach_m
+        x0, y0 = centre_m
+        corners = np.array([[x0 + sx * R, y0 + sy * R, z] for sx in (-1, 1) for sy in (-1, 1) for z in (z_near, z_far)])
+        uv = cam.project(corners)
+        h, w = patch.shape
+        return bool(uv[:, 0].min() >= patch.c0 and uv[:, 0].max() <= patch.c0 + w - 1
+                    and uv[:, 1].min() >= patch.r0 and uv[:, 1].max() <= patch.r0 + h - 1)
 
     def _evaluate(self, avg: AveragedDepth, correction: DepthCorrection, u: float, v: float, score: float, depth0: float, m_d: float, k: int):
         cam, p, g = self.cell.camera, self.params, self.gripper
@@ -215,7 +248,7 @@ class GripperPoseEstimator:
         depths = (p.region_depth_m,) + tuple(d for d in p.split_region_depths_m if d < p.region_depth_m) if p.grasp is GraspType.OUTER else (p.region_depth_m,)
         for i_depth, region_depth in enumerate(depths):
             rng = np.random.default_rng(np.random.SeedSequence([p.seed, k] + ([i_depth] if i_depth else [])))
-            out = self._orient_and_fit(patch, rc, cc, radius_px, rng, u, v, score, depth0, region_depth, inside)
+            out = self._orient_and_fit(patch, rc, cc, radius_px, rng, u, v, score, depth0, region_depth, inside, m_d)
             if out[0] is not None or not (out[1] == "part wider than the open jaws" or out[1].startswith("approach depth")):
                 break
         best, last_reason, last_phi, last_da, est, z_top = out
@@ -227,7 +260,7 @@ class GripperPoseEstimator:
             return reject(last_reason, last_phi, last_da)
         phi, d_a, (x_c, y_c), level = best
         p_C = np.array([x_c, y_c, z_top])
-        X_WG, phi_W = grasp_pose_W(self.cell.X_WC, p_C, phi, self.period)
+        X_WG, phi_W = pose_from_phi_C(self.cell.X_WC, p_C, phi, self.period)
         uv = cam.project(p_C)
         pose = GripperPose(X_WG, float(X_WG[0, 3]), float(X_WG[1, 3]), float(X_WG[2, 3]), phi_W, float(d_a), (float(uv[0]), float(uv[1])), float(z_top), p.grasp.value,
                            float(level))
@@ -235,7 +268,7 @@ class GripperPoseEstimator:
         return Hypothesis((u, v), score, phi_W, float(d_a), "", pose), pose, feats
 
     def _orient_and_fit(self, patch: LocalPatch, rc: int, cc: int, radius_px: int, rng: np.random.Generator, u: float, v: float,
-                        score: float, depth0: float, region_depth_m: float, inside: np.ndarray | None):
+                        score: float, depth0: float, region_depth_m: float, inside: np.ndarray | None, m_d: float):
         """Phi from the region reaching region_depth_m below the top, then the jaws, d_a and the palm for
         it: (best (phi, d_a, centre, contact level) or None, last reason, its Phi_W, its d_a, the
         orientation estimate, z_top)."""
@@ -250,43 +283,118 @@ class GripperPoseEstimator:
         z_top, centre = self._surface_and_centre(patch, est, rc, cc, u, v, depth0)
         if z_top is None:
             return None, "no valid surface at the hypothesis", nan, nan, est, None
-        if est.ambiguous:  # no clear axis: the estimate first, then the others nearest to it first
-            step = self.period / p.fallback_angles
-            offsets = sorted(range(p.fallback_angles), key=lambda i: min(i, p.fallback_angles - i))
-            angles = [est.phi_C_rad + i * step for i in offsets]
-        else:
-            angles = [est.phi_C_rad]
+        angles = self._angles(est)
         contact = (est.region if p.grasp is GraspType.OUTER else est.solid) & patch.valid
-        best = None
-        last_reason, last_phi, last_da = "", nan, nan
         d_max = g.finger_length_m - p.palm_margin_m
         pad = 0.75 * z_top / cam.fx  # about half a pixel's diagonal at the grasp depth (m)
         outer = p.grasp is GraspType.OUTER
         margin = p.outer_contact_margin_m if outer else p.contact_margin_m
         clearance = p.clearance_margin_m if outer else 0.0
         scene = JawScene.from_patch(patch, contact)
-        for phi in angles:
-            jaws = evaluate_jaws(scene, centre, z_top, phi, g, p.grasp, margin, pad, clearance)
-            phi_W = self._phi_W(phi)
-            if jaws.reason:
-                last_reason, last_phi, last_da = jaws.reason, phi_W, nan
+        if len(scene.contact_X_m):
+            # every footprint of every angle lies within r_reach of a centre that self-centring keeps
+            # inside the region's extent: the other pixels never count
+            r_reg = float(np.sqrt(np.max((scene.contact_X_m - centre[0]) ** 2 + (scene.contact_Y_m - centre[1]) ** 2)))
+            scene = scene.near(centre, r_reg + self.r_reach_m)
+        best, best_q = None, -np.inf
+        first_reason, first_phi, first_da = "", nan, nan
+        for i, phi in enumerate(angles):
+            fit, reason, phi_W, d_a = self._fit_angle(scene, patch, centre, z_top, phi, d_max, margin, pad, clearance, m_d)
+            if i == 0:
+                first_reason, first_phi, first_da = reason, phi_W, d_a
+                if fit is None and not est.ambiguous and not (reason.startswith("jaw tips reach") or "collision" in reason):
+                    # only jaws that could go down but not deep enough, or a tool that hits a
+                    # neighbour, are turned: across its own axis the region is at its narrowest
+                    # (wider there: turned jaws would close on a part merged with a neighbour), and a
+                    # jaw landing on something right beside the part is a neighbour too close to
+                    # tell apart (the tighter regions are next)
+                    break
+            if fit is None:
                 continue
-            d_a = min(jaws.d_jaw_m, d_max)
-            if d_a <= g.epsilon_p_m:
-                last_reason, last_phi, last_da = f"approach depth {d_a * 1000:.1f} mm <= epsilon_p", phi_W, d_a
-                continue
-            if outer and d_a - jaws.contact_level_m < p.min_contact_overlap_m:
-                # the jaws would close on the part above its widest level and squeeze it out
-                last_reason, last_phi, last_da = (
-                    f"jaw tips reach {(d_a - jaws.contact_level_m) * 1000:.1f} mm below the contact level < min overlap", phi_W, d_a)
-                continue
-            collides, _ = palm_collides(patch, palm_footprint(patch, jaws.centre_m, phi, g, pad + clearance), z_top, d_a, g)
-            if collides:
-                last_reason, last_phi, last_da = "palm collision", phi_W, d_a
-                continue
-            best = (phi, d_a, jaws.centre_m, jaws.contact_level_m)
-            break
-        return best, last_reason, last_phi, last_da, est, z_top
+            q = self._quality_of(fit[1], fit[3])
+            if q > best_q:
+                best, best_q = fit, q
+            # the skeleton's angle is the paper's choice; of the others, stop at the first that holds
+            # as well as any could (quality capped); ties keep the angle nearest the skeleton's
+            if i == 0 or q >= self._quality_of(np.inf, 0.0):
+                break
+        if best is not None:
+            return best, "", nan, nan, est, z_top
+        return None, first_reason, first_phi, first_da, est, z_top
+
+    def _angles(self, est: OrientationEstimate) -> list[float]:
+        """Closing angles (rad, in C) to try, the skeleton's normal first, then others nearest first.
+
+        angle_search_deg > 0: steps of angle_step_deg up to +-angle_search_deg around it (a jaw the
+        skeleton's angle puts on a neighbour may fit turned); a region with no clear axis gets the
+        whole period. angle_search_deg = 0: the skeleton's angle only (fallback_angles for a region
+        with no clear axis)."""
+        p = self.params
+        phi0 = est.phi_C_rad
+        if p.angle_search_deg > 0.0:
+            step = np.deg2rad(p.angle_step_deg)
+            limit = self.period / 2.0 if est.ambiguous else min(np.deg2rad(p.angle_search_deg), self.period / 2.0)
+            n = int(np.floor(limit / step + 1e-9))
+            angles = [phi0]
+            for i in range(1, n + 1):
+                for sg in (1.0, -1.0):
+                    a = phi0 + sg * i * step
+                    # +-period/2 are one angle for the jaws: keep one
+                    if all(abs(wrap_angle(a - b, self.period)) > 1e-6 for b in angles):
+                        angles.append(a)
+            return angles
+        if est.ambiguous:  # no clear axis: the estimate first, then the others nearest to it first
+            step = self.period / p.fallback_angles
+            offsets = sorted(range(p.fallback_angles), key=lambda i: min(i, p.fallback_angles - i))
+            return [phi0 + i * step for i in offsets]
+        return [phi0]
+
+    def _quality_of(self, d_a: float, contact_level: float) -> float:
+        """Grasp quality (m) of jaws reaching d_a below the top on a part first touched contact_level
+        below it (see _quality)."""
+        if self.params.grasp is not GraspType.OUTER:
+            return 0.0
+        return min(d_a - contact_level, self.params.quality_cap_m)
+
+    def _fit_angle(self, scene: JawScene, patch: LocalPatch, centre: tuple[float, float], z_top: float, phi: float, d_max: float,
+                   margin: float, pad: float, clearance: float, m_d: float):
+        """Jaws, d_a, overlap and tool for one closing angle phi (rad, in C): ((phi_C of the tool,
+        d_a, centre, contact level) or None, reason, Phi_W, d_a)."""
+        p, g = self.params, self.gripper
+        nan = float("nan")
+        outer = p.grasp is GraspType.OUTER
+        jaws = evaluate_jaws(scene, centre, z_top, phi, g, p.grasp, margin, pad, clearance)
+        phi_W = self._phi_W(phi)
+        if jaws.reason:
+            return None, jaws.reason, phi_W, nan
+        d_a = min(jaws.d_jaw_m, d_max)
+        if d_a <= g.epsilon_p_m:
+            return None, f"approach depth {d_a * 1000:.1f} mm <= epsilon_p", phi_W, d_a
+        if outer and d_a - jaws.contact_level_m < p.min_contact_overlap_m:
+            # the jaws would close on the part above its widest level and squeeze it out
+            return None, f"jaw tips reach {(d_a - jaws.contact_level_m) * 1000:.1f} mm below the contact level < min overlap", phi_W, d_a
+        if not self._in_patch(patch, jaws.centre_m, self._z_near(m_d), z_top + d_a):
+            return None, "tool footprint leaves the analysed patch", phi_W, d_a
+        # the pose X_WG takes (x_G in [-90, 90) deg in W); a tool whose outline is not symmetric
+        # (the IMU on one side) may take a symmetric equivalent of the jaws when that side is clear
+        phi_tool = canonical_phi_C(self.cell.X_WC, phi, self.period)
+        # a tool part that would touch something at this d_a stops the descent that much earlier
+        # (the clearance falls one for one with d_a): d_a shrinks instead of the pose being refused
+        d_best, turn_best, hit = -np.inf, 0.0, ""
+        for turn in self.tool_turns:
+            gap, hit_k = tool_clearance(scene.X_m, scene.Y_m, scene.depth_m, self.tool, jaws.centre_m, phi_tool + turn, z_top, d_a,
+                                        pad + clearance)
+            d_k = d_a + min(gap, 0.0)
+            if d_k > d_best:
+                d_best, turn_best, hit = d_k, turn, hit_k
+            if gap >= 0.0:
+                break
+        name = "palm" if hit in ("palm", "housing") else hit
+        if d_best <= g.epsilon_p_m:
+            return None, f"{name} collision", phi_W, d_a
+        if outer and d_best - jaws.contact_level_m < p.min_contact_overlap_m:
+            return None, f"{name} collision: jaw tips reach {(d_best - jaws.contact_level_m) * 1000:.1f} mm below the contact level", phi_W, d_best
+        return (phi_tool + turn_best, d_best, jaws.centre_m, jaws.contact_level_m), "", phi_W, d_best
 
     def _phi_W(self, phi_C: float) -> float:
         R = self.cell.X_WC[:3, :3]

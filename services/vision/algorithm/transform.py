@@ -32,15 +32,26 @@ def _phi_W(X_WC: np.ndarray, phi_C_rad: float) -> float:
     return float(np.arctan2(R_WG[1, 0], R_WG[0, 0]))
 
 
+def canonical_phi_C(X_WC: np.ndarray, phi_C_rad: float, period_rad: float) -> float:
+    """The closing angle in C, among phi_C_rad's symmetric equivalents (rotations about z_G by the
+    period), whose Phi_W lies in [-period/2, period/2): the pose grasp_pose_W returns."""
+    phi_W = _phi_W(X_WC, phi_C_rad)
+    target = wrap_angle(phi_W, period_rad)
+    # a rotation about z_G by delta turns Phi_W by +delta or -delta (z_G up or down in W)
+    return min((phi_C_rad + sg * (target - phi_W) for sg in (1.0, -1.0)), key=lambda p: abs(wrap_angle(_phi_W(X_WC, p) - target, 2 * np.pi)))
+
+
+def pose_from_phi_C(X_WC: np.ndarray, p_C: np.ndarray, phi_C_rad: float, period_rad: float) -> tuple[np.ndarray, float]:
+    """(X_WG, Phi_W) with x_G exactly at phi_C_rad (no choice among symmetric equivalents; the tool's
+    outline need not share the jaws' symmetry); Phi_W wrapped to the jaws' symmetry period."""
+    R_WG = X_WC[:3, :3] @ grasp_frame_C(phi_C_rad)
+    return make_X(R_WG, apply_X(X_WC, np.asarray(p_C, dtype=float))), wrap_angle(_phi_W(X_WC, phi_C_rad), period_rad)
+
+
 def grasp_pose_W(X_WC: np.ndarray, p_C: np.ndarray, phi_C_rad: float, period_rad: float) -> tuple[np.ndarray, float]:
     """(X_WG, Phi_W): the grasp frame in W and its rotation about z_W (wrapped to the jaws' symmetry).
 
     Phi_W is the angle of x_G projected on the world's x-y plane. Among the symmetric equivalents
     (rotations about z_G by the period) the one with Phi_W in [-period/2, period/2) is returned.
     """
-    phi_W = _phi_W(X_WC, phi_C_rad)
-    target = wrap_angle(phi_W, period_rad)
-    # a rotation about z_G by delta turns Phi_W by +delta or -delta (z_G up or down in W)
-    best = min((phi_C_rad + sg * (target - phi_W) for sg in (1.0, -1.0)), key=lambda p: abs(wrap_angle(_phi_W(X_WC, p) - target, 2 * np.pi)))
-    R_WG = X_WC[:3, :3] @ grasp_frame_C(best)
-    return make_X(R_WG, apply_X(X_WC, np.asarray(p_C, dtype=float))), target
+    return pose_from_phi_C(X_WC, p_C, canonical_phi_C(X_WC, phi_C_rad, period_rad), period_rad)

@@ -75,7 +75,9 @@ class ArmModel:
 
     def set_payload(self, phi_S: np.ndarray | None) -> None:
         """A load held by the gripper, phi (10,) in S about S's origin (the estimator's convention), or
-        None when the gripper is empty; it changes the deflection the poses are computed with."""
+        None when the gripper is empty; it changes the deflection the poses are computed with (a
+        0.8 kg rod about 0.5 mm at the TCP). Set it between motions: inside a Cartesian move the
+        motor angles of the next pose would jump by the change (up to about a milliradian)."""
         self.payload_phi_S = None if phi_S is None else np.array(phi_S, dtype=float)
         self.phi_tool_F = self._phi_wrist_F.copy()
         if phi_S is not None:

@@ -23,6 +23,8 @@ class ControllerConfig:
     gripper_timeout_s: float = 0.6
     settle_s: float = 0.06                  # rest before a weight measurement
     dropoff_height_m: float = 0.22          # release height above the drop-off floor
+    off_centre_torque_nm: float = 0.15      # a part pulling this hard about the jaws (m g |c|) is placed, not dropped
+    release_clearance_m: float = 0.03       # such a part is lowered until its far end is about this high
     retry_clearance_m: float = 0.05         # a next-best hypothesis must lie this far from a failed one
     failure_memory_picks: int = 3           # a failed spot stays excluded from fresh frames until this many placements
     failure_repeat_limit: int = 2           # a spot that failed this often stays excluded for the rest of the run

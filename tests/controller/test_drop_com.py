@@ -62,3 +62,18 @@ def test_depart_lifts_the_lowest_possible_part_point_over_the_bin_walls():
         assert box.floor_centre_W[2] + lift >= wall_top + WALL_CLEARANCE_M - 1e-12
         assert Xd[2, 3] >= z_top + ctl.config.approach_clearance_m - 1e-12
         assert np.allclose(Xd[:2, 3], X[:2, 3]) and np.allclose(Xd[:3, :3], X[:3, :3])
+
+
+def test_a_part_held_off_its_centre_is_released_low_enough_for_its_far_end():
+    from services.estimation.programs.unknown_objects import release_height_m
+
+    cell = load_cell()
+    cfg = ControllerConfig()
+    ctl = SimpleNamespace(arm=SimpleNamespace(cell=cell), config=cfg)
+    # held at its centre: lowered only to the clearance (the jaws never below it)
+    assert np.isclose(release_height_m(ctl, np.zeros(3)), cfg.release_clearance_m)
+    # a rod held 40 mm from its centre hangs up to 80 mm below the jaws
+    assert np.isclose(release_height_m(ctl, np.array([0.0, 0.04, 0.0])), 0.08 + cfg.release_clearance_m)
+    # never above the usual release height
+    assert np.isclose(release_height_m(ctl, np.array([0.3, 0.0, 0.0])), cfg.dropoff_height_m)
+

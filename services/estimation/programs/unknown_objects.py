@@ -152,6 +152,46 @@ def drop_joints(ctl: Controller, index: int, c_S_m: np.ndarray, q_seed_rad: np.n
         return q0
 
 
+DROP_WALL_MARGIN_M = 0.04  # the gripper axis stays this far inside the drop-off's walls when it shifts a part
+
+
+def release_height_m(ctl: Controller, c_S_m: np.ndarray) -> float:
+    """TCP height above the drop-off floor at which a part held off its centre of mass is let go.
+
+    Held by one end, it hangs up to about twice its centre's distance from the jaws below them;
+    dropped from the usual height it lands on that end and topples, far enough to clear a wall.
+    Lowered until that end is ``release_clearance_m`` above the floor, it only tips over. Never
+    higher than the usual release height, never so low that the jaws reach the floor."""
+    cfg = ctl.config
+    reach_m = 2.0 * float(np.linalg.norm(c_S_m))
+    return float(min(cfg.dropoff_height_m, max(cfg.release_clearance_m, reach_m + cfg.release_clearance_m)))
+
+
+def lowered_release(ctl: Controller, w_tare_S: np.ndarray, p_drop_W: np.ndarray) -> Generator[None, None, str]:
+    """Let go of a part held off its centre of mass: measure again at the drop pose where its centre
+    now lies (it may have swung in the jaws since the depart), move the gripper so that centre is
+    above the drop point (the gripper staying ``DROP_WALL_MARGIN_M`` inside the walls), lower it
+    (see :func:`release_height_m`), open, and rise again so the next move clears the walls.
+    Returns the descent's outcome."""
+    cfg = ctl.config
+    f, tau, _ = yield from measure_wrench(ctl, cfg.tare_cycles)
+    c_S = com_offset_S(f - w_tare_S[:3], tau - w_tare_S[3:])
+    X_top = ctl.arm.X_WG(ctl.setpoint.position_rad)
+    c_W = ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3] @ c_S
+    box = ctl.arm.cell.dropoff
+    half = 0.5 * np.asarray(box.inner_size_m, dtype=float) - DROP_WALL_MARGIN_M
+    X_over = X_top.copy()
+    X_over[:2, 3] = box.floor_centre_W[:2] + np.clip(p_drop_W[:2] - c_W[:2] - box.floor_centre_W[:2], -half, half)
+    X_low = X_over.copy()
+    X_low[2, 3] = box.floor_centre_W[2] + release_height_m(ctl, c_S)
+    outcome = yield from move_linear(ctl, X_over)
+    if X_low[2, 3] < X_over[2, 3] - 0.01:
+        outcome = yield from move_linear(ctl, X_low, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f)
+    yield from grip(ctl, "open")
+    yield from move_linear(ctl, X_over)
+    return outcome
+
+
 # The held part's lowest point may lie anywhere down to the bin floor: the depart lifts the gripper
 # by the walls' height plus this much before the transfer swings it sideways over a wall.
 WALL_CLEARANCE_M = 0.02
@@ -190,15 +230,16 @@ def unreachable(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) 
     return ""
 
 
-def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_type: str = "outer") -> Generator[None, None, tuple[str, float, np.ndarray]]:
+def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_type: str = "outer") -> Generator[None, None, tuple[str, float, np.ndarray, np.ndarray]]:
     """Approach along the optical axis, grasp, depart, and verify; returns (outcome, measured mass kg,
-    the part's centre of mass across the gripper axis in S (m), see :func:`com_offset_S`)."""
+    the part's centre of mass across the gripper axis in S (m), see :func:`com_offset_S`, and the
+    gripper-alone wrench [f; tau] in S measured at the pre-grasp pose, approach axis down)."""
     cfg = ctl.config
     try:
         X_pre, X_grasp, q_pre = pick_poses(ctl, X_WG_top, approach_depth_m)
     except RobotKinematicsError as exc:
         ctl.event("approach", "instant", f"unreachable: {exc}")
-        return "unreachable", 0.0, np.zeros(3)
+        return "unreachable", 0.0, np.zeros(3), np.zeros(6)
     ctl.event("approach", "start")
     yield from move_joints(ctl, q_pre)
     f_tare, tau_tare, m_tare = yield from measure_wrench(ctl, cfg.tare_cycles)
@@ -206,7 +247,7 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
     ctl.event("approach", "end", outcome)
     if outcome == "contact":
         yield from move_linear(ctl, X_pre)
-        return "collision", 0.0, np.zeros(3)
+        return "collision", 0.0, np.zeros(3), np.r_[f_tare, tau_tare]
     ctl.event("grasp", "start")
     yield from grip(ctl, "close")
     g = ctl.arm.cell.gripper.geometry
@@ -214,7 +255,7 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
         ctl.event("grasp", "end", "empty: jaws closed on nothing")
         yield from grip(ctl, "open")
         yield from move_linear(ctl, X_pre)
-        return "empty", 0.0, np.zeros(3)
+        return "empty", 0.0, np.zeros(3), np.r_[f_tare, tau_tare]
     ctl.event("grasp", "end", "closed")
     ctl.event("depart", "start")
     yield from move_linear(ctl, depart_pose(ctl, X_WG_top, approach_depth_m))
@@ -224,8 +265,8 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
     ctl.event("depart", "end", f"measured mass {mass_kg * 1000:.1f} g, centre of mass {1000 * float(np.linalg.norm(c_S)):.0f} mm off the axis")
     if mass_kg < cfg.min_part_mass_kg:
         yield from grip(ctl, "open")
-        return "lost", mass_kg, np.zeros(3)
-    return "held", mass_kg, c_S
+        return "lost", mass_kg, np.zeros(3), np.r_[f_tare, tau_tare]
+    return "held", mass_kg, c_S, np.r_[f_tare, tau_tare]
 
 
 class FailureMemory:
@@ -299,7 +340,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             continue
         attempts += 1
         ctl.event("attempt", "start", f"attempt {attempts} at x={X_WG[0, 3]:.3f} y={X_WG[1, 3]:.3f} z={X_WG[2, 3]:.3f} m")
-        outcome, mass_kg, c_S = yield from pick(ctl, X_WG, d_a, grasp_type)
+        outcome, mass_kg, c_S, w_tare = yield from pick(ctl, X_WG, d_a, grasp_type)
         if outcome != "held":
             ctl.event("attempt", "end", f"failed: {outcome}")
             failures_in_row += 1
@@ -326,15 +367,24 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
                 ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
             return False
 
-        ctl.event("transfer", "start", f"held {mass_kg * 1000:.1f} g")
+        # A part held far from its centre of mass swings in the jaws and, dropped, lands on its far
+        # end and topples, often over a wall: it is placed instead (lowered_release).
+        pull_nm = mass_kg * GRAVITY_MPS2 * float(np.linalg.norm(c_S))
+        off_centre = pull_nm > cfg.off_centre_torque_nm
+        ctl.event("transfer", "start", f"held {mass_kg * 1000:.1f} g" + (f", off its centre: pulls {pull_nm:.2f} N m about the jaws" if off_centre else ""))
         k = drops % len(q_drops)
         yield from move_joints(ctl, drop_joints(ctl, k, c_S, q_drops[k]), abort=out_of_view)
         drops += 1
         dropped = ctl.frame.gripper_width_m < ctl.arm.cell.gripper.geometry.gap_min_m + cfg.jaw_empty_margin_m
         ctl.event("transfer", "end", "slipped: jaws closed on nothing" if dropped else "")
-        ctl.event("release", "start")
-        yield from grip(ctl, "open")
-        ctl.event("release", "end")
+        if off_centre and not dropped:
+            ctl.event("release", "start", "lowered, centre of mass over the drop point")
+            outcome = yield from lowered_release(ctl, w_tare, dropoff_pose(ctl, k)[:3, 3])
+            ctl.event("release", "end", "" if outcome == "done" else f"descent stopped: {outcome}")
+        else:
+            ctl.event("release", "start")
+            yield from grip(ctl, "open")
+            ctl.event("release", "end")
         ctl.event("attempt", "end", "failed: slipped" if dropped else "placed")
         failures_in_row = failures_in_row + 1 if dropped else 0
         if dropped:

@@ -76,6 +76,31 @@ def _rho_tau(dx: np.ndarray, dy: np.ndarray, angle: float) -> tuple[np.ndarray, 
     return dx * ca + dy * sa, dy * ca - dx * sa
 
 
+def _median(a: np.ndarray) -> float:
+    """np.median of a non-empty array by selection (the same value, without np.median's overhead)."""
+    n = a.size
+    k = n // 2
+    if n % 2:
+        return float(np.partition(a, k)[k])
+    p = np.partition(a, [k - 1, k])
+    return float((p[k - 1] + p[k]) / a.dtype.type(2))
+
+
+def _jaw_frames(dx: np.ndarray, dy: np.ndarray, phi: float, jaw_angles_deg: tuple[float, ...]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(rho, |tau|) of the points for each jaw; a jaw opposite an earlier one reuses its frame
+    (rho -> -rho, |tau| alike)."""
+    out, done = [], []
+    for a_deg in jaw_angles_deg:
+        twin = next((k for k, b in enumerate(done) if abs(((a_deg - b) % 360.0) - 180.0) < 1e-9), None)
+        if twin is not None:
+            out.append((-out[twin][0], out[twin][1]))
+        else:
+            rho, tau = _rho_tau(dx, dy, phi + np.deg2rad(a_deg))
+            out.append((rho, np.abs(tau)))
+        done.append(a_deg)
+    return out
+
+
 def _opposed_pair(gripper: GripperGeometry) -> bool:
     a = gripper.jaw_angles_deg
     return len(a) == 2 and abs(((a[1] - a[0]) % 360.0) - 180.0) < 1e-6
@@ -90,9 +115,9 @@ def _contacts(scene: JawScene, centre, phi: float, gripper: GripperGeometry, gra
     dx = scene.contact_X_m - np.float32(centre[0])
     dy = scene.contact_Y_m - np.float32(centre[1])
     radii, depths = [], []
-    for a_deg in gripper.jaw_angles_deg:
-        rho, tau = _rho_tau(dx, dy, phi + np.deg2rad(a_deg))
-        sel = (np.abs(tau) <= half_w) & (rho > 0)
+    frames = _jaw_frames(dx, dy, phi, gripper.jaw_angles_deg)
+    for rho, abs_tau in frames:
+        sel = (abs_tau <= half_w) & (rho > 0)
         if not sel.any():
             radii.append(np.nan)
             depths.append(np.nan)
@@ -103,7 +128,7 @@ def _contacts(scene: JawScene, centre, phi: float, gripper: GripperGeometry, gra
             depths.append(np.nan)
         else:
             near = sel & (np.abs(rho - np.float32(r)) <= np.float32(band_m))
-            depths.append(float(np.median(scene.contact_depth_m[near])))
+            depths.append(_median(scene.contact_depth_m[near]))
     return radii, depths
 
 
@@ -161,9 +186,8 @@ def evaluate_jaws(
     dx, dy, depth = dx[near], dy[near], scene.depth_m[near]
     half_w = np.float32(gripper.jaw_width_m / 2.0 + grow)
     d_jaw = np.inf
-    for (lo, hi), a_deg in zip(spans, gripper.jaw_angles_deg):
-        rho, tau = _rho_tau(dx, dy, phi_C_rad + np.deg2rad(a_deg))
-        fp = (np.abs(tau) <= half_w) & (rho >= np.float32(lo)) & (rho <= np.float32(hi))
+    for (lo, hi), (rho, abs_tau) in zip(spans, _jaw_frames(dx, dy, phi_C_rad, gripper.jaw_angles_deg)):
+        fp = (abs_tau <= half_w) & (rho >= np.float32(lo)) & (rho <= np.float32(hi))
         if not fp.any():
             return JawEvaluation(centre, 0.0, tuple(radii), "jaw footprint has no pixels")
         d_jaw = min(d_jaw, float(depth[fp].min()) - z_top_m)

@@ -41,5 +41,6 @@ class VisionParams:
     # axis), the best by grasp quality; 0: the skeleton's angle only
     angle_search_deg: float = 90.0
     angle_step_deg: float = 15.0
+    angle_search_low_d_a: bool = False  # also turn jaws whose d_a <= epsilon_p at the skeleton's angle
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)

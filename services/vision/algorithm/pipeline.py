@@ -75,8 +75,11 @@ class GripperPoseEstimator:
         self.r_reach_m = self.r_tool_m + grow
         self.r_patch_m = self.r_reach_m + params.centre_slack_m
         half_turns = int(round(2.0 * np.pi / self.period))
-        # the jaws' symmetric equivalents the tool may take (its outline need not share the symmetry)
-        self.tool_turns = [0.0] if self.tool.symmetric() else [k * self.period for k in range(half_turns)]
+        # the jaws' symmetric equivalents the tool may take (its outline need not share the symmetry);
+        # outer grasps only: an inner grasp's tool pose is what the known-part pipeline plans its
+        # place motion from, and is left as the paper has it
+        turns = not self.tool.symmetric() and params.grasp is GraspType.OUTER
+        self.tool_turns = [k * self.period for k in range(half_turns)] if turns else [0.0]
         self.fb_px_m = cell.camera.fx * abs(params.projector_offset_x_m)
         self.projector_side = 1 if params.projector_offset_x_m >= 0 else -1
 
@@ -290,19 +293,15 @@ class GripperPoseEstimator:
         outer = p.grasp is GraspType.OUTER
         margin = p.outer_contact_margin_m if outer else p.contact_margin_m
         clearance = p.clearance_margin_m if outer else 0.0
-        scene = JawScene.from_patch(patch, contact)
-        if len(scene.contact_X_m):
-            # every footprint of every angle lies within r_reach of a centre that self-centring keeps
-            # inside the region's extent: the other pixels never count
-            r_reg = float(np.sqrt(np.max((scene.contact_X_m - centre[0]) ** 2 + (scene.contact_Y_m - centre[1]) ** 2)))
-            scene = scene.near(centre, r_reg + self.r_reach_m)
+        scene = self._scene(patch, contact, centre, z_top + d_max, m_d)
         best, best_q = None, -np.inf
         first_reason, first_phi, first_da = "", nan, nan
         for i, phi in enumerate(angles):
             fit, reason, phi_W, d_a = self._fit_angle(scene, patch, centre, z_top, phi, d_max, margin, pad, clearance, m_d)
             if i == 0:
                 first_reason, first_phi, first_da = reason, phi_W, d_a
-                if fit is None and not est.ambiguous and not (reason.startswith("jaw tips reach") or "collision" in reason):
+                searchable = reason.startswith("jaw tips reach") or "collision" in reason or (p.angle_search_low_d_a and reason.startswith("approach depth"))
+                if fit is None and not est.ambiguous and not searchable:
                     # only jaws that could go down but not deep enough, or a tool that hits a
                     # neighbour, are turned: across its own axis the region is at its narrowest
                     # (wider there: turned jaws would close on a part merged with a neighbour), and a
@@ -321,6 +320,27 @@ class GripperPoseEstimator:
         if best is not None:
             return best, "", nan, nan, est, z_top
         return None, first_reason, first_phi, first_da, est, z_top
+
+    def _scene(self, patch: LocalPatch, contact: np.ndarray, centre: tuple[float, float], z_far: float, m_d: float) -> JawScene:
+        """The patch's points that any footprint of any angle can reach, as a JawScene.
+
+        Every footprint lies within r_reach of a grasp centre that self-centring keeps inside the
+        region's extent (r_reg around the initial centre): only the pixels seeing that disc, between
+        the nearest depth and z_far, count (the pixel box first, then the disc)."""
+        cX, cY, cD = patch.X_m[contact], patch.Y_m[contact], patch.depth_m[contact]
+        if not len(cX):
+            return JawScene.from_patch(patch, contact)
+        r_reg = float(np.sqrt(np.max((cX - np.float32(centre[0])) ** 2 + (cY - np.float32(centre[1])) ** 2)))
+        R = r_reg + self.r_reach_m
+        x0, y0 = centre
+        corners = np.array([[x0 + sx * R, y0 + sy * R, z] for sx in (-1, 1) for sy in (-1, 1) for z in (self._z_near(m_d), z_far)])
+        uv = self.cell.camera.project(corners)
+        h, w = patch.shape
+        c0, c1 = max(int(np.floor(uv[:, 0].min())) - patch.c0, 0), min(int(np.ceil(uv[:, 0].max())) - patch.c0 + 1, w)
+        r0, r1 = max(int(np.floor(uv[:, 1].min())) - patch.r0, 0), min(int(np.ceil(uv[:, 1].max())) - patch.r0 + 1, h)
+        sl = (slice(r0, r1), slice(c0, c1))
+        scene = JawScene(patch.X_m[sl].ravel(), patch.Y_m[sl].ravel(), patch.depth_m[sl].ravel(), cX, cY, cD)
+        return scene.near(centre, R)
 
     def _angles(self, est: OrientationEstimate) -> list[float]:
         """Closing angles (rad, in C) to try, the skeleton's normal first, then others nearest first.
@@ -404,20 +424,21 @@ class GripperPoseEstimator:
     def _surface_and_centre(self, patch: LocalPatch, est: OrientationEstimate, rc: int, cc: int, u: float, v: float, depth0: float):
         """Depth of the grasped surface and the initial grasp centre (X_C, Y_C) in m."""
         cam, p = self.cell.camera, self.params
-        h, w = patch.shape
-        rr, cc_grid = np.ogrid[:h, :w]
         if self.params.grasp is GraspType.OUTER:
-            part = est.region & patch.valid
+            r0, r1, c0, c1 = est.window  # the region lies inside the analysed window
+            win = (slice(r0, r1), slice(c0, c1))
+            part = est.region[win] & patch.valid[win]
             if not part.any():
                 return None, None
             # the grasp centre: the part region's centroid (the hypothesis can sit anywhere on the
             # plateau of C that a part smaller than the kernel's centre disc produces); the gripper
             # centres itself across the part later. z: the depth at the centroid.
-            x_c, y_c = float(patch.X_m[part].mean()), float(patch.Y_m[part].mean())
+            x_c, y_c = float(patch.X_m[win][part].mean()), float(patch.Y_m[win][part].mean())
             pr, pc = np.nonzero(part)
             rad = max(2.0, p.z_window_m / (depth0 / cam.fx))
             near = (pr - pr.mean()) ** 2 + (pc - pc.mean()) ** 2 <= rad * rad
-            sel_d = patch.depth_m[pr[near], pc[near]] if near.any() else patch.depth_m[part]
+            depth_w = patch.depth_m[win]
+            sel_d = depth_w[pr[near], pc[near]] if near.any() else depth_w[part]
             return median(sel_d), (x_c, y_c)
         walls = est.solid & patch.valid
         if not walls.any():

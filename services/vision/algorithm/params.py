@@ -36,10 +36,11 @@ class VisionParams:
     split_region_depths_m: tuple[float, ...] = (0.008, 0.004)
     wall_margin_m: float = 0.003  # outer grasps: part regions end this far inside the bin's inner walls
     fallback_angles: int = 6  # angles tried when the region has no clear axis (angle_search_deg = 0)
-    # when the jaws at the skeleton's angle fail (overlap, d_a, tool collision), angles around it in
+    # when the jaws at the skeleton's angle fail (overlap, tool collision), angles around it in
     # steps of angle_step_deg up to +-angle_search_deg (the whole period for a region with no clear
-    # axis), the best by grasp quality; 0: the skeleton's angle only
-    angle_search_deg: float = 90.0
+    # axis), the best by grasp quality; 0: the skeleton's angle only. First frames of all_mixed
+    # seeds 0..29 (25 poses kept): valid poses 51 (0) -> 68 (+-60 or +-90 deg), 62 (30 deg steps)
+    angle_search_deg: float = 60.0
     angle_step_deg: float = 15.0
     angle_search_low_d_a: bool = False  # also turn jaws whose d_a <= epsilon_p at the skeleton's angle
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis

@@ -66,6 +66,7 @@ class GripperPoseEstimator:
         self.period = symmetry_period_rad(gripper.jaw_angles_deg)
         self.r_kernel_m = kernel_radii_m(gripper, params.grasp)[1]
         self.tool = tool or cell.tool or ToolOutline.palm_only(gripper)
+        self._offsets_cache: dict[tuple, list[float]] = {}
         # every footprint lies within r_tool of the grasp centre (before the margins grow it)
         self.r_tool_m = max(self.tool.reach_m, gripper.outer_radius_max_m)
         grow = (params.clearance_margin_m if params.grasp is GraspType.OUTER else 0.0) + 0.004  # + pixel pad
@@ -347,27 +348,38 @@ class GripperPoseEstimator:
 
         angle_search_deg > 0: steps of angle_step_deg up to +-angle_search_deg around it (a jaw the
         skeleton's angle puts on a neighbour may fit turned); a region with no clear axis gets the
-        whole period. angle_search_deg = 0: the skeleton's angle only (fallback_angles for a region
+        whole period in fallback_angles steps. angle_search_deg = 0: the skeleton's angle only (fallback_angles for a region
         with no clear axis)."""
         p = self.params
         phi0 = est.phi_C_rad
         if p.angle_search_deg > 0.0:
-            step = np.deg2rad(p.angle_step_deg)
-            limit = self.period / 2.0 if est.ambiguous else min(np.deg2rad(p.angle_search_deg), self.period / 2.0)
-            n = int(np.floor(limit / step + 1e-9))
-            angles = [phi0]
-            for i in range(1, n + 1):
-                for sg in (1.0, -1.0):
-                    a = phi0 + sg * i * step
-                    # +-period/2 are one angle for the jaws: keep one
-                    if all(abs(wrap_angle(a - b, self.period)) > 1e-6 for b in angles):
-                        angles.append(a)
-            return angles
+            return [phi0 + d for d in self._offsets(bool(est.ambiguous))]
         if est.ambiguous:  # no clear axis: the estimate first, then the others nearest to it first
             step = self.period / p.fallback_angles
             offsets = sorted(range(p.fallback_angles), key=lambda i: min(i, p.fallback_angles - i))
             return [phi0 + i * step for i in offsets]
         return [phi0]
+
+    def _offsets(self, ambiguous: bool) -> list[float]:
+        """Angle offsets (rad) of the search: 0, +step, -step, +2 step, ... (cached per kind)."""
+        p = self.params
+        key = (ambiguous, p.angle_step_deg, p.angle_search_deg)
+        cache = self._offsets_cache
+        if key not in cache:
+            # a region with no clear axis: the whole period in fallback_angles steps (as without the
+            # search; most such regions are evaluated at every depth, so finer steps cost the most)
+            step = self.period / p.fallback_angles if ambiguous else np.deg2rad(p.angle_step_deg)
+            limit = self.period / 2.0 if ambiguous else min(np.deg2rad(p.angle_search_deg), self.period / 2.0)
+            n = int(np.floor(limit / step + 1e-9))
+            offsets = [0.0]
+            for i in range(1, n + 1):
+                for sg in (1.0, -1.0):
+                    d = sg * i * step
+                    # +-period/2 are one angle for the jaws: keep one
+                    if all(abs(wrap_angle(d - b, self.period)) > 1e-6 for b in offsets):
+                        offsets.append(d)
+            cache[key] = offsets
+        return cache[key]
 
     def _quality_of(self, d_a: float, contact_level: float) -> float:
         """Grasp quality (m) of jaws reaching d_a below the top on a part first touched contact_level

@@ -249,6 +249,7 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
            if cfg.excitation else None)
     transfer_limits = ctl.limits.reduced(*exc.peaks()) if exc is not None else ctl.limits
     q_drop = ctl.arm.ik_gripper(dropoff_pose(ctl), ctl.setpoint.position_rad)
+    ctl.arm.set_payload(None)  # a restart after a drive fault may find one set
     ctl.event("run", "start", f"known parts ({cfg.known_part}), inner grasps, stop threshold {threshold:.2f}")
     yield from grip(ctl, "close")
     yield from move_joints(ctl, q_drop)
@@ -322,12 +323,16 @@ class _Estimation:
             return False
         choice = r.choice
         ctl.publish_grasp_pose(choice.out)
+        # the place pose is computed with the held part's weight in the arm's deflection (about
+        # 0.5 mm at the TCP for a rod): the feeder's pins leave little room
+        ctl.arm.set_payload(r.inertial.phi)
         X_place = lowered(place_pose(ctl.arm.cell.feeder.X_WF, choice.X_GO, self.estimation.part), cfg.place_drop_m)
         try:
             q_place = away_from_limits(ctl.arm.ik_gripper(X_place, ctl.setpoint.position_rad), ctl)
             q_pre = ctl.arm.ik_gripper(lowered(X_place, cfg.place_clearance_m), q_place)
         except RobotKinematicsError as err:
             ctl.event("hypotheses", "instant", f"cycle {k}: place pose unreachable: {err}")
+            ctl.arm.set_payload(None)
             self.estimation.rule.reset()
             return False
         ctl.publish_place_pose(X_place)
@@ -394,6 +399,7 @@ def transfer_and_place(ctl: Controller, est: TransferEstimation, exc: Sinusoidal
     ctl.event("release", "start", outcome)
     yield from grip(ctl, "close")
     ctl.event("release", "end")
+    ctl.arm.set_payload(None)
     yield from move_linear(ctl, lowered(estimation.X_WG_place, cfg.place_clearance_m))
     ctl.event("place", "end", outcome)
     return "placed" if outcome == "done" else f"placed after a contact ({outcome})"

@@ -273,9 +273,9 @@ class GripperPoseEstimator:
 
     def _orient_and_fit(self, patch: LocalPatch, rc: int, cc: int, radius_px: int, rng: np.random.Generator, u: float, v: float,
                         score: float, depth0: float, region_depth_m: float, inside: np.ndarray | None, m_d: float):
-        """Phi from the region reaching region_depth_m below the top, then the jaws, d_a and the palm for
-        it: (best (phi, d_a, centre, contact level) or None, last reason, its Phi_W, its d_a, the
-        orientation estimate, z_top)."""
+        """Phi from the region reaching region_depth_m below the top, then the jaws, d_a and the tool for
+        it (and for the angles around it, see _angles): (best (phi_C of the tool, d_a, centre, contact
+        level) or None, the skeleton angle's reason, its Phi_W, its d_a, the orientation estimate, z_top)."""
         cam, p, g = self.cell.camera, self.params, self.gripper
         nan = float("nan")
         est = estimate_orientation(
@@ -316,7 +316,8 @@ class GripperPoseEstimator:
                 best, best_q = fit, q
             # the skeleton's angle is the paper's choice; of the others, stop at the first that holds
             # as well as any could (quality capped); ties keep the angle nearest the skeleton's
-            if i == 0 or q >= self._quality_of(np.inf, 0.0):
+            # (without the search: the first valid one, as the paper's fallback for no clear axis)
+            if i == 0 or q >= self._quality_of(np.inf, 0.0) or p.angle_search_deg <= 0.0:
                 break
         if best is not None:
             return best, "", nan, nan, est, z_top
@@ -348,8 +349,8 @@ class GripperPoseEstimator:
 
         angle_search_deg > 0: steps of angle_step_deg up to +-angle_search_deg around it (a jaw the
         skeleton's angle puts on a neighbour may fit turned); a region with no clear axis gets the
-        whole period in fallback_angles steps. angle_search_deg = 0: the skeleton's angle only (fallback_angles for a region
-        with no clear axis)."""
+        whole period in fallback_angles steps. angle_search_deg = 0: the skeleton's angle only
+        (fallback_angles for a region with no clear axis), the first valid one."""
         p = self.params
         phi0 = est.phi_C_rad
         if p.angle_search_deg > 0.0:

@@ -197,13 +197,15 @@ def frozen_config(config: ControllerConfig, emu_config: EmulatorConfig) -> tuple
 
 
 def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: EmulatorConfig, argv: list[str],
-                   t_ref_s: float = 1.2, window_end_s: float = 1.4, confidence: float = 0.9) -> int:
+                   t_ref_s: float = 1.2, window_end_s: float = 1.4, confidence: float = 0.9,
+                   max_mass_error: float = 0.1) -> int:
     """Dedicated runs (stop rule off, the same program and motion): Sigma_fQ = the mean of the
     estimator's feature covariance ``t_ref_s`` after the transfer start (the precision the rule
     waits for); the threshold such that the rule would have fired, in ``confidence`` of these runs of
     the right part, between the earliest cycle it may (``stop_min_cycles``) and ``window_end_s``
     (before the transfer ends): the ``confidence`` quantile of each run's smallest J_KL in that window.
-    f_Q from CAD. The runs' estimates carry what the emulator's calibration errors, the arm's
+    f_Q from CAD. A run whose mass estimate lies more than ``max_mass_error`` off the CAD mass is left
+    out (a failed grasp, not the estimator's precision). The runs' estimates carry what the emulator's calibration errors, the arm's
     oscillation and the part tolerances leave in them, so the threshold sits above 2 chi2_4."""
     from services.estimation.inertial import symmetric_kl_divergence
 
@@ -230,9 +232,15 @@ def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: E
         if not at:
             print(f"run {k} (seed {r_seed}): no feature covariance at {t_ref_s} s", file=sys.stderr)
             continue
-        series.append(run)
         _, f, c = at[0]
         print(f"run {k} (seed {r_seed}): f = {np.array2string(f, precision=6)}, std {np.array2string(np.sqrt(np.diag(c)), precision=6)}")
+        mass_error = abs(f[0] / f_cad[0] - 1.0)
+        if mass_error > max_mass_error:
+            # not a sample of the estimator's precision but a failed grasp (a second part, a rod
+            # hanging on a jaw): its covariance would swamp the mean
+            print(f"run {k} (seed {r_seed}): left out, mass {100 * mass_error:.0f} % off the CAD value", file=sys.stderr)
+            continue
+        series.append(run)
     cov = np.mean([next(c for t, _, c in run if abs(t - t_ref_s) < 0.0011) for run in series], axis=0)
     cov_inv = np.linalg.inv(cov)
     J_min = []
@@ -247,7 +255,8 @@ def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: E
                       f"of the runs' smallest J_KL between {t_min_s:.2f} s and {window_end_s:.2f} s",
             "t_ref_s": t_ref_s, "window_s": [t_min_s, window_end_s], "threshold": threshold, "J_min_of_runs": J_min.tolist(),
             "features_at_t_ref": [next(f for t, f, _ in run if abs(t - t_ref_s) < 0.0011).tolist() for run in series],
-            "controller_overrides": [a for a in argv if "=" in a], "emulator_config_hash": emu_config.config_hash()}
+            "controller_overrides": [a for a in argv if "=" in a], "emulator_config_hash": emu_config.config_hash(),
+            "runs_left_out": runs - len(series), "max_mass_error": max_mass_error}
     path = save_reference(PART, f_cad, cov, meta)
     print(f"wrote {path}: f_CAD {f_cad}, std {np.sqrt(np.diag(cov))}, threshold {threshold:.2f} (smallest J of the runs {np.round(np.sort(J_min), 1)})")
     return 0

@@ -19,7 +19,7 @@ class ControllerConfig:
     contact_force_n: float = 12.0           # unexpected contact during the approach
     tare_cycles: int = 25                   # wrench averaged at rest before the approach
     min_part_mass_kg: float = 0.004         # a grasp holding less than this failed
-    jaw_empty_margin_m: float = 0.0015      # jaws closer than gap_min + this hold nothing (outer grasp)
+    jaw_empty_margin_m: float = 0.0005      # jaws closer than gap_min + this hold nothing (outer grasp; closed on nothing they read 3.94 mm, a 4 mm L-bracket leg 4.1-4.9 mm)
     gripper_timeout_s: float = 0.6
     settle_s: float = 0.06                  # rest before a weight measurement
     dropoff_height_m: float = 0.22          # release height above the drop-off floor

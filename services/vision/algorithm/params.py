@@ -17,7 +17,9 @@ class VisionParams:
     max_hypotheses: int = 25  # evaluated at most per pose request
     max_valid_poses: int = 1  # > 1: keep evaluating for alternatives (retries without a new image)
     contact_margin_m: float = 0.0035  # inner grasps: clearance between a jaw and the hole wall it opens against
-    # Outer grasps. The arm lands 3-7 mm off the commanded pose (structural sag, calibration error):
+    # Outer grasps. With the arm's deflection compensated it lands within 0.2 mm (p90) of the
+    # commanded pose, but the poses carry the camera's extrinsic error (2 mm, 0.15 deg ~ 3 mm at the
+    # bin): 3 mm margins measured 86 % success (9 jaw/housing collisions in 130) against 92 % at 6 mm
     outer_contact_margin_m: float = 0.006  # clearance between an open jaw and the part it closes on
     clearance_margin_m: float = 0.006  # jaw footprints and palm grown by this on their outer and tangential sides
     min_contact_overlap_m: float = 0.008  # d_a must reach this far below the jaws' contact level on the part
@@ -38,10 +40,15 @@ class VisionParams:
     fallback_angles: int = 6  # angles tried when the region has no clear axis (angle_search_deg = 0)
     # when the jaws at the skeleton's angle fail (overlap, tool collision), angles around it in
     # steps of angle_step_deg up to +-angle_search_deg (the whole period for a region with no clear
-    # axis), the best by grasp quality; 0: the skeleton's angle only. First frames of all_mixed
-    # seeds 0..29 (25 poses kept): valid poses 51 (0) -> 68 (+-60 or +-90 deg), 62 (30 deg steps)
+    # axis, in fallback_angles steps), the best by grasp quality; 0: the skeleton's angle only. First
+    # frames of all_mixed seeds 0..29 (25 poses kept): valid poses 51 (0) -> 68 (+-60 or +-90 deg),
+    # 62 (30 deg steps). Cell (with the tool outline), 130 attempts each, seeds 0.. and 60..:
+    # 90.4 -> 92.3 % success, successes per pile 2.56 -> 3.25 and 1.83 -> 2.59
     angle_search_deg: float = 60.0
     angle_step_deg: float = 15.0
-    angle_search_low_d_a: bool = False  # also turn jaws whose d_a <= epsilon_p at the skeleton's angle
+    # also turn jaws whose d_a <= epsilon_p at the skeleton's angle (a jaw on a neighbour): more
+    # poses (3.62 successes per pile, seeds 0..), but on a region merged with a lower neighbour the
+    # turned jaws may close on both parts (test_region_split); off
+    angle_search_low_d_a: bool = False
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)

@@ -184,11 +184,17 @@ def lowered_release(ctl: Controller, w_tare_S: np.ndarray, p_drop_W: np.ndarray)
     X_over[:2, 3] = box.floor_centre_W[:2] + np.clip(p_drop_W[:2] - c_W[:2] - box.floor_centre_W[:2], -half, half)
     X_low = X_over.copy()
     X_low[2, 3] = box.floor_centre_W[2] + release_height_m(ctl, c_S)
-    outcome = yield from move_linear(ctl, X_over)
+    # The shift and the rise in joint space: the drop pose can lie near the arm's full reach, where
+    # a straight Cartesian line asks the elbow for more than its acceleration limit.
+    try:
+        q_over = ctl.arm.ik_gripper(X_over, ctl.setpoint.position_rad)
+    except RobotKinematicsError:
+        q_over, X_over, X_low = ctl.setpoint.position_rad.copy(), X_top, X_top
+    outcome = yield from move_joints(ctl, q_over)
     if X_low[2, 3] < X_over[2, 3] - 0.01:
         outcome = yield from move_linear(ctl, X_low, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f)
     yield from grip(ctl, "open")
-    yield from move_linear(ctl, X_over)
+    yield from move_joints(ctl, q_over)
     return outcome
 
 

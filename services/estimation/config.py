@@ -29,7 +29,7 @@ class ControllerConfig:
     failure_memory_picks: int = 3           # a failed spot stays excluded from fresh frames until this many placements
     failure_repeat_limit: int = 2           # a spot that failed this often stays excluded for the rest of the run
     vision_frames: int = 3                  # n of the paper's n-frame averaging
-    vision_latency_ms: float = 41.0         # lockstep: modelled compute time of a pose (p99 of `binpick bench vision --source emulator --seeds 3`, total: 41.1 ms)
+    vision_latency_ms: float = 50.0         # lockstep: modelled compute time of a pose (p99 of `binpick bench vision --source emulator --seeds 3`, total: 49.9 ms with the angle search)
     vision_timeout_s: float = 2.0           # sim time without a reply before asking again
     max_consecutive_failures: int = 4       # then the run stops: the pile cannot be grasped
     max_attempts: int = 0                   # 0: until the bin is empty

@@ -3,6 +3,7 @@ round-trip through ik_gripper, and the compensation can be switched off."""
 
 import mujoco
 import numpy as np
+from support.flange_load import flange_load_F
 import pytest
 
 from binpick.cell.cell import load_cell
@@ -33,16 +34,8 @@ def test_wrist_load_is_the_emulators_at_nominal_truth():
     emu = CellEmulator(EmulatorConfig(depth=False, perfect_calibration=True), depth="off")
     m, d = emu.model, emu.data
     link6 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "link6")
-    R_WF, p_WF = d.xmat[link6].reshape(3, 3), d.xpos[link6]
-    moments = np.zeros(4)
-    for b in range(m.nbody):
-        a = b
-        while a not in (0, link6):
-            a = m.body_parentid[a]
-        if a == link6:
-            moments += m.body_mass[b] * np.r_[1.0, R_WF.T @ (d.xipos[b] - p_WF)]
     phi = wrist_phi_F(CELL)
-    np.testing.assert_allclose(phi[:4], moments - RX60.links[6].phi[:4], atol=1e-12)
+    np.testing.assert_allclose(phi[:4], flange_load_F(m, d, link6), atol=1e-12)
     g = CELL.gripper
     assert phi[0] == pytest.approx(g.jr3_mass_robot_side_kg + g.jr3_mass_tool_side_kg + g.imu_mass_kg
                                    + g.housing_mass_kg + 2 * g.jaw_mass_kg)

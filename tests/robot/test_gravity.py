@@ -5,6 +5,7 @@ from dataclasses import replace
 
 import mujoco
 import numpy as np
+from support.flange_load import flange_load_F
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -67,19 +68,6 @@ def flex_model():
     emu.close()
 
 
-def _flange_load_F(m, d, link6: int) -> np.ndarray:
-    """(m, m c) in F of every body on the flange beyond link 6's own primitives, from MuJoCo's model."""
-    R_WF, p_WF = d.xmat[link6].reshape(3, 3), d.xpos[link6]
-    total = np.zeros(4)
-    for b in range(m.nbody):
-        a = b
-        while a not in (0, link6):
-            a = m.body_parentid[a]
-        if a == link6:
-            total += m.body_mass[b] * np.r_[1.0, R_WF.T @ (d.xipos[b] - p_WF)]
-    return total - RX60.links[6].phi[:4]
-
-
 def test_torques_equal_mujoco_bias_at_the_flex_dofs(flex_model):
     emu, m, d = flex_model
     link6 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "link6")
@@ -101,6 +89,6 @@ def test_torques_equal_mujoco_bias_at_the_flex_dofs(flex_model):
         d.qpos[emu.jaw_qadr] = rng.uniform(0.0, emu.jaw_stroke_m, 2)
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
-        tau = gravity_torques(q + d.qpos[emu.flex_qadr], RX60, _flange_load_F(m, d, link6))
+        tau = gravity_torques(q + d.qpos[emu.flex_qadr], RX60, flange_load_F(m, d, link6))
         np.testing.assert_allclose(tau, -d.qfrc_bias[emu.flex_dadr], atol=1e-10)
     m.body_mass[tool], m.body_ipos[tool] = mass0, ipos0

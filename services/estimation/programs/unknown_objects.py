@@ -164,7 +164,7 @@ def release_height_m(ctl: Controller, c_S_m: np.ndarray) -> float:
     higher than the usual release height, never so low that the jaws reach the floor."""
     cfg = ctl.config
     reach_m = 2.0 * float(np.linalg.norm(c_S_m))
-    return float(min(cfg.dropoff_height_m, max(cfg.release_clearance_m, reach_m + cfg.release_clearance_m)))
+    return float(min(cfg.dropoff_height_m, reach_m + cfg.release_clearance_m))
 
 
 def lowered_release(ctl: Controller, w_tare_S: np.ndarray, p_drop_W: np.ndarray) -> Generator[None, None, str]:
@@ -249,11 +249,12 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
     ctl.event("approach", "start")
     yield from move_joints(ctl, q_pre)
     f_tare, tau_tare, m_tare = yield from measure_wrench(ctl, cfg.tare_cycles)
+    w_tare = np.r_[f_tare, tau_tare]
     outcome = yield from move_linear(ctl, X_grasp, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare)
     ctl.event("approach", "end", outcome)
     if outcome == "contact":
         yield from move_linear(ctl, X_pre)
-        return "collision", 0.0, np.zeros(3), np.r_[f_tare, tau_tare]
+        return "collision", 0.0, np.zeros(3), w_tare
     ctl.event("grasp", "start")
     yield from grip(ctl, "close")
     g = ctl.arm.cell.gripper.geometry
@@ -261,7 +262,7 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
         ctl.event("grasp", "end", "empty: jaws closed on nothing")
         yield from grip(ctl, "open")
         yield from move_linear(ctl, X_pre)
-        return "empty", 0.0, np.zeros(3), np.r_[f_tare, tau_tare]
+        return "empty", 0.0, np.zeros(3), w_tare
     ctl.event("grasp", "end", "closed")
     ctl.event("depart", "start")
     yield from move_linear(ctl, depart_pose(ctl, X_WG_top, approach_depth_m))
@@ -271,8 +272,8 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
     ctl.event("depart", "end", f"measured mass {mass_kg * 1000:.1f} g, centre of mass {1000 * float(np.linalg.norm(c_S)):.0f} mm off the axis")
     if mass_kg < cfg.min_part_mass_kg:
         yield from grip(ctl, "open")
-        return "lost", mass_kg, np.zeros(3), np.r_[f_tare, tau_tare]
-    return "held", mass_kg, c_S, np.r_[f_tare, tau_tare]
+        return "lost", mass_kg, np.zeros(3), w_tare
+    return "held", mass_kg, c_S, w_tare
 
 
 class FailureMemory:

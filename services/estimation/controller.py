@@ -43,7 +43,7 @@ class Controller:
         self.finish_reason = ""
         self.counters: dict[str, int] = {}
         self._last_step: int | None = None
-        self._fault: tuple[int, str] | None = None  # a refusal the drives reported, not yet recovered from
+        self._fault: tuple[int, str, np.ndarray | None] | None = None  # a refusal the drives reported, not yet recovered from
         self._recovered_at_step = -1
         self._attempt_open = False
 
@@ -83,16 +83,22 @@ class Controller:
         self._out = None
         return out
 
-    def on_drive_fault(self, fault_step: int, message: str) -> None:
-        """The drives refused a setpoint (robot/state). In real time a stall can leave the drives
-        holding while the trajectory went on; recovered from in the next cycle. Faults from before
-        the last recovery (still in flight) are ignored."""
+    def on_drive_fault(self, fault_step: int, message: str, q_held_rad: np.ndarray | None = None) -> None:
+        """The drives refused a setpoint (robot/state) and hold ``q_held_rad``, the setpoint they
+        report. In real time a stall can leave the drives holding while the trajectory went on;
+        recovered from in the next cycle. Faults from before the last recovery (still in flight)
+        are ignored."""
         if fault_step > self._recovered_at_step and self._fault is None:
-            self._fault = (fault_step, message)
+            held = None if q_held_rad is None or len(q_held_rad) != 6 else np.asarray(q_held_rad, float).copy()
+            self._fault = (fault_step, message, held)
 
     def _recover(self, frame: SensorFrame) -> None:
-        """Stop the program, plan again from where the arm is, start the program afresh."""
-        fault_step, message = self._fault
+        """Stop the program, plan again from the setpoint the drives hold, start the program afresh.
+
+        Not from the encoders: an arm stopped mid-motion still settles onto the held setpoint
+        (servo lag, a few hundredths of a radian at speed), and a first setpoint that far from it
+        is a jump the drives refuse again."""
+        fault_step, message, q_held = self._fault
         self._fault = None
         self._recovered_at_step = frame.step
         self.count("drive_fault_recoveries")
@@ -101,15 +107,16 @@ class Controller:
         self.event("run", "instant", f"drive fault at step {fault_step} ({message}): program restarted from the arm's position")
         if self._program is not None:
             self._program.close()
-        self._start_program(frame)
+        self._start_program(frame, q_held)
 
     def _new_vision_link(self) -> VisionLink:
         c = self.config
         return VisionLink(self.lockstep, c.vision_frames, c.vision_latency_ms, c.vision_timeout_s)
 
-    def _start_program(self, frame: SensorFrame) -> None:
-        """A new program run from the arm at rest where the frame has it (the first frame, or after a fault)."""
-        q = np.asarray(frame.q_rad, float).copy()
+    def _start_program(self, frame: SensorFrame, q_start_rad: np.ndarray | None = None) -> None:
+        """A new program run from the arm at rest at ``q_start_rad`` (default: where the frame's
+        encoders have it; the first frame, or after a fault the drives did not say where they hold)."""
+        q = np.asarray(frame.q_rad if q_start_rad is None else q_start_rad, float).copy()
         self.motion = JointMotion(q, self.limits, self.config.dt_s)
         self.setpoint = MotionSample(q, np.zeros_like(q), np.zeros_like(q))
         self.vision = self._new_vision_link()

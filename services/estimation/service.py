@@ -92,7 +92,9 @@ class ControllerService:
             self._take_vision(received)
             return None
         if received.key.endswith(keys.ROBOT_STATE.suffix):
-            self.ctl.on_drive_fault(int(received.msg.fault.step), received.msg.fault.message)
+            state = received.msg
+            held = np.array(state.commanded_position_rad) if state.commanded_position_rad else None
+            self.ctl.on_drive_fault(int(state.fault.step), state.fault.message, held)
             return None
         return self.assembler.add(received.msg)
 

@@ -72,9 +72,14 @@ def test_without_catching_up_the_drives_would_refuse(monkeypatch):
     assert _faults(accepted, ctl.arm.params)  # what the realtime demo hit before: "velocity step ... in one cycle"
 
 
-def test_a_drive_fault_restarts_the_program_from_where_the_arm_stands():
+SETTLING_RAD = np.array([0.0, 0.018, -0.01, 0.0, 0.005, 0.0])  # encoders still catching up with the held setpoint
+
+
+def test_a_drive_fault_restarts_the_program_from_the_held_setpoint():
     """The drives refused a setpoint and held (a stall in real time): the controller ends the open
-    attempt as failed, plans again from the arm's position and the program clears the bin anyway."""
+    attempt as failed, plans again from the setpoint the drives hold (not from the encoders of an
+    arm still settling onto it: the demo's drives refused 15 restarts in a row that way) and the
+    program clears the bin anyway."""
     arm = ArmModel(load_cell())
     cell = KinematicCell(arm, PARTS[:2])
     ctl = Controller(arm, ControllerConfig(), unknown_objects, lockstep=False)
@@ -86,12 +91,14 @@ def test_a_drive_fault_restarts_the_program_from_where_the_arm_stands():
         if n == 1500:  # mid-cycle: the drives stop taking commands for 20 steps, then report why
             frozen_q = cell.q.copy()
         if frozen_q is not None and 1500 <= n < 1520:
-            out = ctl.on_frame(frame)
+            cell.q = frozen_q + SETTLING_RAD * (1520 - n) / 20
+            out = ctl.on_frame(cell.frame())
             events.extend(out.events)
             cell.step += 1
             cell.qd = np.zeros(6)
             if n == 1519:
-                ctl.on_drive_fault(frame.step - 19, "joint 1 jump in 2.0 ms")
+                ctl.on_drive_fault(frame.step - 19, "joint 1 jump in 2.0 ms", q_held_rad=frozen_q)
+                cell.q = frozen_q + SETTLING_RAD / 20
             continue
         out = ctl.on_frame(frame)
         events.extend(out.events)
@@ -102,6 +109,6 @@ def test_a_drive_fault_restarts_the_program_from_where_the_arm_stands():
             break
     assert ctl.counters["drive_fault_recoveries"] == 1
     assert any(e.phase == "run" and "drive fault" in e.detail for e in events)
-    # the first setpoint after the fault starts where the arm stood, not where the old trajectory was
-    assert np.abs(after - frozen_q).max() < 1e-3
+    # the first setpoint after the fault starts at the held setpoint, not at the encoders nor where the old trajectory was
+    assert np.abs(after - frozen_q).max() < 1e-4
     assert ctl.finish_reason == "bin empty" and cell.placed == 2

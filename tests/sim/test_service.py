@@ -56,6 +56,8 @@ def test_lockstep_service_round_trip(zenoh_router, peer_session):
     assert states[20].fault.code == robot_pb2.RobotFault.NONE
     assert states[21].fault.code == robot_pb2.RobotFault.JOINT_LIMIT and "joint 1" in states[21].fault.message
     assert states[22].fault.code == robot_pb2.RobotFault.NONE  # the next feasible setpoint clears it
+    # the refused setpoint is not the one held: the drives report the one before it (where a new plan starts)
+    assert np.allclose(states[21].commanded_position_rad, q, atol=1e-12)
     assert states[-1].commands_refused == 1 and states[-1].commands_held == 0
     depth = [x.msg for x in subs[keys.KINECT_DEPTH].drain()]
     assert [d.timestamp.nanos for d in depth] == [0, 34_000_000, 68_000_000]

@@ -19,7 +19,7 @@ from binpick.launch.deployment import parse_deployment
 from binpick.launch.launcher import Launcher, new_run_dir
 from binpick.msgs.v1 import stats_pb2
 from binpick.transport import ZenohSettings, close_session, get, open_session
-from experiments.demo import free_port
+from experiments.demo import REALTIME_SCHEDULING, free_port
 
 
 def read_stats(session, service: str, cell: str) -> stats_pb2.ServiceStats | None:
@@ -44,10 +44,11 @@ def main(argv: list[str]) -> int:
         "router": {"embedded": True, "endpoint": endpoint},
         "restart_policy": {"max_restarts": 0},
         "services": [
-            {"name": "controller", "argv": ["binpick", "controller", "--mode", "realtime", "--program", "unknown-objects"]},
-            {"name": "vision", "argv": ["binpick", "vision", "--no-debug-images"]},
+            {"name": "controller", "argv": ["binpick", "controller", "--mode", "realtime", "--program", "unknown-objects",
+                                            *REALTIME_SCHEDULING["controller"]]},
+            {"name": "vision", "argv": ["binpick", "vision", "--no-debug-images", *REALTIME_SCHEDULING["vision"]]},
             {"name": "sim", "argv": ["binpick", "sim", "--scenario", args.scenario, "--seed", str(args.seed), "--parts", str(args.parts),
-                                     "--mode", "realtime"], "env": {"MUJOCO_GL": "egl"}, "startup_timeout_s": 90},
+                                     "--mode", "realtime", *REALTIME_SCHEDULING["sim"]], "env": {"MUJOCO_GL": "egl"}, "startup_timeout_s": 90},
         ],
     }
     run_dir = new_run_dir("runs")

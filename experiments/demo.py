@@ -38,6 +38,15 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
+# Real time on a busy machine: the 2 ms loop first, then the emulated drives (both SCHED_FIFO, as
+# a real-time controller and the robot's own hardware would be), then vision (pipelining hides it).
+REALTIME_SCHEDULING = {
+    "controller": ["--rt-priority", "20"],
+    "sim": ["--rt-priority", "10"],
+    "vision": ["--nice", "-5"],
+}
+
+
 def deployment(args, endpoint: str) -> dict:
     mode = "lockstep" if args.lockstep else "realtime"
     controller = ["binpick", "controller", "--mode", mode, "--program", "unknown-objects"]
@@ -50,10 +59,9 @@ def deployment(args, endpoint: str) -> dict:
         sim += ["--parts", str(args.parts)]
     vision = ["binpick", "vision"]
     if mode == "realtime":
-        # the 2 ms loop and the emulator first when the machine is busy, then vision (pipelining)
-        controller += ["--nice", "-10"]
-        sim += ["--nice", "-10"]
-        vision += ["--nice", "-5"]
+        controller += REALTIME_SCHEDULING["controller"]
+        sim += REALTIME_SCHEDULING["sim"]
+        vision += REALTIME_SCHEDULING["vision"]
     services = []
     if not args.no_record:
         services.append({"name": "recorder", "argv": ["binpick", "record", "-k", "binpick/{cell}/**", "-o", "{run_dir}/demo.mcap"],

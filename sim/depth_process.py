@@ -44,8 +44,10 @@ class DepthTimings:
 def _child_main(model_bytes: bytes, camera: PinholeCamera, seed: int, zfar_m: float, noise: bool,
                 requests, frames) -> None:
     """The render process: requests (qpos bytes, k, step, stamp) in, (header, uint16 bytes) out."""
+    from binpick.service.frame import leave_realtime_priority
     from sim.depth import DepthCamera  # imported here: the child builds its own GL context
 
+    leave_realtime_priority()  # a camera is its own device: never ahead of the drives' loop
     try:
         model = pickle.loads(model_bytes)
         data = mujoco.MjData(model)

@@ -45,6 +45,9 @@ def add_common_args(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--nice", type=int, default=None, metavar="N",
                        help="scheduling niceness of this service and all its threads; negative numbers win the CPU "
                             "when the machine is busy (real-time services; needs root or CAP_SYS_NICE, else a warning)")
+    group.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                       help="run this service and all its threads under SCHED_FIFO at priority N (1-99), ahead of every "
+                            "ordinary process, as a real-time controller runs (needs root or CAP_SYS_NICE, else a warning)")
 
 
 # Python hands the GIL to a waiting thread only after this long (default 5 ms): a Zenoh callback
@@ -66,6 +69,31 @@ def apply_niceness(nice: int | None) -> None:
         log.info("niceness %d", os.getpriority(os.PRIO_PROCESS, 0))
     except (PermissionError, OSError) as exc:
         log.warning("cannot set niceness %d (%s); running at %d", nice, exc, os.getpriority(os.PRIO_PROCESS, 0))
+
+
+def apply_realtime_priority(priority: int | None) -> None:
+    """SCHED_FIFO at ``priority`` for this process's threads to come (Linux: set on the calling
+    thread before any other starts; threads and child processes inherit it). The kernel's RT
+    throttling (sched_rt_runtime_us) still leaves ordinary processes 5 % of each CPU."""
+    if priority is None:
+        return
+    if not 1 <= priority <= 99:
+        raise SystemExit(f"--rt-priority must be 1..99, got {priority}")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        log.info("SCHED_FIFO priority %d", os.sched_getparam(0).sched_priority)
+    except (AttributeError, PermissionError, OSError) as exc:
+        log.warning("cannot run under SCHED_FIFO at priority %d (%s); running as an ordinary process", priority, exc)
+
+
+def leave_realtime_priority() -> None:
+    """Back to the ordinary scheduler (for a helper process a real-time service starts: a camera
+    renderer must not compete with the drive loop)."""
+    try:
+        if os.sched_getscheduler(0) != os.SCHED_OTHER:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    except (AttributeError, PermissionError, OSError):
+        pass
 
 
 def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
@@ -123,6 +151,7 @@ class ServiceFrame:
         subscribers are declared, so "alive" means ready, not just connected."""
         setup_logging(service, args.log_level)
         apply_niceness(getattr(args, "nice", None))
+        apply_realtime_priority(getattr(args, "rt_priority", None))
         return cls(service, settings_from_args(args), cell=args.cell, ready_on_enter=ready_on_enter)
 
     def __enter__(self) -> "ServiceFrame":

@@ -50,5 +50,10 @@ class VisionParams:
     # poses (3.62 successes per pile, seeds 0..), but on a region merged with a lower neighbour the
     # turned jaws may close on both parts (test_region_split); off
     angle_search_low_d_a: bool = False
+    # outer grasps: a valid grasp slides along the part's axis towards the centroid of the part's
+    # whole region in steps of slide_step_m (nearest the centroid first; the first whose jaws and
+    # tool pass with a quality at most slide_quality_tol_m below the grasp's); 0: no slide
+    slide_step_m: float = 0.005
+    slide_quality_tol_m: float = 0.004
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)

@@ -35,6 +35,7 @@ from services.vision.algorithm.patch import LocalPatch, extract_patch
 from services.vision.algorithm.peaks import PeakQueue
 from services.vision.algorithm.ransac import fit_line_tls
 from services.vision.algorithm.result import GripperPose, Hypothesis, PoseStatus, RegionFeatures, VisionResult
+from services.vision.algorithm.slide import part_extent, slide_centres
 from services.vision.algorithm.tool_collision import tool_clearance
 from services.vision.algorithm.tool_outline import ToolOutline
 from services.vision.algorithm.transform import canonical_phi_C, pose_from_phi_C, symmetry_period_rad, wrap_angle
@@ -319,9 +320,54 @@ class GripperPoseEstimator:
             # (without the search: the first valid one, as the paper's fallback for no clear axis)
             if i == 0 or q >= self._quality_of(np.inf, 0.0) or p.angle_search_deg <= 0.0:
                 break
+        if best is not None and outer and p.slide_step_m > 0.0:
+            slid = self._slide(patch, est, inside, best, z_top, d_max, margin, pad, clearance, m_d)
+            if slid is not None:
+                best, z_top = slid
         if best is not None:
             return best, "", nan, nan, est, z_top
         return None, first_reason, first_phi, first_da, est, z_top
+
+    def _slide(self, patch: LocalPatch, est: OrientationEstimate, inside: np.ndarray | None, best: tuple, z_top: float, d_max: float,
+               margin: float, pad: float, clearance: float, m_d: float) -> tuple[tuple, float] | None:
+        """The valid grasp moved along the part's axis towards the centroid of its whole region (see
+        slide.py): the candidate nearest the centroid whose jaws, d_a, overlap and tool pass at the
+        grasp's closing angle and whose quality is within slide_quality_tol of the grasp's (capped);
+        (fit, z_top there) or None (the grasp stays)."""
+        p, cam = self.params, self.cell.camera
+        phi_tool, d_a, centre, level = best
+        solid = patch.valid & (patch.height_m >= np.float32(est.threshold_m))
+        if inside is not None:
+            solid &= inside
+        extent = part_extent(solid, est.region)
+        # the part's axis: across the skeleton's closing direction (in C's metric x-y plane)
+        axis = None if est.ambiguous else np.array([np.sin(est.phi_C_rad), -np.cos(est.phi_C_rad)])
+        on_part = max(p.z_window_m, 1.5 * z_top / cam.fx)
+        cands, axis_ext = slide_centres(patch.X_m, patch.Y_m, extent, centre, axis, p.slide_step_m, self.gripper.gap_max_m / 2.0, on_part)
+        if not cands:
+            return None
+        # the window's skeleton saw only the part's piece near the hypothesis: across the whole part's
+        # axis first (when it has one), then the grasp's own angle
+        phis = [phi_tool]
+        if axis_ext is not None:
+            phi_ext = float(np.arctan2(axis_ext[1], axis_ext[0])) + np.pi / 2.0
+            if abs(wrap_angle(phi_ext - phi_tool, self.period)) > np.deg2rad(2.0):
+                phis.insert(0, phi_ext)
+        need = min(self._quality_of(d_a, level), p.quality_cap_m) - p.slide_quality_tol_m
+        part = extent & patch.valid
+        pX, pY, pD = patch.X_m[part], patch.Y_m[part], patch.depth_m[part]
+        base = JawScene(patch.X_m.ravel(), patch.Y_m.ravel(), patch.depth_m.ravel(), pX, pY, pD)
+        for c in cands:
+            near = (pX - np.float32(c[0])) ** 2 + (pY - np.float32(c[1])) ** 2 <= np.float32(p.z_window_m) ** 2
+            if not near.any():
+                continue
+            z_c = median(pD[near])  # the grasped surface there (a tilted part's top is not level)
+            scene = base.near(c, self.r_reach_m)
+            for phi in phis:
+                fit, _, _, _ = self._fit_angle(scene, patch, c, z_c, phi, d_max, margin, pad, clearance, m_d)
+                if fit is not None and self._quality_of(fit[1], fit[3]) >= need:
+                    return fit, z_c
+        return None
 
     def _scene(self, patch: LocalPatch, contact: np.ndarray, centre: tuple[float, float], z_far: float, m_d: float) -> JawScene:
         """The patch's points that any footprint of any angle can reach, as a JawScene.

@@ -1,0 +1,96 @@
+"""Outer grasps slid along the part's axis towards the centre of its whole region (slide.py), on
+analytic scenes with known answers.
+
+The rod: a big-end ring (outer radius 36 mm, bore 23 mm, 20 mm high) centred at x = -70 mm, a
+small-end ring (18 / 11 mm) at x = +70 mm and a 20 mm wide shank between them (top 20 mm), axis
+along x_W. The big end is wider than the open jaws (80 mm) less the contact margins; the jaws closing
+across the shank (along y_W) clear it when their band (half width 8 mm + clearance 6 mm + the
+half-pixel pad) stays beyond the ring's outline at the jaws' inner edge (shank half width 10 mm +
+contact margin 6 mm): x >= -70 + sqrt(36^2 - 16^2) + 14 + pad = -23.8 + pad mm.
+"""
+
+import numpy as np
+import pytest
+
+from services.vision.algorithm.params import VisionParams
+from services.vision.algorithm.pipeline import GripperPoseEstimator
+from services.vision.algorithm.result import PoseStatus
+from services.vision.algorithm.slide import part_extent, slide_centres
+from services.vision.synthetic import Box, Cylinder
+
+from .collision_check import collisions
+from .helpers import angle_err_deg, scene_depth
+
+
+def test_candidates_lie_on_the_axis_from_the_centroid_back():
+    """A 100 x 10 mm bar of points along x from 0 to 100 mm (centroid x = 50 mm), grasp centre at
+    x = 10 mm: candidates at 50, 45, ..., 15 mm on the axis (step 5 mm), the last one at least half a
+    step from the grasp centre; the bar's direction is the principal one. A point of a neighbour 30 mm
+    across the axis (outside the band) does not move the centroid."""
+    xs, ys = np.meshgrid(np.arange(0.0, 0.1001, 0.001), np.arange(-0.005, 0.0051, 0.001))
+    X = np.concatenate([xs.ravel(), np.full(200, 0.09)]).astype(np.float32)
+    Y = np.concatenate([ys.ravel(), np.full(200, 0.03)]).astype(np.float32)
+    extent = np.ones(X.shape, dtype=bool)
+    cands, direction = slide_centres(X, Y, extent, (0.010, 0.0), np.array([1.0, 0.02]), 0.005, 0.02, 0.002)
+    assert [c[0] for c in cands] == pytest.approx([0.050 - 0.005 * k for k in range(8)], abs=1e-4)
+    assert all(abs(c[1]) < 1e-3 for c in cands)
+    assert abs(direction[1]) < 1e-3
+    # a grasp centre at the centroid: nothing to slide
+    assert slide_centres(X, Y, extent, (0.048, 0.0), np.array([1.0, 0.0]), 0.005, 0.02, 0.002)[0] == []
+    # candidates off the part are left out: a gap in the bar between 20 and 40 mm
+    gap = ~((X > 0.020) & (X < 0.040) & (np.abs(Y) < 0.006))
+    cands, _ = slide_centres(X, Y, gap, (0.010, 0.0), np.array([1.0, 0.0]), 0.005, 0.02, 0.002)
+    assert all(not (0.0225 < c[0] < 0.0375) for c in cands) and len(cands) >= 4
+
+
+def test_part_extent_is_the_component_holding_the_seed():
+    solid = np.zeros((20, 30), dtype=bool)
+    solid[2:6, 2:25] = True  # the part, reaching beyond the seed's window
+    solid[10:15, 5:10] = True  # another part
+    seed = np.zeros_like(solid)
+    seed[3:5, 2:6] = True
+    ext = part_extent(solid, seed)
+    assert ext.sum() == 4 * 23 and not ext[10:15, 5:10].any()
+
+
+def _rod(x0: float = 0.0):
+    return [Cylinder(x0 - 0.07, 0.0, 0.036, 0.020, 0.023), Cylinder(x0 + 0.07, 0.0, 0.018, 0.020, 0.011),
+            Box(x0, 0.0, 0.0, 0.104, 0.020, 0.017, 0.003)]
+
+
+def test_grasp_on_a_rod_slides_towards_the_big_end(cell_and_walls, gripper):
+    """Without the slide the jaws hold the rod where the correlation peaks, more than 20 mm towards the
+    small end; with it they close across the shank right beside the big end (within one step and a
+    pixel of the nearest clear position), collision-free (independent check), as deep as before."""
+    cell, wall_h = cell_and_walls
+    parts = _rod()
+    depth, shapes = scene_depth(cell, wall_h, parts)
+    p = VisionParams(max_valid_poses=3, centre_slack_m=0.07)
+    fixed = GripperPoseEstimator(cell, gripper, VisionParams(max_valid_poses=3, centre_slack_m=0.07, slide_step_m=0.0)).compute([depth])
+    assert fixed.status is PoseStatus.POSE and fixed.pose.x_m > 0.02
+    res = GripperPoseEstimator(cell, gripper, p).compute([depth])
+    assert res.status is PoseStatus.POSE, [h.reason for h in res.hypotheses]
+    pad = 0.75 * (cell.X_WC[2, 3] - 0.020) / cell.camera.fx
+    x_clear = -0.070 + np.sqrt(0.036**2 - (0.010 + p.outer_contact_margin_m) ** 2) + gripper.jaw_width_m / 2 + p.clearance_margin_m + pad
+    valid = [h.pose for h in res.hypotheses if h.valid]
+    for pose in valid:
+        assert x_clear - 0.002 <= pose.x_m <= x_clear + p.slide_step_m + 0.002
+        assert abs(pose.y_m) < 0.002 and angle_err_deg(pose.phi_rad, np.pi / 2) < 2.0
+        assert pose.overlap_m >= fixed.pose.overlap_m - p.slide_quality_tol_m
+        assert collisions(pose, gripper, shapes, grasped=parts) == []
+
+
+def test_slide_stops_where_a_neighbour_blocks_the_jaws(cell_and_walls, gripper):
+    """A 30 mm tall block beside the shank at x = -10 mm (in the jaws' way there): the slid grasp stops
+    short of it, still collision-free and nearer the big end than without the slide."""
+    cell, wall_h = cell_and_walls
+    parts = _rod()
+    block = Box(-0.010, 0.045, 0.0, 0.012, 0.012, 0.030)
+    depth, shapes = scene_depth(cell, wall_h, parts + [block])
+    fixed = GripperPoseEstimator(cell, gripper, VisionParams(max_valid_poses=3, centre_slack_m=0.07, slide_step_m=0.0)).compute([depth])
+    res = GripperPoseEstimator(cell, gripper, VisionParams(max_valid_poses=3, centre_slack_m=0.07)).compute([depth])
+    assert fixed.status is PoseStatus.POSE and res.status is PoseStatus.POSE
+    assert res.pose.x_m < fixed.pose.x_m - 0.005
+    # the block's footprint grown by the jaw's half width and the clearance: the jaws' band stays off it
+    assert res.pose.x_m > -0.010 + 0.006 + gripper.jaw_width_m / 2 + VisionParams().clearance_margin_m - 0.001
+    assert collisions(res.pose, gripper, shapes, grasped=parts) == []

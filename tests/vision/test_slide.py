@@ -16,7 +16,7 @@ from services.vision.algorithm.params import VisionParams
 from services.vision.algorithm.pipeline import GripperPoseEstimator
 from services.vision.algorithm.result import PoseStatus
 from services.vision.algorithm.slide import part_extent, slide_centres
-from services.vision.synthetic import Box, Cylinder
+from services.vision.synthetic import Box, Cylinder, LyingCylinder
 
 from .collision_check import collisions
 from .helpers import angle_err_deg, scene_depth
@@ -94,3 +94,28 @@ def test_slide_stops_where_a_neighbour_blocks_the_jaws(cell_and_walls, gripper):
     # the block's footprint grown by the jaw's half width and the clearance: the jaws' band stays off it
     assert res.pose.x_m > -0.010 + 0.006 + gripper.jaw_width_m / 2 + VisionParams().clearance_margin_m - 0.001
     assert collisions(res.pose, gripper, shapes, grasped=parts) == []
+
+
+def test_rescue_along_the_axis_when_a_neighbour_stops_the_jaws(cell_and_walls, gripper):
+    """A lying cylinder (r 12 mm, 100 mm long, along x_W) with a 10.5 mm high cube beside its middle
+    (centre y = 40 mm) where the jaws closing across it come down: there they reach only 6.8 mm below
+    the contact level (< 8 mm), and without the angle search nothing passes. The rescue moves the
+    jaws along the axis to the nearest step whose band clears the cube grown by the jaw's half
+    width, the clearance and the pad (|x| >= 6 + 8 + 6 mm + pad), down to the floor, collision-free."""
+    cell, wall_h = cell_and_walls
+    cyl = LyingCylinder(0.0, 0.0, 0.0, 0.012, 0.100)
+    cube = Box(0.0, 0.040, 0.0, 0.012, 0.012, 0.0105)
+    depth, shapes = scene_depth(cell, wall_h, [cyl, cube])
+    p = VisionParams(angle_search_deg=0.0, rescue_step_m=0.01)
+    fixed = GripperPoseEstimator(cell, gripper, VisionParams(angle_search_deg=0.0, rescue_step_m=0.0)).compute([depth])
+    assert fixed.status is PoseStatus.NO_VALID_POSE
+    assert all("below the contact level" in h.reason for h in fixed.hypotheses)
+    res = GripperPoseEstimator(cell, gripper, p).compute([depth])
+    assert res.status is PoseStatus.POSE, [h.reason for h in res.hypotheses]
+    pose = res.pose
+    pad = 0.75 * (cell.X_WC[2, 3] - 0.024) / cell.camera.fx
+    x_clear = 0.006 + gripper.jaw_width_m / 2 + p.clearance_margin_m + pad
+    assert x_clear - 0.001 <= abs(pose.x_m) <= x_clear + p.rescue_step_m + 0.001
+    assert abs(pose.y_m) < 0.002 and angle_err_deg(pose.phi_rad, np.pi / 2) < 2.0
+    assert pose.d_a_m == pytest.approx(0.024, abs=1.5e-3)
+    assert collisions(pose, gripper, shapes, grasped=[cyl]) == []

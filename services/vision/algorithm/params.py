@@ -55,5 +55,10 @@ class VisionParams:
     # tool pass with a quality at most slide_quality_tol_m below the grasp's); 0: no slide
     slide_step_m: float = 0.005
     slide_quality_tol_m: float = 0.004
+    # outer grasps whose jaws at the skeleton's angle (and the angle search) fail on the overlap or
+    # a tool collision: centres along the part's whole axis in steps of rescue_step_m (at most
+    # rescue_max_candidates, nearest the centroid first), the first valid one; 0: none
+    rescue_step_m: float = 0.0
+    rescue_max_candidates: int = 12
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)

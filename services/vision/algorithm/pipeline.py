@@ -321,21 +321,31 @@ class GripperPoseEstimator:
             if i == 0 or q >= self._quality_of(np.inf, 0.0) or p.angle_search_deg <= 0.0:
                 break
         if best is not None and outer and p.slide_step_m > 0.0:
-            slid = self._slide(patch, est, inside, best, z_top, d_max, margin, pad, clearance, m_d)
+            slid = self._slide(patch, est, inside, best, centre, z_top, d_max, margin, pad, clearance, m_d)
+            if slid is not None:
+                best, z_top = slid
+        elif best is None and outer and p.rescue_step_m > 0.0 and _rescuable(first_reason):
+            # jaws that could go down here but not deep enough, or a tool that hits a neighbour: the
+            # same part elsewhere along its axis (nearest its centroid first)
+            slid = self._slide(patch, est, inside, None, centre, z_top, d_max, margin, pad, clearance, m_d)
             if slid is not None:
                 best, z_top = slid
         if best is not None:
             return best, "", nan, nan, est, z_top
         return None, first_reason, first_phi, first_da, est, z_top
 
-    def _slide(self, patch: LocalPatch, est: OrientationEstimate, inside: np.ndarray | None, best: tuple, z_top: float, d_max: float,
+    def _slide(self, patch: LocalPatch, est: OrientationEstimate, inside: np.ndarray | None, best: tuple | None, centre: tuple[float, float],
+               z_top: float, d_max: float,
                margin: float, pad: float, clearance: float, m_d: float) -> tuple[tuple, float] | None:
         """The valid grasp moved along the part's axis towards the centroid of its whole region (see
         slide.py): the candidate nearest the centroid whose jaws, d_a, overlap and tool pass at the
         grasp's closing angle and whose quality is within slide_quality_tol of the grasp's (capped);
         (fit, z_top there) or None (the grasp stays)."""
         p, cam = self.params, self.cell.camera
-        phi_tool, d_a, centre, level = best
+        if best is None:  # a rescue: any valid grasp along the whole axis, at the skeleton's angle
+            phi_tool = est.phi_C_rad
+        else:
+            phi_tool, d_a, centre, level = best
         solid = patch.valid & (patch.height_m >= np.float32(est.threshold_m))
         if inside is not None:
             solid &= inside
@@ -343,7 +353,11 @@ class GripperPoseEstimator:
         # the part's axis: across the skeleton's closing direction (in C's metric x-y plane)
         axis = None if est.ambiguous else np.array([np.sin(est.phi_C_rad), -np.cos(est.phi_C_rad)])
         on_part = max(p.z_window_m, 1.5 * z_top / cam.fx)
-        cands, axis_ext = slide_centres(patch.X_m, patch.Y_m, extent, centre, axis, p.slide_step_m, self.gripper.gap_max_m / 2.0, on_part)
+        if best is None:
+            cands, axis_ext = slide_centres(patch.X_m, patch.Y_m, extent, centre, axis, p.rescue_step_m, self.gripper.gap_max_m / 2.0,
+                                            on_part, whole_axis=True, max_candidates=p.rescue_max_candidates)
+        else:
+            cands, axis_ext = slide_centres(patch.X_m, patch.Y_m, extent, centre, axis, p.slide_step_m, self.gripper.gap_max_m / 2.0, on_part)
         if not cands:
             return None
         # the window's skeleton saw only the part's piece near the hypothesis: across the whole part's
@@ -353,7 +367,7 @@ class GripperPoseEstimator:
             phi_ext = float(np.arctan2(axis_ext[1], axis_ext[0])) + np.pi / 2.0
             if abs(wrap_angle(phi_ext - phi_tool, self.period)) > np.deg2rad(2.0):
                 phis.insert(0, phi_ext)
-        need = min(self._quality_of(d_a, level), p.quality_cap_m) - p.slide_quality_tol_m
+        need = -np.inf if best is None else min(self._quality_of(d_a, level), p.quality_cap_m) - p.slide_quality_tol_m
         part = extent & patch.valid
         pX, pY, pD = patch.X_m[part], patch.Y_m[part], patch.depth_m[part]
         base = JawScene(patch.X_m.ravel(), patch.Y_m.ravel(), patch.depth_m.ravel(), pX, pY, pD)
@@ -523,6 +537,11 @@ class GripperPoseEstimator:
         b = d @ minor
         clipped = est.region_clipped()
         return RegionFeatures(angle, float(a.max() - a.min()), float(b.max() - b.min()), p_W.mean(axis=0), int(region.sum()), clipped)
+
+
+def _rescuable(reason: str) -> bool:
+    """A reason for which the same part may hold elsewhere along its axis (not: too wide, no region)."""
+    return reason.startswith("jaw tips reach") or "collision" in reason
 
 
 def compute_gripper_pose(

@@ -28,7 +28,8 @@ def part_extent(solid: np.ndarray, seed_region: np.ndarray) -> np.ndarray:
 
 
 def slide_centres(X_m: np.ndarray, Y_m: np.ndarray, extent: np.ndarray, centre_m: tuple[float, float], axis_C: np.ndarray | None,
-                  step_m: float, band_m: float, on_part_m: float) -> tuple[list[tuple[float, float]], np.ndarray | None]:
+                  step_m: float, band_m: float, on_part_m: float, whole_axis: bool = False,
+                  max_candidates: int = 64) -> tuple[list[tuple[float, float]], np.ndarray | None]:
     """Candidate grasp centres (X_C, Y_C in m), nearest the part's centroid first, the grasp centre
     excluded, and the principal direction of the part's points that count (unit, C's x-y plane; None
     if they have no clear one).
@@ -37,6 +38,8 @@ def slide_centres(X_m: np.ndarray, Y_m: np.ndarray, extent: np.ndarray, centre_m
     of the part's axis in the camera x-y plane (None: no clear axis, the line towards the centroid).
     Only the part's points within band_m across the axis count for the centroid (a neighbour merged
     into the region beside the part does not pull it); a candidate needs a part point within on_part_m.
+    whole_axis: candidates in steps over the part's whole extent along the axis, both ways from the
+    grasp centre, nearest the centroid first (a grasp that fails where it is may hold elsewhere).
     """
     px, py = X_m[extent].astype(float), Y_m[extent].astype(float)
     if len(px) < 3:
@@ -61,16 +64,25 @@ def slide_centres(X_m: np.ndarray, Y_m: np.ndarray, extent: np.ndarray, centre_m
                 break
             axis = d if d @ axis >= 0.0 else -d
         t_star = float(rel[sel].mean(axis=0) @ axis)
-        if abs(t_star) < step_m:
+        if abs(t_star) < step_m and not whole_axis:
             return [], None
         if t_star < 0.0:
             axis, t_star = -axis, -t_star
     out = []
-    n = int(np.floor((t_star - 0.5 * step_m) / step_m + 1e-9))
-    ts = [t_star - k * step_m for k in range(n + 1)]  # from the centroid back, the last >= step / 2 out
+    if whole_axis:
+        t_along = rel[sel] @ axis
+        t_lo, t_hi = float(t_along.min()), float(t_along.max())
+        ts = [t for t in (k * step_m for k in range(int(np.floor(t_lo / step_m)), int(np.ceil(t_hi / step_m)) + 1))
+              if abs(t) >= 0.5 * step_m and t_lo <= t <= t_hi]
+        ts.sort(key=lambda t: (abs(t - t_star), t))
+    else:
+        n = int(np.floor((t_star - 0.5 * step_m) / step_m + 1e-9))
+        ts = [t_star - k * step_m for k in range(n + 1)]  # from the centroid back, the last >= step / 2 out
     for t in ts:
         q = c + t * axis
         if np.min((rel[:, 0] - t * axis[0]) ** 2 + (rel[:, 1] - t * axis[1]) ** 2) <= on_part_m ** 2:
             out.append((float(q[0]), float(q[1])))
+            if len(out) >= max_candidates:
+                break
     _, direction, minor_major = fit_line_tls(rel[sel])
     return out, (direction if minor_major <= 0.5 else None)

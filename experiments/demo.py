@@ -89,7 +89,7 @@ class DemoWatcher:
         self.evaluator = GraspEvaluator(c.bin, c.dropoff)
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.subs = [TypedSubscriber(session, t.key(cell), t, on_message=self.inbox.put)
-                     for t in (keys.CYCLE_EVENTS, keys.TRUTH_PARTS, keys.JOINT_STATE, keys.VISION_RESULT)]
+                     for t in (keys.CYCLE_EVENTS, keys.TRUTH_PARTS, keys.TRUTH_GRASP, keys.JOINT_STATE, keys.VISION_RESULT)]
         self.finished: str | None = None
         self.vision_ms: list[float] = []
         self.events = 0
@@ -113,8 +113,12 @@ class DemoWatcher:
                 if msg.phase == "run" and edge == "end":
                     self.finished = msg.detail
             elif r.key.endswith(keys.TRUTH_PARTS.suffix):
+                self.evaluator.kinds = {p.name: p.kind for p in msg.parts}
                 self.evaluator.observe_parts(stamp, {p.name: pose_X(p.X_WO) for p in msg.parts},
                                              {p.name: vec3(p.p_W_com) for p in msg.parts if p.HasField("p_W_com")})
+            elif r.key.endswith(keys.TRUTH_GRASP.suffix):
+                if msg.part:  # the part in the jaws names the attempt's kind; an empty grasp has none
+                    self.evaluator.observe_target(msg.part, None)
             elif r.key.endswith(keys.JOINT_STATE.suffix):
                 self.evaluator.observe_joints(stamp, np.asarray(msg.velocity_radps))
             else:

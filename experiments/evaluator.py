@@ -91,13 +91,16 @@ class GraspEvaluator:
                 a.success = bool(arrived)
                 a.part = ",".join(sorted(arrived))
 
-    def observe_target(self, grasped: str, X_WG: np.ndarray) -> None:
-        """Which part the open attempt is on (for per-kind figures only; success never depends on it)."""
+    def observe_target(self, grasped: str, X_WG: np.ndarray | None) -> None:
+        """Which part the open attempt is on (for per-kind figures only; success never depends on it):
+        the part in the jaws, else the part nearest below the gripper (when ``X_WG`` is known)."""
         a = self._open
         if a is None or a.end_ns is not None or a.target:
             return
         if grasped:
             a.target = grasped
+            return
+        if X_WG is None:
             return
         p = X_WG[:3, 3]
         if p[2] < a._low_z and self._parts:

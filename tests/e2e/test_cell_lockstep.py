@@ -5,6 +5,7 @@ emulator refused no command (all read back from the run's MCAP recording)."""
 from __future__ import annotations
 
 import json
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -54,6 +55,10 @@ def test_lockstep_cell_clears_a_pile_deterministically_within_limits(tmp_path):
     # anything) lies flat on the floor, its centre within 8 mm of it (a plate thinner than the
     # gripper's minimum approach depth, which vision rightly refuses).
     assert summary["attempts"] == summary["successes"] == len(placed) >= 2, summary
+    # per kind, from the truth: each placed part counted under its own kind
+    kinds = {p.name: p.kind for p in truth[0].parts}
+    assert summary["by_kind"] == {k: {"attempts": n, "successes": n}
+                                  for k, n in Counter(kinds[name] for name in placed).items()}, summary
     z_floor = cell.bin.floor_centre_W[2]
     left = [p for p in truth[-1].parts if p.name in start - placed]
     assert all(pose_X(p.X_WO)[2, 3] - z_floor < 0.008 for p in left), [(p.name, pose_X(p.X_WO)[2, 3]) for p in left]

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import enum
 import hashlib
 import json
 import subprocess
@@ -23,7 +24,21 @@ def _jsonable(value):
         return value.tolist()
     if isinstance(value, (np.floating, np.integer)):
         return value.item()
+    if isinstance(value, enum.Enum):
+        return value.value
     return value
+
+
+def service_models() -> dict:
+    """What the services build beside their settings files and shapes the figures too: the
+    controller's arm model (kinematics, stiffness, whether it compensates the sag) and the vision
+    parameters (Algorithm 1's margins, searches and thresholds), as the experiments build them."""
+    from binpick.cell.cell import load_cell
+    from services.estimation.arm import ArmModel
+    from services.vision.algorithm.params import VisionParams
+
+    arm = ArmModel(load_cell())
+    return {"arm": {"params": arm.params, "compensate_deflection": arm.compensate_deflection}, "vision": VisionParams()}
 
 
 def code_version() -> str:

@@ -26,7 +26,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import asdict, replace
+from dataclasses import replace
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # depth frames render on the CPU through Mesa
@@ -36,6 +36,7 @@ import numpy as np
 from binpick.cell.cell import load_cell
 from binpick.cell.parts import load_part
 from binpick.geometry.transforms import inv_X
+from experiments.frozen import freeze, service_models
 from experiments.inproc_cell import InProcessCell
 from services.estimation.arm import ArmModel
 from services.estimation.config import ControllerConfig
@@ -190,10 +191,9 @@ def run_trial(seed: int, config: ControllerConfig, emu_config: EmulatorConfig, m
 
 def frozen_config(config: ControllerConfig, emu_config: EmulatorConfig) -> tuple[dict, str]:
     ref = reference_path(PART)
-    frozen = {"controller": asdict(config), "emulator": emu_config.to_dict(),
-              "reference_sha256": hashlib.sha256(ref.read_bytes()).hexdigest() if ref.exists() else None,
-              "scene": "one piston rod flat in the bin at a seeded random pose"}
-    return frozen, hashlib.sha256(json.dumps(frozen, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    return freeze(controller=config, emulator=emu_config.to_dict(),
+                  reference_sha256=hashlib.sha256(ref.read_bytes()).hexdigest() if ref.exists() else None,
+                  scene="one piston rod flat in the bin at a seeded random pose", **service_models())
 
 
 def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: EmulatorConfig, argv: list[str],

@@ -18,7 +18,7 @@ import numpy as np
 from binpick.cell.cell import load_cell
 from binpick.cell.gripper import load_gripper
 from experiments.evaluator import GraspEvaluator, wilson_interval
-from experiments.frozen import code_version, freeze
+from experiments.frozen import code_version, freeze, service_models
 from experiments.inproc_cell import InProcessCell
 from experiments.progress import Progress
 from services.estimation.arm import ArmModel
@@ -133,7 +133,7 @@ def main(argv: list[str]) -> int:
     emulator = EmulatorConfig()
     controller = ControllerConfig.load(None, args.set)
     frozen, digest = freeze(experiment="unknown-objects", pile=args.pile, parts=args.parts, seed=args.seed,
-                            attempts=args.attempts, emulator=emulator.to_dict(), controller=controller)
+                            attempts=args.attempts, emulator=emulator.to_dict(), controller=controller, **service_models())
     print(f"unknown-objects: {args.attempts} attempts per mode on '{args.pile}' piles of {args.parts}, config hash {digest}", flush=True)
     progress = Progress("attempts", args.attempts * len(modes))
     t0 = time.monotonic()

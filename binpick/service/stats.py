@@ -35,6 +35,33 @@ class LatencyTracker:
         return float(np.percentile(values, q)) if values.size else 0.0
 
 
+class DurationLog:
+    """Every duration (ms) of a run, in preallocated float32 chunks: exact percentiles over a long
+    run for benchmarks (a :class:`LatencyTracker` keeps only its last ``capacity``)."""
+
+    def __init__(self, chunk: int = 1 << 18):
+        self._chunk = chunk
+        self._chunks = [np.empty(chunk, np.float32)]
+        self._count = 0
+
+    def add(self, duration_ms: float) -> None:
+        i = self._count % self._chunk
+        if i == 0 and self._count:
+            self._chunks.append(np.empty(self._chunk, np.float32))  # once per 2^18 cycles (~9 min at 500 Hz)
+        self._chunks[-1][i] = duration_ms
+        self._count += 1
+
+    def __len__(self) -> int:
+        return self._count
+
+    def values(self) -> np.ndarray:
+        if not self._count:
+            return np.empty(0, np.float32)
+        full, last = divmod(self._count, self._chunk)
+        parts = self._chunks[:full] + ([self._chunks[full][:last]] if last else [])
+        return np.concatenate(parts)
+
+
 class Stats:
     def __init__(self, service: str):
         self.service = service

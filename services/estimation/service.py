@@ -12,6 +12,7 @@ import gc
 import logging
 import queue
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -21,6 +22,7 @@ from binpick.msgs.convert import pose_in_frame, pose_X, set_pose, set_vec3
 from binpick.msgs.v1 import cycle_pb2, estimation_pb2, robot_pb2, vision_pb2
 from binpick.service import ServiceFrame, add_common_args
 from binpick.service.frame import tune_for_realtime
+from binpick.service.stats import DurationLog
 from services.estimation.arm import ArmModel
 from services.estimation.config import ControllerConfig
 from services.estimation.controller import Controller
@@ -57,7 +59,8 @@ def vision_pose_from_msg(msg: vision_pb2.GripperPoseResult) -> VisionPose:
 
 
 class ControllerService:
-    def __init__(self, frame: ServiceFrame, controller: Controller, lockstep: bool, exit_when_done: bool = False):
+    def __init__(self, frame: ServiceFrame, controller: Controller, lockstep: bool, exit_when_done: bool = False,
+                 cycle_log: DurationLog | None = None):
         self.frame = frame
         self.ctl = controller
         self.lockstep = lockstep
@@ -80,6 +83,7 @@ class ControllerService:
         self.command = robot_pb2.RobotCommand()
         self.exit_when_done = exit_when_done
         self.finish_logged = False
+        self.cycle_log = cycle_log  # every cycle's compute while the program runs (for benchmarks)
 
     def _on_robot_state(self, received) -> None:
         # only faults matter here: the rest of the state comes with the sensor frames
@@ -139,6 +143,8 @@ class ControllerService:
                 self._publish(out, sensor_frame.stamp_ns)
                 dt_ms = (time.perf_counter() - t0) * 1e3
                 self.compute.add(dt_ms)
+                if self.cycle_log is not None and not self.finish_logged:
+                    self.cycle_log.add(dt_ms)
                 if dt_ms > 2.0:
                     self.overruns += 1
                     stats.count("deadline_overruns")
@@ -249,6 +255,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--config", help="controller settings JSON (keys of ControllerConfig)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override one setting, repeatable")
     parser.add_argument("--exit-when-done", action="store_true", help="exit when the program ends (default: keep serving)")
+    parser.add_argument("--cycle-log", type=Path, metavar="PATH.npy",
+                        help="at exit, write the compute time (ms, float32) of every cycle the program ran (binpick bench control)")
     args = parser.parse_args(argv)
     overrides = list(args.set) + (["sequential=true"] if args.sequential else [])
     config = ControllerConfig.load(args.config, overrides)
@@ -256,9 +264,14 @@ def main(argv: list[str]) -> int:
     arm = ArmModel(load_cell())
     with ServiceFrame.from_args("controller", args, ready_on_enter=False) as frame:
         controller = Controller(arm, config, PROGRAMS[args.program], lockstep=lockstep)
-        service = ControllerService(frame, controller, lockstep, exit_when_done=args.exit_when_done)
+        cycle_log = DurationLog() if args.cycle_log else None
+        service = ControllerService(frame, controller, lockstep, exit_when_done=args.exit_when_done, cycle_log=cycle_log)
         frame.ready()
-        reason = service.run()
+        try:
+            reason = service.run()
+        finally:
+            if cycle_log is not None:
+                np.save(args.cycle_log, cycle_log.values())
         log.info("controller: %s; cycle compute p50 %.3f ms p99 %.3f ms max %.3f ms, %d overruns",
                  reason, service.compute.percentile(50), service.compute.percentile(99), service.compute.max_ms, service.overruns)
     return 0

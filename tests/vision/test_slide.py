@@ -119,3 +119,38 @@ def test_rescue_along_the_axis_when_a_neighbour_stops_the_jaws(cell_and_walls, g
     assert abs(pose.y_m) < 0.002 and angle_err_deg(pose.phi_rad, np.pi / 2) < 2.0
     assert pose.d_a_m == pytest.approx(0.024, abs=1.5e-3)
     assert collisions(pose, gripper, shapes, grasped=[cyl]) == []
+
+
+def _v_shape(opening_deg: float, length_m: float, height_m: float = 0.016) -> list:
+    """Two 16 mm wide arms of length_m meeting at the origin, opening_deg apart, symmetric about x_W."""
+    arms = []
+    for sg in (1.0, -1.0):
+        t = np.deg2rad(sg * opening_deg / 2.0)
+        arms.append(Box(length_m / 2 * np.cos(t), length_m / 2 * np.sin(t), t, length_m, 0.016, height_m))
+    return arms
+
+
+def test_v_shaped_part_is_held_by_one_arm_from_its_skeleton(cell_and_walls, gripper):
+    """A V of two 100 mm arms 60 deg apart. The correlation's best maximum lies on the floor between
+    the arms; moved to the part (snap) its region is the whole V, wider than the open jaws across the
+    window's axis, and every jaw placed across an arm near the vertex lands on the other arm. The
+    skeleton rescue closes the jaws across one arm far enough out that the other arm is beyond the
+    jaws' footprints: on that arm's centre line, across it (within 3 deg), collision-free with the
+    other arm (independent check); without the snap or without the rescue there is no pose."""
+    cell, wall_h = cell_and_walls
+    arms = _v_shape(60.0, 0.100)
+    depth, shapes = scene_depth(cell, wall_h, arms)
+    base = dict(centre_slack_m=0.07)
+    for kw in (dict(rescue_step_m=0.0, snap_radius_m=0.015), dict(rescue_step_m=0.01, snap_radius_m=0.0)):
+        assert GripperPoseEstimator(cell, gripper, VisionParams(**base, **kw)).compute([depth]).status is PoseStatus.NO_VALID_POSE, kw
+    res = GripperPoseEstimator(cell, gripper, VisionParams(**base, rescue_step_m=0.01, snap_radius_m=0.015)).compute([depth])
+    assert res.status is PoseStatus.POSE, [h.reason for h in res.hypotheses]
+    pose = res.pose
+    held = [a for a in arms if abs(np.sin(a.yaw_rad) * pose.x_m - np.cos(a.yaw_rad) * pose.y_m) < 0.002]
+    assert len(held) == 1
+    arm = held[0]
+    s = np.cos(arm.yaw_rad) * pose.x_m + np.sin(arm.yaw_rad) * pose.y_m  # distance from the vertex along the arm
+    assert 0.03 < s < 0.1
+    assert angle_err_deg(pose.phi_rad, arm.yaw_rad + np.pi / 2) < 3.0
+    assert pose.d_a_m == pytest.approx(0.016, abs=1.5e-3)
+    assert collisions(pose, gripper, shapes, grasped=held) == []

@@ -5,7 +5,8 @@ direction at angle phi + alpha_i; rho is the radial and tau the tangential coord
 relative to the grasp centre for that jaw.
 
 Outer grasp: the jaws come down open and close until they touch the part. The contact radius of jaw
-i is the part's farthest point inside the jaw's band (|tau| <= jaw_width / 2); the jaw's footprint
+i is the part's farthest point inside the jaw's band (|tau| <= jaw_width / 2) and between the open
+jaws (rho <= gap_max / 2: a point farther out is under or beyond the open jaw); the jaw's footprint
 hull over its closing sweep is the band from contact + margin out to the open jaw's outer face
 (gap_max / 2 + thickness).
 Inner grasp: the jaws come down closed and open until they touch the hole's wall. The wall radius of
@@ -116,8 +117,12 @@ def _contacts(scene: JawScene, centre, phi: float, gripper: GripperGeometry, gra
     dy = scene.contact_Y_m - np.float32(centre[1])
     radii, depths = [], []
     frames = _jaw_frames(dx, dy, phi, gripper.jaw_angles_deg)
+    # outer grasps: only part points between the open jaws can be closed on; the part's points beyond
+    # (an L's or V's other arm, across the closing direction) are no contact, and any of them under
+    # an open jaw is in its footprint (an obstacle for d_a)
+    r_in = np.float32(gripper.gap_max_m / 2.0) if grasp is GraspType.OUTER else np.float32(np.inf)
     for rho, abs_tau in frames:
-        sel = (abs_tau <= half_w) & (rho > 0)
+        sel = (abs_tau <= half_w) & (rho > 0) & (rho <= r_in)
         if not sel.any():
             radii.append(np.nan)
             depths.append(np.nan)

@@ -60,5 +60,8 @@ class VisionParams:
     # rescue_max_candidates, nearest the centroid first), the first valid one; 0: none
     rescue_step_m: float = 0.0
     rescue_max_candidates: int = 12
+    rescue_low_d_a: bool = True
+    # outer grasps: a hypothesis on the bin floor moves to the highest part pixel within this; 0: stays
+    snap_radius_m: float = 0.0
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)

@@ -28,14 +28,14 @@ from services.vision.algorithm.correlation import SearchImageBuilder, correlate
 from services.vision.algorithm.footprint import JawScene, evaluate_jaws
 from services.vision.algorithm.frames import AveragedDepth, average_frames, check_frames
 from services.vision.algorithm.kernel import GraspType, KernelCache, kernel_radii_m
-from services.vision.algorithm.order_stats import median
+from services.vision.algorithm.order_stats import median, quantile
 from services.vision.algorithm.orientation import OrientationEstimate, estimate_orientation
 from services.vision.algorithm.params import VisionParams
 from services.vision.algorithm.patch import LocalPatch, extract_patch
 from services.vision.algorithm.peaks import PeakQueue
 from services.vision.algorithm.ransac import fit_line_tls
 from services.vision.algorithm.result import GripperPose, Hypothesis, PoseStatus, RegionFeatures, VisionResult
-from services.vision.algorithm.slide import part_extent, slide_centres
+from services.vision.algorithm.slide import part_extent, skeleton_candidates, slide_centres
 from services.vision.algorithm.tool_collision import tool_clearance
 from services.vision.algorithm.tool_outline import ToolOutline
 from services.vision.algorithm.transform import canonical_phi_C, pose_from_phi_C, symmetry_period_rad, wrap_angle
@@ -135,6 +135,7 @@ class GripperPoseEstimator:
         res.n_candidates = queue.n_candidates
         sw.lap("maxima")
         self._too_wide: list[set[tuple[int, int]]] = []  # pixels of parts found too wide for the jaws
+        self._rescued = np.zeros(cam.shape, dtype=bool)  # pixels of parts whose skeleton was tried
         excl = np.zeros((0, 2)) if exclude_p_W is None else np.asarray(exclude_p_W, dtype=float).reshape(-1, 3)[:, :2]
         n_valid = 0
         valid: list[tuple[float, int, GripperPose, RegionFeatures | None]] = []
@@ -246,6 +247,8 @@ class GripperPoseEstimator:
         # a part region never holds the bin's walls (their tops can be as high as a part against them;
         # they stay obstacles for every footprint); the margin covers the camera's calibration error
         inside = self.cell.inside_bin(patch.X_m, patch.Y_m, patch.depth_m, p.wall_margin_m) if p.grasp is GraspType.OUTER else None
+        if inside is not None and p.snap_radius_m > 0.0:
+            rc, cc = self._snap_off_floor(patch, inside, rc, cc, depth0)
         # the paper's region at the hypothesis first; when it is wider than the open jaws, or the jaws
         # placed on it hit something, it may be the part merged with a touching neighbour a little
         # lower: then tighter regions (only the top of the pile there) get their own axis, centre and
@@ -271,6 +274,26 @@ class GripperPoseEstimator:
                            float(level))
         feats = self._features(patch, est)
         return Hypothesis((u, v), score, phi_W, float(d_a), "", pose), pose, feats
+
+    def _snap_off_floor(self, patch: LocalPatch, inside: np.ndarray, rc: int, cc: int, depth0: float) -> tuple[int, int]:
+        """Outer grasps: a hypothesis on the bin floor (a maximum of C can lie in the gap beside a
+        narrow part: the kernel's centre weight is broad) moves to the highest pixel inside the bin
+        within snap_radius_m, when that one is a part (higher than the empty threshold)."""
+        p = self.params
+        ok = patch.valid & inside
+        here = ok[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3]
+        h_here = patch.height_m[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3][here]
+        if len(h_here) and quantile(h_here, 0.8) >= p.empty_height_m:
+            return rc, cc
+        rad = int(np.ceil(p.snap_radius_m / (depth0 / self.cell.camera.fx)))
+        r0, c0 = max(rc - rad, 0), max(cc - rad, 0)
+        hw = np.where(ok[r0 : rc + rad + 1, c0 : cc + rad + 1], patch.height_m[r0 : rc + rad + 1, c0 : cc + rad + 1], -np.inf)
+        yy, xx = np.mgrid[r0 : r0 + hw.shape[0], c0 : c0 + hw.shape[1]]
+        hw = np.where((yy - rc) ** 2 + (xx - cc) ** 2 <= rad * rad, hw, -np.inf)
+        i = int(np.argmax(hw))
+        if not np.isfinite(hw.flat[i]) or hw.flat[i] < p.empty_height_m:
+            return rc, cc
+        return int(yy.flat[i]), int(xx.flat[i])
 
     def _orient_and_fit(self, patch: LocalPatch, rc: int, cc: int, radius_px: int, rng: np.random.Generator, u: float, v: float,
                         score: float, depth0: float, region_depth_m: float, inside: np.ndarray | None, m_d: float):
@@ -324,7 +347,7 @@ class GripperPoseEstimator:
             slid = self._slide(patch, est, inside, best, centre, z_top, d_max, margin, pad, clearance, m_d)
             if slid is not None:
                 best, z_top = slid
-        elif best is None and outer and p.rescue_step_m > 0.0 and _rescuable(first_reason):
+        elif best is None and outer and p.rescue_step_m > 0.0 and _rescuable(first_reason, p.rescue_low_d_a):
             # jaws that could go down here but not deep enough, or a tool that hits a neighbour: the
             # same part elsewhere along its axis (nearest its centroid first)
             slid = self._slide(patch, est, inside, None, centre, z_top, d_max, margin, pad, clearance, m_d)
@@ -342,22 +365,17 @@ class GripperPoseEstimator:
         grasp's closing angle and whose quality is within slide_quality_tol of the grasp's (capped);
         (fit, z_top there) or None (the grasp stays)."""
         p, cam = self.params, self.cell.camera
-        if best is None:  # a rescue: any valid grasp along the whole axis, at the skeleton's angle
-            phi_tool = est.phi_C_rad
-        else:
-            phi_tool, d_a, centre, level = best
         solid = patch.valid & (patch.height_m >= np.float32(est.threshold_m))
         if inside is not None:
             solid &= inside
         extent = part_extent(solid, est.region)
+        if best is None:
+            return self._rescue_on_skeleton(patch, extent, d_max, margin, pad, clearance, m_d)
+        phi_tool, d_a, centre, level = best
         # the part's axis: across the skeleton's closing direction (in C's metric x-y plane)
         axis = None if est.ambiguous else np.array([np.sin(est.phi_C_rad), -np.cos(est.phi_C_rad)])
         on_part = max(p.z_window_m, 1.5 * z_top / cam.fx)
-        if best is None:
-            cands, axis_ext = slide_centres(patch.X_m, patch.Y_m, extent, centre, axis, p.rescue_step_m, self.gripper.gap_max_m / 2.0,
-                                            on_part, whole_axis=True, max_candidates=p.rescue_max_candidates)
-        else:
-            cands, axis_ext = slide_centres(patch.X_m, patch.Y_m, extent, centre, axis, p.slide_step_m, self.gripper.gap_max_m / 2.0, on_part)
+        cands, axis_ext = slide_centres(patch.X_m, patch.Y_m, extent, centre, axis, p.slide_step_m, self.gripper.gap_max_m / 2.0, on_part)
         if not cands:
             return None
         # the window's skeleton saw only the part's piece near the hypothesis: across the whole part's
@@ -367,7 +385,7 @@ class GripperPoseEstimator:
             phi_ext = float(np.arctan2(axis_ext[1], axis_ext[0])) + np.pi / 2.0
             if abs(wrap_angle(phi_ext - phi_tool, self.period)) > np.deg2rad(2.0):
                 phis.insert(0, phi_ext)
-        need = -np.inf if best is None else min(self._quality_of(d_a, level), p.quality_cap_m) - p.slide_quality_tol_m
+        need = min(self._quality_of(d_a, level), p.quality_cap_m) - p.slide_quality_tol_m
         part = extent & patch.valid
         pX, pY, pD = patch.X_m[part], patch.Y_m[part], patch.depth_m[part]
         base = JawScene(patch.X_m.ravel(), patch.Y_m.ravel(), patch.depth_m.ravel(), pX, pY, pD)
@@ -381,6 +399,31 @@ class GripperPoseEstimator:
                 fit, _, _, _ = self._fit_angle(scene, patch, c, z_c, phi, d_max, margin, pad, clearance, m_d)
                 if fit is not None and self._quality_of(fit[1], fit[3]) >= need:
                     return fit, z_c
+        return None
+
+    def _rescue_on_skeleton(self, patch: LocalPatch, extent: np.ndarray, d_max: float, margin: float, pad: float, clearance: float,
+                            m_d: float) -> tuple[tuple, float] | None:
+        """A grasp on the part whose jaws failed at the hypothesis: centres on the skeleton of its whole
+        region (slide.skeleton_candidates), jaws closing across the skeleton there; the first valid
+        one, (fit, z_top there) or None."""
+        p = self.params
+        rows, cols = np.nonzero(extent)
+        rows, cols = rows + patch.r0, cols + patch.c0
+        if self._rescued[rows, cols].mean() >= 0.5:  # this part's skeleton was tried for another hypothesis
+            return None
+        self._rescued[rows, cols] = True
+        cands = skeleton_candidates(patch.X_m, patch.Y_m, extent, p.rescue_step_m, p.rescue_step_m, p.rescue_max_candidates)
+        part = extent & patch.valid
+        pX, pY, pD = patch.X_m[part], patch.Y_m[part], patch.depth_m[part]
+        base = JawScene(patch.X_m.ravel(), patch.Y_m.ravel(), patch.depth_m.ravel(), pX, pY, pD)
+        for c, axis_angle in cands:
+            near = (pX - np.float32(c[0])) ** 2 + (pY - np.float32(c[1])) ** 2 <= np.float32(p.z_window_m) ** 2
+            if not near.any():
+                continue
+            z_c = median(pD[near])
+            fit, _, _, _ = self._fit_angle(base.near(c, self.r_reach_m), patch, c, z_c, axis_angle + np.pi / 2.0, d_max, margin, pad, clearance, m_d)
+            if fit is not None:
+                return fit, z_c
         return None
 
     def _scene(self, patch: LocalPatch, contact: np.ndarray, centre: tuple[float, float], z_far: float, m_d: float) -> JawScene:
@@ -539,9 +582,14 @@ class GripperPoseEstimator:
         return RegionFeatures(angle, float(a.max() - a.min()), float(b.max() - b.min()), p_W.mean(axis=0), int(region.sum()), clipped)
 
 
-def _rescuable(reason: str) -> bool:
-    """A reason for which the same part may hold elsewhere along its axis (not: too wide, no region)."""
-    return reason.startswith("jaw tips reach") or "collision" in reason
+def _rescuable(reason: str, low_d_a: bool) -> bool:
+    """A reason for which the same part may hold elsewhere along its axis: the jaws reach too little
+    below the contact, the tool hits something, or the part is wider than the open jaws here (an arm
+    of an L or a V, a rod's shank beside its big end: elsewhere only the arm lies between the jaws);
+    low_d_a: also a jaw that lands on something (d_a <= epsilon_p; not when the bound says that no
+    footprint anywhere near can reach deep enough)."""
+    return (reason.startswith("jaw tips reach") or "collision" in reason or reason == "part wider than the open jaws"
+            or (low_d_a and reason.startswith("approach depth") and "(bound)" not in reason))
 
 
 def compute_gripper_pose(

@@ -12,6 +12,8 @@ contact margin 6 mm): x >= -70 + sqrt(36^2 - 16^2) + 14 + pad = -23.8 + pad mm.
 import numpy as np
 import pytest
 
+from services.vision.algorithm.footprint import JawScene, evaluate_jaws
+from services.vision.algorithm.kernel import GraspType
 from services.vision.algorithm.params import VisionParams
 from services.vision.algorithm.pipeline import GripperPoseEstimator
 from services.vision.algorithm.result import PoseStatus
@@ -154,3 +156,33 @@ def test_v_shaped_part_is_held_by_one_arm_from_its_skeleton(cell_and_walls, grip
     assert angle_err_deg(pose.phi_rad, arm.yaw_rad + np.pi / 2) < 3.0
     assert pose.d_a_m == pytest.approx(0.016, abs=1.5e-3)
     assert collisions(pose, gripper, shapes, grasped=held) == []
+
+
+def test_part_points_beyond_the_open_jaws_are_no_contacts(gripper):
+    """A 20 mm wide bar across the closing axis x at the centre, and a piece of the same part (an
+    L's other arm) in the jaws' band 60 mm out, beyond the open jaw's outer face (48 mm + clearance
+    5 mm): the jaws close on the bar (contact radius 10 mm) and reach the floor; counting every part
+    point in the band, the part is 'wider than the open jaws'. The arm moved to 45 mm lies under the
+    open jaw: d_a is its depth (an obstacle), not a contact (counting every point, the jaws centre
+    19 mm out and close on both). A 65 mm wide plate from -20 to +45 mm: the cut moves with the
+    self-centring, the jaws centre on the plate (12.5 mm) with contacts 32.5 mm out on both sides."""
+    z_top, floor = 1.0, 1.03
+    a = np.arange(-0.07, 0.0705, 0.001, dtype=np.float32)
+    X, Y = (v.ravel() for v in np.meshgrid(a, a))
+    for arm_x, d_expect in ((0.060, 0.03), (0.045, 0.0)):
+        part = (np.abs(X) <= 0.010) | ((np.abs(X - arm_x) <= 0.003) & (np.abs(Y) <= 0.03))
+        D = np.where(part, z_top, floor).astype(np.float32)
+        scene = JawScene(X, Y, D, X[part], Y[part], D[part])
+        ev = evaluate_jaws(scene, (0.0, 0.0), z_top, 0.0, gripper, GraspType.OUTER, 0.004, clearance_m=0.005)
+        assert ev.reason == "" and ev.contact_radii_m == pytest.approx((0.010, 0.010), abs=1e-3)
+        assert ev.d_jaw_m == pytest.approx(d_expect, abs=1e-6)
+        old = evaluate_jaws(scene, (0.0, 0.0), z_top, 0.0, gripper, GraspType.OUTER, 0.004, clearance_m=0.005, contacts_within_open_jaws=False)
+        if arm_x > 0.05:
+            assert old.reason == "part wider than the open jaws"
+        else:
+            assert old.reason == "" and old.centre_m[0] == pytest.approx(0.019, abs=1e-3)
+    plate = (X >= -0.020) & (X <= 0.045) & (np.abs(Y) <= 0.03)
+    D = np.where(plate, z_top, floor).astype(np.float32)
+    ev = evaluate_jaws(JawScene(X, Y, D, X[plate], Y[plate], D[plate]), (0.0, 0.0), z_top, 0.0, gripper, GraspType.OUTER, 0.004)
+    assert ev.reason == "" and ev.centre_m[0] == pytest.approx(0.0125, abs=1e-3)
+    assert ev.contact_radii_m == pytest.approx((0.0325, 0.0325), abs=1e-3) and ev.d_jaw_m == pytest.approx(0.03, abs=1e-6)

@@ -108,7 +108,7 @@ def _opposed_pair(gripper: GripperGeometry) -> bool:
 
 
 def _contacts(scene: JawScene, centre, phi: float, gripper: GripperGeometry, grasp: GraspType,
-              band_m: float = 0.002) -> tuple[list[float], list[float]]:
+              band_m: float = 0.002, within_open_jaws: bool = True) -> tuple[list[float], list[float]]:
     """Per jaw contact radius (outer: farthest part point; inner: nearest wall point), NaN if none,
     and the median depth (m, camera z) of the contact points within band_m of it (NaN if unknown;
     the median: the part's edge pixels mix its depth with the floor's)."""
@@ -120,7 +120,7 @@ def _contacts(scene: JawScene, centre, phi: float, gripper: GripperGeometry, gra
     # outer grasps: only part points between the open jaws can be closed on; the part's points beyond
     # (an L's or V's other arm, across the closing direction) are no contact, and any of them under
     # an open jaw is in its footprint (an obstacle for d_a)
-    r_in = np.float32(gripper.gap_max_m / 2.0) if grasp is GraspType.OUTER else np.float32(np.inf)
+    r_in = np.float32(gripper.gap_max_m / 2.0) if grasp is GraspType.OUTER and within_open_jaws else np.float32(np.inf)
     for rho, abs_tau in frames:
         sel = (abs_tau <= half_w) & (rho > 0) & (rho <= r_in)
         if not sel.any():
@@ -148,6 +148,7 @@ def evaluate_jaws(
     pad_m: float = 0.0,
     clearance_m: float = 0.0,
     contact_band_m: float = 0.002,
+    contacts_within_open_jaws: bool = True,
 ) -> JawEvaluation:
     """Jaw contacts, self-centring, footprints and d_jaw for a grasp at centre_m with closing angle phi.
 
@@ -155,10 +156,12 @@ def evaluate_jaws(
     can reach into a footprint by up to half a pixel without any of its pixel centres inside).
     clearance_m widens it further on the same sides (positioning error of the arm); margin_m is the
     gap kept between a jaw and the part it closes on (outer) or the wall it opens against (inner).
+    contacts_within_open_jaws (outer): part points beyond gap_max / 2 are no contacts (False: every
+    part point in a jaw's band is, however far out).
     """
     t = gripper.jaw_thickness_m
     centre = (float(centre_m[0]), float(centre_m[1]))
-    radii, contact_depths = _contacts(scene, centre, phi_C_rad, gripper, grasp, contact_band_m)
+    radii, contact_depths = _contacts(scene, centre, phi_C_rad, gripper, grasp, contact_band_m, contacts_within_open_jaws)
     if grasp is GraspType.OUTER:
         radii = [0.0 if np.isnan(r) else r for r in radii]
     elif any(np.isnan(r) for r in radii):
@@ -167,6 +170,16 @@ def evaluate_jaws(
         delta = 0.5 * (radii[0] - radii[1])
         centre = (centre[0] + delta * np.cos(phi_C_rad), centre[1] + delta * np.sin(phi_C_rad))
         radii = [radii[0] - delta, radii[1] + delta]
+        # with contacts cut at the open jaws the cut moves with the centre: the contacts again from
+        # the centred position (a part reaching past the cut on one side), until the centre stays
+        for _ in range(4 if grasp is GraspType.OUTER and contacts_within_open_jaws else 0):
+            if abs(delta) < 1e-4:
+                break
+            radii, contact_depths = _contacts(scene, centre, phi_C_rad, gripper, grasp, contact_band_m, True)
+            radii = [0.0 if np.isnan(r) else r for r in radii]
+            delta = 0.5 * (radii[0] - radii[1])
+            centre = (centre[0] + delta * np.cos(phi_C_rad), centre[1] + delta * np.sin(phi_C_rad))
+            radii = [radii[0] - delta, radii[1] + delta]
     r_open_out = gripper.gap_max_m / 2.0 + t
     level = [d - z_top_m for d in contact_depths if not np.isnan(d)]
     contact_level = max(max(level), 0.0) if level else 0.0

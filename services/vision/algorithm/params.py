@@ -22,6 +22,9 @@ class VisionParams:
     # bin): 3 mm margins measured 86 % success (9 jaw/housing collisions in 130) against 92 % at 6 mm
     outer_contact_margin_m: float = 0.006  # clearance between an open jaw and the part it closes on
     clearance_margin_m: float = 0.006  # jaw footprints and palm grown by this on their outer and tangential sides
+    # outer grasps: part points farther out than the open jaws (gap_max / 2) are no contacts (an L's
+    # or V's other arm; under an open jaw they are footprint obstacles); False: all in the band are
+    contacts_within_open_jaws: bool = True
     min_contact_overlap_m: float = 0.008  # d_a must reach this far below the jaws' contact level on the part
     quality_cap_m: float = 0.02  # overlap beyond this counts no more when valid poses are ranked
     palm_margin_m: float = 0.005  # descent capped at finger_length - palm_margin (palm above the part)

@@ -404,8 +404,8 @@ class GripperPoseEstimator:
     def _rescue_on_skeleton(self, patch: LocalPatch, extent: np.ndarray, d_max: float, margin: float, pad: float, clearance: float,
                             m_d: float) -> tuple[tuple, float] | None:
         """A grasp on the part whose jaws failed at the hypothesis: centres on the skeleton of its whole
-        region (slide.skeleton_candidates), jaws closing across the skeleton there; the first valid
-        one, (fit, z_top there) or None."""
+        region (slide.skeleton_candidates), jaws closing across the skeleton there; of the valid ones
+        the best by grasp quality (ties: nearest the centroid), (fit, z_top there) or None."""
         p = self.params
         rows, cols = np.nonzero(extent)
         rows, cols = rows + patch.r0, cols + patch.c0
@@ -416,15 +416,21 @@ class GripperPoseEstimator:
         part = extent & patch.valid
         pX, pY, pD = patch.X_m[part], patch.Y_m[part], patch.depth_m[part]
         base = JawScene(patch.X_m.ravel(), patch.Y_m.ravel(), patch.depth_m.ravel(), pX, pY, pD)
+        best, best_q = None, -np.inf
         for c, axis_angle in cands:
             near = (pX - np.float32(c[0])) ** 2 + (pY - np.float32(c[1])) ** 2 <= np.float32(p.z_window_m) ** 2
             if not near.any():
                 continue
             z_c = median(pD[near])
             fit, _, _, _ = self._fit_angle(base.near(c, self.r_reach_m), patch, c, z_c, axis_angle + np.pi / 2.0, d_max, margin, pad, clearance, m_d)
-            if fit is not None:
-                return fit, z_c
-        return None
+            if fit is None:
+                continue
+            q = self._quality_of(fit[1], fit[3])
+            if q > best_q:
+                best, best_q = (fit, z_c), q
+            if q >= p.quality_cap_m:  # holds as well as any could: the one nearest the centroid
+                break
+        return best
 
     def _scene(self, patch: LocalPatch, contact: np.ndarray, centre: tuple[float, float], z_far: float, m_d: float) -> JawScene:
         """The patch's points that any footprint of any angle can reach, as a JawScene.
@@ -499,7 +505,8 @@ class GripperPoseEstimator:
         p, g = self.params, self.gripper
         nan = float("nan")
         outer = p.grasp is GraspType.OUTER
-        jaws = evaluate_jaws(scene, centre, z_top, phi, g, p.grasp, margin, pad, clearance)
+        jaws = evaluate_jaws(scene, centre, z_top, phi, g, p.grasp, margin, pad, clearance,
+                             contacts_within_open_jaws=p.contacts_within_open_jaws)
         phi_W = self._phi_W(phi)
         if jaws.reason:
             return None, jaws.reason, phi_W, nan

@@ -31,6 +31,7 @@ from sim.outputs import DepthFrame
 log = logging.getLogger("binpick.sim.depth")
 
 _STARTUP_TIMEOUT_S = 60.0
+CAMERA_NICENESS = -10
 
 
 @dataclass
@@ -47,7 +48,10 @@ def _child_main(model_bytes: bytes, camera: PinholeCamera, seed: int, zfar_m: fl
     from binpick.service.frame import leave_realtime_priority
     from sim.depth import DepthCamera  # imported here: the child builds its own GL context
 
-    leave_realtime_priority()  # a camera is its own device: never ahead of the drives' loop
+    # A camera is its own device: behind the drives' real-time loop (under SCHED_FIFO it pushed the
+    # real-time tasks into the kernel's RT throttling, and the drives faulted), ahead of vision and
+    # the recorder (at their level its frames came 0.4 s late, at 8 of 30 Hz).
+    leave_realtime_priority(nice=CAMERA_NICENESS)
     try:
         model = pickle.loads(model_bytes)
         data = mujoco.MjData(model)

@@ -86,14 +86,16 @@ def apply_realtime_priority(priority: int | None) -> None:
         log.warning("cannot run under SCHED_FIFO at priority %d (%s); running as an ordinary process", priority, exc)
 
 
-def leave_realtime_priority() -> None:
-    """Back to the ordinary scheduler (for a helper process a real-time service starts: a camera
-    renderer must not compete with the drive loop)."""
+def leave_realtime_priority(nice: int | None = None) -> None:
+    """Back to the ordinary scheduler, at niceness ``nice`` if given (for a helper process a
+    real-time service starts: a camera renderer must not compete with the drive loop)."""
     try:
         if os.sched_getscheduler(0) != os.SCHED_OTHER:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     except (AttributeError, PermissionError, OSError):
         pass
+    if nice is not None:
+        apply_niceness(nice)
 
 
 def settings_from_args(args: argparse.Namespace) -> ZenohSettings:

@@ -17,6 +17,7 @@ from binpick.service.stats import Stats
 from binpick.transport import (
     DropCounter,
     LatestValue,
+    PullSubscriber,
     QueryServer,
     TypedPublisher,
     TypedSubscriber,
@@ -194,6 +195,11 @@ class ServiceFrame:
 
     def subscriber(self, topic: keys.Topic, on_message=None) -> TypedSubscriber:
         sub = TypedSubscriber(self.session, topic.key(self.cell), topic, on_message=on_message, drops=self.drops)
+        self._declared.append(sub)
+        return sub
+
+    def pull_subscriber(self, topic: keys.Topic) -> PullSubscriber:
+        sub = PullSubscriber(self.session, topic.key(self.cell), topic, drops=self.drops)
         self._declared.append(sub)
         return sub
 

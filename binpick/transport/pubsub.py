@@ -102,6 +102,67 @@ class DropCounter:
             return sum(self.by_key.values())
 
 
+def decode_sample(sample: zenoh.Sample, topic: keys.Topic | None, drops: DropCounter) -> Received | None:
+    """A sample as a :class:`Received`, or None (counted in ``drops``) when it does not decode."""
+    key = str(sample.key_expr)
+    payload = sample.payload.to_bytes()
+    msg_type = topic.msg_type if topic else keys.message_type_for_key(key)
+    if msg_type is None:
+        drops.add(key, "no message type is registered for this key")
+        return None
+    try:
+        msg = codec.decode(msg_type, payload)
+    except MalformedMessage as exc:
+        drops.add(key, str(exc))
+        return None
+    attachment = codec.Attachment.from_bytes(sample.attachment.to_bytes() if sample.attachment is not None else None)
+    return Received(
+        key=key,
+        msg=msg,
+        seq=attachment.seq if attachment else None,
+        send_wall_ns=attachment.send_wall_ns if attachment else None,
+        receive_wall_ns=time.time_ns(),
+        payload=payload,
+    )
+
+
+class PullSubscriber:
+    """Subscribes to one topic's key; samples wait in Zenoh's own channel until pulled.
+
+    No Python runs on Zenoh's threads: the caller's thread pulls and decodes. For 500 Hz streams
+    read together, that spares a GIL hand-over and a thread wake-up per sample.
+    """
+
+    def __init__(self, session: zenoh.Session, key_expr: str, topic: keys.Topic, drops: DropCounter | None = None,
+                 capacity: int = 256):
+        self.key_expr = key_expr
+        self.topic = topic
+        self.drops = drops or DropCounter()
+        self.received = 0
+        # A ring: when the reader falls behind, the oldest samples go (a frame missing one is counted
+        # where frames are assembled); a FIFO would block Zenoh's receiving thread, and with it every key.
+        self._subscriber = session.declare_subscriber(key_expr, zenoh.handlers.RingChannel(capacity))
+
+    def recv(self) -> Received | None:
+        """Block until a sample comes (None if it did not decode). Raises ``zenoh.ZError`` once the
+        session is closed: the way out for a thread blocked here."""
+        return self._decoded(self._subscriber.recv())
+
+    def try_recv(self) -> Received | None | bool:
+        """The next waiting sample, None if it did not decode, False if none is waiting."""
+        sample = self._subscriber.try_recv()
+        return False if sample is None else self._decoded(sample)
+
+    def _decoded(self, sample: zenoh.Sample) -> Received | None:
+        received = decode_sample(sample, self.topic, self.drops)
+        if received is not None:
+            self.received += 1
+        return received
+
+    def undeclare(self) -> None:
+        self._subscriber.undeclare()
+
+
 class TypedSubscriber:
     """Subscribes to a key expression of one topic (or any binpick key if ``topic`` is None).
 
@@ -126,32 +187,14 @@ class TypedSubscriber:
         self._subscriber = session.declare_subscriber(key_expr, self._callback)
 
     def _callback(self, sample: zenoh.Sample) -> None:
-        key = str(sample.key_expr)
-        payload = sample.payload.to_bytes()
-        msg_type = self.topic.msg_type if self.topic else keys.message_type_for_key(key)
-        if msg_type is None:
-            self.drops.add(key, "no message type is registered for this key")
+        received = decode_sample(sample, self.topic, self.drops)
+        if received is None:
             return
-        try:
-            msg = codec.decode(msg_type, payload)
-        except MalformedMessage as exc:
-            self.drops.add(key, str(exc))
-            return
-        attachment = codec.Attachment.from_bytes(sample.attachment.to_bytes() if sample.attachment is not None else None)
         self.received += 1
         try:
-            self._on_message(
-                Received(
-                    key=key,
-                    msg=msg,
-                    seq=attachment.seq if attachment else None,
-                    send_wall_ns=attachment.send_wall_ns if attachment else None,
-                    receive_wall_ns=time.time_ns(),
-                    payload=payload,
-                )
-            )
+            self._on_message(received)
         except Exception:  # a user callback's bug must not kill Zenoh's thread silently
-            log.exception("subscriber callback for %s failed", key)
+            log.exception("subscriber callback for %s failed", received.key)
 
     def get(self, timeout_s: float | None = None) -> Received | None:
         try:

@@ -11,10 +11,12 @@ import argparse
 import gc
 import logging
 import queue
+import threading
 import time
 from pathlib import Path
 
 import numpy as np
+import zenoh
 
 from binpick import keys
 from binpick.cell.cell import load_cell
@@ -27,6 +29,7 @@ from services.estimation.arm import ArmModel
 from services.estimation.config import ControllerConfig
 from services.estimation.controller import Controller
 from services.estimation.frame_assembler import FrameAssembler
+from services.estimation.sensor_frame import SensorFrame
 from services.estimation.programs.known_parts import known_parts
 from services.estimation.programs.unknown_objects import unknown_objects
 from services.estimation.setpoint import ControlOutput
@@ -64,18 +67,25 @@ class ControllerService:
         self.frame = frame
         self.ctl = controller
         self.lockstep = lockstep
+        # The step's samples are pulled from Zenoh's channels by one reader thread, which assembles
+        # the frame and hands it to the loop: no Python on Zenoh's threads. A callback per sample
+        # cost a GIL hand-over and a thread wake-up each; under SCHED_FIFO `perf` put a quarter of
+        # the controller's CPU in the scheduler's context switches.
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
-        for topic in (keys.JR3_WRENCH, keys.ADIS_IMU, keys.JOINT_STATE, keys.GRIPPER_STATE, keys.VISION_RESULT):
-            frame.subscriber(topic, on_message=self.inbox.put)
+        self.assembler = FrameAssembler()
+        self._samples = [frame.pull_subscriber(t) for t in (keys.JR3_WRENCH, keys.ADIS_IMU, keys.JOINT_STATE)]
         if not lockstep:  # drive faults (a lockstep cell never stalls, so never refuses for it)
-            frame.subscriber(keys.ROBOT_STATE, on_message=self._on_robot_state)
+            self._samples.append(frame.pull_subscriber(keys.ROBOT_STATE))
+        self._last_sample = frame.pull_subscriber(keys.GRIPPER_STATE)  # the emulator publishes it last in a step
+        self._reader_error: BaseException | None = None
+        self._reader = threading.Thread(target=self._read_sensors, name="sensor-reader", daemon=True)
+        frame.subscriber(keys.VISION_RESULT, on_message=self.inbox.put)
         self.pub_command = frame.publisher(keys.ROBOT_COMMAND)
         self.pub_request = frame.publisher(keys.VISION_REQUEST)
         self.pub_events = frame.publisher(keys.CYCLE_EVENTS)
         self.pub_inertial = frame.publisher(keys.INERTIAL_ESTIMATE)
         self.pub_grasp_pose = frame.publisher(keys.GRASP_POSE)
         self.pub_place_pose = frame.publisher(keys.PLACE_POSE)
-        self.assembler = FrameAssembler()
         self.cycle_index = 0
         self.attempt = 0
         self.compute = frame.stats.latency("cycle_compute")
@@ -85,22 +95,46 @@ class ControllerService:
         self.finish_logged = False
         self.cycle_log = cycle_log  # every cycle's compute while the program runs (for benchmarks)
 
-    def _on_robot_state(self, received) -> None:
-        # only faults matter here: the rest of the state comes with the sensor frames
-        if received.msg.fault.code:
-            self.inbox.put(received)
+    def _read_sensors(self) -> None:
+        """Reader thread: wakes for the step's last sample, takes the step's others from their
+        channels, and puts each complete frame (and each drive fault) in the loop's inbox."""
+        try:
+            while not self.frame.stop.is_set():
+                last = self._last_sample.recv()
+                for sub in self._samples:
+                    while (received := sub.try_recv()) is not False:
+                        if received is not None:
+                            self._sample(received)
+                if last is not None:
+                    self._sample(last)
+        except zenoh.ZError:
+            pass  # the session closed: the service is stopping
+        except BaseException as exc:  # the loop raises it: a controller without sensors must not run on
+            self._reader_error = exc
+            self.inbox.put(None)
 
-    def _take(self, received):
-        """A vision reply goes to the controller; a sensor sample to the assembler (its frame, once complete)."""
-        if received.key.endswith(keys.VISION_RESULT.suffix):
-            self._take_vision(received)
-            return None
+    def _sample(self, received) -> None:
         if received.key.endswith(keys.ROBOT_STATE.suffix):
-            state = received.msg
-            held = np.array(state.commanded_position_rad) if state.commanded_position_rad else None
-            self.ctl.on_drive_fault(int(state.fault.step), state.fault.message, held)
+            if received.msg.fault.code:  # only faults matter here: the rest of the state comes with the frames
+                self.inbox.put(received)
+            return
+        sensor_frame = self.assembler.add(received.msg)
+        if sensor_frame is not None:
+            self.inbox.put(sensor_frame)
+
+    def _take(self, item) -> SensorFrame | None:
+        """A sensor frame is returned; a vision reply or a drive fault goes to the controller."""
+        if isinstance(item, SensorFrame):
+            return item
+        if item is None:
+            raise RuntimeError("the sensor reader failed") from self._reader_error
+        if item.key.endswith(keys.VISION_RESULT.suffix):
+            self._take_vision(item)
             return None
-        return self.assembler.add(received.msg)
+        state = item.msg  # robot/state with a fault
+        held = np.array(state.commanded_position_rad) if state.commanded_position_rad else None
+        self.ctl.on_drive_fault(int(state.fault.step), state.fault.message, held)
+        return None
 
     def _take_vision(self, received) -> None:
         self.ctl.deliver_vision(vision_pose_from_msg(received.msg))
@@ -112,6 +146,7 @@ class ControllerService:
         gc.collect()
         gc.freeze()
         gc.disable()  # no collector pauses in the loop; collected when the loop is idle
+        self._reader.start()
         idle_cycles = 0
         try:
             while not self.frame.stop.is_set():
@@ -179,13 +214,12 @@ class ControllerService:
                 if waited >= 5.0 and waited % 5.0 < 0.5:
                     log.warning("lockstep: still waiting for the vision service's reply (%.0f s)", waited)
                 continue
-            if received.key.endswith(keys.VISION_RESULT.suffix):
-                self._take_vision(received)
-                if self.ctl.vision_deadline_ns() is None:
-                    return True
-            else:
-                # sensor samples of later steps cannot exist in lockstep; keep what arrives for the assembler
-                self.assembler.add(received.msg)
+            if isinstance(received, SensorFrame):
+                # a frame of a later step cannot exist in lockstep (the emulator waits for this step's command)
+                log.warning("lockstep: sensor frame of step %d while waiting for vision; dropped", received.step)
+                continue
+            if self._take(received) is None and self.ctl.vision_deadline_ns() is None:
+                return True
         return False
 
     def _publish(self, out: ControlOutput, stamp_ns: int) -> None:

@@ -67,7 +67,7 @@ def test_grasp_on_a_rod_slides_towards_the_big_end(cell_and_walls, gripper):
     cell, wall_h = cell_and_walls
     parts = _rod()
     depth, shapes = scene_depth(cell, wall_h, parts)
-    p = VisionParams(max_valid_poses=3, centre_slack_m=0.07)
+    p = VisionParams(max_valid_poses=3, centre_slack_m=0.07, slide_step_m=0.005)
     fixed = GripperPoseEstimator(cell, gripper, VisionParams(max_valid_poses=3, centre_slack_m=0.07, slide_step_m=0.0)).compute([depth])
     assert fixed.status is PoseStatus.POSE and fixed.pose.x_m > 0.02
     res = GripperPoseEstimator(cell, gripper, p).compute([depth])
@@ -90,7 +90,7 @@ def test_slide_stops_where_a_neighbour_blocks_the_jaws(cell_and_walls, gripper):
     block = Box(-0.010, 0.045, 0.0, 0.012, 0.012, 0.030)
     depth, shapes = scene_depth(cell, wall_h, parts + [block])
     fixed = GripperPoseEstimator(cell, gripper, VisionParams(max_valid_poses=3, centre_slack_m=0.07, slide_step_m=0.0)).compute([depth])
-    res = GripperPoseEstimator(cell, gripper, VisionParams(max_valid_poses=3, centre_slack_m=0.07)).compute([depth])
+    res = GripperPoseEstimator(cell, gripper, VisionParams(max_valid_poses=3, centre_slack_m=0.07, slide_step_m=0.005)).compute([depth])
     assert fixed.status is PoseStatus.POSE and res.status is PoseStatus.POSE
     assert res.pose.x_m < fixed.pose.x_m - 0.005
     # the block's footprint grown by the jaw's half width and the clearance: the jaws' band stays off it
@@ -142,7 +142,7 @@ def test_v_shaped_part_is_held_by_one_arm_from_its_skeleton(cell_and_walls, grip
     cell, wall_h = cell_and_walls
     arms = _v_shape(60.0, 0.100)
     depth, shapes = scene_depth(cell, wall_h, arms)
-    base = dict(centre_slack_m=0.07)
+    base = dict(centre_slack_m=0.07, contacts_within_open_jaws=True)
     for kw in (dict(rescue_step_m=0.0, snap_radius_m=0.015), dict(rescue_step_m=0.01, snap_radius_m=0.0)):
         assert GripperPoseEstimator(cell, gripper, VisionParams(**base, **kw)).compute([depth]).status is PoseStatus.NO_VALID_POSE, kw
     res = GripperPoseEstimator(cell, gripper, VisionParams(**base, rescue_step_m=0.01, snap_radius_m=0.015)).compute([depth])
@@ -173,7 +173,7 @@ def test_part_points_beyond_the_open_jaws_are_no_contacts(gripper):
         part = (np.abs(X) <= 0.010) | ((np.abs(X - arm_x) <= 0.003) & (np.abs(Y) <= 0.03))
         D = np.where(part, z_top, floor).astype(np.float32)
         scene = JawScene(X, Y, D, X[part], Y[part], D[part])
-        ev = evaluate_jaws(scene, (0.0, 0.0), z_top, 0.0, gripper, GraspType.OUTER, 0.004, clearance_m=0.005)
+        ev = evaluate_jaws(scene, (0.0, 0.0), z_top, 0.0, gripper, GraspType.OUTER, 0.004, clearance_m=0.005, contacts_within_open_jaws=True)
         assert ev.reason == "" and ev.contact_radii_m == pytest.approx((0.010, 0.010), abs=1e-3)
         assert ev.d_jaw_m == pytest.approx(d_expect, abs=1e-6)
         old = evaluate_jaws(scene, (0.0, 0.0), z_top, 0.0, gripper, GraspType.OUTER, 0.004, clearance_m=0.005, contacts_within_open_jaws=False)
@@ -183,6 +183,7 @@ def test_part_points_beyond_the_open_jaws_are_no_contacts(gripper):
             assert old.reason == "" and old.centre_m[0] == pytest.approx(0.019, abs=1e-3)
     plate = (X >= -0.020) & (X <= 0.045) & (np.abs(Y) <= 0.03)
     D = np.where(plate, z_top, floor).astype(np.float32)
-    ev = evaluate_jaws(JawScene(X, Y, D, X[plate], Y[plate], D[plate]), (0.0, 0.0), z_top, 0.0, gripper, GraspType.OUTER, 0.004)
+    ev = evaluate_jaws(JawScene(X, Y, D, X[plate], Y[plate], D[plate]), (0.0, 0.0), z_top, 0.0, gripper, GraspType.OUTER, 0.004,
+                       contacts_within_open_jaws=True)
     assert ev.reason == "" and ev.centre_m[0] == pytest.approx(0.0125, abs=1e-3)
     assert ev.contact_radii_m == pytest.approx((0.0325, 0.0325), abs=1e-3) and ev.d_jaw_m == pytest.approx(0.03, abs=1e-6)

@@ -108,7 +108,7 @@ def _opposed_pair(gripper: GripperGeometry) -> bool:
 
 
 def _contacts(scene: JawScene, centre, phi: float, gripper: GripperGeometry, grasp: GraspType,
-              band_m: float = 0.002, within_open_jaws: bool = True) -> tuple[list[float], list[float]]:
+              band_m: float = 0.002, within_open_jaws: bool = False) -> tuple[list[float], list[float]]:
     """Per jaw contact radius (outer: farthest part point; inner: nearest wall point), NaN if none,
     and the median depth (m, camera z) of the contact points within band_m of it (NaN if unknown;
     the median: the part's edge pixels mix its depth with the floor's)."""
@@ -148,7 +148,7 @@ def evaluate_jaws(
     pad_m: float = 0.0,
     clearance_m: float = 0.0,
     contact_band_m: float = 0.002,
-    contacts_within_open_jaws: bool = True,
+    contacts_within_open_jaws: bool = False,
 ) -> JawEvaluation:
     """Jaw contacts, self-centring, footprints and d_jaw for a grasp at centre_m with closing angle phi.
 

@@ -24,7 +24,8 @@ class VisionParams:
     clearance_margin_m: float = 0.006  # jaw footprints and palm grown by this on their outer and tangential sides
     # outer grasps: part points farther out than the open jaws (gap_max / 2) are no contacts (an L's
     # or V's other arm; under an open jaw they are footprint obstacles); False: all in the band are
-    contacts_within_open_jaws: bool = True
+    # (the paper's). Measured only together with the rescue and the snap (see rescue_step_m): off
+    contacts_within_open_jaws: bool = False
     min_contact_overlap_m: float = 0.008  # d_a must reach this far below the jaws' contact level on the part
     quality_cap_m: float = 0.02  # overlap beyond this counts no more when valid poses are ranked
     palm_margin_m: float = 0.005  # descent capped at finger_length - palm_margin (palm above the part)
@@ -55,16 +56,25 @@ class VisionParams:
     angle_search_low_d_a: bool = False
     # outer grasps: a valid grasp slides along the part's axis towards the centroid of the part's
     # whole region in steps of slide_step_m (nearest the centroid first; the first whose jaws and
-    # tool pass with a quality at most slide_quality_tol_m below the grasp's); 0: no slide
-    slide_step_m: float = 0.005
+    # tool pass with a quality at most slide_quality_tol_m below the grasp's); 0: no slide. How far
+    # is bounded by centre_slack_m. SLIDE_MEASURED
+    slide_step_m: float = 0.0
     slide_quality_tol_m: float = 0.004
-    # outer grasps whose jaws at the skeleton's angle (and the angle search) fail on the overlap or
-    # a tool collision: centres along the part's whole axis in steps of rescue_step_m (at most
-    # rescue_max_candidates, nearest the centroid first), the first valid one; 0: none
+    # outer grasps whose jaws at the hypothesis fail (overlap, tool collision, wider than the open
+    # jaws; with rescue_low_d_a also d_a <= epsilon_p): centres on the skeleton of the part's whole
+    # region rescue_step_m apart (at most rescue_max_candidates, nearest its centroid first), jaws
+    # across the skeleton, the best valid one by quality; 0: none. The stuck last frames of 34 piles
+    # (all_mixed seeds 0..33): 2 -> 9 with a pose (12 with rescue_low_d_a), with the snap and the
+    # contacts cut. Cell, 130 attempts (with snap_radius_m 0.015, contacts_within_open_jaws,
+    # slide, centre_slack_m 0.07, rescue_low_d_a off): seeds 0..: 116/130 (34 piles) -> 115/130
+    # (33 piles); seeds 60..: 119/130 (47 piles, 2.53 per pile) -> 108/130 (41 piles, 2.63 per
+    # pile): piles cleared further, but the rescued grasps fail more often (collisions 1 -> 5,
+    # slips and losses 7 -> 13): off
     rescue_step_m: float = 0.0
     rescue_max_candidates: int = 12
-    rescue_low_d_a: bool = True
+    rescue_low_d_a: bool = False
     # outer grasps: a hypothesis on the bin floor moves to the highest part pixel within this; 0: stays
+    # (10 % of the hypotheses of the first 10 piles' requests lie on the floor; measured with the rescue)
     snap_radius_m: float = 0.0
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)

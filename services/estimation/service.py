@@ -3,7 +3,8 @@
 One loop thread answers every step's sensor frame with the next joint setpoints (in lockstep the
 emulator waits for them; in real time they must arrive within the 2 ms cycle), runs the cycle of
 Fig. 6 through :class:`Controller`, asks the vision service for gripper poses, and publishes cycle
-events. Zenoh callbacks only decode and enqueue.
+events. A reader thread pulls the step's sensor samples and hands over complete frames; the one
+Zenoh callback (vision replies) only decodes and enqueues.
 """
 from __future__ import annotations
 

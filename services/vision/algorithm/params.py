@@ -57,7 +57,11 @@ class VisionParams:
     # outer grasps: a valid grasp slides along the part's axis towards the centroid of the part's
     # whole region in steps of slide_step_m (nearest the centroid first; the first whose jaws and
     # tool pass with a quality at most slide_quality_tol_m below the grasp's); 0: no slide. How far
-    # is bounded by centre_slack_m. SLIDE_MEASURED
+    # is bounded by centre_slack_m. Cell, 130 attempts, slide_step_m 0.005 with centre_slack_m
+    # 0.07 against 0: seeds 0.. 116/130 (34 piles) -> 115/130 (34), seeds 60.. 119/130 (47 piles)
+    # -> 119/130 (48); 13 of 156 poses of seeds 0..19 moved, most by < 2 cm (a tilted rod shows
+    # only its top end within region_depth_m, a centroid of that piece is no nearer its centre of
+    # mass; the held rods' median centre-of-mass offset stayed 42 mm): off
     slide_step_m: float = 0.0
     slide_quality_tol_m: float = 0.004
     # outer grasps whose jaws at the hypothesis fail (overlap, tool collision, wider than the open

@@ -54,6 +54,11 @@ def main(argv: list[str]) -> int:
         pub_corr = frame.publisher(keys.VISION_CORRELATION)
         stats = frame.stats
         compute = stats.latency("pose_total")
+        # Sim-time figures of the camera stream as vision sees it (a starved renderer shows here):
+        # the gap between frames (33 ms at 30 Hz) and how long after a request its newest frame was taken.
+        frame_gap = stats.latency("frame_interval_sim")
+        frames_wait = stats.latency("request_to_newest_frame_sim")
+        last_frame_stamp_ns = None
         frame.ready()
         while not frame.stop.is_set():
             try:
@@ -73,10 +78,15 @@ def main(argv: list[str]) -> int:
                     continue
                 engine.add_frame(sample)
                 stats.count("frames")
+                if last_frame_stamp_ns is not None and sample.stamp_ns > last_frame_stamp_ns:
+                    frame_gap.add((sample.stamp_ns - last_frame_stamp_ns) * 1e-6)
+                last_frame_stamp_ns = sample.stamp_ns
                 frame.last_stamp_ns = sample.stamp_ns
             for reply in engine.ready():
                 msg = result_msg(reply)
                 compute.add(msg.timings.total_ms)
+                if reply.frames:
+                    frames_wait.add((reply.frames[-1].stamp_ns - reply.request.stamp_ns) * 1e-6)
                 stats.count(f"status/{reply.result.status.value}")
                 if reply.result.pose is not None:
                     pub_pose.put(gripper_pose_msg(reply))

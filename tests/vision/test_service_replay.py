@@ -8,9 +8,9 @@ import subprocess
 import time
 from pathlib import Path
 
-from binpick import keys
-from binpick.msgs.v1 import vision_pb2
-from binpick.transport import TypedSubscriber, alive_services, close_session, open_session
+from binpick import codec, keys
+from binpick.msgs.v1 import stats_pb2, vision_pb2
+from binpick.transport import TypedSubscriber, alive_services, close_session, get, open_session
 from services.recorder.replay import replay_file
 from services.recorder.samples import iter_samples
 from tests.conftest import binpick_cmd
@@ -61,6 +61,14 @@ def test_replayed_depth_gives_the_recorded_poses(zenoh_router, peer_settings, tm
         # the poses answer a get, as every pose key does
         replies = [r for r in session.get(keys.GRIPPER_POSE.key(CELL), timeout=3.0) if r.ok is not None]
         assert len(replies) == 1
+        # the camera stream as vision saw it, in sim time: frames 33-34 ms apart (30 Hz), and each
+        # request's newest frame taken after the request
+        stats = [codec.decode(stats_pb2.ServiceStats, r.ok.payload.to_bytes())
+                 for r in get(session, keys.stats_key("vision", CELL), timeout_s=3.0) if r.ok is not None]
+        latencies = {l.name: l for l in stats[0].latencies}
+        assert 33.0 <= latencies["frame_interval_sim"].p50_ms <= 34.0
+        wait = latencies["request_to_newest_frame_sim"]
+        assert wait.count == len(expected) and wait.p50_ms > 0.0
     finally:
         close_session(session)
         service.terminate()

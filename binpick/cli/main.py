@@ -9,6 +9,8 @@ import importlib
 import os
 import sys
 
+from binpick.errors import BinpickError
+
 # Rendering (the emulator's Kinect, in-process experiments) runs on the CPU through Mesa's EGL.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -54,7 +56,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"binpick: command {name!r} is not available in this build ({module_name} is missing)", file=sys.stderr)
             return 2
         raise
-    return int(module.main(rest) or 0)
+    try:
+        return int(module.main(rest) or 0)
+    except BinpickError as exc:  # a configuration or connection problem: the message says it all, no traceback
+        print(f"binpick {name}: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

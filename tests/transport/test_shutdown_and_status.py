@@ -58,3 +58,12 @@ def test_status_says_when_nobody_is_alive(zenoh_router):
     result = run_binpick("status", "--cell", "emptycell", "--zenoh-mode", "client", "--connect", zenoh_router, check=False, timeout=30)
     assert result.returncode == 1
     assert "no binpick service is alive in cell emptycell" in result.stdout
+
+
+def test_status_without_a_router_is_a_one_line_error():
+    from experiments.demo import free_port
+
+    result = run_binpick("status", "--connect", f"tcp/127.0.0.1:{free_port()}", "--zenoh-mode", "client", check=False, timeout=30)
+    assert result.returncode == 1
+    assert result.stderr.startswith("binpick status: cannot open a zenoh client session")
+    assert "Traceback" not in result.stderr

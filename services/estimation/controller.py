@@ -104,7 +104,7 @@ class Controller:
         self.count("drive_fault_recoveries")
         if self._attempt_open:
             self.event("attempt", "end", "failed: drive fault")
-        self.event("run", "instant", f"drive fault at step {fault_step} ({message}): program restarted from the arm's position")
+        self.event("run", "instant", f"drive fault at step {fault_step} ({message}): program restarted from the setpoint the drives hold")
         if self._program is not None:
             self._program.close()
         self._start_program(frame, q_held)

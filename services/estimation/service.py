@@ -235,6 +235,8 @@ class ControllerService:
                 set_vec3(msg.exclude_p_w.add(), p)
             self.pub_request.put(msg)
         for event in out.events:
+            if event.phase == "run" and event.edge == "instant":  # a drive fault and its recovery: kept in the log too
+                log.warning("%s", event.detail)
             if event.phase == "attempt" and event.edge == "start":
                 self.attempt += 1
             if event.phase == "attempt" and event.edge == "end":

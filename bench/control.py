@@ -26,8 +26,8 @@ from binpick.launch.launcher import Launcher, new_run_dir
 from binpick.msgs.v1 import stats_pb2
 from binpick.transport import ZenohSettings, close_session, get, open_session
 from experiments.demo import REALTIME_SCHEDULING, free_port
+from services.estimation.config import ControllerConfig
 
-CYCLE_S = 0.002
 _POLL_S = 2.0
 
 
@@ -137,7 +137,7 @@ def main(argv: list[str]) -> int:
         "machine": {"platform": platform.platform(), "python": platform.python_version()},
         "cycles": int(cycles.size),
         "cycle_compute_ms": compute,
-        "deadline_overruns": int(np.count_nonzero(cycles > CYCLE_S * 1e3)),
+        "deadline_overruns": int(np.count_nonzero(cycles > ControllerConfig().dt_s * 1e3)),
         "late_or_incomplete_samples": sum(_value(p, "controller", "late_or_incomplete_samples") for p in piles),
         "drive_fault_recoveries": sum(_value(p, "controller", "drive_fault_recoveries") for p in piles),
         "emulator": {
@@ -159,6 +159,3 @@ def main(argv: list[str]) -> int:
     print(f"written to {args.out}")
     return 0
 
-
-if __name__ == "__main__":
-    raise SystemExit(main(sys.argv[1:]))

@@ -158,4 +158,3 @@ def main(argv: list[str]) -> int:
           f"commands applied late {e['commands_applied_late']:.0f}, extrapolated {e['commands_extrapolated']:.0f}, late ticks {e['late_ticks']:.0f}")
     print(f"written to {args.out}")
     return 0
-

@@ -80,5 +80,11 @@ class VisionParams:
     # outer grasps: a hypothesis on the bin floor moves to the highest part pixel within this; 0: stays
     # (10 % of the hypotheses of the first 10 piles' requests lie on the floor; measured with the rescue)
     snap_radius_m: float = 0.0
+    # outer grasps: jaws whose contacts enclose a hollow stretch longer than this along the closing
+    # direction (hollow.py: points deeper than the jaw tips or hollow_depth_m below the grasped top,
+    # solid on both sides, on most of the jaw's width) are refused at that angle (a ring across its
+    # bore, two parts with a gap: two line contacts, the part turns out of the jaws); 0: no check
+    max_hollow_between_jaws_m: float = 0.0
+    hollow_depth_m: float = 0.008
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)

@@ -27,6 +27,7 @@ from services.vision.algorithm.cell_model import CellModel
 from services.vision.algorithm.correlation import SearchImageBuilder, correlate
 from services.vision.algorithm.footprint import JawScene, evaluate_jaws
 from services.vision.algorithm.frames import AveragedDepth, average_frames, check_frames
+from services.vision.algorithm.hollow import HOLLOW_REASON, hollow_between_jaws_m
 from services.vision.algorithm.kernel import GraspType, KernelCache, kernel_radii_m
 from services.vision.algorithm.order_stats import median, quantile
 from services.vision.algorithm.orientation import OrientationEstimate, estimate_orientation
@@ -257,7 +258,9 @@ class GripperPoseEstimator:
         for i_depth, region_depth in enumerate(depths):
             rng = np.random.default_rng(np.random.SeedSequence([p.seed, k] + ([i_depth] if i_depth else [])))
             out = self._orient_and_fit(patch, rc, cc, radius_px, rng, u, v, score, depth0, region_depth, inside, m_d)
-            if out[0] is not None or not (out[1] == "part wider than the open jaws" or out[1].startswith("approach depth")):
+            # (a hollow between the jaws may be two parts merged into one region: the top one alone next)
+            if out[0] is not None or not (out[1] == "part wider than the open jaws" or out[1].startswith("approach depth")
+                                          or out[1].startswith(HOLLOW_REASON)):
                 break
         best, last_reason, last_phi, last_da, est, z_top = out
         if best is None:
@@ -325,7 +328,8 @@ class GripperPoseEstimator:
             fit, reason, phi_W, d_a = self._fit_angle(scene, patch, centre, z_top, phi, d_max, margin, pad, clearance, m_d)
             if i == 0:
                 first_reason, first_phi, first_da = reason, phi_W, d_a
-                searchable = reason.startswith("jaw tips reach") or "collision" in reason or (p.angle_search_low_d_a and reason.startswith("approach depth"))
+                searchable = (reason.startswith("jaw tips reach") or "collision" in reason or reason.startswith(HOLLOW_REASON)
+                              or (p.angle_search_low_d_a and reason.startswith("approach depth")))
                 if fit is None and not est.ambiguous and not searchable:
                     # only jaws that could go down but not deep enough, or a tool that hits a
                     # neighbour, are turned: across its own axis the region is at its narrowest
@@ -516,6 +520,14 @@ class GripperPoseEstimator:
         if outer and d_a - jaws.contact_level_m < p.min_contact_overlap_m:
             # the jaws would close on the part above its widest level and squeeze it out
             return None, f"jaw tips reach {(d_a - jaws.contact_level_m) * 1000:.1f} mm below the contact level < min overlap", phi_W, d_a
+        if outer and p.max_hollow_between_jaws_m > 0.0:
+            # the jaws would close on two separate walls (a ring across its bore, two parts) and hold
+            # the part by two line contacts; hollow: deeper than the jaw tips or hollow_depth_m below
+            # the top, whichever is shallower
+            gap = hollow_between_jaws_m(scene.X_m, scene.Y_m, scene.depth_m, jaws.centre_m, phi, jaws.contact_radii_m,
+                                        z_top + min(p.hollow_depth_m, d_a), g, pad)
+            if gap > p.max_hollow_between_jaws_m:
+                return None, f"{HOLLOW_REASON}: {gap * 1000:.1f} mm", phi_W, d_a
         if not self._in_patch(patch, jaws.centre_m, self._z_near(m_d), z_top + d_a):
             return None, "tool footprint leaves the analysed patch", phi_W, d_a
         # the pose X_WG takes (x_G in [-90, 90) deg in W); a tool whose outline is not symmetric

@@ -17,6 +17,8 @@ class ControllerConfig:
     grasp_depth_margin_m: float = 0.004     # stay this far above the approach depth d_a
     max_grasp_depth_m: float = 0.040        # never descend more than this below the top surface
     contact_force_n: float = 12.0           # unexpected contact during the approach
+    contact_grasp_min_depth_m: float = 0.008  # outer grasps: a contact felt this far below the top (less the back-off) is grasped there (vision's min overlap); 0: a contact is a failed attempt
+    contact_backoff_m: float = 0.002        # rise after such a contact before closing
     tare_cycles: int = 25                   # wrench averaged at rest before the approach
     min_part_mass_kg: float = 0.004         # a grasp holding less than this failed
     jaw_empty_margin_m: float = 0.0005      # jaws closer than gap_min + this hold nothing (outer grasp; closed on nothing they read 3.94 mm, a 4 mm L-bracket leg 4.1-4.9 mm)
@@ -24,6 +26,7 @@ class ControllerConfig:
     settle_s: float = 0.06                  # rest before a weight measurement
     dropoff_height_m: float = 0.22          # release height above the drop-off floor
     off_centre_torque_nm: float = 0.15      # a part pulling this hard about the jaws (m g |c|) is placed, not dropped
+    shed_height_m: float = 0.03             # a part still carried after the release is lowered until the TCP is this high above the drop-off floor (or it touches down)
     release_clearance_m: float = 0.03       # such a part is lowered until its far end is about this high
     retry_clearance_m: float = 0.05         # a next-best hypothesis must lie this far from a failed one
     failure_memory_picks: int = 3           # a failed spot stays excluded from fresh frames until this many placements

@@ -38,6 +38,7 @@ class Controller:
         self.frame: SensorFrame | None = None
         self.motion: JointMotion | None = None
         self.setpoint: MotionSample | None = None
+        self.contact_X_WG: np.ndarray | None = None  # commanded gripper pose when the last guarded move (primitives.move_linear) felt its contact
         self._out: ControlOutput | None = None
         self.finished = False
         self.finish_reason = ""

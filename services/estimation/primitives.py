@@ -77,7 +77,8 @@ def move_linear(
 
     With ``watch_contact_n`` the force is compared with ``f_ref_S_n`` (the tared wrench at rest)
     every cycle; a deviation above it is an unexpected contact: the motion stops as fast as the
-    Cartesian limits allow and the primitive returns "contact"."""
+    Cartesian limits allow, ``ctl.contact_X_WG`` keeps the pose commanded when it was felt, and the
+    primitive returns "contact"."""
     cfg = ctl.config
     q_prev = ctl.setpoint.position_rad.copy()
     X_start = ctl.arm.X_WG(q_prev)
@@ -118,6 +119,7 @@ def move_linear(
             deviation = float(np.linalg.norm(ctl.frame.force_S_n - f_ref_S_n))
             if deviation > watch_contact_n:
                 ctl.count("contacts")
+                ctl.contact_X_WG = X.copy()
                 stopping = True
                 # Brake to rest along the line with braking limits (velocity interface: no overshoot).
                 inp.control_interface = ControlInterface.Velocity

@@ -87,9 +87,9 @@ def grasp_depth_m(ctl: Controller, approach_depth_m: float) -> float:
     return float(min(approach_depth_m - cfg.grasp_depth_margin_m, cfg.max_grasp_depth_m, g.finger_length_m - 0.005))
 
 
-def measure_wrench(ctl: Controller, cycles: int) -> Generator[None, None, tuple[np.ndarray, np.ndarray, float]]:
-    """Mean JR3 force (S, N) and torque (S, N m) over ``cycles`` cycles after settling, and the load's
-    mass (kg) from them.
+def measure_wrench(ctl: Controller, cycles: int, settle: bool = True) -> Generator[None, None, tuple[np.ndarray, np.ndarray, float]]:
+    """Mean JR3 force (S, N) and torque (S, N m) over ``cycles`` cycles after settling (``settle``:
+    ``settle_s`` at rest first), and the load's mass (kg) from them.
 
     The mass is the force along the JR3 accelerometer's mean specific force s = a - g, divided by
     |s|: f = m s for a rigid load moving with the sensor, so the arm's structure still ringing after
@@ -97,7 +97,8 @@ def measure_wrench(ctl: Controller, cycles: int) -> Generator[None, None, tuple[
     force bias adds the same offset to every measurement in one orientation and cancels in a difference.
     Without a plausible accelerometer reading (|s| far from g) s is gravity from the arm model.
     """
-    yield from wait_s(ctl, ctl.config.settle_s)
+    if settle:
+        yield from wait_s(ctl, ctl.config.settle_s)
     f = np.zeros(3)
     tau = np.zeros(3)
     s = np.zeros(3)
@@ -198,6 +199,46 @@ def lowered_release(ctl: Controller, w_tare_S: np.ndarray, p_drop_W: np.ndarray)
     return outcome
 
 
+def carried_mass_kg(ctl: Controller, f_tare_S_n: np.ndarray) -> Generator[None, None, float]:
+    """Mass (kg) the wrist carries beyond the gripper alone, over ``tare_cycles`` cycles right after
+    a release (no settling: the arm may ring as the load leaves, which :func:`measure_wrench` reads
+    through the accelerometer). ``f_tare_S_n``: the gripper alone at the pre-grasp, at rest with the
+    approach axis down as over the drop-off, so gravity and the JR3's bias act alike in S."""
+    _, _, mass_kg = yield from measure_wrench(ctl, ctl.config.tare_cycles, settle=False)
+    s = ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3].T @ np.array([0.0, 0.0, GRAVITY_MPS2])
+    return mass_kg - float(f_tare_S_n @ s / float(s @ s))
+
+
+def shed_part(ctl: Controller, f_tare_S_n: np.ndarray, part_mass_kg: float) -> Generator[None, None, str]:
+    """After the jaws opened over the drop-off: check from the wrist that the part (``part_mass_kg``
+    measured after the depart) left, and if it did not (wedged between the open jaws, or a ring
+    hooked on a finger) shed it: lower the gripper into the drop-off until the part touches down,
+    close and open the jaws, and rise again. The wrist still carries it when it feels at least half
+    its mass (and ``min_part_mass_kg``): the JR3's drift since the tare (about 2 g) is no part.
+
+    Returns "" when the part left, "shed" when the shedding freed it, "stuck" when the wrist still
+    carries it."""
+    cfg = ctl.config
+    threshold_kg = max(cfg.min_part_mass_kg, 0.5 * part_mass_kg)
+    mass_kg = yield from carried_mass_kg(ctl, f_tare_S_n)
+    if mass_kg < threshold_kg:
+        return ""
+    ctl.event("shed", "start", f"still carrying {1000 * mass_kg:.0f} g with the jaws open")
+    X_top = ctl.arm.X_WG(ctl.setpoint.position_rad)
+    X_low = X_top.copy()
+    X_low[2, 3] = ctl.arm.cell.dropoff.floor_centre_W[2] + cfg.shed_height_m
+    f_now, _, _ = yield from measure_wrench(ctl, cfg.tare_cycles, settle=False)
+    yield from move_linear(ctl, X_low, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_now)
+    yield from grip(ctl, "close")
+    yield from grip(ctl, "open")
+    yield from move_linear(ctl, X_top)
+    yield from wait_s(ctl, cfg.settle_s)
+    mass_kg = yield from carried_mass_kg(ctl, f_tare_S_n)
+    stuck = mass_kg >= threshold_kg
+    ctl.event("shed", "end", f"still carrying {1000 * mass_kg:.0f} g" if stuck else "")
+    return "stuck" if stuck else "shed"
+
+
 # The held part's lowest point may lie anywhere down to the bin floor: the depart lifts the gripper
 # by the walls' height plus this much before the transfer swings it sideways over a wall.
 WALL_CLEARANCE_M = 0.02
@@ -236,6 +277,19 @@ def unreachable(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) 
     return ""
 
 
+def contact_grasp_depth_m(ctl: Controller, X_WG_top: np.ndarray) -> float | None:
+    """Grasp depth below the top surface (m) after an approach stopped on contact, or None when the
+    jaws would then reach less than ``contact_grasp_min_depth_m`` down (0: never grasp after a
+    contact). The depth is where the contact was felt, less ``contact_backoff_m``, so the jaw no
+    longer presses on what it touched when it closes (the arm stops a few mm further down)."""
+    cfg = ctl.config
+    if cfg.contact_grasp_min_depth_m <= 0.0 or ctl.contact_X_WG is None:
+        return None
+    reached_m = float(X_WG_top[2, 3] - ctl.contact_X_WG[2, 3])
+    depth_m = reached_m - cfg.contact_backoff_m
+    return depth_m if depth_m >= cfg.contact_grasp_min_depth_m else None
+
+
 def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_type: str = "outer") -> Generator[None, None, tuple[str, float, np.ndarray, np.ndarray]]:
     """Approach along the optical axis, grasp, depart, and verify; returns (outcome, measured mass kg,
     the part's centre of mass across the gripper axis in S (m), see :func:`com_offset_S`, and the
@@ -251,10 +305,19 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
     f_tare, tau_tare, m_tare = yield from measure_wrench(ctl, cfg.tare_cycles)
     w_tare = np.r_[f_tare, tau_tare]
     outcome = yield from move_linear(ctl, X_grasp, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare)
-    ctl.event("approach", "end", outcome)
-    if outcome == "contact":
+    depth_m = contact_grasp_depth_m(ctl, X_WG_top) if outcome == "contact" and grasp_type == "outer" else None
+    if outcome == "contact" and depth_m is None:
+        ctl.event("approach", "end", outcome)
         yield from move_linear(ctl, X_pre)
         return "collision", 0.0, np.zeros(3), w_tare
+    if outcome == "contact":
+        # the jaws already reach around the part: back off the contact and close there
+        ctl.event("approach", "end", f"contact: grasping {1000 * depth_m:.0f} mm below the top")
+        X_back = X_WG_top.copy()
+        X_back[2, 3] -= depth_m
+        yield from move_linear(ctl, X_back)
+    else:
+        ctl.event("approach", "end", outcome)
     ctl.event("grasp", "start")
     yield from grip(ctl, "close")
     g = ctl.arm.cell.gripper.geometry
@@ -384,14 +447,20 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
         drops += 1
         dropped = ctl.frame.gripper_width_m < ctl.arm.cell.gripper.geometry.gap_min_m + cfg.jaw_empty_margin_m
         ctl.event("transfer", "end", "slipped: jaws closed on nothing" if dropped else "")
+        # the release ends when the wrist says the part has left (shed_part), not when the jaws open
         if off_centre and not dropped:
             ctl.event("release", "start", "lowered, centre of mass over the drop point")
             outcome = yield from lowered_release(ctl, w_tare, dropoff_pose(ctl, k)[:3, 3])
-            ctl.event("release", "end", "" if outcome == "done" else f"descent stopped: {outcome}")
+            shed = yield from shed_part(ctl, w_tare[:3], mass_kg)
+            ctl.event("release", "end", ("" if outcome == "done" else f"descent stopped: {outcome}") + (f"; {shed}" if shed else ""))
         else:
             ctl.event("release", "start")
             yield from grip(ctl, "open")
-            ctl.event("release", "end")
+            shed = "" if dropped else (yield from shed_part(ctl, w_tare[:3], mass_kg))
+            ctl.event("release", "end", shed)
+        if shed == "stuck":
+            ctl.event("attempt", "end", "failed: stuck in the gripper")
+            return "a part is stuck in the gripper"
         ctl.event("attempt", "end", "failed: slipped" if dropped else "placed")
         failures_in_row = failures_in_row + 1 if dropped else 0
         if dropped:

@@ -10,11 +10,15 @@ part's own sloping or ragged edge, not a gap between two walls).
 
 Coordinates are metric in the camera's x-y plane (the approach is along z_C), as in footprint.py.
 
-Invalid pixels: the scene's depth is the patch's filled depth (patch.fill_shadows), a lower bound
-on what the pixel could see (the projector ray grazing the occluding edge, or the patch's nearest
-depth when there is no bound). A filled pixel is therefore hollow only when even that bound lies
-deeper than the limit, so the surface it sees is deeper too; a shadow without such a bound gets
-the nearest depth and is solid. An invalid pixel never makes a hollow by itself.
+Invalid pixels (chosen: the patch's filled depth, patch.fill_shadows, not a mask of their own): a
+Kinect pixel is invalid mostly because it lies in the projector's shadow of an occluding edge, and
+the fill is then the nearest depth it can see (the projector ray grazing the edge); such a pixel is
+hollow only when even that bound lies deeper than the limit, i.e. when the shadow's geometry puts
+its surface there (a bore's floor seen past its wall's shadow is hollow, as it is). An invalid pixel
+with no bound gets the patch's nearest depth and is solid. A dropout that is no shadow (the
+emulator drops edge pixels only) gets its projector-side neighbour's bound: at an edge it moves the
+edge by its own width, on a flat top it is one enclosed hollow pixel (~1.8 mm at 1 m), far shorter
+than any useful limit; it never makes a hollow by itself.
 """
 
 from __future__ import annotations
@@ -45,7 +49,7 @@ def longest_enclosed_hollow_m(rho_m: np.ndarray, hollow: np.ndarray) -> float:
     return float(np.max(hi - lo))
 
 
-def hollow_between_jaws_m(
+def hollow_lines_m(
     X_m: np.ndarray,
     Y_m: np.ndarray,
     depth_m: np.ndarray,
@@ -55,17 +59,16 @@ def hollow_between_jaws_m(
     hollow_below_m: float,
     gripper: GripperGeometry,
     band_m: float,
-) -> float:
-    """Length (m) of the hollow between two opposed jaws' contacts: on three lines along the closing
-    direction (through the centre and at +-jaw_width / 4 across it), the longest enclosed stretch of
-    points deeper than hollow_below_m (camera depth, m), the median of the three (so a majority of
-    the jaw's width sees the gap). Points within band_m of a line (about half a pixel's diagonal)
-    sample it. The contacts are jaw 0 at +contact_radii_m[0] along phi_C_rad + alpha_0 and jaw 1 at
-    -contact_radii_m[1]. 0 for a gripper without exactly two opposed jaws (no single line between
-    its contacts)."""
+) -> list[float]:
+    """Longest enclosed hollow stretch (m) on each of three lines along the closing direction of two
+    opposed jaws: through the centre and at -jaw_width / 4 and +jaw_width / 4 across it (in that
+    order). Hollow: deeper than hollow_below_m (camera depth, m). Points within band_m of a line
+    (about half a pixel's diagonal) sample it, between jaw 0's contact at +contact_radii_m[0] along
+    phi_C_rad + alpha_0 and jaw 1's at -contact_radii_m[1]. [] for a gripper without exactly two
+    opposed jaws (no single line between its contacts)."""
     a = gripper.jaw_angles_deg
     if len(a) != 2 or abs(((a[1] - a[0]) % 360.0) - 180.0) > 1e-6:
-        return 0.0
+        return []
     ang = phi_C_rad + np.deg2rad(a[0])
     ca, sa = np.float32(np.cos(ang)), np.float32(np.sin(ang))
     dx = X_m - np.float32(centre_m[0])
@@ -81,4 +84,21 @@ def hollow_between_jaws_m(
         r = rho[sel]
         order = np.argsort(r, kind="stable")
         lengths.append(longest_enclosed_hollow_m(r[order], deep[sel][order]))
-    return float(np.median(lengths))
+    return lengths
+
+
+def hollow_between_jaws_m(
+    X_m: np.ndarray,
+    Y_m: np.ndarray,
+    depth_m: np.ndarray,
+    centre_m: tuple[float, float],
+    phi_C_rad: float,
+    contact_radii_m: tuple[float, ...],
+    hollow_below_m: float,
+    gripper: GripperGeometry,
+    band_m: float,
+) -> float:
+    """Length (m) of the hollow between two opposed jaws' contacts: the median of hollow_lines_m's
+    three lines (a majority of the jaw's width sees the gap); 0 without two opposed jaws."""
+    lengths = hollow_lines_m(X_m, Y_m, depth_m, centre_m, phi_C_rad, contact_radii_m, hollow_below_m, gripper, band_m)
+    return float(np.median(lengths)) if lengths else 0.0

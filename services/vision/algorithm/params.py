@@ -83,7 +83,13 @@ class VisionParams:
     # outer grasps: jaws whose contacts enclose a hollow stretch longer than this along the closing
     # direction (hollow.py: points deeper than the jaw tips or hollow_depth_m below the grasped top,
     # solid on both sides, on most of the jaw's width) are refused at that angle (a ring across its
-    # bore, two parts with a gap: two line contacts, the part turns out of the jaws); 0: no check
+    # bore, two parts with a gap: two line contacts, the part turns out of the jaws); 0: no check.
+    # Cell, 130 attempts, all_mixed seeds 0.. (controller with the contact grasp): off 122/130 (34
+    # piles; rods 32/35, held 30-50 mm wide 10/12) -> 0.010: 120/130 (39 piles; rods 27/31, 30-50
+    # mm 6/8), 0.015: 119/130 (37 piles; rods 28/32, 30-50 mm 8/10). Of the 129 grasps of the off
+    # run, 0.010 would refuse 9: 8 were placed (rods across a seen-through small-end bore, one
+    # across the big end's), 1 failed (a metal blank); the failed ring grasps show no hollow (at
+    # most 3 mm on every line: their bore is not seen through): off
     max_hollow_between_jaws_m: float = 0.0
     hollow_depth_m: float = 0.008
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis

@@ -71,7 +71,7 @@ def test_a_part_that_left_needs_no_shedding():
 
 def test_a_part_still_carried_after_opening_is_shed_onto_the_dropoff():
     ctl, cell, events = run(sticky_opens=1)
-    # the wrist felt the part's 50 g after the jaws opened
+    # the wrist felt the part's 50 g after the jaws opened (above stuck_min_mass_kg)
     assert [int(d.split()[2]) for d in details(events, "shed", "start")] == [50]
     assert details(events, "shed", "end") == [""]
     assert details(events, "attempt", "end") == ["placed"]

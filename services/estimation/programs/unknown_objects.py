@@ -5,6 +5,7 @@ motion, the robot waiting, as a conventional cell does)."""
 from __future__ import annotations
 
 from collections.abc import Callable, Generator
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -32,6 +33,16 @@ def dropoff_pose(ctl: Controller, index: int | None = None) -> np.ndarray:
     half = 0.5 * np.asarray(box.inner_size_m, dtype=float)
     X[:3, 3] = box.floor_centre_W + np.array([sx * half[0], sy * half[1], ctl.config.dropoff_height_m])
     return X
+
+
+@dataclass(frozen=True)
+class Tare:
+    """The gripper alone at the pre-grasp, at rest, approach axis down: mean JR3 force (S, N), torque
+    (S, N m), and the mass they give (kg, see :func:`measure_wrench`; it holds the JR3's bias)."""
+
+    force_S_n: np.ndarray
+    torque_S_nm: np.ndarray
+    mass_kg: float
 
 
 def wait_vision(ctl: Controller, grasp_type: str) -> Generator[None, None, VisionPose]:
@@ -168,7 +179,7 @@ def release_height_m(ctl: Controller, c_S_m: np.ndarray) -> float:
     return float(min(cfg.dropoff_height_m, reach_m + cfg.release_clearance_m))
 
 
-def lowered_release(ctl: Controller, w_tare_S: np.ndarray, p_drop_W: np.ndarray) -> Generator[None, None, str]:
+def lowered_release(ctl: Controller, tare: Tare, p_drop_W: np.ndarray) -> Generator[None, None, str]:
     """Let go of a part held off its centre of mass: measure again at the drop pose where its centre
     now lies (it may have swung in the jaws since the depart), move the gripper so that centre is
     above the drop point (the gripper staying ``DROP_WALL_MARGIN_M`` inside the walls), lower it
@@ -176,7 +187,7 @@ def lowered_release(ctl: Controller, w_tare_S: np.ndarray, p_drop_W: np.ndarray)
     Returns the descent's outcome."""
     cfg = ctl.config
     f, tau, _ = yield from measure_wrench(ctl, cfg.tare_cycles)
-    c_S = com_offset_S(f - w_tare_S[:3], tau - w_tare_S[3:])
+    c_S = com_offset_S(f - tare.force_S_n, tau - tare.torque_S_nm)
     X_top = ctl.arm.X_WG(ctl.setpoint.position_rad)
     c_W = ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3] @ c_S
     box = ctl.arm.cell.dropoff
@@ -199,28 +210,30 @@ def lowered_release(ctl: Controller, w_tare_S: np.ndarray, p_drop_W: np.ndarray)
     return outcome
 
 
-def carried_mass_kg(ctl: Controller, f_tare_S_n: np.ndarray) -> Generator[None, None, float]:
-    """Mass (kg) the wrist carries beyond the gripper alone, over ``tare_cycles`` cycles right after
-    a release (no settling: the arm may ring as the load leaves, which :func:`measure_wrench` reads
-    through the accelerometer). ``f_tare_S_n``: the gripper alone at the pre-grasp, at rest with the
-    approach axis down as over the drop-off, so gravity and the JR3's bias act alike in S."""
+def carried_mass_kg(ctl: Controller, tare: Tare) -> Generator[None, None, float]:
+    """Mass (kg) the wrist carries beyond the gripper alone (``tare``, measured at the pre-grasp with
+    the approach axis down as over the drop-off, so the JR3's bias acts alike), over ``tare_cycles``
+    cycles right after a release: no settling, the arm may ring as the load leaves, which
+    :func:`measure_wrench` reads through the accelerometer. (The tare's force projected on gravity
+    would not do: its mean still holds the ringing of the move before it, 10-25 g of the gripper.)"""
     _, _, mass_kg = yield from measure_wrench(ctl, ctl.config.tare_cycles, settle=False)
-    s = ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3].T @ np.array([0.0, 0.0, GRAVITY_MPS2])
-    return mass_kg - float(f_tare_S_n @ s / float(s @ s))
+    return mass_kg - tare.mass_kg
 
 
-def shed_part(ctl: Controller, f_tare_S_n: np.ndarray, part_mass_kg: float) -> Generator[None, None, str]:
+def shed_part(ctl: Controller, tare: Tare, part_mass_kg: float) -> Generator[None, None, str]:
     """After the jaws opened over the drop-off: check from the wrist that the part (``part_mass_kg``
     measured after the depart) left, and if it did not (wedged between the open jaws, or a ring
     hooked on a finger) shed it: lower the gripper into the drop-off until the part touches down,
     close and open the jaws, and rise again. The wrist still carries it when it feels at least half
-    its mass (and ``min_part_mass_kg``): the JR3's drift since the tare (about 2 g) is no part.
+    its mass and at least ``stuck_min_mass_kg``: two measurements of the gripper alone differ by
+    6.5 g (standard deviation, the arm's ringing after a move, JR3 drift), and an "empty" gripper
+    must not end the run.
 
     Returns "" when the part left, "shed" when the shedding freed it, "stuck" when the wrist still
     carries it."""
     cfg = ctl.config
-    threshold_kg = max(cfg.min_part_mass_kg, 0.5 * part_mass_kg)
-    mass_kg = yield from carried_mass_kg(ctl, f_tare_S_n)
+    threshold_kg = max(cfg.stuck_min_mass_kg, 0.5 * part_mass_kg)
+    mass_kg = yield from carried_mass_kg(ctl, tare)
     if mass_kg < threshold_kg:
         return ""
     ctl.event("shed", "start", f"still carrying {1000 * mass_kg:.0f} g with the jaws open")
@@ -233,7 +246,7 @@ def shed_part(ctl: Controller, f_tare_S_n: np.ndarray, part_mass_kg: float) -> G
     yield from grip(ctl, "open")
     yield from move_linear(ctl, X_top)
     yield from wait_s(ctl, cfg.settle_s)
-    mass_kg = yield from carried_mass_kg(ctl, f_tare_S_n)
+    mass_kg = yield from carried_mass_kg(ctl, tare)
     stuck = mass_kg >= threshold_kg
     ctl.event("shed", "end", f"still carrying {1000 * mass_kg:.0f} g" if stuck else "")
     return "stuck" if stuck else "shed"
@@ -290,26 +303,26 @@ def contact_grasp_depth_m(ctl: Controller, X_WG_top: np.ndarray) -> float | None
     return depth_m if depth_m >= cfg.contact_grasp_min_depth_m else None
 
 
-def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_type: str = "outer") -> Generator[None, None, tuple[str, float, np.ndarray, np.ndarray]]:
+def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_type: str = "outer") -> Generator[None, None, tuple[str, float, np.ndarray, Tare | None]]:
     """Approach along the optical axis, grasp, depart, and verify; returns (outcome, measured mass kg,
     the part's centre of mass across the gripper axis in S (m), see :func:`com_offset_S`, and the
-    gripper-alone wrench [f; tau] in S measured at the pre-grasp pose, approach axis down)."""
+    gripper alone measured at the pre-grasp (:class:`Tare`; None when the pose was unreachable))."""
     cfg = ctl.config
     try:
         X_pre, X_grasp, q_pre = pick_poses(ctl, X_WG_top, approach_depth_m)
     except RobotKinematicsError as exc:
         ctl.event("approach", "instant", f"unreachable: {exc}")
-        return "unreachable", 0.0, np.zeros(3), np.zeros(6)
+        return "unreachable", 0.0, np.zeros(3), None
     ctl.event("approach", "start")
     yield from move_joints(ctl, q_pre)
     f_tare, tau_tare, m_tare = yield from measure_wrench(ctl, cfg.tare_cycles)
-    w_tare = np.r_[f_tare, tau_tare]
+    tare = Tare(f_tare, tau_tare, m_tare)
     outcome = yield from move_linear(ctl, X_grasp, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare)
     depth_m = contact_grasp_depth_m(ctl, X_WG_top) if outcome == "contact" and grasp_type == "outer" else None
     if outcome == "contact" and depth_m is None:
         ctl.event("approach", "end", outcome)
         yield from move_linear(ctl, X_pre)
-        return "collision", 0.0, np.zeros(3), w_tare
+        return "collision", 0.0, np.zeros(3), tare
     if outcome == "contact":
         # the jaws already reach around the part: back off the contact and close there
         ctl.event("approach", "end", f"contact: grasping {1000 * depth_m:.0f} mm below the top")
@@ -325,7 +338,7 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
         ctl.event("grasp", "end", "empty: jaws closed on nothing")
         yield from grip(ctl, "open")
         yield from move_linear(ctl, X_pre)
-        return "empty", 0.0, np.zeros(3), w_tare
+        return "empty", 0.0, np.zeros(3), tare
     ctl.event("grasp", "end", "closed")
     ctl.event("depart", "start")
     yield from move_linear(ctl, depart_pose(ctl, X_WG_top, approach_depth_m))
@@ -335,8 +348,8 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
     ctl.event("depart", "end", f"measured mass {mass_kg * 1000:.1f} g, centre of mass {1000 * float(np.linalg.norm(c_S)):.0f} mm off the axis")
     if mass_kg < cfg.min_part_mass_kg:
         yield from grip(ctl, "open")
-        return "lost", mass_kg, np.zeros(3), w_tare
-    return "held", mass_kg, c_S, w_tare
+        return "lost", mass_kg, np.zeros(3), tare
+    return "held", mass_kg, c_S, tare
 
 
 class FailureMemory:
@@ -410,7 +423,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             continue
         attempts += 1
         ctl.event("attempt", "start", f"attempt {attempts} at x={X_WG[0, 3]:.3f} y={X_WG[1, 3]:.3f} z={X_WG[2, 3]:.3f} m")
-        outcome, mass_kg, c_S, w_tare = yield from pick(ctl, X_WG, d_a, grasp_type)
+        outcome, mass_kg, c_S, tare = yield from pick(ctl, X_WG, d_a, grasp_type)
         if outcome != "held":
             ctl.event("attempt", "end", f"failed: {outcome}")
             failures_in_row += 1
@@ -450,13 +463,13 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
         # the release ends when the wrist says the part has left (shed_part), not when the jaws open
         if off_centre and not dropped:
             ctl.event("release", "start", "lowered, centre of mass over the drop point")
-            outcome = yield from lowered_release(ctl, w_tare, dropoff_pose(ctl, k)[:3, 3])
-            shed = yield from shed_part(ctl, w_tare[:3], mass_kg)
+            outcome = yield from lowered_release(ctl, tare, dropoff_pose(ctl, k)[:3, 3])
+            shed = yield from shed_part(ctl, tare, mass_kg)
             ctl.event("release", "end", ("" if outcome == "done" else f"descent stopped: {outcome}") + (f"; {shed}" if shed else ""))
         else:
             ctl.event("release", "start")
             yield from grip(ctl, "open")
-            shed = "" if dropped else (yield from shed_part(ctl, w_tare[:3], mass_kg))
+            shed = "" if dropped else (yield from shed_part(ctl, tare, mass_kg))
             ctl.event("release", "end", shed)
         if shed == "stuck":
             ctl.event("attempt", "end", "failed: stuck in the gripper")

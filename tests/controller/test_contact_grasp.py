@@ -7,13 +7,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from binpick.cell.cell import load_cell
 from services.estimation.arm import ArmModel
 from services.estimation.config import ControllerConfig
-from services.estimation.controller import Controller
-from services.estimation.programs.unknown_objects import unknown_objects
 from services.estimation.sensor_frame import SensorFrame
-from tests.controller.test_cycle_logic import DT_NS, KinematicCell
+from tests.controller.test_cycle_logic import KinematicCell, run_cell
 
 TOP_Z_M = 0.09
 PART = (0.36, 0.02, TOP_Z_M, 0.05)
@@ -43,22 +40,9 @@ class TouchingCell(KinematicCell):
         super().apply(out)
 
 
-def run(config: ControllerConfig, touch_depth_m: float, max_steps: int = 40000):
-    arm = ArmModel(load_cell())
-    cell = TouchingCell(arm, [PART], touch_depth_m)
-    ctl = Controller(arm, config, unknown_objects, lockstep=True)
-    events = []
-    for _ in range(max_steps):
-        frame = cell.frame()
-        deadline = ctl.vision_deadline_ns()
-        if deadline is not None and frame.stamp_ns >= deadline - 10 * DT_NS and ctl.vision.pending_stamp_ns is not None:
-            ctl.deliver_vision(cell.vision(ctl.vision.pending_stamp_ns))
-        out = ctl.on_frame(frame)
-        events.extend(out.events)
-        cell.apply(out)
-        if out.finished:
-            break
-    return ctl, cell, events
+def run(config: ControllerConfig, touch_depth_m: float):
+    ctl, cell, _, events = run_cell(config, [PART], make_cell=lambda arm, parts: TouchingCell(arm, parts, touch_depth_m))
+    return ctl, cell, [e for _, e in events]
 
 
 def details(events, phase: str, edge: str) -> list[str]:

@@ -78,9 +78,11 @@ class KinematicCell:
         return VisionPose("pose", request_stamp_ns, request_stamp_ns + 3 * 33_333_334, X_WG=X, approach_depth_m=0.03)
 
 
-def run_cell(config: ControllerConfig, parts, max_steps: int = 60000):
+def run_cell(config: ControllerConfig, parts, max_steps: int = 60000, make_cell=KinematicCell):
+    """Run the program against ``make_cell(arm, parts)`` until it finishes: (controller, cell,
+    commanded joints, [(stamp_ns, event)])."""
     arm = ArmModel(load_cell())
-    cell = KinematicCell(arm, parts)
+    cell = make_cell(arm, parts)
     ctl = Controller(arm, config, unknown_objects, lockstep=True)
     qs, events = [], []
     for _ in range(max_steps):

@@ -5,12 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from binpick.cell.cell import load_cell
 from services.estimation.arm import ArmModel
 from services.estimation.config import ControllerConfig
-from services.estimation.controller import Controller
-from services.estimation.programs.unknown_objects import unknown_objects
-from tests.controller.test_cycle_logic import DT_NS, PARTS, KinematicCell
+from tests.controller.test_cycle_logic import DT_NS, PARTS, KinematicCell, run_cell
 
 
 class StickyCell(KinematicCell):
@@ -41,22 +38,9 @@ class StickyCell(KinematicCell):
         super().apply(out)
 
 
-def run(sticky_opens: int, max_steps: int = 60000):
-    arm = ArmModel(load_cell())
-    cell = StickyCell(arm, PARTS[:1], sticky_opens)
-    ctl = Controller(arm, ControllerConfig(), unknown_objects, lockstep=True)
-    events = []
-    for _ in range(max_steps):
-        frame = cell.frame()
-        deadline = ctl.vision_deadline_ns()
-        if deadline is not None and frame.stamp_ns >= deadline - 10 * DT_NS and ctl.vision.pending_stamp_ns is not None:
-            ctl.deliver_vision(cell.vision(ctl.vision.pending_stamp_ns))
-        out = ctl.on_frame(frame)
-        events.extend(out.events)
-        cell.apply(out)
-        if out.finished:
-            break
-    return ctl, cell, events
+def run(sticky_opens: int):
+    ctl, cell, _, events = run_cell(ControllerConfig(), PARTS[:1], make_cell=lambda arm, parts: StickyCell(arm, parts, sticky_opens))
+    return ctl, cell, [e for _, e in events]
 
 
 def details(events, phase: str, edge: str) -> list[str]:

@@ -22,13 +22,13 @@ from binpick.transport import (
     TypedPublisher,
     TypedSubscriber,
     ZenohSettings,
-    close_session,
     declare_alive,
     open_session,
 )
-from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT
+from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT, run_bounded
 
 log = logging.getLogger(__name__)
+TEARDOWN_TIMEOUT_S = 3.0  # a service asked to stop exits within this even when Zenoh teardown blocks
 
 
 def add_common_args(parser: argparse.ArgumentParser) -> None:
@@ -212,8 +212,7 @@ class ServiceFrame:
         """Sleep up to ``timeout_s`` unless asked to stop; True if stopping."""
         return self.stop.wait(timeout_s)
 
-    def __exit__(self, *exc) -> None:
-        self.stop.set()
+    def _teardown(self) -> None:
         for item in reversed(self._declared):
             try:
                 item.undeclare()
@@ -224,8 +223,13 @@ class ServiceFrame:
                 self._token.undeclare()
             except Exception:
                 pass
-        if not close_session(self.session):
-            log.warning("%s: zenoh session did not close within 3 s; exiting anyway", self.service)
+        self.session.close()
+
+    def __exit__(self, *exc) -> None:
+        self.stop.set()
+        # undeclares and the close together within one bound: either can block inside Zenoh
+        if not run_bounded(self._teardown, TEARDOWN_TIMEOUT_S, "zenoh-teardown"):
+            log.warning("%s: zenoh teardown (undeclare, close) did not finish within %.0f s; exiting anyway", self.service, TEARDOWN_TIMEOUT_S)
         for item in self._declared:
             if isinstance(item, (QueryServer, LatestValue)):
                 item.join()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -75,16 +76,23 @@ def open_session(settings: ZenohSettings | None = None) -> zenoh.Session:
         raise ConfigError(f"cannot open a zenoh {settings.mode} session ({settings.connect or settings.listen}): {exc}") from exc
 
 
-def close_session(session: zenoh.Session, timeout_s: float = 3.0) -> bool:
-    """Close ``session`` without letting a stuck close hang the process; True if it closed in time."""
+def run_bounded(action: Callable[[], None], timeout_s: float, name: str) -> bool:
+    """Run ``action`` on a daemon thread and wait at most ``timeout_s`` for it; True if it finished.
+
+    Zenoh teardown can block (a subscriber's undeclare or a session's close waiting on a callback,
+    eclipse-zenoh/zenoh-python#434): a process asked to stop must still stop."""
     done = threading.Event()
 
-    def _close() -> None:
+    def _run() -> None:
         try:
-            session.close()
+            action()
         finally:
             done.set()
 
-    thread = threading.Thread(target=_close, name="zenoh-close", daemon=True)
-    thread.start()
+    threading.Thread(target=_run, name=name, daemon=True).start()
     return done.wait(timeout_s)
+
+
+def close_session(session: zenoh.Session, timeout_s: float = 3.0) -> bool:
+    """Close ``session`` without letting a stuck close hang the process; True if it closed in time."""
+    return run_bounded(session.close, timeout_s, "zenoh-close")

@@ -67,13 +67,20 @@ def wait_vision_logged(ctl: Controller, grasp_type: str) -> Generator[None, None
 
 
 def wait_for_pose(ctl: Controller, grasp_type: str, failures_in_row: int,
-                  exclude_p_W: Callable[[], list[np.ndarray]]) -> Generator[None, None, tuple[VisionPose | None, int, str]]:
+                  exclude_p_W: Callable[[], list[np.ndarray]],
+                  first: VisionPose | None = None) -> Generator[None, None, tuple[VisionPose | None, int, str]]:
     """Wait for replies until one carries a pose. A reply without one counts as a failure in a row
-    and asks again, away from ``exclude_p_W()``. Returns (reply, failures in a row, "") or, when the
+    and asks again, away from ``exclude_p_W()``. ``first``: a reply already taken while the arm was
+    busy, used before waiting (no dead time). Returns (reply, failures in a row, "") or, when the
     run should end, (None, failures in a row, the reason)."""
     cfg = ctl.config
     while True:
-        reply = yield from wait_vision_logged(ctl, grasp_type)
+        if first is not None:
+            reply, first = first, None
+            ctl.event("wait_vision", "start")
+            ctl.event("wait_vision", "end", reply.status, dead_time_s=0.0)
+        else:
+            reply = yield from wait_vision_logged(ctl, grasp_type)
         if reply.status == "bin empty":
             return None, failures_in_row, "bin empty"
         if reply.status == "pose":
@@ -398,9 +405,11 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
     candidates: list = []
     failed_at: list[np.ndarray] = []  # failed grasps of the current frame set
     memory = FailureMemory(cfg.retry_clearance_m, cfg.failure_memory_picks, cfg.failure_repeat_limit)
+    early: VisionPose | None = None  # the next pose's reply, taken while the arm was still busy
     while True:
         if not candidates:
-            reply, failures_in_row, stop = yield from wait_for_pose(ctl, grasp_type, failures_in_row, memory.excluded)
+            reply, failures_in_row, stop = yield from wait_for_pose(ctl, grasp_type, failures_in_row, memory.excluded, first=early)
+            early = None
             if reply is None:
                 return stop
             candidates = alternatives(reply)
@@ -441,13 +450,32 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             continue
         candidates = []
         requested = False
+        early_no_pose = 0  # replies without a pose taken during this transfer (each asked again)
 
         def out_of_view() -> bool:
-            nonlocal requested
-            if not requested and not cfg.sequential and not ctl.view.arm_occludes_bin(ctl.setpoint.position_rad):
-                requested = True
-                ctl.event("vision_request", "instant", "arm out of view")
-                ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
+            """Every cycle of the transfer (pipelined): ask for the next pose once the arm has left
+            the camera's view; a reply that takes effect before the transfer ends is kept for after
+            the place, and one without a pose asks again at once (Kinect noise at a threshold often
+            passes on the next frames), so the robot does not stop to find that out."""
+            nonlocal requested, early, early_no_pose
+            if cfg.sequential:
+                return False
+            if not requested:
+                if not ctl.view.arm_occludes_bin(ctl.setpoint.position_rad):
+                    requested = True
+                    ctl.event("vision_request", "instant", "arm out of view")
+                    ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
+                return False
+            if early is None:
+                reply = ctl.vision.take(ctl.now_ns)
+                if reply is None:
+                    pass
+                elif reply.status in ("pose", "bin empty") or early_no_pose + 1 >= cfg.max_consecutive_failures:
+                    early = reply
+                else:
+                    early_no_pose += 1
+                    ctl.event("vision_request", "instant", f"{reply.status} while the arm is busy: asking again")
+                    ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
             return False
 
         # A part held far from its centre of mass swings in the jaws and, dropped, lands on its far
@@ -475,9 +503,11 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             ctl.event("attempt", "end", "failed: stuck in the gripper")
             return "a part is stuck in the gripper"
         ctl.event("attempt", "end", "failed: slipped" if dropped else "placed")
-        failures_in_row = failures_in_row + 1 if dropped else 0
+        # the replies without a pose during the transfer count after the placement's reset
+        failures_in_row = failures_in_row + 1 if dropped else early_no_pose
         if dropped:
             # the pose asked for during the transfer may lie on the part that just slipped: ask again
+            early = None
             memory.fail(X_WG[:3, 3])
             ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
         else:

@@ -452,7 +452,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
         requested = False
         early_no_pose = 0  # replies without a pose taken during this transfer (each asked again)
 
-        def out_of_view() -> bool:
+        def pipeline_vision() -> bool:
             """Every cycle of the transfer (pipelined): ask for the next pose once the arm has left
             the camera's view; a reply that takes effect before the transfer ends is kept for after
             the place, and one without a pose asks again at once (Kinect noise at a threshold often
@@ -484,7 +484,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
         off_centre = pull_nm > cfg.off_centre_torque_nm
         ctl.event("transfer", "start", f"held {mass_kg * 1000:.1f} g" + (f", off its centre: pulls {pull_nm:.2f} N m about the jaws" if off_centre else ""))
         k = drops % len(q_drops)
-        yield from move_joints(ctl, drop_joints(ctl, k, c_S, q_drops[k]), abort=out_of_view)
+        yield from move_joints(ctl, drop_joints(ctl, k, c_S, q_drops[k]), abort=pipeline_vision)
         drops += 1
         dropped = ctl.frame.gripper_width_m < ctl.arm.cell.gripper.geometry.gap_min_m + cfg.jaw_empty_margin_m
         ctl.event("transfer", "end", "slipped: jaws closed on nothing" if dropped else "")
@@ -493,7 +493,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             ctl.event("release", "start", "lowered, centre of mass over the drop point")
             outcome = yield from lowered_release(ctl, tare, dropoff_pose(ctl, k)[:3, 3])
             shed = yield from shed_part(ctl, tare, mass_kg)
-            ctl.event("release", "end", ("" if outcome == "done" else f"descent stopped: {outcome}") + (f"; {shed}" if shed else ""))
+            ctl.event("release", "end", "; ".join(d for d in ("" if outcome == "done" else f"descent stopped: {outcome}", shed) if d))
         else:
             ctl.event("release", "start")
             yield from grip(ctl, "open")

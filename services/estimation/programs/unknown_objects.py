@@ -217,14 +217,15 @@ def lowered_release(ctl: Controller, tare: Tare, p_drop_W: np.ndarray) -> Genera
     return outcome
 
 
-def carried_mass_kg(ctl: Controller, tare: Tare) -> Generator[None, None, float]:
+def carried_load(ctl: Controller, tare: Tare) -> Generator[None, None, tuple[float, np.ndarray]]:
     """Mass (kg) the wrist carries beyond the gripper alone (``tare``, measured at the pre-grasp with
-    the approach axis down as over the drop-off, so the JR3's bias acts alike), over ``tare_cycles``
-    cycles right after a release: no settling, the arm may ring as the load leaves, which
-    :func:`measure_wrench` reads through the accelerometer. (The tare's force projected on gravity
-    would not do: its mean still holds the ringing of the move before it, 10-25 g of the gripper.)"""
-    _, _, mass_kg = yield from measure_wrench(ctl, ctl.config.tare_cycles, settle=False)
-    return mass_kg - tare.mass_kg
+    the approach axis down as over the drop-off, so the JR3's bias acts alike), and the mean JR3
+    force (S, N), over ``tare_cycles`` cycles right after a release: no settling, the arm may ring
+    as the load leaves, which :func:`measure_wrench` reads through the accelerometer. (The tare's
+    force projected on gravity would not do: its mean still holds the ringing of the move before
+    it, 10-25 g of the gripper.)"""
+    f, _, mass_kg = yield from measure_wrench(ctl, ctl.config.tare_cycles, settle=False)
+    return mass_kg - tare.mass_kg, f
 
 
 def shed_part(ctl: Controller, tare: Tare, part_mass_kg: float) -> Generator[None, None, str]:
@@ -240,20 +241,19 @@ def shed_part(ctl: Controller, tare: Tare, part_mass_kg: float) -> Generator[Non
     carries it."""
     cfg = ctl.config
     threshold_kg = max(cfg.stuck_min_mass_kg, 0.5 * part_mass_kg)
-    mass_kg = yield from carried_mass_kg(ctl, tare)
+    mass_kg, f_now = yield from carried_load(ctl, tare)
     if mass_kg < threshold_kg:
         return ""
     ctl.event("shed", "start", f"still carrying {1000 * mass_kg:.0f} g with the jaws open")
     X_top = ctl.arm.X_WG(ctl.setpoint.position_rad)
     X_low = X_top.copy()
     X_low[2, 3] = ctl.arm.cell.dropoff.floor_centre_W[2] + cfg.shed_height_m
-    f_now, _, _ = yield from measure_wrench(ctl, cfg.tare_cycles, settle=False)
     yield from move_linear(ctl, X_low, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_now)
     yield from grip(ctl, "close")
     yield from grip(ctl, "open")
     yield from move_linear(ctl, X_top)
     yield from wait_s(ctl, cfg.settle_s)
-    mass_kg = yield from carried_mass_kg(ctl, tare)
+    mass_kg, _ = yield from carried_load(ctl, tare)
     stuck = mass_kg >= threshold_kg
     ctl.event("shed", "end", f"still carrying {1000 * mass_kg:.0f} g" if stuck else "")
     return "stuck" if stuck else "shed"

@@ -57,11 +57,12 @@ def wait_vision(ctl: Controller, grasp_type: str) -> Generator[None, None, Visio
         yield from hold(ctl)
 
 
-def wait_vision_logged(ctl: Controller, grasp_type: str) -> Generator[None, None, VisionPose]:
-    """:func:`wait_vision` between "wait_vision" events; the end event carries the robot's dead time."""
+def wait_vision_logged(ctl: Controller, grasp_type: str, ready: VisionPose | None = None) -> Generator[None, None, VisionPose]:
+    """:func:`wait_vision` between "wait_vision" events; the end event carries the robot's dead time.
+    ``ready``: a reply already taken, used without waiting (dead time 0)."""
     t0 = ctl.now_ns
     ctl.event("wait_vision", "start")
-    reply = yield from wait_vision(ctl, grasp_type)
+    reply = ready if ready is not None else (yield from wait_vision(ctl, grasp_type))
     ctl.event("wait_vision", "end", reply.status, dead_time_s=(ctl.now_ns - t0) * 1e-9)
     return reply
 
@@ -75,12 +76,8 @@ def wait_for_pose(ctl: Controller, grasp_type: str, failures_in_row: int,
     run should end, (None, failures in a row, the reason)."""
     cfg = ctl.config
     while True:
-        if first is not None:
-            reply, first = first, None
-            ctl.event("wait_vision", "start")
-            ctl.event("wait_vision", "end", reply.status, dead_time_s=0.0)
-        else:
-            reply = yield from wait_vision_logged(ctl, grasp_type)
+        reply = yield from wait_vision_logged(ctl, grasp_type, ready=first)
+        first = None
         if reply.status == "bin empty":
             return None, failures_in_row, "bin empty"
         if reply.status == "pose":
@@ -466,16 +463,15 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
                     ctl.event("vision_request", "instant", "arm out of view")
                     ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
                 return False
-            if early is None:
-                reply = ctl.vision.take(ctl.now_ns)
-                if reply is None:
-                    pass
-                elif reply.status in ("pose", "bin empty") or early_no_pose + 1 >= cfg.max_consecutive_failures:
-                    early = reply
-                else:
-                    early_no_pose += 1
-                    ctl.event("vision_request", "instant", f"{reply.status} while the arm is busy: asking again")
-                    ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
+            reply = ctl.vision.take(ctl.now_ns) if early is None else None
+            if reply is None:
+                return False
+            if reply.status in ("pose", "bin empty") or early_no_pose + 1 >= cfg.max_consecutive_failures:
+                early = reply
+            else:
+                early_no_pose += 1
+                ctl.event("vision_request", "instant", f"{reply.status} while the arm is busy: asking again")
+                ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
             return False
 
         # A part held far from its centre of mass swings in the jaws and, dropped, lands on its far

@@ -28,7 +28,9 @@ from binpick.transport import (
 from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT, run_bounded
 
 log = logging.getLogger(__name__)
-TEARDOWN_TIMEOUT_S = 3.0  # a service asked to stop exits within this even when Zenoh teardown blocks
+# a service asked to stop exits within this even when Zenoh teardown blocks (a clean teardown takes
+# milliseconds; supervisors here give a stopped service 2.5-5 s before the next signal)
+TEARDOWN_TIMEOUT_S = 2.0
 
 
 def add_common_args(parser: argparse.ArgumentParser) -> None:
@@ -229,8 +231,10 @@ class ServiceFrame:
         self.stop.set()
         # undeclares and the close together within one bound: either can block inside Zenoh
         if not run_bounded(self._teardown, TEARDOWN_TIMEOUT_S, "zenoh-teardown"):
+            # the session is not closed, so the query workers cannot leave recv(): no joins
             log.warning("%s: zenoh teardown (undeclare, close) did not finish within %.0f s; exiting anyway", self.service, TEARDOWN_TIMEOUT_S)
-        for item in self._declared:
-            if isinstance(item, (QueryServer, LatestValue)):
-                item.join()
+        else:
+            for item in self._declared:
+                if isinstance(item, (QueryServer, LatestValue)):
+                    item.join()
         log.info("%s stopped", self.service)

@@ -17,7 +17,9 @@ from __future__ import annotations
 import logging
 import multiprocessing as mp
 import pickle
+import signal
 import threading
+import time
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -36,22 +38,27 @@ CAMERA_NICENESS = -10
 
 @dataclass
 class DepthTimings:
-    """Per-frame timings measured in the child (s): the ``render_s``/``noise_s`` of a DepthCamera."""
+    """Per-frame timings (s): ``render_s``/``noise_s`` measured in the child (those of a DepthCamera),
+    and ``age_s``, wall time from a frame's submission to its arrival in the parent (its latency)."""
 
     render_s: list[float] = field(default_factory=list)
     noise_s: list[float] = field(default_factory=list)
+    age_s: list[float] = field(default_factory=list)
 
 
 def _child_main(model_bytes: bytes, camera: PinholeCamera, seed: int, zfar_m: float, noise: bool,
                 requests, frames) -> None:
     """The render process: requests (qpos bytes, k, step, stamp) in, (header, uint16 bytes) out."""
-    from binpick.service.frame import leave_realtime_priority
+    from binpick.service.frame import leave_realtime_priority, single_threaded_compute
     from sim.depth import DepthCamera  # imported here: the child builds its own GL context
 
     # A camera is its own device: behind the drives' real-time loop (under SCHED_FIFO it pushed the
     # real-time tasks into the kernel's RT throttling, and the drives faulted), ahead of vision and
     # the recorder (at their level its frames came 0.4 s late, at 8 of 30 Hz).
     leave_realtime_priority(nice=CAMERA_NICENESS)
+    single_threaded_compute()
+    # The parent stops this process (close()); a Ctrl-C to the process group is the parent's to handle.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         model = pickle.loads(model_bytes)
         data = mujoco.MjData(model)
@@ -80,11 +87,17 @@ def _child_main(model_bytes: bytes, camera: PinholeCamera, seed: int, zfar_m: fl
 
 
 class DepthProcess:
-    """Renders frames in a child process from snapshots of the positions (for real-time mode)."""
+    """Renders frames in a child process from snapshots of the positions (for real-time mode).
+
+    One frame in flight by default: a frame due while the last one is still rendering is dropped,
+    as a Kinect drops frames, rather than queued. With four in flight a starved renderer delivered
+    every frame 210-260 ms after its stamp (median, in the running cell on 2 cores), and vision's
+    n frames after a request came that much later.
+    """
 
     def __init__(self, model: mujoco.MjModel, camera: PinholeCamera, seed: int, zfar_m: float,
                  sink: Callable[[DepthFrame], None], noise: bool = True, block_when_full: bool = False,
-                 max_in_flight: int = 4):
+                 max_in_flight: int = 1):
         self.sink = sink
         self.block_when_full = block_when_full
         self.camera = camera
@@ -93,6 +106,7 @@ class DepthProcess:
         self._error: str | None = None
         self._closing = False
         self._slots = threading.BoundedSemaphore(max_in_flight)
+        self._submitted_s: dict[int, float] = {}
         ctx = mp.get_context("spawn")  # never fork a process that holds Zenoh and GL threads
         self._requests, child_requests = ctx.Pipe(duplex=False)[::-1]
         child_frames_recv, child_frames_send = ctx.Pipe(duplex=False)
@@ -122,6 +136,7 @@ class DepthProcess:
         if not self._slots.acquire(blocking=self.block_when_full):
             self.dropped += 1
             return False
+        self._submitted_s[frame_index] = time.perf_counter()
         try:
             self._requests.send((np.ascontiguousarray(qpos, dtype=np.float64).tobytes(), frame_index, step, stamp_ns))
         except (BrokenPipeError, OSError) as exc:
@@ -147,6 +162,9 @@ class DepthProcess:
             k, step, stamp, render_s, noise_s = header
             self.cam.render_s.append(render_s)
             self.cam.noise_s.append(noise_s)
+            submitted_s = self._submitted_s.pop(k, None)
+            if submitted_s is not None:
+                self.cam.age_s.append(time.perf_counter() - submitted_s)
             self._slots.release()
             depth_mm = np.frombuffer(buf, dtype=np.uint16).reshape(h, w)
             try:

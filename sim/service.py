@@ -180,6 +180,35 @@ def run_lockstep(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
         frame.stats.count("steps")
 
 
+class CameraStats:
+    """The Kinect renderer's timings on the stats key: render and noise time per frame, the frame's
+    age when it reaches the publisher (what vision's latency starts with), and frames dropped
+    because the renderer was still busy with the last one."""
+
+    def __init__(self, stats):
+        self._stats = stats
+        self._names = (("render_s", "depth_render_ms"), ("noise_s", "depth_noise_ms"), ("age_s", "depth_frame_age_ms"))
+        self._seen = {attr: 0 for attr, _ in self._names}
+
+    def update(self, emu) -> None:
+        cam = emu.depth_camera
+        if cam is None:
+            return
+        for attr, name in self._names:
+            values = getattr(cam, attr, None)
+            if values is None:
+                continue
+            tracker = self._stats.latency(name)
+            for v in values[self._seen[attr]:]:
+                tracker.add(1e3 * v)
+            self._seen[attr] = len(values)
+        self._stats.set_value("depth_frames_dropped", emu.depth_frames_dropped)
+
+    def summary(self) -> str:
+        parts = [f"{name} median {self._stats.latency(name).percentile(50):.1f}" for _, name in self._names]
+        return ", ".join(parts) + f", dropped {int(self._stats.values.get('depth_frames_dropped', 0))}"
+
+
 def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, duration_s: float | None,
                  max_catch_up_s: float = 0.016) -> None:
     tune_for_realtime()
@@ -202,6 +231,7 @@ def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
     # burst); after a longer stall the grid restarts: a burst of 25 ticks would leave the controller
     # no time to answer them (measured: 16 ms gives a real-time factor of 0.99 with the whole cell, 6 ms 0.97).
     runner = RealtimeRunner(emu, source, sink, max_catch_up_s=max_catch_up_s)
+    camera_stats = CameraStats(frame.stats)
     t_report = time.monotonic()
     chunk = 1.0
     while not frame.stop.is_set():
@@ -211,9 +241,10 @@ def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
         frame.stats.set_value("late_ticks", stats.late_ticks)
         frame.stats.set_value("commands_applied_late", emu.n_late_applied)
         frame.stats.set_value("commands_extrapolated", emu.n_extrapolated)
+        camera_stats.update(emu)
         if time.monotonic() - t_report > 10.0:
-            log.info("real-time factor %.3f, late ticks %d, max lag %.1f ms", stats.real_time_factor,
-                     stats.late_ticks, stats.max_lag_s * 1e3)
+            log.info("real-time factor %.3f, late ticks %d, max lag %.1f ms; %s", stats.real_time_factor,
+                     stats.late_ticks, stats.max_lag_s * 1e3, camera_stats.summary())
             t_report = time.monotonic()
         if duration_s is not None and stats.sim_s >= duration_s - 1e-9:
             break

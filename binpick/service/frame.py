@@ -63,8 +63,15 @@ def tune_for_realtime() -> None:
     sys.setswitchinterval(REALTIME_GIL_SWITCH_S)
 
 
+_AUTOGROUP_SWITCH = "/proc/sys/kernel/sched_autogroup_enabled"
+
+
 def apply_niceness(nice: int | None) -> None:
-    """Set this process's niceness before any thread starts (Linux: threads inherit it at creation)."""
+    """Set this process's niceness before any thread starts (Linux: threads inherit it at creation),
+    and its autogroup's: with autogroups on, a process's niceness weighs only against others of its
+    session, and the launcher starts each service in a session of its own. Without the group's
+    niceness, vision at -15 got a fair group's share, no more than a nice-19 job in another shell,
+    and waited on the run queue three quarters of the time it had work."""
     if nice is None:
         return
     try:
@@ -72,6 +79,22 @@ def apply_niceness(nice: int | None) -> None:
         log.info("niceness %d", os.getpriority(os.PRIO_PROCESS, 0))
     except (PermissionError, OSError) as exc:
         log.warning("cannot set niceness %d (%s); running at %d", nice, exc, os.getpriority(os.PRIO_PROCESS, 0))
+    _set_autogroup_niceness(nice)
+
+
+def _set_autogroup_niceness(nice: int) -> None:
+    try:
+        with open(_AUTOGROUP_SWITCH) as f:
+            if f.read().strip() != "1":
+                return
+        with open("/proc/self/autogroup", "w") as f:
+            f.write(str(nice))
+    except FileNotFoundError:
+        return  # no autogroups in this kernel: the process niceness is all there is
+    except OSError as exc:
+        log.warning("cannot set the autogroup niceness %d (%s)", nice, exc)
+        return
+    log.info("autogroup niceness %d", nice)
 
 
 def apply_realtime_priority(priority: int | None) -> None:
@@ -99,6 +122,20 @@ def leave_realtime_priority(nice: int | None = None) -> None:
         pass
     if nice is not None:
         apply_niceness(nice)
+
+
+def single_threaded_compute() -> None:
+    """One thread for OpenCV's loops and for llvmpipe (Mesa's CPU renderer; set before its GL context
+    exists). On 2 cores beside real-time processes that preempt whenever they wake, a loop split
+    across two threads waits for the preempted half: in the running cell the Kinect's render and noise
+    took 3-4 times their quiet time while its process used a fifth of a core."""
+    os.environ["LP_NUM_THREADS"] = "1"
+    try:
+        import cv2
+
+        cv2.setNumThreads(1)
+    except ImportError:
+        pass
 
 
 def settings_from_args(args: argparse.Namespace) -> ZenohSettings:

@@ -39,3 +39,26 @@ def test_rt_priority_reaches_threads_started_later_or_warns():
 def test_rt_priority_out_of_range_is_a_clear_error(priority):
     with pytest.raises(SystemExit, match="1..99"):
         apply_realtime_priority(priority)
+
+
+_NICE_CHILD = """
+import logging, sys
+logging.basicConfig(level=logging.INFO, stream=sys.stdout, format="%(levelname)s %(message)s")
+from binpick.service.frame import apply_niceness
+apply_niceness(7)
+print("group", open("/proc/self/autogroup").read().split()[-1])
+"""
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/autogroup"), reason="a kernel with autogroups")
+def test_niceness_also_sets_the_autogroup_of_a_service_in_its_own_session():
+    # The launcher starts each service in a session (and so an autogroup) of its own; there a process
+    # niceness alone weighs against nothing, the group's is what the scheduler compares.
+    with open("/proc/sys/kernel/sched_autogroup_enabled") as f:
+        if f.read().strip() != "1":
+            pytest.skip("autogroups are off")
+    out = subprocess.run([sys.executable, "-c", _NICE_CHILD], capture_output=True, text=True, timeout=30, check=True,
+                         start_new_session=True).stdout
+    assert "niceness 7" in out
+    assert "autogroup niceness 7" in out
+    assert "group 7" in out

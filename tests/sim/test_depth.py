@@ -102,8 +102,9 @@ def test_async_and_process_depth_frames_equal_sync_frames():
     runs = {}
     for mode in ("sync", "async", "process"):
         frames = []
+        # depth_block: wait for the renderer instead of dropping a frame due while it is busy
         e = CellEmulator(replace(CFG, seed=9), q_init_rad=np.array(Q_PARK_RAD), depth=mode,
-                         depth_sink=frames.append if mode != "sync" else None)
+                         depth_sink=frames.append if mode != "sync" else None, depth_block=mode != "sync")
         q0 = e.last_output.robot.setpoint_rad.copy()
         got = []
         for n in range(40):
@@ -119,6 +120,22 @@ def test_async_and_process_depth_frames_equal_sync_frames():
         for a, b in zip(runs["sync"], runs[mode][1:]):
             assert a.stamp_ns == b.stamp_ns
             np.testing.assert_array_equal(a.depth_mm, b.depth_mm)
+
+
+def test_a_frame_due_while_the_renderer_is_busy_is_dropped_not_queued():
+    from sim.depth_process import DepthProcess
+
+    frames = []
+    e = CellEmulator(replace(CFG, seed=9), q_init_rad=np.array(Q_PARK_RAD), depth="off")
+    proc = DepthProcess(e.model, e.cell.camera, seed=9, zfar_m=e.cell.camera_zfar_m, sink=frames.append)
+    qpos = e.data.qpos.copy()
+    assert proc.submit(qpos, 0, 0, 0)
+    assert not proc.submit(qpos, 1, 17, 33_333_334)  # rendering takes milliseconds: frame 0 is still in flight
+    assert proc.dropped == 1
+    proc.close()  # waits for the frame in flight
+    e.close()
+    assert [f.frame_index for f in frames] == [0]
+    assert len(proc.cam.age_s) == 1 and proc.cam.age_s[0] >= proc.cam.render_s[0] > 0.0
 
 
 def test_a_dead_render_process_is_a_clear_error():

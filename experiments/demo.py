@@ -39,11 +39,12 @@ def free_port() -> int:
 
 
 # Real time on a busy machine: the 2 ms loop first, then the emulated drives (both SCHED_FIFO, as
-# a real-time controller and the robot's own hardware would be), then vision (pipelining hides it).
+# a real-time controller and the robot's own hardware would be), then vision, ahead of the emulated
+# Kinect's renderer (-10): vision's bursts are on the robot's path, a frame dropped meanwhile is not.
 REALTIME_SCHEDULING = {
     "controller": ["--rt-priority", "20"],
     "sim": ["--rt-priority", "10"],
-    "vision": ["--nice", "-5"],
+    "vision": ["--nice", "-15"],
 }
 
 

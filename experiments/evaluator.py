@@ -159,6 +159,7 @@ class GraspEvaluator:
             "cycle_time_s_median": float(np.median(cycle_s)) if cycle_s.size else float("nan"),
             "dead_time_s_median": float(np.median(self.dead_times_s)) if self.dead_times_s else float("nan"),
             "dead_time_s_mean": float(np.mean(self.dead_times_s)) if self.dead_times_s else float("nan"),
+            "dead_times_s": [round(t, 6) for t in self.dead_times_s],  # per cycle, to pool runs
             "controller_failures": sorted({a.controller_says for a in judged if not a.success}),
             "by_kind": self.by_kind(),
         }

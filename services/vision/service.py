@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import logging
 import queue
+import time
 
 import numpy as np
 
@@ -20,6 +21,7 @@ from binpick.cell.gripper import load_gripper
 from binpick.codec import stamp_ns
 from binpick.msgs.v1 import vision_pb2
 from binpick.service import ServiceFrame, add_common_args
+from binpick.service.frame import single_threaded_compute
 from services.vision.algorithm.kernel import GraspType
 from services.vision.engine import DepthSample, PoseRequest, VisionEngine
 from services.vision.messages import correlation_image, gripper_pose_msg, result_msg
@@ -43,6 +45,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--seed", type=int, default=0, help="RANSAC seed (default: %(default)s)")
     parser.add_argument("--no-debug-images", action="store_true", help="do not publish the correlation map")
     args = parser.parse_args(argv)
+    single_threaded_compute()
     cell = load_cell()
     engine = VisionEngine(cell, load_gripper(args.gripper), n_frames=args.frames, seed=args.seed)
     inbox: queue.SimpleQueue = queue.SimpleQueue()
@@ -54,6 +57,9 @@ def main(argv: list[str]) -> int:
         pub_corr = frame.publisher(keys.VISION_CORRELATION)
         stats = frame.stats
         compute = stats.latency("pose_total")
+        # CPU time of the thread over a request's compute: well below pose_total means vision waited
+        # for a core (starved by the real-time processes and the camera), not that it is slow.
+        compute_cpu = stats.latency("pose_cpu")
         # Sim-time figures of the camera stream as vision sees it (a starved renderer shows here):
         # the gap between frames (33 ms at 30 Hz) and how long after a request its newest frame was taken.
         frame_gap = stats.latency("frame_interval_sim")
@@ -82,9 +88,13 @@ def main(argv: list[str]) -> int:
                     frame_gap.add((sample.stamp_ns - last_frame_stamp_ns) * 1e-6)
                 last_frame_stamp_ns = sample.stamp_ns
                 frame.last_stamp_ns = sample.stamp_ns
-            for reply in engine.ready():
+            cpu0_s = time.thread_time()
+            replies = engine.ready()
+            cpu_ms = 1e3 * (time.thread_time() - cpu0_s)
+            for reply in replies:
                 msg = result_msg(reply)
                 compute.add(msg.timings.total_ms)
+                compute_cpu.add(cpu_ms / len(replies))
                 if reply.frames:
                     frames_wait.add((reply.frames[-1].stamp_ns - reply.request.stamp_ns) * 1e-6)
                 stats.count(f"status/{reply.result.status.value}")
@@ -95,6 +105,6 @@ def main(argv: list[str]) -> int:
                     image = correlation_image(reply)
                     if image is not None:
                         pub_corr.put(image)
-                log.info("pose request at %.3f s: %s %s (%.1f ms)", reply.request.stamp_ns * 1e-9, reply.result.status.value,
-                         reply.result.reason, msg.timings.total_ms)
+                log.info("pose request at %.3f s: %s %s (%.1f ms, %.1f ms CPU)", reply.request.stamp_ns * 1e-9,
+                         reply.result.status.value, reply.result.reason, msg.timings.total_ms, cpu_ms / len(replies))
     return 0

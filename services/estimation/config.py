@@ -30,6 +30,11 @@ class ControllerConfig:
     dropoff_height_m: float = 0.22          # release height above the drop-off floor
     off_centre_torque_nm: float = 0.15      # a part pulling this hard about the jaws (m g |c|) is placed, not dropped
     stuck_min_mass_kg: float = 0.03         # after the release the wrist must carry at least this (and half the part) for the part to count as still held
+    # a part pulling harder than this about the jaws (m g |c|) is carried with the acceleration and
+    # jerk limits scaled by this / pull (not below gentle_transfer_min_scale; programs/
+    # unknown_objects.gentle_limits); 0: every part at the full limits
+    gentle_transfer_pull_nm: float = 0.0
+    gentle_transfer_min_scale: float = 0.3
     shed_height_m: float = 0.03             # a part still carried after the release is lowered until the TCP is this high above the drop-off floor (or it touches down)
     release_clearance_m: float = 0.03       # such a part is lowered until its far end is about this high
     retry_clearance_m: float = 0.05         # a next-best hypothesis must lie this far from a failed one

@@ -35,6 +35,11 @@ class ControllerConfig:
     # unknown_objects.gentle_limits); 0: every part at the full limits
     gentle_transfer_pull_nm: float = 0.0
     gentle_transfer_min_scale: float = 0.3
+    # after the depart, a part held off its centre of mass (hanging up to 2 |c| below the jaws, at
+    # most max_hang_m) is lifted over the bin's walls and arrives high enough over the drop-off's
+    # (programs/unknown_objects.carry_height_m); False: the depart's height and the drop pose
+    carry_over_walls: bool = False
+    max_hang_m: float = 0.20
     shed_height_m: float = 0.03             # a part still carried after the release is lowered until the TCP is this high above the drop-off floor (or it touches down)
     release_clearance_m: float = 0.03       # such a part is lowered until its far end is about this high
     retry_clearance_m: float = 0.05         # a next-best hypothesis must lie this far from a failed one

@@ -24,15 +24,17 @@ GRAVITY_MPS2 = 9.81
 DROP_PATTERN = ((0.0, 0.0), (0.5, 0.5), (-0.5, -0.5), (0.5, -0.5), (-0.5, 0.5), (0.5, 0.0), (-0.5, 0.0), (0.0, 0.5), (0.0, -0.5))
 
 
-def dropoff_pose(ctl: Controller, index: int | None = None) -> np.ndarray:
+def dropoff_pose(ctl: Controller, index: int | None = None, height_m: float | None = None) -> np.ndarray:
     """Gripper pose above the drop-off bin, approach axis down: above its centre, or (index) above
-    drop position index of DROP_PATTERN (cycled)."""
+    drop position index of DROP_PATTERN (cycled); the TCP ``height_m`` above the drop-off floor
+    (default ``dropoff_height_m``)."""
     box = ctl.arm.cell.dropoff
     X = np.eye(4)
     X[:3, :3] = np.diag([1.0, -1.0, -1.0])
     sx, sy = (0.0, 0.0) if index is None else DROP_PATTERN[index % len(DROP_PATTERN)]
     half = 0.5 * np.asarray(box.inner_size_m, dtype=float)
-    X[:3, 3] = box.floor_centre_W + np.array([sx * half[0], sy * half[1], ctl.config.dropoff_height_m])
+    h = ctl.config.dropoff_height_m if height_m is None else height_m
+    X[:3, 3] = box.floor_centre_W + np.array([sx * half[0], sy * half[1], h])
     return X
 
 
@@ -148,12 +150,12 @@ def com_offset_S(df_S_n: np.ndarray, dtau_S_nm: np.ndarray, min_force_n: float =
 
 
 def drop_joints(ctl: Controller, index: int, c_S_m: np.ndarray, q_seed_rad: np.ndarray,
-                max_shift_m: float = 0.10) -> np.ndarray:
+                max_shift_m: float = 0.10, height_m: float | None = None) -> np.ndarray:
     """Joint target of drop position ``index`` with the held part's centre of mass (c_S_m, in S)
     above the drop position instead of the gripper axis: a part held far from its centre (a rod by
     one end) then falls inside the drop-off, not onto its wall. The shift is limited to max_shift_m;
-    an unreachable shifted pose falls back to the plain one."""
-    X = dropoff_pose(ctl, index)
+    an unreachable shifted pose falls back to the plain one. ``height_m``: see :func:`dropoff_pose`."""
+    X = dropoff_pose(ctl, index, height_m)
     q0 = ctl.arm.ik_gripper(X, q_seed_rad)
     c_W = ctl.arm.X_WS(q0)[:3, :3] @ np.asarray(c_S_m, dtype=float)
     shift = c_W[:2]
@@ -167,6 +169,19 @@ def drop_joints(ctl: Controller, index: int, c_S_m: np.ndarray, q_seed_rad: np.n
         return ctl.arm.ik_gripper(X, q0)
     except RobotKinematicsError:
         return q0
+
+
+def hang_below_jaws_m(c_S_m: np.ndarray) -> float:
+    """How far (m) a held part may reach below the jaws: a part whose centre of mass lies |c| across
+    the gripper axis (c_S_m, see :func:`com_offset_S`) is held about that far from its centre, and
+    its far end lies about twice that from the jaws, which may hang down when it turns in them."""
+    return 2.0 * float(np.linalg.norm(c_S_m))
+
+
+def carry_height_m(wall_top_z_m: float, c_S_m: np.ndarray, clearance_m: float, max_hang_m: float) -> float:
+    """Lowest TCP height (W z, m) at which a held part clears a wall whose top is at wall_top_z_m:
+    its far end (:func:`hang_below_jaws_m`, at most max_hang_m) clearance_m above the wall."""
+    return float(wall_top_z_m + clearance_m + min(hang_below_jaws_m(c_S_m), max_hang_m))
 
 
 DROP_WALL_MARGIN_M = 0.04  # the gripper axis stays this far inside the drop-off's walls when it shifts a part
@@ -275,6 +290,23 @@ def shed_part(ctl: Controller, tare: Tare, part_mass_kg: float) -> Generator[Non
 # The held part's lowest point may lie anywhere down to the bin floor: the depart lifts the gripper
 # by the walls' height plus this much before the transfer swings it sideways over a wall.
 WALL_CLEARANCE_M = 0.02
+
+
+def lift_over_walls(ctl: Controller, c_S_m: np.ndarray) -> Generator[None, None, str]:
+    """After the depart: rise straight up until the held part (centre of mass c_S_m across the
+    gripper axis) clears the bin's walls however it hangs (:func:`carry_height_m`), if the depart
+    ended lower; a height the arm cannot reach is given up ("unreachable")."""
+    box = ctl.arm.cell.bin
+    z = carry_height_m(box.floor_centre_W[2] + box.wall_height_m, c_S_m, WALL_CLEARANCE_M, ctl.config.max_hang_m)
+    X = ctl.arm.X_WG(ctl.setpoint.position_rad)
+    if X[2, 3] >= z - 1e-3:
+        return "done"
+    X[2, 3] = z
+    try:
+        ctl.arm.ik_gripper(X, ctl.setpoint.position_rad)
+    except RobotKinematicsError:
+        return "unreachable"
+    return (yield from move_linear(ctl, X))
 
 
 def depart_pose(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) -> np.ndarray:
@@ -497,7 +529,21 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
         ctl.event("transfer", "start", f"held {mass_kg * 1000:.1f} g" + (f", off its centre: pulls {pull_nm:.2f} N m about the jaws" if off_centre else ""))
         k = drops % len(q_drops)
         limits = gentle_limits(ctl.limits, pull_nm, cfg.gentle_transfer_pull_nm, cfg.gentle_transfer_min_scale)
-        yield from move_joints(ctl, drop_joints(ctl, k, c_S, q_drops[k]), limits=limits, abort=pipeline_vision)
+        drop_height_m = None
+        if cfg.carry_over_walls:
+            # a part held far from its centre hangs lower than it lay: raise it over the bin's walls
+            # first, and arrive over the drop-off high enough to clear its walls too
+            yield from lift_over_walls(ctl, c_S)
+            box = ctl.arm.cell.dropoff
+            z_drop = carry_height_m(box.floor_centre_W[2] + box.wall_height_m, c_S, WALL_CLEARANCE_M, cfg.max_hang_m)
+            if z_drop > box.floor_centre_W[2] + cfg.dropoff_height_m:
+                drop_height_m = float(z_drop - box.floor_centre_W[2])
+                off_centre = True  # it is lowered before it is let go
+        try:
+            q_target = drop_joints(ctl, k, c_S, q_drops[k], height_m=drop_height_m)
+        except RobotKinematicsError:
+            q_target = drop_joints(ctl, k, c_S, q_drops[k])
+        yield from move_joints(ctl, q_target, limits=limits, abort=pipeline_vision)
         drops += 1
         dropped = ctl.frame.gripper_width_m < ctl.arm.cell.gripper.geometry.gap_min_m + cfg.jaw_empty_margin_m
         ctl.event("transfer", "end", "slipped: jaws closed on nothing" if dropped else "")

@@ -1,5 +1,5 @@
-"""A part pulling hard about the jaws is carried with lower joint limits: its inertial torque about
-the jaws (pull x acceleration / g) stays what it is at the reference pull."""
+"""Carrying a part held off its centre of mass: lower joint limits for one pulling hard about the
+jaws, and a height at which its far end clears the walls."""
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -42,3 +42,13 @@ def test_inertial_torque_stays_at_the_reference(pull_nm, ref_nm):
     # pull x acceleration limit is the reference's, unless the floor holds it
     out = gentle_limits(_limits(), pull_nm, ref_nm, 0.0)
     assert np.allclose(pull_nm * out.acceleration_rad_s2, ref_nm * 8.0)
+
+
+def test_carry_height_clears_the_wall_by_the_part_hanging_below_the_jaws():
+    from services.estimation.programs.unknown_objects import carry_height_m, hang_below_jaws_m
+
+    c = np.array([0.06, -0.08, 0.0])  # centre of mass 100 mm across the axis: far end ~200 mm away
+    assert np.isclose(hang_below_jaws_m(c), 0.2)
+    assert np.isclose(carry_height_m(0.17, c, 0.02, 0.5), 0.17 + 0.02 + 0.2)
+    assert np.isclose(carry_height_m(0.17, c, 0.02, 0.15), 0.17 + 0.02 + 0.15)  # capped
+    assert np.isclose(carry_height_m(0.10, np.zeros(3), 0.02, 0.2), 0.12)  # centred: the clearance alone

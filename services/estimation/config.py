@@ -30,11 +30,6 @@ class ControllerConfig:
     dropoff_height_m: float = 0.22          # release height above the drop-off floor
     off_centre_torque_nm: float = 0.15      # a part pulling this hard about the jaws (m g |c|) is placed, not dropped
     stuck_min_mass_kg: float = 0.03         # after the release the wrist must carry at least this (and half the part) for the part to count as still held
-    # a part pulling harder than this about the jaws (m g |c|) is carried with the acceleration and
-    # jerk limits scaled by this / pull (not below gentle_transfer_min_scale; programs/
-    # unknown_objects.gentle_limits); 0: every part at the full limits
-    gentle_transfer_pull_nm: float = 0.0
-    gentle_transfer_min_scale: float = 0.3
     # after the depart, a part held off its centre of mass (hanging up to 2 |c| below the jaws, at
     # most max_hang_m) is lifted over the bin's walls and arrives high enough over the drop-off's
     # (programs/unknown_objects.carry_height_m); False: the depart's height and the drop pose

@@ -11,7 +11,6 @@ import numpy as np
 
 from binpick.robot.errors import RobotKinematicsError
 from services.estimation.controller import Controller
-from services.estimation.motion import JointLimits
 from services.estimation.primitives import grip, hold, move_joints, move_linear, wait_s
 from services.estimation.view import CameraView
 from services.estimation.vision_link import VisionPose
@@ -214,21 +213,6 @@ def release_height_m(ctl: Controller, c_S_m: np.ndarray) -> float:
     cfg = ctl.config
     reach_m = 2.0 * float(np.linalg.norm(c_S_m))
     return float(min(cfg.dropoff_height_m, reach_m + cfg.release_clearance_m))
-
-
-def gentle_limits(limits: JointLimits, pull_nm: float, reference_nm: float, min_scale: float) -> JointLimits:
-    """Joint limits for carrying a part that pulls ``pull_nm`` (N m, m g |c|) about the jaws.
-
-    The inertial torque the part adds about the jaws grows with its pull and the acceleration, so
-    above ``reference_nm`` the acceleration and jerk limits are scaled by reference / pull (the
-    part's inertial torque then stays what it is at the reference), never below ``min_scale``, and
-    the velocity limits by the square root of that (the centripetal part of it goes with the
-    velocity squared). ``reference_nm`` <= 0 or a pull at most the reference: the limits unchanged."""
-    if reference_nm <= 0.0 or pull_nm <= reference_nm:
-        return limits
-    s = max(reference_nm / pull_nm, min_scale)
-    return JointLimits(limits.lower_rad, limits.upper_rad, np.sqrt(s) * limits.velocity_rad_s,
-                       s * limits.acceleration_rad_s2, s * limits.jerk_rad_s3)
 
 
 def lowered_release(ctl: Controller, tare: Tare, p_drop_W: np.ndarray) -> Generator[None, None, str]:
@@ -548,7 +532,6 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
         off_centre = pull_nm > cfg.off_centre_torque_nm
         ctl.event("transfer", "start", f"held {mass_kg * 1000:.1f} g" + (f", off its centre: pulls {pull_nm:.2f} N m about the jaws" if off_centre else ""))
         k = drops % len(q_drops)
-        limits = gentle_limits(ctl.limits, pull_nm, cfg.gentle_transfer_pull_nm, cfg.gentle_transfer_min_scale)
         drop_height_m = None
         if cfg.carry_over_walls:
             # a part held far from its centre hangs lower than it lay: raise it over the bin's walls
@@ -563,7 +546,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             q_target = drop_joints(ctl, k, c_S, q_drops[k], height_m=drop_height_m)
         except RobotKinematicsError:
             q_target = drop_joints(ctl, k, c_S, q_drops[k])
-        yield from move_joints(ctl, q_target, limits=limits, abort=pipeline_vision)
+        yield from move_joints(ctl, q_target, abort=pipeline_vision)
         drops += 1
         dropped = ctl.frame.gripper_width_m < ctl.arm.cell.gripper.geometry.gap_min_m + cfg.jaw_empty_margin_m
         ctl.event("transfer", "end", "slipped: jaws closed on nothing" if dropped else "")

@@ -102,8 +102,8 @@ class InProcessCell:
             if cmd.vision_request is not None:
                 req = cmd.vision_request
                 exclude = np.array(req.exclude_p_W) if req.exclude_p_W else None
-                self.engine.submit(PoseRequest(req.min_frame_stamp_ns, GraspType(req.grasp_type), self.ctl.config.vision_frames,
-                                               req.min_frame_stamp_ns, exclude, req.exclude_radius_m))
+                self.engine.submit(PoseRequest(req.stamp_ns, GraspType(req.grasp_type), self.ctl.config.vision_frames,
+                                               req.frames_from_ns, exclude, req.exclude_radius_m))
             if self.on_step is not None:
                 self.on_step(out, cmd.events)
             if cmd.finished:

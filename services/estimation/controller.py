@@ -143,9 +143,14 @@ class Controller:
     def command_gripper(self, action: str) -> None:
         self._out.gripper = action
 
-    def request_vision(self, grasp_type: str, exclude_p_W: list[np.ndarray] | None = None, exclude_radius_m: float = 0.0) -> None:
-        self._out.vision_request = VisionRequestOut(grasp_type, self.now_ns, list(exclude_p_W or []), exclude_radius_m)
-        self.vision.requested(self.now_ns)
+    def request_vision(self, grasp_type: str, exclude_p_W: list[np.ndarray] | None = None, exclude_radius_m: float = 0.0,
+                       frames_after_ns: int | None = None) -> None:
+        """Ask vision for a pose from the first n frames taken from now on, or from ``frames_after_ns``
+        on: a program that knows the arm has stayed out of the camera's view since then (asking again
+        after a reply without a pose, say) lets vision use frames it already holds."""
+        frames_from_ns = None if frames_after_ns is None else min(int(frames_after_ns), self.now_ns)
+        self._out.vision_request = VisionRequestOut(grasp_type, self.now_ns, list(exclude_p_W or []), exclude_radius_m, frames_from_ns)
+        self.vision.requested(self.now_ns, frames_from_ns)
         self.count("vision_requests")
 
     def publish_inertial(self, estimate: InertialEstimateOut) -> None:

@@ -229,7 +229,7 @@ class ControllerService:
             msg = vision_pb2.GripperPoseRequest(
                 grasp_type=vision_pb2.INNER if req.grasp_type == "inner" else vision_pb2.OUTER,
                 n_frames=self.ctl.config.vision_frames, exclude_radius_m=req.exclude_radius_m,
-                min_frame_stamp_ns=req.min_frame_stamp_ns)
+                min_frame_stamp_ns=req.frames_from_ns)
             msg.header.stamp_ns, msg.header.step, msg.header.frame_id = stamp_ns, out.step, "world"
             for p in req.exclude_p_W:
                 set_vec3(msg.exclude_p_w.add(), p)

@@ -17,9 +17,14 @@ class CycleEventOut:
 @dataclass
 class VisionRequestOut:
     grasp_type: str                      # "outer" or "inner"
-    min_frame_stamp_ns: int
+    stamp_ns: int                        # sim time of the request; the reply carries it back
     exclude_p_W: list[np.ndarray] = field(default_factory=list)
     exclude_radius_m: float = 0.0
+    min_frame_stamp_ns: int | None = None  # frames taken at or after this (None: from the request on)
+
+    @property
+    def frames_from_ns(self) -> int:
+        return self.stamp_ns if self.min_frame_stamp_ns is None else self.min_frame_stamp_ns
 
 
 @dataclass

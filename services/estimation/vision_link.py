@@ -1,9 +1,10 @@
 """The controller's side of the vision service: one outstanding request, and the rule that says
 when its reply takes effect (DESIGN.md, "Time and determinism").
 
-In lockstep a pose takes effect at a deadline fixed when it is requested: the request's sim time,
-plus the time n frames take to arrive at 30 Hz (an upper bound: n frame periods and one control
-step), plus the configured vision latency. The loop blocks at that deadline until the reply is in,
+In lockstep a pose takes effect at a deadline fixed when it is requested: when its n frames are in
+(an upper bound: n frame periods at 30 Hz and one control step from the first frame it may use, the
+request's own sim time unless it allows earlier frames), or the request's time if that is later,
+plus the configured vision latency. The loop blocks at that deadline until the reply is in,
 so a run repeats exactly whatever the wall clock does. In real time a pose takes effect when it
 arrives.
 """
@@ -46,12 +47,14 @@ class VisionLink:
         self.latency_ns = int(round(latency_ms * 1e6))
         self.timeout_ns = int(round(timeout_s * 1e9))
         self.pending_stamp_ns: int | None = None
+        self._pending_frames_from_ns = 0
         self._reply: VisionPose | None = None
         self._effective_ns = 0
         self.replies_ignored = 0
 
-    def requested(self, stamp_ns: int) -> None:
+    def requested(self, stamp_ns: int, frames_from_ns: int | None = None) -> None:
         self.pending_stamp_ns = stamp_ns
+        self._pending_frames_from_ns = stamp_ns if frames_from_ns is None else min(frames_from_ns, stamp_ns)
         self._reply = None
 
     @property
@@ -59,10 +62,11 @@ class VisionLink:
         """Lockstep: the sim time by which the reply must be in (the loop blocks there until it is)."""
         if self.pending_stamp_ns is None or self._reply is not None:
             return None
-        return self._deadline(self.pending_stamp_ns)
+        return self._deadline()
 
-    def _deadline(self, request_ns: int) -> int:
-        return request_ns + self.n_frames * FRAME_PERIOD_NS + STEP_NS + self.latency_ns
+    def _deadline(self) -> int:
+        frames_in_ns = self._pending_frames_from_ns + self.n_frames * FRAME_PERIOD_NS + STEP_NS
+        return max(self.pending_stamp_ns, frames_in_ns) + self.latency_ns
 
     def deliver(self, reply: VisionPose, now_ns: int) -> bool:
         """Hand a reply to the link; False (and counted) if it answers no outstanding request."""
@@ -70,7 +74,7 @@ class VisionLink:
             self.replies_ignored += 1
             return False
         self._reply = reply
-        self._effective_ns = self._deadline(reply.request_stamp_ns) if self.lockstep else now_ns
+        self._effective_ns = self._deadline() if self.lockstep else now_ns
         return True
 
     def take(self, now_ns: int) -> VisionPose | None:

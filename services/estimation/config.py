@@ -35,6 +35,10 @@ class ControllerConfig:
     # (programs/unknown_objects.carry_height_m); False: the depart's height and the drop pose
     carry_over_walls: bool = False
     max_hang_m: float = 0.20
+    # the depart lifts the grasp by the bin's wall height plus this (the part's lowest point may lie
+    # on the bin floor); the transfer's joint motion descends towards the drop pose as it crosses
+    # the wall, and a part that turned or slid in the jaws hangs lower than it lay
+    wall_clearance_m: float = 0.02
     # pipelined: the next pose is asked for only when the held part, too, is out of the camera's
     # view of the bin: anywhere within max(this, 2 |c|) of the TCP (programs/unknown_objects.
     # held_part_in_view); 0: when the arm is (the part it carries may still hang over the pile)

@@ -47,7 +47,7 @@ def test_drop_pose_puts_the_centre_of_mass_above_the_drop_position():
 
 
 def test_depart_lifts_the_lowest_possible_part_point_over_the_bin_walls():
-    from services.estimation.programs.unknown_objects import WALL_CLEARANCE_M, depart_pose, grasp_depth_m
+    from services.estimation.programs.unknown_objects import depart_pose, grasp_depth_m
 
     cell = load_cell()
     ctl = SimpleNamespace(arm=SimpleNamespace(cell=cell), config=ControllerConfig())
@@ -59,7 +59,7 @@ def test_depart_lifts_the_lowest_possible_part_point_over_the_bin_walls():
         Xd = depart_pose(ctl, X, d_a)
         lift = Xd[2, 3] - (z_top - grasp_depth_m(ctl, d_a))
         # a part reaching from the jaws down to the floor ends above the walls by the clearance
-        assert box.floor_centre_W[2] + lift >= wall_top + WALL_CLEARANCE_M - 1e-12
+        assert box.floor_centre_W[2] + lift >= wall_top + ctl.config.wall_clearance_m - 1e-12
         assert Xd[2, 3] >= z_top + ctl.config.approach_clearance_m - 1e-12
         assert np.allclose(Xd[:2, 3], X[:2, 3]) and np.allclose(Xd[:3, :3], X[:3, :3])
 

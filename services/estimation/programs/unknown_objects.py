@@ -289,8 +289,8 @@ def shed_part(ctl: Controller, tare: Tare, part_mass_kg: float) -> Generator[Non
 
 
 # The held part's lowest point may lie anywhere down to the bin floor: the depart lifts the gripper
-# by the walls' height plus this much before the transfer swings it sideways over a wall.
-WALL_CLEARANCE_M = 0.02
+# by the walls' height plus ControllerConfig.wall_clearance_m before the transfer swings it sideways
+# over a wall.
 
 
 def lift_over_walls(ctl: Controller, c_S_m: np.ndarray) -> Generator[None, None, str]:
@@ -298,7 +298,7 @@ def lift_over_walls(ctl: Controller, c_S_m: np.ndarray) -> Generator[None, None,
     gripper axis) clears the bin's walls however it hangs (:func:`carry_height_m`), if the depart
     ended lower; a height the arm cannot reach is given up ("unreachable")."""
     box = ctl.arm.cell.bin
-    z = carry_height_m(box.floor_centre_W[2] + box.wall_height_m, c_S_m, WALL_CLEARANCE_M, ctl.config.max_hang_m)
+    z = carry_height_m(box.floor_centre_W[2] + box.wall_height_m, c_S_m, ctl.config.wall_clearance_m, ctl.config.max_hang_m)
     X = ctl.arm.X_WG(ctl.setpoint.position_rad)
     if X[2, 3] >= z - 1e-3:
         return "done"
@@ -313,10 +313,10 @@ def lift_over_walls(ctl: Controller, c_S_m: np.ndarray) -> Generator[None, None,
 def depart_pose(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) -> np.ndarray:
     """Where the depart ends: the pre-grasp pose, or higher, so that the part, however far below the
     jaws it reaches (at most to the bin floor), clears the bin's walls: a lift of at least the wall
-    height plus WALL_CLEARANCE_M above the grasp."""
+    height plus ``wall_clearance_m`` above the grasp."""
     X = X_WG_top.copy()
     z_grasp = X_WG_top[2, 3] - grasp_depth_m(ctl, approach_depth_m)
-    X[2, 3] = max(X_WG_top[2, 3] + ctl.config.approach_clearance_m, z_grasp + ctl.arm.cell.bin.wall_height_m + WALL_CLEARANCE_M)
+    X[2, 3] = max(X_WG_top[2, 3] + ctl.config.approach_clearance_m, z_grasp + ctl.arm.cell.bin.wall_height_m + ctl.config.wall_clearance_m)
     return X
 
 
@@ -538,7 +538,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             # first, and arrive over the drop-off high enough to clear its walls too
             yield from lift_over_walls(ctl, c_S)
             box = ctl.arm.cell.dropoff
-            z_drop = carry_height_m(box.floor_centre_W[2] + box.wall_height_m, c_S, WALL_CLEARANCE_M, cfg.max_hang_m)
+            z_drop = carry_height_m(box.floor_centre_W[2] + box.wall_height_m, c_S, cfg.wall_clearance_m, cfg.max_hang_m)
             if z_drop > box.floor_centre_W[2] + cfg.dropoff_height_m:
                 drop_height_m = float(z_drop - box.floor_centre_W[2])
                 off_centre = True  # it is lowered before it is let go

@@ -1,0 +1,136 @@
+"""``binpick bench realtime``: the real-time cell over several piles, the robot's dead time pooled.
+
+Runs ``binpick demo`` (real time: the emulator, vision, controller and recorder as processes under
+SCHED_FIFO where allowed) once per seed, and pools what the ground-truth evaluator measured: the
+dead time of every cycle (the robot standing still waiting for a pose, from the recorded joint
+states), attempts and placements, cycle time, vision's time per pose, the emulator's real-time
+factor and the drive faults. With ``--with-sequential`` every pile also runs as the sequential
+baseline, so the two modes are compared on the same piles in one run.
+
+One run's median over a pile's 3-6 cycles says little; the pooled figures are the ones to quote.
+The figures depend on the machine's load: run it on a quiet machine (with autogroups, a job in
+another terminal competes as a group whatever its niceness; ``echo 19 > /proc/self/autogroup`` in
+that terminal makes it yield).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+_SIM_DONE = re.compile(r"done: (\d+) steps, real-time factor ([\d.]+), late ticks (\d+)")
+
+
+def parse_seeds(text: str) -> list[int]:
+    """'0-4' or '0,2,5' or '3' -> seeds."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        if "-" in part:
+            lo, hi = part.split("-", 1)
+            seeds.extend(range(int(lo), int(hi) + 1))
+        elif part:
+            seeds.append(int(part))
+    if not seeds:
+        raise argparse.ArgumentTypeError(f"no seeds in {text!r}")
+    return seeds
+
+
+def run_pile(seed: int, run_dir: Path, args: argparse.Namespace, sequential: bool) -> dict:
+    argv = [sys.executable, "-m", "binpick.cli.main", "demo", "--seed", str(seed), "--scenario", args.scenario,
+            "--parts", str(args.parts), "--run-dir", str(run_dir), "--max-wall-s", str(args.max_wall_s)]
+    if sequential:
+        argv.append("--sequential")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    with open(run_dir.parent / f"{run_dir.name}.log", "w") as log:
+        code = subprocess.run(argv, stdout=log, stderr=subprocess.STDOUT).returncode
+    summary_path = run_dir / "summary.json"
+    if not summary_path.exists():
+        return {"seed": seed, "error": f"binpick demo exited {code} without a summary (see {run_dir}.log)"}
+    s = json.loads(summary_path.read_text())
+    sim_log = (run_dir / "sim.log").read_text() if (run_dir / "sim.log").exists() else ""
+    done = _SIM_DONE.findall(sim_log)
+    controller_log = (run_dir / "controller.log").read_text() if (run_dir / "controller.log").exists() else ""
+    return {
+        "seed": seed, "exit_code": code, "attempts": s["attempts"], "successes": s["successes"],
+        "dead_times_s": s.get("dead_times_s", []), "dead_time_s_median": s["dead_time_s_median"],
+        "cycle_time_s_median": s["cycle_time_s_median"], "vision_ms_median": s["vision_ms_median"],
+        "parts_in_bin_at_end": s.get("parts_in_bin_at_end"), "parts_in_pile": s.get("parts_in_pile"),
+        "finished": s["finished"], "real_time_factor": float(done[-1][1]) if done else None,
+        "late_ticks": int(done[-1][2]) if done else None,
+        "drive_faults": controller_log.count("drive fault at step"),
+    }
+
+
+def pooled(runs: list[dict]) -> dict:
+    ok = [r for r in runs if "error" not in r]
+    dead = np.array([t for r in ok for t in r["dead_times_s"]])
+    cycles = [r["cycle_time_s_median"] for r in ok if np.isfinite(r["cycle_time_s_median"])]
+    return {
+        "runs": len(runs), "runs_failed": len(runs) - len(ok),
+        "attempts": sum(r["attempts"] for r in ok), "successes": sum(r["successes"] for r in ok),
+        "cycles": int(dead.size),
+        "dead_time_ms_median": float(1e3 * np.median(dead)) if dead.size else float("nan"),
+        "dead_time_ms_mean": float(1e3 * dead.mean()) if dead.size else float("nan"),
+        "dead_time_ms_p90": float(1e3 * np.percentile(dead, 90)) if dead.size else float("nan"),
+        "cycles_without_wait": int((dead < 1e-3).sum()),
+        "dead_time_ms_median_per_run": [round(1e3 * r["dead_time_s_median"], 1) if r["dead_times_s"] else None for r in ok],
+        "cycle_time_s_median_of_runs": float(np.median(cycles)) if cycles else float("nan"),
+        "vision_ms_median_per_run": [round(r["vision_ms_median"], 1) for r in ok],
+        "real_time_factor_min": min((r["real_time_factor"] for r in ok if r["real_time_factor"] is not None), default=None),
+        "drive_faults": sum(r["drive_faults"] for r in ok),
+    }
+
+
+def _line(name: str, p: dict) -> str:
+    return (f"{name:10s} {p['attempts']:3d} attempts, {p['successes']:3d} placed; {p['cycles']:3d} cycles: dead time median "
+            f"{p['dead_time_ms_median']:.1f} ms, mean {p['dead_time_ms_mean']:.1f} ms, p90 {p['dead_time_ms_p90']:.1f} ms, "
+            f"{p['cycles_without_wait']} without a wait; cycle {p['cycle_time_s_median_of_runs']:.3f} s; "
+            f"drive faults {p['drive_faults']}; slowest real-time factor {p['real_time_factor_min']}")
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="binpick bench realtime", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seeds", type=parse_seeds, default=parse_seeds("0-4"), help="piles, e.g. 0-4 or 0,2,7 (default: 0-4)")
+    parser.add_argument("--scenario", default="all_mixed", help="(default: %(default)s)")
+    parser.add_argument("--parts", type=int, default=12, help="(default: %(default)s)")
+    parser.add_argument("--with-sequential", action="store_true", help="also run every pile as the sequential baseline")
+    parser.add_argument("--max-wall-s", type=float, default=300.0, help="wall-time limit per pile (default: %(default)s)")
+    parser.add_argument("--run-root", type=Path, default=None, help="folder for the runs (default: runs/bench_realtime_<time>)")
+    parser.add_argument("--out", type=Path, default=Path("out/bench_realtime.json"), help="(default: %(default)s)")
+    args = parser.parse_args(argv)
+    root = args.run_root or Path("runs") / time.strftime("bench_realtime_%Y%m%d_%H%M%S")
+    modes = [("pipelined", False)] + ([("sequential", True)] if args.with_sequential else [])
+    result: dict = {"seeds": args.seeds, "scenario": args.scenario, "parts": args.parts, "run_root": str(root)}
+    t0 = time.monotonic()
+    for name, sequential in modes:
+        runs = []
+        for seed in args.seeds:
+            r = run_pile(seed, root / f"{name}_seed{seed}", args, sequential)
+            runs.append(r)
+            if "error" in r:
+                print(f"  {name} seed {seed}: {r['error']}", flush=True)
+            else:
+                print(f"  {name} seed {seed}: {r['successes']}/{r['attempts']} placed, dead time per cycle "
+                      f"{[round(1e3 * t) for t in r['dead_times_s']]} ms, vision {r['vision_ms_median']:.0f} ms, "
+                      f"real-time factor {r['real_time_factor']}, {r['parts_in_bin_at_end']} of {r['parts_in_pile']} left "
+                      f"({time.monotonic() - t0:.0f} s)", flush=True)
+        result[name] = {"pooled": pooled(runs), "runs": runs}
+    print()
+    for name, _ in modes:
+        print(_line(name, result[name]["pooled"]))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2))
+    print(f"\nwritten to {args.out}; runs in {root}")
+    return 0 if all(result[name]["pooled"]["runs_failed"] == 0 for name, _ in modes) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

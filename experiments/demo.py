@@ -140,7 +140,9 @@ def summary_table(summary: dict) -> str:
         ("dead time (median, robot waiting)", f"{1000 * summary['dead_time_s_median']:.1f} ms"),
         ("vision time per pose (median)", f"{summary['vision_ms_median']:.1f} ms"),
         ("finished", summary["finished"]),
-        ("left in the bin", f"{summary['parts_in_bin_at_end']} of {summary['parts_in_pile']} parts" if "parts_in_pile" in summary else "-"),
+        ("left in the bin", f"{summary['parts_in_bin_at_end']} of {summary['parts_in_pile']} parts"
+         + (" (" + ", ".join(f"{k} {n}" for k, n in summary.get("parts_in_bin_at_end_by_kind", {}).items()) + ")"
+            if summary.get("parts_in_bin_at_end_by_kind") else "") if "parts_in_pile" in summary else "-"),
     ]
     w = max(len(a) for a, _ in rows)
     return "\n".join(f"{a:<{w}}  {b}" for a, b in rows)

@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -161,6 +162,7 @@ class GraspEvaluator:
             "dead_time_s_mean": float(np.mean(self.dead_times_s)) if self.dead_times_s else float("nan"),
             "dead_times_s": [round(t, 6) for t in self.dead_times_s],  # per cycle, to pool runs
             "parts_in_bin_at_end": len(self._parts_in(self.bin)),  # how much of the pile the run cleared
+            "parts_in_bin_at_end_by_kind": dict(sorted(Counter(self.kinds.get(n, "?") for n in self._parts_in(self.bin)).items())),
             "parts_in_pile": len(self._parts),
             "controller_failures": sorted({a.controller_says for a in judged if not a.success}),
             "by_kind": self.by_kind(),

@@ -41,6 +41,8 @@ def run_mode(mode: str, attempts: int, pile: str, n_parts: int, seed: int, emula
     piles = 0
     by_kind: dict = {}
     finish = []
+    left_per_pile: list[int] = []  # parts in the bin when a pile's run ended (not cut by the attempt count)
+    left_by_kind: dict = {}
     sim_s = 0.0
     while len(per_attempt) < attempts:
         pile_seed = seed + piles
@@ -55,6 +57,10 @@ def run_mode(mode: str, attempts: int, pile: str, n_parts: int, seed: int, emula
         sim_s += log.steps * emu.cycle_s
         finish.append(log.finish_reason)
         s = evaluator.summary()
+        if log.finish_reason != "attempts used up":
+            left_per_pile.append(s["parts_in_bin_at_end"])
+            for kind, n in s["parts_in_bin_at_end_by_kind"].items():
+                left_by_kind[kind] = left_by_kind.get(kind, 0) + n
         per_attempt.extend(bool(a.success) for a in evaluator.attempts if a.success is not None)
         for kind, counts in evaluator.by_kind().items():
             total = by_kind.setdefault(kind, {"attempts": 0, "successes": 0})
@@ -81,6 +87,9 @@ def run_mode(mode: str, attempts: int, pile: str, n_parts: int, seed: int, emula
         "success_rate_ci95": [lo, hi],
         "piles": piles,
         "pile_finish_reasons": finish,
+        "parts_left_per_pile": left_per_pile,
+        "parts_left_median": float(np.median(left_per_pile)) if left_per_pile else float("nan"),
+        "parts_left_by_kind": dict(sorted(left_by_kind.items())),
         "cycle_time_s_median": float(np.median(cyc)) if cyc.size else float("nan"),
         "cycle_time_s_mean": float(np.mean(cyc)) if cyc.size else float("nan"),
         "dead_time_s_median": float(np.median(dead)) if dead else float("nan"),
@@ -95,6 +104,7 @@ def run_mode(mode: str, attempts: int, pile: str, n_parts: int, seed: int, emula
         "commands_refused": refused,
         "commands_held": held,
         "sim_time_s": sim_s,
+        "parts_per_pile": n_parts,
     }
 
 
@@ -110,6 +120,8 @@ def table(results: list[dict]) -> str:
     add("motion time (median)", lambda r: f"{r['motion_time_s_median']:.3f} s")
     add("vision time (median / p99)", lambda r: f"{r['vision_ms_median']:.1f} / {r['vision_ms_p99']:.1f} ms")
     add("commands refused / held", lambda r: f"{r['commands_refused']} / {r['commands_held']}")
+    add("parts left per pile (median)", lambda r: f"{r['parts_left_median']:.0f} of {r['parts_per_pile']}"
+        if r["parts_left_per_pile"] else "- (no pile ended before the attempt count)")
     widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
     return "\n".join("  ".join(c.ljust(w) for c, w in zip(row, widths)) for row in rows)
 
@@ -156,6 +168,8 @@ def main(argv: list[str]) -> int:
     print(table(results))
     for r in results:
         print(f"{r['mode']} by part kind: " + ", ".join(f"{k} {v['successes']}/{v['attempts']}" for k, v in r["by_kind"].items()))
+        print(f"{r['mode']} left in the bin when a pile ended: {r['parts_left_per_pile']} of {r['parts_per_pile']}; by kind "
+              + ", ".join(f"{k} {n}" for k, n in r["parts_left_by_kind"].items()))
     if "cycle_time_gain" in report:
         print(f"cycle time pipelined / sequential: {report['cycle_time_ratio_pipelined_over_sequential']:.3f} "
               f"(gain {100 * report['cycle_time_gain']:.1f}%)")

@@ -14,6 +14,7 @@ def _X(x, y, z):
 def test_summary_counts_the_parts_left_in_the_bin_and_lists_dead_times():
     cell = load_cell()
     ev = GraspEvaluator(cell.bin, cell.dropoff)
+    ev.kinds = {"a": "ycb", "b": "toy_wood"}
     b0, d0 = cell.bin.floor_centre_W, cell.dropoff.floor_centre_W
     parts = {"a": _X(b0[0] - 0.05, b0[1], b0[2] + 0.02), "b": _X(b0[0] + 0.05, b0[1], b0[2] + 0.02)}
     ev.observe_parts(0, parts)
@@ -26,5 +27,6 @@ def test_summary_counts_the_parts_left_in_the_bin_and_lists_dead_times():
     s = ev.summary()
     assert (s["attempts"], s["successes"]) == (1, 1)
     assert (s["parts_in_bin_at_end"], s["parts_in_pile"]) == (1, 2)  # b is still in the bin
+    assert s["parts_in_bin_at_end_by_kind"] == {"toy_wood": 1}
     assert s["dead_times_s"] == [0.0, 0.25]
     assert s["dead_time_s_median"] == 0.125

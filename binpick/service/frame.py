@@ -127,8 +127,9 @@ def leave_realtime_priority(nice: int | None = None) -> None:
 def single_threaded_compute() -> None:
     """One thread for OpenCV's loops and for llvmpipe (Mesa's CPU renderer; set before its GL context
     exists). On 2 cores beside real-time processes that preempt whenever they wake, a loop split
-    across two threads waits for the preempted half: in the running cell the Kinect's render and noise
-    took 3-4 times their quiet time while its process used a fifth of a core."""
+    across two threads waits for its preempted half, and the second thread only takes CPU from the
+    services beside it. On a quiet core it costs nothing measurable: a Kinect frame renders in
+    6.5-8.8 ms and its noise takes 5.4-5.7 ms either way."""
     os.environ["LP_NUM_THREADS"] = "1"
     try:
         import cv2

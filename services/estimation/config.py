@@ -39,6 +39,9 @@ class ControllerConfig:
     # on the bin floor); the transfer's joint motion descends towards the drop pose as it crosses
     # the wall, and a part that turned or slid in the jaws hangs lower than it lay
     wall_clearance_m: float = 0.02
+    # the transfer arrives over the drop-off no lower than it started (the joint motion otherwise
+    # descends towards the drop pose while it crosses the bin's wall); False: at dropoff_height_m
+    level_transfer: bool = False
     # pipelined: the next pose is asked for only when the held part, too, is out of the camera's
     # view of the bin: anywhere within max(this, 2 |c|) of the TCP (programs/unknown_objects.
     # held_part_in_view); 0: when the arm is (the part it carries may still hang over the pile)

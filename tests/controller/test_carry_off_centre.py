@@ -4,7 +4,8 @@ import numpy as np
 
 from binpick.cell.cell import load_cell
 from services.estimation.arm import ArmModel
-from services.estimation.programs.unknown_objects import carry_height_m, hang_below_jaws_m, held_part_in_view
+from services.estimation.programs.unknown_objects import (arrival_height_m, carry_height_m, hang_below_jaws_m,
+                                                         held_part_in_view)
 from services.estimation.view import CameraView
 
 
@@ -37,3 +38,10 @@ def test_a_held_part_shows_in_the_view_while_it_hangs_over_the_bin():
     # far away over the drop-off, even a long part is out of view
     far = cell.dropoff.floor_centre_W + np.array([0.0, 0.25, 0.22])
     assert not held_part_in_view(view, far, 0.05)
+
+
+def test_a_level_transfer_arrives_no_lower_than_it_starts():
+    assert arrival_height_m(0.22, None, 0.26) == 0.26
+    assert arrival_height_m(0.22, None, 0.18) == 0.22
+    assert arrival_height_m(0.22, 0.30, 0.26) == 0.30
+    assert arrival_height_m(0.22, 0.24, 0.27) == 0.27

@@ -293,6 +293,13 @@ def shed_part(ctl: Controller, tare: Tare, part_mass_kg: float) -> Generator[Non
 # over a wall.
 
 
+def arrival_height_m(dropoff_height_m: float, raised_m: float | None, start_height_m: float) -> float:
+    """TCP height above the drop-off floor (m) at which a level transfer arrives: the usual drop
+    height (or ``raised_m``, a height raised for a part hanging below the jaws), but never lower
+    than the height it starts at (``start_height_m``, also above the drop-off floor)."""
+    return float(max(dropoff_height_m if raised_m is None else raised_m, start_height_m))
+
+
 def lift_over_walls(ctl: Controller, c_S_m: np.ndarray) -> Generator[None, None, str]:
     """After the depart: rise straight up until the held part (centre of mass c_S_m across the
     gripper axis) clears the bin's walls however it hangs (:func:`carry_height_m`), if the depart
@@ -542,6 +549,11 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             if z_drop > box.floor_centre_W[2] + cfg.dropoff_height_m:
                 drop_height_m = float(z_drop - box.floor_centre_W[2])
                 off_centre = True  # it is lowered before it is let go
+        if cfg.level_transfer:
+            # the joint motion descends as it crosses the bin's wall: arriving no lower than it
+            # starts, the part keeps the depart's clearance over the wall (and is let go from there)
+            z_now = float(ctl.arm.X_WG(ctl.setpoint.position_rad)[2, 3]) - float(ctl.arm.cell.dropoff.floor_centre_W[2])
+            drop_height_m = arrival_height_m(cfg.dropoff_height_m, drop_height_m, z_now)
         try:
             q_target = drop_joints(ctl, k, c_S, q_drops[k], height_m=drop_height_m)
         except RobotKinematicsError:

@@ -42,10 +42,6 @@ class ControllerConfig:
     # the transfer arrives over the drop-off no lower than it started (the joint motion otherwise
     # descends towards the drop pose while it crosses the bin's wall); False: at dropoff_height_m
     level_transfer: bool = False
-    # pipelined: the next pose is asked for only when the held part, too, is out of the camera's
-    # view of the bin: anywhere within max(this, 2 |c|) of the TCP (programs/unknown_objects.
-    # held_part_in_view); 0: when the arm is (the part it carries may still hang over the pile)
-    held_part_view_reach_m: float = 0.0
     shed_height_m: float = 0.03             # a part still carried after the release is lowered until the TCP is this high above the drop-off floor (or it touches down)
     release_clearance_m: float = 0.03       # such a part is lowered until its far end is about this high
     retry_clearance_m: float = 0.05         # a next-best hypothesis must lie this far from a failed one

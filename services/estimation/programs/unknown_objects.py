@@ -12,7 +12,6 @@ import numpy as np
 from binpick.robot.errors import RobotKinematicsError
 from services.estimation.controller import Controller
 from services.estimation.primitives import grip, hold, move_joints, move_linear, wait_s
-from services.estimation.view import CameraView
 from services.estimation.vision_link import VisionPose
 
 GRAVITY_MPS2 = 9.81
@@ -182,22 +181,6 @@ def carry_height_m(wall_top_z_m: float, c_S_m: np.ndarray, clearance_m: float, m
     """Lowest TCP height (W z, m) at which a held part clears a wall whose top is at wall_top_z_m:
     its far end (:func:`hang_below_jaws_m`, at most max_hang_m) clearance_m above the wall."""
     return float(wall_top_z_m + clearance_m + min(hang_below_jaws_m(c_S_m), max_hang_m))
-
-
-def held_part_in_view(view: CameraView, p_TCP_W: np.ndarray, reach_m: float) -> bool:
-    """True if a held part, anywhere within reach_m of the TCP sideways and down to reach_m below
-    it (a box of 3 x 3 x 2 points), would show in the camera's view of the bin (the pixel rectangle
-    of ``view``, as :meth:`CameraView.arm_occludes_bin` tests the arm's own points): a frame taken
-    then sees the part the arm carries over the pile."""
-    r = float(reach_m)
-    offsets = np.array([[sx * r, sy * r, -sz * r] for sx in (-1, 0, 1) for sy in (-1, 0, 1) for sz in (0, 1)])
-    pts = np.asarray(p_TCP_W, dtype=float) + offsets
-    pts = pts[pts[:, 2] > view.floor_z_W]
-    if not len(pts):
-        return False
-    uv = view.camera.project(pts @ view.X_CW[:3, :3].T + view.X_CW[:3, 3])
-    inside = (uv[:, 0] >= view.u_range[0]) & (uv[:, 0] <= view.u_range[1]) & (uv[:, 1] >= view.v_range[0]) & (uv[:, 1] <= view.v_range[1])
-    return bool(inside.any())
 
 
 DROP_WALL_MARGIN_M = 0.04  # the gripper axis stays this far inside the drop-off's walls when it shifts a part
@@ -514,10 +497,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             if cfg.sequential:
                 return False
             if not requested:
-                q = ctl.setpoint.position_rad
-                if not ctl.view.arm_occludes_bin(q) and not (
-                        cfg.held_part_view_reach_m > 0.0
-                        and held_part_in_view(ctl.view, ctl.arm.X_WG(q)[:3, 3], max(hang_below_jaws_m(c_S), cfg.held_part_view_reach_m))):
+                if not ctl.view.arm_occludes_bin(ctl.setpoint.position_rad):
                     requested = True
                     ctl.event("vision_request", "instant", "arm out of view")
                     ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)

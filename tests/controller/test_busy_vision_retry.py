@@ -40,12 +40,14 @@ def test_a_reply_without_a_pose_during_the_transfer_asks_again_at_once():
 
 
 def test_the_sequential_baseline_is_unchanged():
-    # the robot waits after the place, and a reply without a pose is one more wait
+    # the robot waits after the place, and a reply without a pose is one more wait, a shorter one:
+    # the arm stayed out of view, so vision may use the frames taken since the reply's
     ctl, cell, events = run(ControllerConfig(sequential=True), {1})
     assert cell.placed == len(PARTS)
     assert not any(e.phase == "vision_request" for _, e in events)
     waits = dead_times(events)
-    assert len(waits) == len(PARTS) + 2 and all(w > 0.1 for w in waits)
+    assert len(waits) == len(PARTS) + 2 and all(w > 0.05 for w in waits)
+    assert waits[2] < waits[1] == waits[3]  # the wait after "no valid pose" against an ordinary one
 
 
 def test_replies_without_a_pose_still_end_a_hopeless_run():
@@ -57,3 +59,16 @@ def test_replies_without_a_pose_still_end_a_hopeless_run():
     no_pose = [e for _, e in events if (e.phase == "wait_vision" and e.edge == "end" and e.detail == "no valid pose")
                or (e.phase == "vision_request" and "while the arm is busy" in e.detail)]
     assert len(no_pose) == cfg.max_consecutive_failures
+
+
+def test_replies_without_a_pose_and_failed_attempts_are_counted_apart():
+    # three replies without a pose after the first place, then a pose on a part the jaws cannot hold
+    # (massless): the pose resets vision's count, so the run ends on four failed attempts in a row,
+    # not on the first failure (3 replies and 1 failure were once counted as four failures in a row)
+    cfg = ControllerConfig(max_consecutive_failures=4)
+    parts = [PARTS[0], (0.30, -0.05, 0.08, 0.0)]
+    ctl, cell, _, events = run_cell(cfg, parts, make_cell=lambda arm, p: FlakyVisionCell(arm, p, {1, 2, 3}))
+    assert cell.placed == 1
+    failed = [e for _, e in events if e.phase == "attempt" and e.edge == "end" and e.detail.startswith("failed")]
+    assert len(failed) == 4
+    assert ctl.finish_reason == "stopped after 4 failed attempts in a row"

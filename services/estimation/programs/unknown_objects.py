@@ -69,25 +69,27 @@ def wait_vision_logged(ctl: Controller, grasp_type: str, ready: VisionPose | Non
     return reply
 
 
-def wait_for_pose(ctl: Controller, grasp_type: str, failures_in_row: int,
+def wait_for_pose(ctl: Controller, grasp_type: str, no_pose_in_row: int,
                   exclude_p_W: Callable[[], list[np.ndarray]],
                   first: VisionPose | None = None) -> Generator[None, None, tuple[VisionPose | None, int, str]]:
-    """Wait for replies until one carries a pose. A reply without one counts as a failure in a row
-    and asks again, away from ``exclude_p_W()``. ``first``: a reply already taken while the arm was
-    busy, used before waiting (no dead time). Returns (reply, failures in a row, "") or, when the
-    run should end, (None, failures in a row, the reason)."""
+    """Wait for replies until one carries a pose. A reply without one adds to the replies without a
+    pose in a row (``no_pose_in_row`` of them came before) and asks again, away from
+    ``exclude_p_W()``; max_consecutive_failures of them end the run. ``first``: a reply already taken
+    while the arm was busy, used before waiting (no dead time). Returns (reply, 0, "") or, when the
+    run should end, (None, replies without a pose in a row, the reason)."""
     cfg = ctl.config
     while True:
         reply = yield from wait_vision_logged(ctl, grasp_type, ready=first)
         first = None
         if reply.status == "bin empty":
-            return None, failures_in_row, "bin empty"
+            return None, no_pose_in_row, "bin empty"
         if reply.status == "pose":
-            return reply, failures_in_row, ""
-        failures_in_row += 1
-        if failures_in_row >= cfg.max_consecutive_failures:
-            return None, failures_in_row, f"no graspable part ({reply.status}: {reply.reason})"
-        ctl.request_vision(grasp_type, exclude_p_W(), cfg.retry_clearance_m)
+            return reply, 0, ""
+        no_pose_in_row += 1
+        if no_pose_in_row >= cfg.max_consecutive_failures:
+            return None, no_pose_in_row, f"no graspable part ({reply.status}: {reply.reason})"
+        # the arm has waited out of view since this reply's frames: vision may use the frames after them
+        ctl.request_vision(grasp_type, exclude_p_W(), cfg.retry_clearance_m, frames_after_ns=reply.newest_frame_stamp_ns + 1)
 
 
 def alternatives(reply: VisionPose) -> list[tuple[np.ndarray, float]]:
@@ -436,7 +438,9 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
     yield from grip(ctl, "open")
     yield from move_joints(ctl, q_drop)
     ctl.request_vision(grasp_type)
-    attempts = failures_in_row = 0
+    # failed attempts (and refused poses) since the last placement, and vision's replies without a
+    # pose since its last pose: either run reaching max_consecutive_failures ends the run
+    attempts = failures_in_row = no_pose_in_row = 0
     reply: VisionPose | None = None
     candidates: list = []
     failed_at: list[np.ndarray] = []  # failed grasps of the current frame set
@@ -444,7 +448,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
     early: VisionPose | None = None  # the next pose's reply, taken while the arm was still busy
     while True:
         if not candidates:
-            reply, failures_in_row, stop = yield from wait_for_pose(ctl, grasp_type, failures_in_row, memory.excluded, first=early)
+            reply, no_pose_in_row, stop = yield from wait_for_pose(ctl, grasp_type, no_pose_in_row, memory.excluded, first=early)
             early = None
             if reply is None:
                 return stop
@@ -510,7 +514,9 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             else:
                 early_no_pose += 1
                 ctl.event("vision_request", "instant", f"{reply.status} while the arm is busy: asking again")
-                ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
+                # the arm has stayed out of view since: the frames after this reply's will do
+                ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m,
+                                   frames_after_ns=reply.newest_frame_stamp_ns + 1)
             return False
 
         # A part held far from its centre of mass swings in the jaws and, dropped, lands on its far
@@ -557,8 +563,9 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             ctl.event("attempt", "end", "failed: stuck in the gripper")
             return "a part is stuck in the gripper"
         ctl.event("attempt", "end", "failed: slipped" if dropped else "placed")
-        # the replies without a pose during the transfer count after the placement's reset
-        failures_in_row = failures_in_row + 1 if dropped else early_no_pose
+        failures_in_row = failures_in_row + 1 if dropped else 0
+        # the replies without a pose during the transfer count on (unless the slip changed the scene)
+        no_pose_in_row = 0 if dropped else early_no_pose
         if dropped:
             # the pose asked for during the transfer may lie on the part that just slipped: ask again
             early = None

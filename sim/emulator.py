@@ -14,6 +14,7 @@ names another step is late; it and a missing command hold the last setpoint and 
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -314,6 +315,7 @@ class CellEmulator:
             and jc.step > self._last_accepted_step
         if jc is not None:
             self.n_received += 1
+        extrapolated_before = drive.extrapolate_missing_steps - self._extrapolate_left
         if fresh:
             if self.fault.code != FaultCode.NONE and not jc.reset_fault:
                 self.n_refused += 1
@@ -350,6 +352,11 @@ class CellEmulator:
         fault = check_setpoint(q_new, v_new, self.q_sp, self.v_last, self.lower, self.upper, self.v_max, self.a_max,
                                dt, drive.velocity_margin, a_margin, self.step_index)
         if fault.code != FaultCode.NONE:
+            # where the setpoint came from, for whoever reads the fault: a late command moved on by its
+            # age, or the drive's own extrapolation, and what came before it
+            origin = (f"command for step {jc.step} at step {self.step_index}" if fresh
+                      else "extrapolated setpoint") + (f", after {extrapolated_before} extrapolated" if extrapolated_before else "")
+            fault = replace(fault, message=f"{fault.message} ({origin})")
             self.fault = fault
             self.n_refused += 1
             self.v_last = np.zeros(6)

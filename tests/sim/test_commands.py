@@ -169,3 +169,24 @@ def test_realtime_drives_keep_setpoints_on_sim_time_through_late_and_missing_com
         o = e.step(command(e.step_index))
     np.testing.assert_allclose(o.robot.setpoint_rad, at(e.step_index)[0], rtol=0, atol=1e-12)
     assert o.robot.fault.code == FaultCode.NONE
+
+
+def test_a_realtime_drive_fault_says_where_the_setpoint_came_from():
+    """A fault in real time names the command (the step it answers and when it came) and how many
+    extrapolated setpoints preceded it, so a fault after a stall can be told from a bad command."""
+    from dataclasses import replace
+
+    from sim.config import DriveLimits
+
+    e = CellEmulator(replace(CFG, drive=DriveLimits(max_command_age_steps=3, extrapolate_missing_steps=3)))
+    q0 = e.last_output.robot.setpoint_rad.copy()
+    dt = e.cycle_s
+    for _ in range(3):  # a smooth start: the arm holds still
+        o = e.step(Command(JointCommand(e.step_index, q0, np.zeros(6))))
+    o = e.step(Command(JointCommand(e.step_index, q0, np.zeros(6))))
+    # then a velocity step no drive follows in one cycle (5 x the acceleration limit), on a fresh command
+    v = np.zeros(6)
+    v[5] = 5.0 * e.a_max[5] * dt
+    o = e.step(Command(JointCommand(e.step_index, q0 + v * dt, v)))
+    assert o.robot.fault.code == FaultCode.VELOCITY_JUMP
+    assert f"(command for step {e.step_index - 1} at step {e.step_index - 1})" in o.robot.fault.message

@@ -32,8 +32,12 @@ class ControllerConfig:
     stuck_min_mass_kg: float = 0.03         # after the release the wrist must carry at least this (and half the part) for the part to count as still held
     # after the depart, a part held off its centre of mass (hanging up to 2 |c| below the jaws, at
     # most max_hang_m) is lifted over the bin's walls and arrives high enough over the drop-off's
-    # (programs/unknown_objects.carry_height_m); False: the depart's height and the drop pose
-    carry_over_walls: bool = False
+    # (programs/unknown_objects.carry_height_m); False: the depart's height and the drop pose.
+    # With level_transfer, the transfer arrives no lower than it starts. 130 attempts each, all_mixed
+    # seeds 0.. and 40.. (diagnosis runs): both off 121 + 121 of 260 (10 failures in the transfer or
+    # release: held parts, rods most, sweeping the bin's wall as the transfer descended); carry
+    # alone 123 + 119; both on 122 + 124 (1 such failure; rods 63/73 -> 61/66)
+    carry_over_walls: bool = True
     max_hang_m: float = 0.20
     # the depart lifts the grasp by the bin's wall height plus this (the part's lowest point may lie
     # on the bin floor); the transfer's joint motion descends towards the drop pose as it crosses
@@ -41,7 +45,7 @@ class ControllerConfig:
     wall_clearance_m: float = 0.02
     # the transfer arrives over the drop-off no lower than it started (the joint motion otherwise
     # descends towards the drop pose while it crosses the bin's wall); False: at dropoff_height_m
-    level_transfer: bool = False
+    level_transfer: bool = True
     shed_height_m: float = 0.03             # a part still carried after the release is lowered until the TCP is this high above the drop-off floor (or it touches down)
     release_clearance_m: float = 0.03       # such a part is lowered until its far end is about this high
     retry_clearance_m: float = 0.05         # a next-best hypothesis must lie this far from a failed one

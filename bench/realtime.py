@@ -126,6 +126,10 @@ def main(argv: list[str]) -> int:
     print()
     for name, _ in modes:
         print(_line(name, result[name]["pooled"]))
+    if args.with_sequential:
+        ratio = result["pipelined"]["pooled"]["cycle_time_s_median_of_runs"] / result["sequential"]["pooled"]["cycle_time_s_median_of_runs"]
+        result["cycle_time_ratio_pipelined_over_sequential"] = ratio
+        print(f"cycle time pipelined / sequential: {ratio:.3f} (gain {100 * (1 - ratio):.1f}%)")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2))
     print(f"\nwritten to {args.out}; runs in {root}")

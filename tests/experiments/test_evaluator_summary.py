@@ -2,13 +2,12 @@
 import numpy as np
 
 from binpick.cell.cell import load_cell
+from binpick.geometry.transforms import make_X
 from experiments.evaluator import GraspEvaluator
 
 
 def _X(x, y, z):
-    X = np.eye(4)
-    X[:3, 3] = [x, y, z]
-    return X
+    return make_X(np.eye(3), np.array([x, y, z]))
 
 
 def test_summary_counts_the_parts_left_in_the_bin_and_lists_dead_times():

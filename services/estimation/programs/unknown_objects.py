@@ -273,11 +273,6 @@ def shed_part(ctl: Controller, tare: Tare, part_mass_kg: float) -> Generator[Non
     return "stuck" if stuck else "shed"
 
 
-# The held part's lowest point may lie anywhere down to the bin floor: the depart lifts the gripper
-# by the walls' height plus ControllerConfig.wall_clearance_m before the transfer swings it sideways
-# over a wall.
-
-
 def arrival_height_m(dropoff_height_m: float, raised_m: float | None, start_height_m: float) -> float:
     """TCP height above the drop-off floor (m) at which a level transfer arrives: the usual drop
     height (or ``raised_m``, a height raised for a part hanging below the jaws), but never lower
@@ -285,12 +280,18 @@ def arrival_height_m(dropoff_height_m: float, raised_m: float | None, start_heig
     return float(max(dropoff_height_m if raised_m is None else raised_m, start_height_m))
 
 
+def carry_height_over_m(ctl: Controller, box, c_S_m: np.ndarray) -> float:
+    """:func:`carry_height_m` over the walls of ``box`` (the bin or the drop-off), with the
+    controller's clearance and hang limit."""
+    wall_top_z_m = box.floor_centre_W[2] + box.wall_height_m
+    return carry_height_m(wall_top_z_m, c_S_m, ctl.config.wall_clearance_m, ctl.config.max_hang_m)
+
+
 def lift_over_walls(ctl: Controller, c_S_m: np.ndarray) -> Generator[None, None, str]:
     """After the depart: rise straight up until the held part (centre of mass c_S_m across the
     gripper axis) clears the bin's walls however it hangs (:func:`carry_height_m`), if the depart
     ended lower; a height the arm cannot reach is given up ("unreachable")."""
-    box = ctl.arm.cell.bin
-    z = carry_height_m(box.floor_centre_W[2] + box.wall_height_m, c_S_m, ctl.config.wall_clearance_m, ctl.config.max_hang_m)
+    z = carry_height_over_m(ctl, ctl.arm.cell.bin, c_S_m)
     X = ctl.arm.X_WG(ctl.setpoint.position_rad)
     if X[2, 3] >= z - 1e-3:
         return "done"
@@ -531,7 +532,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             # first, and arrive over the drop-off high enough to clear its walls too
             yield from lift_over_walls(ctl, c_S)
             box = ctl.arm.cell.dropoff
-            z_drop = carry_height_m(box.floor_centre_W[2] + box.wall_height_m, c_S, cfg.wall_clearance_m, cfg.max_hang_m)
+            z_drop = carry_height_over_m(ctl, box, c_S)
             if z_drop > box.floor_centre_W[2] + cfg.dropoff_height_m:
                 drop_height_m = float(z_drop - box.floor_centre_W[2])
                 off_centre = True  # it is lowered before it is let go

@@ -4,6 +4,7 @@ mass spread uniformly over the hulls)."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,9 @@ from scipy.spatial import ConvexHull
 from sim.errors import SceneError
 from sim.parts.spec import MeshGeom, PartSpec
 
-OBJECTS_DIR = Path("/work/shared/objects")
+# The meshes ship with the repository (sim/assets/objects, with their licences); an environment
+# variable may point at another folder of the same layout.
+OBJECTS_DIR = Path(os.environ.get("BINPICK_OBJECTS_DIR") or Path(__file__).resolve().parents[1] / "assets" / "objects")
 
 # Published YCB masses (kg); master_chef_can as the source scales it (0.7).
 YCB_MASS_KG = {
@@ -24,6 +27,15 @@ YCB_MASS_KG = {
 YCB_BIN_SIZED = ("banana", "foam_brick", "gelatin_box", "potted_meat_can", "scissors", "tomato_soup_can")
 BLOB_SCALE = 0.015
 BLOB_MASS_KG = 0.1
+
+
+def read_mesh_file(path: Path) -> bytes:
+    """The bytes of a mesh file; a missing or unreadable one is a SceneError naming it."""
+    try:
+        return Path(path).read_bytes()
+    except OSError as e:
+        raise SceneError(f"cannot read mesh {path}: {e.strerror or e} (object folder {OBJECTS_DIR}; "
+                         "BINPICK_OBJECTS_DIR chooses another)") from e
 
 
 def obj_vertices(data: bytes) -> np.ndarray:
@@ -63,11 +75,13 @@ def _colour(rng: np.random.Generator) -> tuple[float, float, float, float]:
 def ycb(name: str, obj: str, rng: np.random.Generator, root: Path = OBJECTS_DIR) -> PartSpec:
     folder = root / "ycb" / obj
     hulls = sorted((folder / "collision").glob("hull_*.obj"))
-    assets = {f"{name}_visual.obj": (folder / "visual.obj").read_bytes()}
+    if not hulls:
+        raise SceneError(f"YCB object {obj!r} has no convex hulls in {folder / 'collision'}")
+    assets = {f"{name}_visual.obj": read_mesh_file(folder / "visual.obj")}
     meshes = [MeshGeom(f"{name}_visual.obj", 1.0, "visual")]
     vol = 0.0
     for k, h in enumerate(hulls):
-        data = h.read_bytes()
+        data = read_mesh_file(h)
         assets[f"{name}_hull{k}.obj"] = data
         meshes.append(MeshGeom(f"{name}_hull{k}.obj", 1.0, "collision"))
         vol += hull_volume_m3(obj_vertices(data))
@@ -78,7 +92,7 @@ def blob(name: str, index: int, rng: np.random.Generator, root: Path = OBJECTS_D
     """Procedural blob ``index``: contacts and rendering both use its convex hull (a blob's mesh is
     concave, and MuJoCo would collide with the hull while the camera saw the mesh)."""
     path = root / "random" / f"{index:03d}" / f"{index:03d}.obj"
-    vertices = obj_vertices(path.read_bytes())
+    vertices = obj_vertices(read_mesh_file(path))
     vol = hull_volume_m3(vertices * BLOB_SCALE)
     return PartSpec(name, "blob", BLOB_MASS_KG / vol, meshes=(MeshGeom(f"{name}.obj", BLOB_SCALE, "both"),),
                     assets={f"{name}.obj": hull_obj(vertices)}, rgba=_colour(rng))

@@ -105,8 +105,15 @@ def liveliness_key(service: str, cell: str = DEFAULT_CELL) -> str:
     return f"{cell_prefix(cell)}/alive/{_checked(service)}"
 
 
-def liveliness_pattern(cell: str = DEFAULT_CELL) -> str:
-    return f"{cell_prefix(cell)}/alive/*"
+def liveliness_pattern(cell: str | None = DEFAULT_CELL) -> str:
+    """The liveliness tokens of ``cell``'s services; of every cell's with None."""
+    return f"{ROOT}/*/alive/*" if cell is None else f"{cell_prefix(cell)}/alive/*"
+
+
+def cell_of_key(key: str) -> str | None:
+    """The cell chunk of a binpick key (``binpick/<cell>/...``); None for other keys."""
+    parts = key.split("/", 2)
+    return parts[1] if len(parts) >= 3 and parts[0] == ROOT else None
 
 
 def all_keys(cell: str = DEFAULT_CELL) -> str:

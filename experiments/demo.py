@@ -25,8 +25,11 @@ from binpick.launch.launcher import Launcher, new_run_dir
 from binpick.msgs.convert import pose_X, vec3
 from binpick.msgs.v1 import cycle_pb2
 from binpick.transport import TypedSubscriber, ZenohSettings, close_session, open_session
+from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT
 from experiments.evaluator import GraspEvaluator
+from services.estimation.controller import DRIVE_FAULT_DETAIL
 
+DEFAULT_ROUTER_PORT = int(DEFAULT_ROUTER_ENDPOINT.rsplit(":", 1)[1])
 _EDGE = {cycle_pb2.CycleEvent.START: "start", cycle_pb2.CycleEvent.END: "end", cycle_pb2.CycleEvent.INSTANT: "instant"}
 
 
@@ -36,6 +39,36 @@ def free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         return sock.getsockname()[1]
+
+
+def port_is_free(port: int) -> bool:
+    import socket
+
+    with socket.socket() as sock:
+        try:
+            sock.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+def router_port(requested: int) -> int:
+    """``requested``, or (0) the default router port when it is free, so that ``binpick status``
+    finds the demo from anywhere, else a free one (the tools find that through runs/latest)."""
+    if requested:
+        return requested
+    return DEFAULT_ROUTER_PORT if port_is_free(DEFAULT_ROUTER_PORT) else free_port()
+
+
+def exit_status(finished: str, last_attempt_detail: str, drive_faults: int) -> tuple[int, str | None]:
+    """The demo's exit status and, when it is not 0, the one line that says why."""
+    if finished == "interrupted":
+        return 130, "interrupted"
+    if finished == "time limit":
+        return 1, "the run did not end within the time limit (--max-sim-s, --max-wall-s)"
+    if last_attempt_detail == DRIVE_FAULT_DETAIL:
+        return 1, f"the run ended after a drive fault ({drive_faults} in all): the drives refused the commands"
+    return 0, None
 
 
 # Real time on a busy machine: the 2 ms loop first, then the emulated drives (both SCHED_FIFO, as
@@ -95,6 +128,8 @@ class DemoWatcher:
         self.vision_ms: list[float] = []
         self.events = 0
         self.sim_time_s = 0.0
+        self.drive_faults = 0
+        self.last_attempt_detail = ""
 
     def drain(self, report) -> None:
         while True:
@@ -110,7 +145,11 @@ class DemoWatcher:
                 edge = _EDGE[msg.edge]
                 self.evaluator.observe_events(stamp, [(msg.phase, edge, msg.detail)])
                 if msg.phase == "attempt" and edge == "end":
+                    self.last_attempt_detail = msg.detail
                     report(f"  attempt {msg.attempt} at {stamp * 1e-9:7.2f} s sim time: {msg.detail}")
+                if msg.phase == "run" and edge == "instant" and msg.detail.startswith("drive fault"):
+                    self.drive_faults += 1
+                    report(f"  {stamp * 1e-9:7.2f} s sim time: {msg.detail}")
                 if msg.phase == "run" and edge == "end":
                     self.finished = msg.detail
             elif r.key.endswith(keys.TRUTH_PARTS.suffix):
@@ -139,6 +178,7 @@ def summary_table(summary: dict) -> str:
         ("cycle time (median, pick to pick)", f"{summary['cycle_time_s_median']:.3f} s"),
         ("dead time (median, robot waiting)", f"{1000 * summary['dead_time_s_median']:.1f} ms"),
         ("vision time per pose (median)", f"{summary['vision_ms_median']:.1f} ms"),
+        ("drive faults (recovered from)", f"{summary.get('drive_faults', 0)}"),
         ("finished", summary["finished"]),
         ("left in the bin", f"{summary['parts_in_bin_at_end']} of {summary['parts_in_pile']} parts"
          + (" (" + ", ".join(f"{k} {n}" for k, n in summary.get("parts_in_bin_at_end_by_kind", {}).items()) + ")"
@@ -158,13 +198,15 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--max-sim-s", type=float, default=240.0, help="stop after this much sim time (default: %(default)s)")
     parser.add_argument("--max-wall-s", type=float, default=900.0, help="stop after this much wall time (default: %(default)s)")
     parser.add_argument("--run-dir", type=Path, help="run folder (default: runs/<timestamp>)")
-    parser.add_argument("--port", type=int, default=0, help="router port on 127.0.0.1 (default: a free one)")
+    parser.add_argument("--port", type=int, default=0,
+                        help=f"router port on 127.0.0.1 (default: {DEFAULT_ROUTER_PORT} if free, else a free one; "
+                             "binpick status, get and record find it through runs/latest either way)")
     parser.add_argument("--cell", default=keys.DEFAULT_CELL, help="cell name (default: %(default)s)")
     parser.add_argument("--no-record", action="store_true", help="do not record the run")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a controller setting")
     args = parser.parse_args(argv)
 
-    endpoint = f"tcp/127.0.0.1:{args.port or free_port()}"
+    endpoint = f"tcp/127.0.0.1:{router_port(args.port)}"
     run_dir = args.run_dir or new_run_dir()
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -176,8 +218,9 @@ def main(argv: list[str]) -> int:
     watcher = session = None
     try:
         launcher.start()
-        print(f"  query the running cell from another shell: binpick status --connect {endpoint}; "
-              f"binpick get --connect {endpoint} 'binpick/{args.cell}/**/$*pose'", flush=True)
+        elsewhere = "" if endpoint == DEFAULT_ROUTER_ENDPOINT else f" (from another folder add --connect {endpoint})"
+        print(f"  query the running cell from another shell: binpick status; "
+              f"binpick get 'binpick/{args.cell}/**/$*pose'{elsewhere}", flush=True)
         session = open_session(ZenohSettings(connect=(endpoint,)))
         watcher = DemoWatcher(session, args.cell)
         last_note = 0.0
@@ -217,6 +260,7 @@ def main(argv: list[str]) -> int:
         **s,
         "vision_ms_median": float(np.median(watcher.vision_ms)) if watcher and watcher.vision_ms else float("nan"),
         "finished": watcher.finished if watcher and watcher.finished else "interrupted",
+        "drive_faults": watcher.drive_faults if watcher else 0,
         "sim_time_s": watcher.sim_time_s if watcher else 0.0,
         "wall_time_s": time.monotonic() - t0,
         "mode": "lockstep" if args.lockstep else "realtime",
@@ -228,4 +272,9 @@ def main(argv: list[str]) -> int:
     print()
     print(summary_table(summary))
     print(f"\nrecording and logs in {run_dir} (binpick info {run_dir}/demo.mcap)")
-    return 0 if summary["finished"] not in ("interrupted",) else 130
+    if launcher.failed:
+        return 1
+    status, why = exit_status(summary["finished"], watcher.last_attempt_detail if watcher else "", summary["drive_faults"])
+    if why:
+        print(f"binpick demo: {why}", file=sys.stderr)
+    return status

@@ -61,6 +61,12 @@ def main(argv: list[str] | None = None) -> int:
     except BinpickError as exc:  # a configuration or connection problem: the message says it all, no traceback
         print(f"binpick {name}: {exc}", file=sys.stderr)
         return 1
+    except BrokenPipeError:
+        # output piped into a reader that stopped early (``| head``): end quietly, as Unix tools do;
+        # stdout goes to /dev/null so that flushing it at exit does not raise again
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--timeout", type=float, default=1.0, help="seconds to wait for replies (default: %(default)s)")
     parser.add_argument("--brief", action="store_true", help="names only, no stats")
     args = parser.parse_args(argv)
-    session = open_session(settings_from_args(args))
+    session = open_session(settings_from_args(args, discover=True))
     try:
         names = alive_services(session, args.cell, args.timeout)
         if not names:

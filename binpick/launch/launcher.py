@@ -24,6 +24,7 @@ from pathlib import Path
 from binpick.launch.deployment import Deployment, ServiceSpec
 from binpick.launch.errors import LaunchError
 from binpick.launch.process import ManagedProcess, describe_exit
+from binpick.launch.running_cell import announce, runs_root, withdraw
 from binpick.transport import AliveWatcher, ZenohSettings, close_session, open_session
 
 
@@ -65,9 +66,10 @@ class ServiceRun:
     pids: list[int] = field(default_factory=list)
 
 
-def new_run_dir(root: Path | str = "runs") -> Path:
-    """``root/<YYYYmmdd-HHMMSS>``, with a ``-N`` suffix if that folder exists."""
-    root = Path(root)
+def new_run_dir(root: Path | str | None = None) -> Path:
+    """``root/<YYYYmmdd-HHMMSS>`` (default root: ``runs``, or ``$BINPICK_RUNS_DIR``), with a ``-N``
+    suffix if that folder exists."""
+    root = Path(root) if root is not None else runs_root()
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     path = root / stamp
     n = 1
@@ -200,6 +202,7 @@ class Launcher:
         if self._session is not None:
             close_session(self._session)
             self._session = None
+        withdraw(self.run_dir)
         self._say("launcher", "stopped", f"all stopped; logs in {self.run_dir}")
         if self._log is not None:
             self._log.close()
@@ -353,6 +356,7 @@ class Launcher:
             what = f"{z.mode} session connected to {list(settings.connect)} (router not embedded)"
         self._session = open_session(settings)
         self._watcher = AliveWatcher(self._session, d.cell, on_change=lambda name, up: self._changes.put((name, up)))
+        announce(self.run_dir, d.router.endpoint, d.cell)
         self._say("launcher", "started", f"{what}; cell {d.cell}; run folder {self.run_dir}")
 
     def _grace(self) -> tuple[float, float]:

@@ -13,6 +13,7 @@ from pathlib import Path
 import zenoh
 
 from binpick import codec, keys
+from binpick.launch.running_cell import find_running_cell
 from binpick.service.stats import Stats
 from binpick.transport import (
     DropCounter,
@@ -139,8 +140,20 @@ def single_threaded_compute() -> None:
         pass
 
 
-def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
-    """Options given on the command line override the config file; without a file, the defaults apply."""
+def settings_from_args(args: argparse.Namespace, discover: bool = False) -> ZenohSettings:
+    """Options given on the command line override the config file; without a file, the defaults apply.
+
+    ``discover`` (the client tools): with neither ``--connect`` nor ``--zenoh-config``, connect to
+    the cell that the newest launcher under ``runs/`` runs (``binpick demo`` picks a free port when
+    7447 is taken), else to the default router endpoint."""
+    if discover and args.zenoh_config is None and not args.connect:
+        running = find_running_cell()
+        if running is not None:
+            args.connect = [running.endpoint]
+            if running.zenoh_config is not None:
+                args.zenoh_config = running.zenoh_config
+            if getattr(args, "cell", None) == keys.DEFAULT_CELL:
+                args.cell = running.cell
     if args.zenoh_config is not None:
         return ZenohSettings(
             mode=args.zenoh_mode,
@@ -189,13 +202,16 @@ class ServiceFrame:
         self.session: zenoh.Session | None = None
 
     @classmethod
-    def from_args(cls, service: str, args: argparse.Namespace, ready_on_enter: bool = True) -> "ServiceFrame":
+    def from_args(cls, service: str, args: argparse.Namespace, ready_on_enter: bool = True,
+                  discover: bool = False) -> "ServiceFrame":
         """``ready_on_enter=False``: the service calls :meth:`ready` once its publishers and
-        subscribers are declared, so "alive" means ready, not just connected."""
+        subscribers are declared, so "alive" means ready, not just connected. ``discover``: see
+        :func:`settings_from_args` (tools that join a running cell)."""
         setup_logging(service, args.log_level)
         apply_niceness(getattr(args, "nice", None))
         apply_realtime_priority(getattr(args, "rt_priority", None))
-        return cls(service, settings_from_args(args), cell=args.cell, ready_on_enter=ready_on_enter)
+        settings = settings_from_args(args, discover=discover)
+        return cls(service, settings, cell=args.cell, ready_on_enter=ready_on_enter)
 
     def __enter__(self) -> "ServiceFrame":
         if self._handle_signals and threading.current_thread() is threading.main_thread():

@@ -78,6 +78,11 @@ class TypedPublisher:
         self.latest = payload
         self._publisher.put(payload, attachment=attachment)
 
+    @property
+    def has_subscribers(self) -> bool:
+        """True while some subscriber matches this key."""
+        return bool(self._publisher.matching_status.matching)
+
     def undeclare(self) -> None:
         self._publisher.undeclare()
 

@@ -25,6 +25,9 @@ _MAX_CATCH_UP_CYCLES = 50
 Program = Callable[["Controller"], Generator[None, None, str | None]]
 
 
+# the attempt-end detail after a drive fault (evaluators tell such an attempt by it)
+DRIVE_FAULT_DETAIL = "failed: drive fault"
+
 class Controller:
     def __init__(self, arm: ArmModel, config: ControllerConfig, program: Program, lockstep: bool = True):
         self.arm = arm
@@ -104,7 +107,7 @@ class Controller:
         self._recovered_at_step = frame.step
         self.count("drive_fault_recoveries")
         if self._attempt_open:
-            self.event("attempt", "end", "failed: drive fault")
+            self.event("attempt", "end", DRIVE_FAULT_DETAIL)
         self.event("run", "instant", f"drive fault at step {fault_step} ({message}): program restarted from the setpoint the drives hold")
         if self._program is not None:
             self._program.close()

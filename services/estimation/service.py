@@ -201,6 +201,8 @@ class ControllerService:
                     if self.exit_when_done:
                         return self.ctl.finish_reason
         finally:
+            # frozen objects are never collected: Ruckig's (nanobind) would be reported as leaked at exit
+            gc.unfreeze()
             gc.enable()
         return self.ctl.finish_reason if self.ctl.finished else "stopped"
 

@@ -148,7 +148,7 @@ def main(argv: list[str]) -> int:
         return 1
     output = args.output if args.force else next_free_path(args.output)
     try:
-        frame = ServiceFrame.from_args(args.name, args)
+        frame = ServiceFrame.from_args(args.name, args, discover=True)
         with frame:
             if output != args.output:
                 log.warning("%s exists (a restart after a crash?); recording to %s instead", args.output, output)

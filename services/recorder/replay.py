@@ -4,6 +4,10 @@ Payloads go out exactly as recorded (no re-encoding) with the recorded sequence 
 attachment (its send-time field is the replay's own send time: it only ever measures transport
 latency). Order: by the messages' own stamps (publish_time, sim time), ties in recorded order.
 Pace: the stamps' spacing (--speed scales it) or as fast as possible (--fast).
+
+A replay does not publish into a cell whose services (emulator, controller, vision) are alive:
+their commands and the recording's would both drive the cell. ``--into-live`` does it anyway;
+``--cell`` renames the keys into another cell instead. Keys nobody subscribed to are named at the end.
 """
 from __future__ import annotations
 
@@ -19,7 +23,7 @@ from pathlib import Path
 import zenoh
 
 from binpick import codec
-from binpick.keys import DEFAULT_CELL, ROOT, cell_prefix, topic_for_key
+from binpick.keys import DEFAULT_CELL, ROOT, cell_of_key, cell_prefix, liveliness_pattern, service_of_liveliness_key, topic_for_key
 from binpick.errors import BinpickError
 from binpick.service.frame import ServiceFrame, add_common_args, settings_from_args, setup_logging
 from binpick.transport import TypedPublisher, ZenohSettings, close_session, open_session
@@ -41,6 +45,7 @@ class ReplayResult:
     finalised: bool = True
     note: str | None = None  # why the file's end was not reached cleanly (unfinalised recording)
     stopped: bool = False    # interrupted before the end
+    unheard: list[str] = field(default_factory=list)  # keys published with no subscriber listening
 
     @property
     def total(self) -> int:
@@ -78,6 +83,21 @@ def wait_for_subscribers(session: zenoh.Session, out_keys: list[str], timeout_s:
             p.undeclare()
 
 
+# Services whose inputs a replay would feed alongside their own peers' messages.
+LIVE_ACTORS = ("sim", "controller", "vision")
+
+
+def live_actors(session: zenoh.Session, cell: str | None, timeout_s: float = 0.5) -> list[str]:
+    """``cell/name`` of the emulator, controller and vision services alive in ``cell`` (None: any cell)."""
+    found = set()
+    for reply in session.liveliness().get(liveliness_pattern(cell), timeout=timeout_s):
+        if reply.ok is not None:
+            key = str(reply.ok.key_expr)
+            if service_of_liveliness_key(key) in LIVE_ACTORS:
+                found.add(f"{cell_of_key(key)}/{service_of_liveliness_key(key)}")
+    return sorted(found)
+
+
 def _out_keys(reader: McapReader, filt: KeyFilter | None, cell: str | None) -> list[str]:
     """The keys a replay will publish on, from one pass over the file's channels."""
     seen: set[str] = set()
@@ -111,6 +131,7 @@ def replay_file(
     result = ReplayResult(finalised=reader.finalised)
     publishers: dict[str, TypedPublisher | None] = {}  # by recorded key; None: no topic
     filt = key_filter(keys)
+    heard: dict[str, bool] = {}  # key: a subscriber matched it while the replay published
     try:
         if wait_for_subscribers_s > 0:
             out = _out_keys(reader, filt, cell)
@@ -143,9 +164,13 @@ def replay_file(
                     time.sleep(delay)
             attachment = codec.Attachment(sample.attachment.seq, time.time_ns()).to_bytes() if sample.attachment else None
             pub.put_raw(sample.payload, attachment)
+            if not heard.get(pub.key):
+                heard[pub.key] = pub.has_subscribers
             result.published[pub.key] += 1
             result.last_stamp_ns = sample.publish_time_ns
         result.note = reader.state.stop_reason if not reader.state.complete else None
+        result.unheard = sorted(key for key, pub in ((p.key, p) for p in publishers.values() if p is not None)
+                                if not heard.get(key) and not pub.has_subscribers)
         result.wall_s = time.monotonic() - start_wall
     finally:
         for pub in publishers.values():
@@ -168,6 +193,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="wait up to S seconds for a subscriber on every key before publishing (default: %(default)s)")
     parser.add_argument("--linger", type=float, default=0.5, metavar="S",
                         help="keep the session open S seconds after the last message so it leaves the host (default: %(default)s)")
+    parser.add_argument("--into-live", action="store_true",
+                        help="publish even though the cell's own services are alive (default: refuse; or replay into another --cell)")
     parser.add_argument("--name", default="replay", help="service name for liveliness and stats (default: %(default)s)")
     add_common_args(parser)
     # --cell (from the common options) renames the cell; without it keys keep their recorded cell
@@ -188,8 +215,13 @@ def main(argv: list[str]) -> int:
             print(f"binpick replay: note: {args.file} is not finalised (its recorder did not stop cleanly); "
                   "replaying up to its last complete chunk", file=sys.stderr)
         setup_logging(args.name, args.log_level)
-        frame = ServiceFrame(args.name, settings_from_args(args), cell=args.cell or DEFAULT_CELL)
+        frame = ServiceFrame(args.name, settings_from_args(args, discover=True), cell=args.cell or DEFAULT_CELL)
         with frame:
+            live = [] if args.into_live else live_actors(frame.session, args.cell)
+            if live:
+                print(f"binpick replay: the cell's own services are alive ({', '.join(live)}); replaying would drive "
+                      "the cell alongside them. Stop them, replay into another --cell, or pass --into-live", file=sys.stderr)
+                return 1
             result = replay_file(args.file, frame.session, speed=None if args.fast else args.speed, keys=args.key,
                                  cell=args.cell, include_malformed=not args.skip_malformed,
                                  wait_for_subscribers_s=args.wait_subscribers, stop=frame.stop)
@@ -205,6 +237,11 @@ def main(argv: list[str]) -> int:
         print(f"  {key}: {n}")
     for key, n in sorted(result.skipped_unknown.items()):
         print(f"  skipped {key}: {n} (no topic registered)")
+    if result.unheard and len(result.unheard) == len(result.published):
+        print("note: nobody subscribed to any of these keys: the messages went nowhere "
+              "(is a cell or a recorder running? binpick status shows who is alive)")
+    elif result.unheard:
+        print(f"note: nobody subscribed to {len(result.unheard)} of {len(result.published)} keys: {', '.join(result.unheard)}")
     if result.note:
         print(f"note: {result.note}")
     if result.finalised and result.note:

@@ -42,6 +42,12 @@ def test_binpick_get_text_output_names_key_and_type(zenoh_router, peer_session):
         wait_ready(child)
         assert watcher.wait_for({"poser"}, timeout_s=15.0)
         result = run_binpick("get", keys.GRIPPER_POSE.key(CELL), "--zenoh-mode", "client", "--connect", zenoh_router, "--timeout", "3", timeout=30)
+        every_pose = run_binpick("get", f"binpick/{CELL}/**/$*pose", "--cell", CELL, "--zenoh-mode", "client",
+                                 "--connect", zenoh_router, "--timeout", "3", timeout=30)
     watcher.undeclare()
-    assert f"{keys.GRIPPER_POSE.key(CELL)} (foxglove.PoseInFrame):" in result.stdout
+    stamp_s = probe_pose().timestamp.seconds + probe_pose().timestamp.nanos * 1e-9
+    assert f"{keys.GRIPPER_POSE.key(CELL)} (foxglove.PoseInFrame, stamp {stamp_s:.3f} s sim time):" in result.stdout
     assert '"x": 0.125' in result.stdout and '"frame_id": "world"' in result.stdout
+    assert "no value yet" not in result.stdout
+    # the pose keys without a value are named, so a user knows the query reached them
+    assert f"no value yet: {keys.GRASP_POSE.key(CELL)}, {keys.PLACE_POSE.key(CELL)}" in every_pose.stdout

@@ -545,6 +545,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             q_target = drop_joints(ctl, k, c_S, q_drops[k], height_m=drop_height_m)
         except RobotKinematicsError:
             q_target = drop_joints(ctl, k, c_S, q_drops[k])
+        ctl.publish_place_pose(ctl.arm.X_WG(q_target))
         yield from move_joints(ctl, q_target, abort=pipeline_vision)
         drops += 1
         dropped = ctl.frame.gripper_width_m < ctl.arm.cell.gripper.geometry.gap_min_m + cfg.jaw_empty_margin_m

@@ -1,9 +1,19 @@
 #!/usr/bin/env bash
 # Sets up binpick on a fresh machine: Debian libraries for headless MuJoCo rendering (EGL/OSMesa
 # through Mesa, on the CPU), a virtualenv in .venv, and the pinned Python packages.
+# `scripts/setup.sh` installs what binpick runs on; `scripts/setup.sh --test` adds what the tests
+# need (pytest, hypothesis, pinocchio as an independent dynamics model, protobuf's code generator).
 # Idempotent: a second run only checks.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+extras=""
+case "${1:-}" in
+  --test) extras="[test]" ;;
+  "") ;;
+  -h|--help) sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+  *) echo "setup: unknown option $1 (--test adds the test packages)" >&2; exit 2 ;;
+esac
 
 PYTHON="${PYTHON:-python3}"
 need_libs=()
@@ -18,9 +28,11 @@ if [ ${#need_libs[@]} -gt 0 ]; then
   $SUDO apt-get install -y -qq --no-install-recommends libegl1 libegl-mesa0 libgl1-mesa-dri libgl1 libosmesa6 libglx-mesa0 >/dev/null
 fi
 
-stamp=".venv/.binpick-setup"
+stamp=".venv/.binpick-setup${extras:+-test}"
 want="$(cat pyproject.toml constraints.txt | sha256sum | cut -d' ' -f1)"
-if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] && [ -x .venv/bin/python ]; then
+up_to_date() { [ -f "$1" ] && [ "$(cat "$1")" = "$want" ]; }
+# the test set-up includes the runtime's
+if [ -x .venv/bin/python ] && { up_to_date "$stamp" || { [ -z "$extras" ] && up_to_date .venv/.binpick-setup-test; }; }; then
   echo "setup: .venv is up to date"
   exit 0
 fi
@@ -29,7 +41,7 @@ if [ ! -x .venv/bin/python ]; then
   "$PYTHON" -m venv .venv
 fi
 .venv/bin/python -m pip install -q --upgrade pip
-echo "setup: installing binpick and its pinned dependencies (constraints.txt)"
-.venv/bin/python -m pip install -q -c constraints.txt -e '.[test]'
+echo "setup: installing binpick${extras:+ and its test packages} with pinned dependencies (constraints.txt)"
+.venv/bin/python -m pip install -q -c constraints.txt -e ".${extras}"
 echo "$want" > "$stamp"
-echo "setup: done; run the tests with scripts/test.sh"
+echo "setup: done; run the demo with .venv/bin/binpick demo, the tests with scripts/test.sh"

@@ -3,7 +3,7 @@
 Rendering (llvmpipe on the CPU) and the Kinect noise model take 15-20 ms per frame, half a core
 at 30 Hz. In a thread they share the emulator's GIL with the 2 ms physics loop; in a process they
 do not, which is what keeps the emulator in real time with the other services on a 2-core machine
-(DESIGN.md: "in its own process if that is what keeps real time").
+(docs/design.md: rendered in a child process so the physics keeps real time).
 
 Same interface as ``sim.depth.DepthWorker``: ``submit(qpos, k, step, stamp_ns)`` sends a snapshot
 of the positions; the child runs kinematics on its own copy of the model, renders, applies the

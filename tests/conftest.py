@@ -11,6 +11,18 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 os.environ.setdefault("MUJOCO_GL", "egl")
+# The client tools look for a running cell under runs/latest: never a developer's demo from a test.
+os.environ["BINPICK_RUNS_DIR"] = str(Path(os.environ.get("TMPDIR", "/tmp")) / f"binpick-test-runs-{os.getpid()}")
+
+
+def pytest_collection_modifyitems(config, items):
+    """``long`` checks run only when asked (BINPICK_LONG_TESTS=1): scripts/test.sh stays under 10 minutes."""
+    if os.environ.get("BINPICK_LONG_TESTS") == "1":
+        return
+    skip = pytest.mark.skip(reason="long check: set BINPICK_LONG_TESTS=1 to run it")
+    for item in items:
+        if "long" in item.keywords:
+            item.add_marker(skip)
 
 
 def free_port() -> int:

@@ -1,5 +1,5 @@
 """The controller's side of the vision service: one outstanding request, and the rule that says
-when its reply takes effect (DESIGN.md, "Time and determinism").
+when its reply takes effect (docs/design.md, "Time and determinism").
 
 In lockstep a pose takes effect at a deadline fixed when it is requested: when its n frames are in
 (an upper bound: n frame periods at 30 Hz and one control step from the first frame it may use, the

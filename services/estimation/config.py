@@ -55,6 +55,19 @@ class ControllerConfig:
     vision_latency_ms: float = 50.0         # lockstep: modelled compute time of a pose (p99 of `binpick bench vision --source emulator --seeds 3`, total: 49.9 ms with the angle search)
     vision_timeout_s: float = 2.0           # sim time without a reply before asking again
     max_consecutive_failures: int = 4       # then the run stops: the pile cannot be grasped
+    # when that many replies in a row had no pose, push the pile (programs/rearrange.py) and look
+    # again, up to this many pushes without a pose in between; 0: the run ends there. Ten all_mixed
+    # piles of 12 (seeds 0-9, lockstep, 118 parts): no push 29 placed of 30 attempts, 86 parts left;
+    # push from behind (lead 3 cm) 34/36, 80 left; dragged from on top (lead 0, pressing, 30 N)
+    # 38/42, 77 left; the same, a second push for another part 39/43, 76 left; with 4 pushes 40/44, 75 left
+    max_rearrangements_in_row: int = 2
+    push_lead_m: float = 0.0                # the jaws come down this far behind the pushed part (0: on it, and drag it)
+    push_backoff_m: float = 0.0             # after landing on a part, sweep this far above where it was felt (0: pressing on it)
+    push_length_m: float = 0.07             # sweep length
+    push_depth_m: float = 0.02              # sweep this far below the part's surface (above the floor)
+    push_force_n: float = 30.0              # the sweep stops when the wrist feels this much (landing pressed with up to contact_force_n)
+    push_speed_scale: float = 0.4           # share of linear_speed_mps for the sweep
+    push_elsewhere: bool = True             # a second push in a row goes for another part than the first
     max_attempts: int = 0                   # 0: until the bin is empty
     sequential: bool = False                # baseline: vision only after the place motion, robot waits
     # Known parts, inner grasps (programs/known_parts.py); unused by the unknown-object program.

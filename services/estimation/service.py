@@ -21,7 +21,7 @@ import zenoh
 
 from binpick import keys
 from binpick.cell.cell import load_cell
-from binpick.msgs.convert import pose_in_frame, pose_X, set_pose, set_vec3
+from binpick.msgs.convert import pose_in_frame, pose_X, set_pose, set_vec3, vec3
 from binpick.msgs.v1 import cycle_pb2, estimation_pb2, robot_pb2, vision_pb2
 from binpick.service import ServiceFrame, add_common_args
 from binpick.service.frame import tune_for_realtime
@@ -55,8 +55,10 @@ def vision_pose_from_msg(msg: vision_pb2.GripperPoseResult) -> VisionPose:
         newest_frame_stamp_ns=int(msg.header.stamp_ns),
         X_WG=pose_X(msg.X_WG) if msg.status == vision_pb2.GripperPoseResult.POSE else None,
         approach_depth_m=msg.approach_depth_m,
-        hypotheses=[VisionHypothesis(pose_X(h.X_WG), h.approach_depth_m, h.score, not h.reject_reason)
-                    for h in msg.hypotheses if h.HasField("X_WG")],
+        hypotheses=[VisionHypothesis(pose_X(h.X_WG) if h.HasField("X_WG") else None, h.approach_depth_m, h.score,
+                                     not h.reject_reason and h.HasField("X_WG"),
+                                     vec3(h.p_w) if h.HasField("p_w") else None, h.reject_reason)
+                    for h in msg.hypotheses if h.HasField("X_WG") or h.HasField("p_w")],
         reason=msg.reason,
         compute_ms=msg.timings.total_ms,
     )

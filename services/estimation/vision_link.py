@@ -20,10 +20,12 @@ STEP_NS = 2_000_000
 
 @dataclass
 class VisionHypothesis:
-    X_WG: np.ndarray
+    X_WG: np.ndarray | None          # valid hypotheses only
     approach_depth_m: float
     score: float
     valid: bool
+    p_W: np.ndarray | None = None    # the surface point of the correlation maximum (rejected ones too)
+    reason: str = ""                 # why it was rejected ("" when valid)
 
 
 @dataclass

@@ -38,6 +38,8 @@ def result_msg(reply: PoseReply, include_timings: bool = True) -> vision_pb2.Gri
                                  approach_depth_m=0.0 if np.isnan(h.d_a_m) else h.d_a_m, reject_reason=h.reason)
         if not h.reason and h.pose is not None:
             set_pose(hyp.X_WG, h.pose.X_WG)
+        if h.p_W is not None:
+            hyp.p_w.x, hyp.p_w.y, hyp.p_w.z = (float(x) for x in h.p_W)
     if res.features is not None:
         msg.region_direction_rad = res.features.angle_rad
         msg.region_extent_major_m = res.features.length_m

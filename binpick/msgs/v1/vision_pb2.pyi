@@ -32,7 +32,7 @@ class GripperPoseRequest(_message.Message):
     def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., grasp_type: _Optional[_Union[GraspType, str]] = ..., n_frames: _Optional[int] = ..., exclude_p_w: _Optional[_Iterable[_Union[_common_pb2.Vector3, _Mapping]]] = ..., exclude_radius_m: _Optional[float] = ..., min_frame_stamp_ns: _Optional[int] = ...) -> None: ...
 
 class GripperPoseHypothesis(_message.Message):
-    __slots__ = ("u_px", "v_px", "score", "phi_rad", "approach_depth_m", "reject_reason", "X_WG")
+    __slots__ = ("u_px", "v_px", "score", "phi_rad", "approach_depth_m", "reject_reason", "X_WG", "p_w")
     U_PX_FIELD_NUMBER: _ClassVar[int]
     V_PX_FIELD_NUMBER: _ClassVar[int]
     SCORE_FIELD_NUMBER: _ClassVar[int]
@@ -40,6 +40,7 @@ class GripperPoseHypothesis(_message.Message):
     APPROACH_DEPTH_M_FIELD_NUMBER: _ClassVar[int]
     REJECT_REASON_FIELD_NUMBER: _ClassVar[int]
     X_WG_FIELD_NUMBER: _ClassVar[int]
+    P_W_FIELD_NUMBER: _ClassVar[int]
     u_px: float
     v_px: float
     score: float
@@ -47,7 +48,8 @@ class GripperPoseHypothesis(_message.Message):
     approach_depth_m: float
     reject_reason: str
     X_WG: _common_pb2.Pose
-    def __init__(self, u_px: _Optional[float] = ..., v_px: _Optional[float] = ..., score: _Optional[float] = ..., phi_rad: _Optional[float] = ..., approach_depth_m: _Optional[float] = ..., reject_reason: _Optional[str] = ..., X_WG: _Optional[_Union[_common_pb2.Pose, _Mapping]] = ...) -> None: ...
+    p_w: _common_pb2.Vector3
+    def __init__(self, u_px: _Optional[float] = ..., v_px: _Optional[float] = ..., score: _Optional[float] = ..., phi_rad: _Optional[float] = ..., approach_depth_m: _Optional[float] = ..., reject_reason: _Optional[str] = ..., X_WG: _Optional[_Union[_common_pb2.Pose, _Mapping]] = ..., p_w: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ...) -> None: ...
 
 class VisionTimings(_message.Message):
     __slots__ = ("correlation_ms", "evaluation_ms", "total_ms")

@@ -260,7 +260,7 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
     while True:
         if not candidates:
             reply, failures_in_row, stop = yield from wait_for_pose(ctl, GRASP, failures_in_row, lambda: failed_at)
-            if reply is None:
+            if stop:
                 return stop
             candidates = [X_WG for X_WG, _ in alternatives(reply)]
             failed_at = []

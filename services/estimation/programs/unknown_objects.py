@@ -11,6 +11,7 @@ import numpy as np
 
 from binpick.robot.errors import RobotKinematicsError
 from services.estimation.controller import Controller
+from services.estimation.programs.rearrange import PushPlan, plan_push, push
 from services.estimation.primitives import grip, hold, move_joints, move_linear, wait_s
 from services.estimation.vision_link import VisionPose
 
@@ -69,6 +70,23 @@ def wait_vision_logged(ctl: Controller, grasp_type: str, ready: VisionPose | Non
     return reply
 
 
+NO_GRASPABLE_PART = "no graspable part"
+
+
+def push_plan(ctl: Controller, reply: VisionPose, pushed_W: list[np.ndarray]) -> PushPlan | None:
+    """The push through the candidates of a reply without a pose (see :mod:`rearrange`), another
+    part than those of ``pushed_W`` where there is one."""
+    cfg = ctl.config
+    found = [h for h in reply.hypotheses if h.p_W is not None]
+    if not found:
+        return None
+    g = ctl.arm.cell.gripper.geometry
+    reach_m = max(0.5 * g.gap_min_m + g.jaw_thickness_m, 0.5 * g.jaw_width_m, 0.5 * g.palm_x_m, 0.5 * g.palm_y_m)
+    return plan_push(np.array([h.p_W for h in found]), np.array([h.score for h in found]), ctl.arm.cell.bin, reach_m,
+                     lead_m=cfg.push_lead_m, length_m=cfg.push_length_m, depth_m=cfg.push_depth_m,
+                     avoid_W=pushed_W if cfg.push_elsewhere else ())
+
+
 def wait_for_pose(ctl: Controller, grasp_type: str, no_pose_in_row: int,
                   exclude_p_W: Callable[[], list[np.ndarray]],
                   first: VisionPose | None = None) -> Generator[None, None, tuple[VisionPose | None, int, str]]:
@@ -76,18 +94,18 @@ def wait_for_pose(ctl: Controller, grasp_type: str, no_pose_in_row: int,
     pose in a row (``no_pose_in_row`` of them came before) and asks again, away from
     ``exclude_p_W()``; max_consecutive_failures of them end the run. ``first``: a reply already taken
     while the arm was busy, used before waiting (no dead time). Returns (reply, 0, "") or, when the
-    run should end, (None, replies without a pose in a row, the reason)."""
+    run should end, (the last reply, replies without a pose in a row, the reason)."""
     cfg = ctl.config
     while True:
         reply = yield from wait_vision_logged(ctl, grasp_type, ready=first)
         first = None
         if reply.status == "bin empty":
-            return None, no_pose_in_row, "bin empty"
+            return reply, no_pose_in_row, "bin empty"
         if reply.status == "pose":
             return reply, 0, ""
         no_pose_in_row += 1
         if no_pose_in_row >= cfg.max_consecutive_failures:
-            return None, no_pose_in_row, f"no graspable part ({reply.status}: {reply.reason})"
+            return reply, no_pose_in_row, f"{NO_GRASPABLE_PART} ({reply.status}: {reply.reason})"
         # the arm has waited out of view since this reply's frames: vision may use the frames after them
         ctl.request_vision(grasp_type, exclude_p_W(), cfg.retry_clearance_m, frames_after_ns=reply.newest_frame_stamp_ns + 1)
 
@@ -447,12 +465,23 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
     failed_at: list[np.ndarray] = []  # failed grasps of the current frame set
     memory = FailureMemory(cfg.retry_clearance_m, cfg.failure_memory_picks, cfg.failure_repeat_limit)
     early: VisionPose | None = None  # the next pose's reply, taken while the arm was still busy
+    pushed_W: list[np.ndarray] = []  # the parts pushed since vision's last pose
     while True:
         if not candidates:
             reply, no_pose_in_row, stop = yield from wait_for_pose(ctl, grasp_type, no_pose_in_row, memory.excluded, first=early)
             early = None
-            if reply is None:
-                return stop
+            if stop.startswith(NO_GRASPABLE_PART) and len(pushed_W) < cfg.max_rearrangements_in_row:
+                plan = push_plan(ctl, reply, pushed_W)
+                if plan is not None:
+                    pushed_W.append(plan.target_W)
+                    yield from push(ctl, plan, q_drop, cfg.approach_clearance_m, cfg.push_force_n, cfg.push_speed_scale,
+                                    cfg.push_backoff_m)
+                    no_pose_in_row = 0
+                    ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
+                    continue
+            if stop:
+                return stop + (f" after {len(pushed_W)} pushes" if pushed_W else "")
+            pushed_W = []
             candidates = alternatives(reply)
             failed_at = []
         X_WG, d_a = candidates.pop(0)

@@ -17,6 +17,7 @@ Timings are measured with perf_counter and kept apart from every decision.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -148,11 +149,12 @@ class GripperPoseEstimator:
             sw.lap("maxima")
             u, v = img.to_full(r, c)
             depth0 = float(img.depth_m[int(round(r)), int(round(c))]) or m_d
+            point_W = apply_X(self.cell.X_WC, cam.unproject(np.array([u, v]), depth0))
             if len(excl) and self._excluded(u, v, depth0, excl, exclude_radius_m):
-                res.hypotheses.append(Hypothesis((u, v), score, float("nan"), float("nan"), "excluded: near a failed grasp"))
+                res.hypotheses.append(Hypothesis((u, v), score, float("nan"), float("nan"), "excluded: near a failed grasp", p_W=point_W))
                 continue
             if any((int(round(v)), int(round(u))) in region for region in self._too_wide):
-                res.hypotheses.append(Hypothesis((u, v), score, float("nan"), float("nan"), "on a part already found wider than the open jaws"))
+                res.hypotheses.append(Hypothesis((u, v), score, float("nan"), float("nan"), "on a part already found wider than the open jaws", p_W=point_W))
                 continue
             try:
                 hyp, pose, feats = self._evaluate(avg, correction, u, v, score, depth0, m_d, k)
@@ -160,7 +162,7 @@ class GripperPoseEstimator:
                 hyp, pose, feats = Hypothesis((u, v), score, float("nan"), float("nan"), f"internal error: {exc!r}"), None, None
             if pose is not None and len(excl) and np.min(np.hypot(*(excl - [pose.x_m, pose.y_m]).T)) <= exclude_radius_m:
                 hyp, pose = Hypothesis(hyp.pixel, hyp.score_m, hyp.phi_rad, hyp.d_a_m, "excluded: near a failed grasp"), None
-            res.hypotheses.append(hyp)
+            res.hypotheses.append(replace(hyp, p_W=point_W))
             sw.lap("evaluation")
             if pose is not None:
                 valid.append((self._quality(pose), -n_valid, pose, feats))

@@ -52,6 +52,9 @@ class Hypothesis:
     d_a_m: float  # NaN when not computed
     reason: str
     pose: "GripperPose | None" = field(default=None, compare=False)
+    # the surface point under the correlation maximum in W (m): where a rejected hypothesis lies,
+    # for a controller that rearranges the pile when no pose passes
+    p_W: "np.ndarray | None" = field(default=None, compare=False)
 
     @property
     def valid(self) -> bool:

@@ -71,6 +71,9 @@ def stamp_ns(msg: Message) -> int:
         return int(msg.header.stamp_ns)
     if "timestamp" in fields:
         return int(msg.timestamp.seconds) * 1_000_000_000 + int(msg.timestamp.nanos)
+    for name in ("transforms", "entities", "deletions"):  # FrameTransforms, SceneUpdate: their first item's stamp
+        if name in fields and len(getattr(msg, name)):
+            return stamp_ns(getattr(msg, name)[0])
     return 0
 
 

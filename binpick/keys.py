@@ -12,6 +12,7 @@ from enum import Enum
 
 from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
@@ -71,13 +72,15 @@ ROBOT_STATE = Topic("robot/state", robot_pb2.RobotState, Delivery.CONTROL, lates
 ROBOT_COMMAND = Topic("robot/command", robot_pb2.RobotCommand, Delivery.CONTROL)
 GRIPPER_COMMAND = Topic("gripper/command", robot_pb2.GripperCommand, Delivery.CONTROL)
 GRIPPER_STATE = Topic("gripper/state", robot_pb2.GripperState, Delivery.CONTROL, latest=True)
-TRANSFORMS = Topic("tf", FrameTransforms, Delivery.EVENT)
+TRANSFORMS = Topic("tf", FrameTransforms, Delivery.EVENT)  # the frame tree at 50 Hz sim time (controller)
+SCENE = Topic("scene", SceneUpdate, Delivery.EVENT, latest=True)  # cell and arm entities, sent when they change
 # Vision
 VISION_REQUEST = Topic("vision/request", vision_pb2.GripperPoseRequest, Delivery.EVENT)
 VISION_RESULT = Topic("vision/result", vision_pb2.GripperPoseResult, Delivery.EVENT, latest=True)
 GRIPPER_POSE = Topic("vision/gripper_pose", PoseInFrame, Delivery.EVENT, latest=True)
 VISION_CORRELATION = Topic("vision/debug/correlation", RawImage, Delivery.LARGE)
-VISION_FOOTPRINTS = Topic("vision/debug/footprints", SceneUpdate, Delivery.EVENT)
+VISION_FOOTPRINTS = Topic("vision/debug/footprints", SceneUpdate, Delivery.EVENT, latest=True)
+VISION_POINTS = Topic("vision/debug/points", PointCloud, Delivery.LARGE)  # depth in C, decimated, at most 5 Hz
 # Estimation / control
 INERTIAL_ESTIMATE = Topic("estimation/inertial", estimation_pb2.InertialEstimate, Delivery.CONTROL)
 GRASP_POSE = Topic("estimation/grasp_pose", estimation_pb2.GraspPoseEstimate, Delivery.EVENT, latest=True)

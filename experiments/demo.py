@@ -50,7 +50,7 @@ REALTIME_SCHEDULING = {
 
 def deployment(args, endpoint: str) -> dict:
     mode = "lockstep" if args.lockstep else "realtime"
-    controller = ["binpick", "controller", "--mode", mode, "--program", "unknown-objects"]
+    controller = ["binpick", "controller", "--mode", mode, "--program", args.program]
     if args.sequential:
         controller.append("--sequential")
     for item in args.set:
@@ -67,6 +67,9 @@ def deployment(args, endpoint: str) -> dict:
     if not args.no_record:
         services.append({"name": "recorder", "argv": ["binpick", "record", "-k", "binpick/{cell}/**", "-o", "{run_dir}/demo.mcap"],
                          "startup_timeout_s": 20})
+    if args.foxglove is not None:  # a viewer: not waited for, and its failure never stops the cell
+        services.append({"name": "foxglove", "argv": ["binpick", "foxglove", "--port", str(args.foxglove)],
+                         "liveliness": None, "critical": False})
     services += [
         {"name": "controller", "argv": controller, "startup_timeout_s": 30},
         {"name": "vision", "argv": vision, "startup_timeout_s": 30},
@@ -162,6 +165,10 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--cell", default=keys.DEFAULT_CELL, help="cell name (default: %(default)s)")
     parser.add_argument("--no-record", action="store_true", help="do not record the run")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a controller setting")
+    parser.add_argument("--program", choices=("unknown-objects", "known-parts"), default="unknown-objects",
+                        help="robot program: unknown objects (Section IV-A) or known piston rods with inertial estimation (IV-B) (default: %(default)s)")
+    parser.add_argument("--foxglove", type=int, nargs="?", const=8765, metavar="PORT",
+                        help="serve the cell live to Foxglove on ws://127.0.0.1:PORT (default port 8765; binpick foxglove)")
     args = parser.parse_args(argv)
 
     endpoint = f"tcp/127.0.0.1:{args.port or free_port()}"
@@ -178,6 +185,8 @@ def main(argv: list[str]) -> int:
         launcher.start()
         print(f"  query the running cell from another shell: binpick status --connect {endpoint}; "
               f"binpick get --connect {endpoint} 'binpick/{args.cell}/**/$*pose'", flush=True)
+        if args.foxglove is not None:
+            print(f"  live in Foxglove: open a connection to ws://127.0.0.1:{args.foxglove} (layout deploy/foxglove/binpick.json)", flush=True)
         session = open_session(ZenohSettings(connect=(endpoint,)))
         watcher = DemoWatcher(session, args.cell)
         last_note = 0.0

@@ -47,6 +47,7 @@ class Controller:
         self._fault: tuple[int, str, np.ndarray | None] | None = None  # a refusal the drives reported, not yet recovered from
         self._recovered_at_step = -1
         self._attempt_open = False
+        self.held_X_GO: np.ndarray | None = None  # the held part's estimated pose in G, for the view (binpick.viz)
 
     # ---- the loop -------------------------------------------------------------------------------
     def on_frame(self, frame: SensorFrame) -> ControlOutput:
@@ -142,6 +143,12 @@ class Controller:
 
     def command_gripper(self, action: str) -> None:
         self._out.gripper = action
+        if action == "open":
+            self.held_X_GO = None
+
+    def estimate_held_part(self, X_GO: np.ndarray) -> None:
+        """What the program believes of the part in the jaws: its frame O in G (for the view only)."""
+        self.held_X_GO = np.asarray(X_GO, dtype=float).copy()
 
     def request_vision(self, grasp_type: str, exclude_p_W: list[np.ndarray] | None = None, exclude_radius_m: float = 0.0,
                        frames_after_ns: int | None = None) -> None:
@@ -158,6 +165,8 @@ class Controller:
 
     def publish_grasp_pose(self, grasp_pose: GraspPoseOut) -> None:
         self._out.grasp_pose = grasp_pose
+        if grasp_pose.chosen >= 0:
+            self.estimate_held_part(grasp_pose.hypotheses[grasp_pose.chosen].X_GO)
 
     def publish_place_pose(self, X_WG: np.ndarray) -> None:
         self._out.place_pose_W = X_WG

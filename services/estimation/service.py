@@ -27,6 +27,7 @@ from binpick.service import ServiceFrame, add_common_args
 from binpick.service.frame import tune_for_realtime
 from binpick.service.stats import DurationLog
 from services.estimation.arm import ArmModel
+from services.estimation.cell_view import CellViewPublisher
 from services.estimation.config import ControllerConfig
 from services.estimation.controller import Controller
 from services.estimation.frame_assembler import FrameAssembler
@@ -95,6 +96,7 @@ class ControllerService:
         self.exit_when_done = exit_when_done
         self.finish_logged = False
         self.cycle_log = cycle_log  # every cycle's compute while the program runs (for benchmarks)
+        self.view = CellViewPublisher(frame, controller.arm)
 
     def _read_sensors(self) -> None:
         """Reader thread: wakes for the step's last sample, takes the step's others from their
@@ -181,6 +183,9 @@ class ControllerService:
                 self.compute.add(dt_ms)
                 if self.cycle_log is not None and not self.finish_logged:
                     self.cycle_log.add(dt_ms)
+                t1 = time.perf_counter()  # the view after the command: it never delays the drives
+                if self.view.on_cycle(sensor_frame, self.ctl.held_X_GO):
+                    self.view.cost.add((time.perf_counter() - t1) * 1e3)
                 if dt_ms > 2.0:
                     self.overruns += 1
                     stats.count("deadline_overruns")

@@ -23,6 +23,7 @@ from binpick.msgs.v1 import vision_pb2
 from binpick.service import ServiceFrame, add_common_args
 from binpick.service.frame import single_threaded_compute
 from services.vision.algorithm.kernel import GraspType
+from services.vision.cell_view import VisionViewPublisher
 from services.vision.engine import DepthSample, PoseRequest, VisionEngine
 from services.vision.messages import correlation_image, gripper_pose_msg, result_msg
 
@@ -43,11 +44,12 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--gripper", default="parallel_jaw", help="gripper geometry in config/grippers/ (default: %(default)s)")
     parser.add_argument("--frames", type=int, default=3, help="frames averaged per pose, n of the paper (default: %(default)s)")
     parser.add_argument("--seed", type=int, default=0, help="RANSAC seed (default: %(default)s)")
-    parser.add_argument("--no-debug-images", action="store_true", help="do not publish the correlation map")
+    parser.add_argument("--no-debug-images", action="store_true", help="do not publish the correlation map, the point cloud and the footprints")
     args = parser.parse_args(argv)
     single_threaded_compute()
     cell = load_cell()
-    engine = VisionEngine(cell, load_gripper(args.gripper), n_frames=args.frames, seed=args.seed)
+    engine_gripper = load_gripper(args.gripper)
+    engine = VisionEngine(cell, engine_gripper, n_frames=args.frames, seed=args.seed)
     inbox: queue.SimpleQueue = queue.SimpleQueue()
     with ServiceFrame.from_args("vision", args, ready_on_enter=False) as frame:
         frame.subscriber(keys.KINECT_DEPTH, on_message=inbox.put)
@@ -55,6 +57,7 @@ def main(argv: list[str]) -> int:
         pub_result = frame.publisher(keys.VISION_RESULT)
         pub_pose = frame.publisher(keys.GRIPPER_POSE)
         pub_corr = frame.publisher(keys.VISION_CORRELATION)
+        view = None if args.no_debug_images else VisionViewPublisher(frame, cell, engine_gripper)
         stats = frame.stats
         compute = stats.latency("pose_total")
         # CPU time of the thread over a request's compute: well below pose_total means vision waited
@@ -105,6 +108,9 @@ def main(argv: list[str]) -> int:
                     image = correlation_image(reply)
                     if image is not None:
                         pub_corr.put(image)
+                    view.on_reply(reply)
                 log.info("pose request at %.3f s: %s %s (%.1f ms, %.1f ms CPU)", reply.request.stamp_ns * 1e-9,
                          reply.result.status.value, reply.result.reason, msg.timings.total_ms, cpu_ms / len(replies))
+            if view is not None and not isinstance(received.msg, vision_pb2.GripperPoseRequest):
+                view.on_frame(engine.frames[-1])  # after the replies: the point cloud never delays a pose
     return 0

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from binpick.geometry.transforms import inv_X, make_X
 from binpick.robot.errors import RobotKinematicsError
 from services.estimation.controller import Controller
 from services.estimation.primitives import grip, hold, move_joints, move_linear, wait_s
@@ -474,6 +475,8 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
         attempts += 1
         ctl.event("attempt", "start", f"attempt {attempts} at x={X_WG[0, 3]:.3f} y={X_WG[1, 3]:.3f} z={X_WG[2, 3]:.3f} m")
         outcome, mass_kg, c_S, tare = yield from pick(ctl, X_WG, d_a, grasp_type)
+        if outcome == "held":  # for the view: the part's frame at the centre of mass the wrist measured, axes of S
+            ctl.estimate_held_part(inv_X(ctl.arm.cell.X_SG) @ make_X(np.eye(3), c_S))
         if outcome != "held":
             ctl.event("attempt", "end", f"failed: {outcome}")
             failures_in_row += 1

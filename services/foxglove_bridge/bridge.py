@@ -29,6 +29,8 @@ from services.recorder.schema import protobuf_schema
 
 log = logging.getLogger("binpick.foxglove")
 
+LATEST_DELAY_S = 0.3  # after a subscription, before its latest value is sent (the server registers it first)
+
 
 def bridged_topics(include_truth: bool = False) -> list[keys.Topic]:
     """The keys the bridge offers: the whole table, without the emulator's truth unless asked."""
@@ -87,29 +89,50 @@ class FoxgloveBridge:
         if key in self._subscribers:
             return
         self._subscribers[key] = self.session.declare_subscriber(key, self._forwarder(key))
-        if self.topics[key].latest:  # a value sent before this client came (the scene is sent once)
-            for reply in get(self.session, key, timeout_s=1.0):
-                if reply.ok is not None:
-                    self.channels[key].log(reply.ok.payload.to_bytes(), log_time=time.time_ns())
-                    self.forwarded[key] += 1
         log.info("forwarding %s", key)
+
+    def _send_latest(self, key: str) -> None:
+        """A latest-value key's current value, for a client that came after it was sent (the scene is
+        sent once); asked for a moment after the subscription, once the server delivers to it."""
+        if not self._clients.get(key):
+            return
+        for reply in get(self.session, key, timeout_s=1.0):
+            if reply.ok is not None:
+                self.channels[key].log(reply.ok.payload.to_bytes(), log_time=time.time_ns())
+                self.forwarded[key] += 1
 
     def _unsubscribe(self, key: str) -> None:
         self._clients[key] = max(0, self._clients.get(key, 0) - 1)
         if self._clients[key] == 0 and key in self._subscribers:
-            self._subscribers.pop(key).undeclare()
+            sub = self._subscribers.pop(key)
+            for _ in range(50):
+                try:
+                    sub.undeclare()
+                    break
+                except RuntimeError:  # its callback is running on a Zenoh thread right now
+                    time.sleep(0.01)
             log.info("stopped forwarding %s", key)
 
     def serve(self, stop: threading.Event) -> None:
         """Handle clients' subscriptions until ``stop`` is set."""
+        latest_due: list[tuple[float, str]] = []
         while not stop.is_set():
+            now = time.monotonic()
+            for due, key in [d for d in latest_due if d[0] <= now]:
+                latest_due.remove((due, key))
+                self._send_latest(key)
             try:
-                what, key = self._events.get(timeout=0.2)
+                what, key = self._events.get(timeout=0.05 if latest_due else 0.2)
             except queue.Empty:
                 continue
             if key not in self.channels:
                 continue
-            (self._subscribe if what == "subscribe" else self._unsubscribe)(key)
+            if what == "subscribe":
+                self._subscribe(key)
+                if self.topics[key].latest:
+                    latest_due.append((time.monotonic() + LATEST_DELAY_S, key))
+            else:
+                self._unsubscribe(key)
 
     def close(self) -> None:
         for sub in self._subscribers.values():

@@ -17,7 +17,7 @@ SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 _MESSAGE_DATA = 0x01  # binary opcode: subscription id (u32), log time (u64), payload
 
 
-async def _collect(url: str, topics: list[str], per_topic: int, timeout_s: float) -> tuple[dict, dict]:
+async def _collect(url: str, wanted: dict[str, int], timeout_s: float) -> tuple[dict, dict]:
     deadline = time.monotonic() + timeout_s
     while True:  # the server may not be up yet
         try:
@@ -28,11 +28,11 @@ async def _collect(url: str, topics: list[str], per_topic: int, timeout_s: float
                 raise
             await asyncio.sleep(0.5)
     channels: dict[str, dict] = {}
-    got: dict[str, list] = {t: [] for t in topics}
+    got: dict[str, list] = {t: [] for t in wanted}
     server_info: dict = {}
     sub_topic: dict[int, str] = {}
     async with ws:
-        while time.monotonic() < deadline and any(len(v) < per_topic for v in got.values()):
+        while time.monotonic() < deadline and any(len(got[t]) < n for t, n in wanted.items()):
             try:
                 frame = await asyncio.wait_for(ws.recv(), timeout=max(0.1, deadline - time.monotonic()))
             except asyncio.TimeoutError:
@@ -58,11 +58,12 @@ async def _collect(url: str, topics: list[str], per_topic: int, timeout_s: float
             topic = sub_topic[sid]
             ch = channels[topic]
             cls = message_class_from_schema(ch["schemaName"], base64.b64decode(ch["schema"]))
-            if len(got[topic]) < per_topic:
+            if len(got[topic]) < wanted[topic]:
                 got[topic].append((log_time_ns, cls.FromString(frame[13:])))
     return server_info, got
 
 
-def collect(url: str, topics: list[str], per_topic: int = 2, timeout_s: float = 60.0) -> tuple[dict, dict]:
-    """(serverInfo, {topic: [(log_time_ns, decoded message), ...]}) with up to ``per_topic`` messages each."""
-    return asyncio.run(_collect(url, topics, per_topic, timeout_s))
+def collect(url: str, wanted: dict[str, int], timeout_s: float = 60.0) -> tuple[dict, dict]:
+    """(serverInfo, {topic: [(log_time_ns, decoded message), ...]}): up to ``wanted[topic]`` messages of
+    each topic, whatever came within ``timeout_s``."""
+    return asyncio.run(_collect(url, wanted, timeout_s))

@@ -26,6 +26,7 @@ from binpick.msgs.convert import pose_X, vec3
 from binpick.msgs.v1 import cycle_pb2
 from binpick.transport import TypedSubscriber, ZenohSettings, close_session, open_session
 from experiments.evaluator import GraspEvaluator
+from experiments.plots import write_plots
 
 _EDGE = {cycle_pb2.CycleEvent.START: "start", cycle_pb2.CycleEvent.END: "end", cycle_pb2.CycleEvent.INSTANT: "instant"}
 
@@ -234,7 +235,8 @@ def main(argv: list[str]) -> int:
         "recording": str(run_dir / "demo.mcap") if not args.no_record else None,
     }
     (Path(run_dir) / "summary.json").write_text(json.dumps(summary, indent=2))
+    plots = write_plots(Path(run_dir), [watcher.evaluator.phase_log], summary, title="binpick demo") if watcher else []
     print()
     print(summary_table(summary))
-    print(f"\nrecording and logs in {run_dir} (binpick info {run_dir}/demo.mcap)")
+    print(f"\nrecording and logs in {run_dir} (binpick info {run_dir}/demo.mcap); plots {', '.join(Path(p).name for p in plots)}")
     return 0 if summary["finished"] not in ("interrupted",) else 130

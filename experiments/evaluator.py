@@ -62,6 +62,7 @@ class GraspEvaluator:
     _parts: dict = field(default_factory=dict)
     _com: dict = field(default_factory=dict)
     kinds: dict = field(default_factory=dict)  # part name -> kind (from the truth), for per-kind figures
+    phase_log: list[tuple[int, str, str]] = field(default_factory=list)  # (stamp_ns, phase, edge) of every event, for the timeline plot
 
     def _parts_in(self, box: OpenBox) -> set[str]:
         """Parts whose centre of mass (else frame origin, when no centre came) lies in the box."""
@@ -130,6 +131,7 @@ class GraspEvaluator:
     def observe_events(self, stamp_ns: int, events: list[tuple[str, str, str]]) -> None:
         """Cycle events (cycle/events) as (phase, edge, detail)."""
         for phase, edge, detail in events:
+            self.phase_log.append((stamp_ns, phase, edge))
             if phase == "attempt" and edge == "start":
                 if self._in_dead_window:
                     self.dead_times_s.append(self._dead_acc_ns * 1e-9)

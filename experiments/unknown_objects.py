@@ -18,6 +18,7 @@ import numpy as np
 from binpick.cell.cell import load_cell
 from binpick.cell.gripper import load_gripper
 from experiments.evaluator import GraspEvaluator, wilson_interval
+from experiments.plots import write_plots
 from experiments.frozen import code_version, freeze, service_models
 from experiments.inproc_cell import InProcessCell
 from experiments.progress import Progress
@@ -33,7 +34,9 @@ MODES = ("pipelined", "sequential")
 
 
 def run_mode(mode: str, attempts: int, pile: str, n_parts: int, seed: int, emulator: EmulatorConfig,
-             controller: ControllerConfig, progress: Progress, offset: int) -> dict:
+             controller: ControllerConfig, progress: Progress, offset: int, trace: dict | None = None) -> dict:
+    """One mode's piles until ``attempts`` are made; ``trace`` (if given) collects each pile's event
+    log ("phase_logs") and the dead time of every cycle ("dead_times_s"), for the plots."""
     cell = load_cell()
     gripper = load_gripper()
     per_attempt, dead, cycle, vision_ms, vision_corr, vision_eval = [], [], [], [], [], []
@@ -67,6 +70,9 @@ def run_mode(mode: str, attempts: int, pile: str, n_parts: int, seed: int, emula
             total["attempts"] += counts["attempts"]
             total["successes"] += counts["successes"]
         dead.extend(evaluator.dead_times_s)
+        if trace is not None:
+            trace.setdefault("phase_logs", []).append(evaluator.phase_log)
+            trace.setdefault("dead_times_s", []).extend(evaluator.dead_times_s)
         starts = [a.start_ns for a in evaluator.attempts]
         cycle.extend((np.diff(starts) * 1e-9).tolist())
         vision_ms.extend(log.vision_ms)
@@ -150,8 +156,10 @@ def main(argv: list[str]) -> int:
     progress = Progress("attempts", args.attempts * len(modes))
     t0 = time.monotonic()
     results = []
+    traces = {mode: {} for mode in modes}
     for i, mode in enumerate(modes):
-        results.append(run_mode(mode, args.attempts, args.pile, args.parts, args.seed, emulator, controller, progress, i * args.attempts))
+        results.append(run_mode(mode, args.attempts, args.pile, args.parts, args.seed, emulator, controller, progress, i * args.attempts,
+                                traces[mode]))
     progress.close()
     wall = time.monotonic() - t0
     report = {"config_hash": digest, "code_version": code_version(), "wall_time_s": wall, "results": results, "config": frozen}
@@ -165,6 +173,8 @@ def main(argv: list[str]) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "summary.json"
     path.write_text(json.dumps(report, indent=2))
+    plots = [f for r in results for f in write_plots(args.out, traces[r["mode"]]["phase_logs"],
+                                                     {**r, "dead_times_s": traces[r["mode"]]["dead_times_s"]}, name=r["mode"])]
     print(table(results))
     for r in results:
         print(f"{r['mode']} by part kind: " + ", ".join(f"{k} {v['successes']}/{v['attempts']}" for k, v in r["by_kind"].items()))
@@ -173,7 +183,7 @@ def main(argv: list[str]) -> int:
     if "cycle_time_gain" in report:
         print(f"cycle time pipelined / sequential: {report['cycle_time_ratio_pipelined_over_sequential']:.3f} "
               f"(gain {100 * report['cycle_time_gain']:.1f}%)")
-    print(f"config hash {digest}, code {report['code_version']}, {wall:.0f} s wall; written to {path}")
+    print(f"config hash {digest}, code {report['code_version']}, {wall:.0f} s wall; written to {path}, plots {', '.join(plots)}")
     return 0
 
 

@@ -26,7 +26,7 @@ from binpick.msgs.convert import pose_X, vec3
 from binpick.msgs.v1 import cycle_pb2
 from binpick.transport import TypedSubscriber, ZenohSettings, close_session, open_session
 from experiments.evaluator import GraspEvaluator
-from experiments.plots import write_plots
+from binpick.viz.run_plots import write_plots
 
 _EDGE = {cycle_pb2.CycleEvent.START: "start", cycle_pb2.CycleEvent.END: "end", cycle_pb2.CycleEvent.INSTANT: "instant"}
 

@@ -18,7 +18,7 @@ import numpy as np
 from binpick.cell.cell import load_cell
 from binpick.cell.gripper import load_gripper
 from experiments.evaluator import GraspEvaluator, wilson_interval
-from experiments.plots import write_plots
+from binpick.viz.run_plots import write_plots
 from experiments.frozen import code_version, freeze, service_models
 from experiments.inproc_cell import InProcessCell
 from experiments.progress import Progress

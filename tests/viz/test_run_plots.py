@@ -2,7 +2,7 @@
 attempt it served), and the three PNGs written."""
 from __future__ import annotations
 
-from experiments.plots import phase_spans, write_plots
+from binpick.viz.run_plots import phase_spans, write_plots
 
 MS = 1_000_000
 LOG = [(0, "run", "start"), (100 * MS, "wait_vision", "start"), (250 * MS, "wait_vision", "end"),

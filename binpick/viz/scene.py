@@ -143,3 +143,20 @@ def cell_scene(cell: CellDescription, params: ArmParameters, gap_m: float, stamp
     arm_entities(update, cell, params, stamp_ns)
     jaw_entity(update, cell, gap_m, stamp_ns)
     return update
+
+
+class SceneWriter:
+    """The scene for a jaw gap, cheaply: the cell and the arm are built once, each update is the
+    jaws at the new gap (first, so the update's stamp is theirs) and a copy of the rest."""
+
+    def __init__(self, cell: CellDescription, params: ArmParameters):
+        self.cell = cell
+        self._fixed = SceneUpdate()
+        cell_entities(self._fixed, cell, 0)
+        arm_entities(self._fixed, cell, params, 0)
+
+    def scene(self, gap_m: float, stamp_ns: int) -> SceneUpdate:
+        update = SceneUpdate()
+        jaw_entity(update, self.cell, gap_m, stamp_ns)
+        update.entities.extend(self._fixed.entities)
+        return update

@@ -11,7 +11,7 @@ from binpick import keys
 from binpick.service import ServiceFrame
 from binpick.viz.frames import FrameEdge, GRIPPER, PART, link_edges, static_edges
 from binpick.viz.messages import FrameTransformsWriter
-from binpick.viz.scene import cell_scene
+from binpick.viz.scene import SceneWriter
 from services.estimation.arm import ArmModel
 from services.estimation.sensor_frame import SensorFrame
 
@@ -28,6 +28,7 @@ class CellViewPublisher:
         self.cost = frame.stats.latency("view_publish")
         self._static = static_edges(arm.cell)
         self._tf = FrameTransformsWriter(arm.cell, arm.params)
+        self._scene = SceneWriter(arm.cell, arm.params)
         self._tf_slot = -1
         self._scene_gap_m: float | None = None
         self._scene_stamp_ns = -SCENE_MIN_PERIOD_NS
@@ -52,6 +53,6 @@ class CellViewPublisher:
         if (self._scene_gap_m is None or abs(gap - self._scene_gap_m) >= JAW_GAP_CHANGE_M) \
                 and stamp - self._scene_stamp_ns >= SCENE_MIN_PERIOD_NS:
             self._scene_gap_m, self._scene_stamp_ns = gap, stamp
-            self.pub_scene.put(cell_scene(self.arm.cell, self.arm.params, gap, stamp))
+            self.pub_scene.put(self._scene.scene(gap, stamp))
             sent = True
         return sent

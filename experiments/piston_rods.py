@@ -55,6 +55,7 @@ from sim.parts import catalogue
 from sim.scenes import Q_PARK_RAD, pose_change
 
 PART = "piston_rod"
+EMULATOR_CONFIG = EmulatorConfig(depth=False)  # the trials render no depth: one rod, its pose from the scene
 
 
 class RecordingController:
@@ -189,11 +190,14 @@ def run_trial(seed: int, config: ControllerConfig, emu_config: EmulatorConfig, m
     return result
 
 
-def frozen_config(config: ControllerConfig, emu_config: EmulatorConfig) -> tuple[dict, str]:
+def config_parts(args: argparse.Namespace) -> dict:
+    """What the run's figures depend on, as ``freeze`` hashes it (``binpick report`` hashes the same, without a run):
+    the settings, the part's reference features, and the trial count and first seed."""
     ref = reference_path(PART)
-    return freeze(controller=config, emulator=emu_config.to_dict(),
-                  reference_sha256=hashlib.sha256(ref.read_bytes()).hexdigest() if ref.exists() else None,
-                  scene="one piston rod flat in the bin at a seeded random pose", **service_models())
+    return dict(controller=ControllerConfig.load(None, args.set), emulator=EMULATOR_CONFIG.to_dict(),
+                reference_sha256=hashlib.sha256(ref.read_bytes()).hexdigest() if ref.exists() else None,
+                scene="one piston rod flat in the bin at a seeded random pose", trials=args.trials, seed=args.seed,
+                **service_models())
 
 
 def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: EmulatorConfig, argv: list[str],
@@ -335,7 +339,7 @@ def summarise(results: list[dict]) -> dict:
     }
 
 
-def main(argv: list[str]) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="binpick experiment piston-rods", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--trials", type=int, default=50)
@@ -344,14 +348,18 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="controller setting override")
     parser.add_argument("--make-reference", type=int, metavar="RUNS", default=0,
                         help="instead: RUNS dedicated estimation runs -> config/parts/piston_rod_reference.json")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str]) -> int:
+    args = build_parser().parse_args(argv)
     config = ControllerConfig.load(None, args.set)
-    emu_config = EmulatorConfig(depth=False)
+    emu_config = EMULATOR_CONFIG
     if args.make_reference:
         return make_reference(args.make_reference, args.seed, config, emu_config, argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    frozen, digest = frozen_config(config, emu_config)
+    frozen, digest = freeze(**config_parts(args))
     results = []
     for k in range(args.trials):
         r = run_trial(args.seed + k, config, emu_config)

@@ -126,7 +126,7 @@ def table(results: list[dict]) -> str:
     return "\n".join("  ".join(c.ljust(w) for c, w in zip(row, widths)) for row in rows)
 
 
-def main(argv: list[str]) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="binpick experiment unknown-objects", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--attempts", type=int, default=261, help="grasp attempts per mode (default: %(default)s, the paper's count)")
@@ -137,6 +137,17 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--modes", default=",".join(MODES), help="comma-separated: pipelined, sequential (default: both)")
     parser.add_argument("--out", type=Path, default=Path("out/experiments/unknown_objects"), help="output folder (default: %(default)s)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a controller setting")
+    return parser
+
+
+def config_parts(args: argparse.Namespace) -> dict:
+    """What the run's figures depend on, as ``freeze`` hashes it (``binpick report`` hashes the same, without a run)."""
+    return dict(experiment="unknown-objects", pile=args.pile, parts=args.parts, seed=args.seed, attempts=args.attempts,
+                emulator=EmulatorConfig().to_dict(), controller=ControllerConfig.load(None, args.set), **service_models())
+
+
+def main(argv: list[str]) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     bad = [m for m in modes if m not in MODES]
@@ -144,8 +155,7 @@ def main(argv: list[str]) -> int:
         parser.error(f"unknown mode(s) {bad}; choose from {MODES}")
     emulator = EmulatorConfig()
     controller = ControllerConfig.load(None, args.set)
-    frozen, digest = freeze(experiment="unknown-objects", pile=args.pile, parts=args.parts, seed=args.seed,
-                            attempts=args.attempts, emulator=emulator.to_dict(), controller=controller, **service_models())
+    frozen, digest = freeze(**config_parts(args))
     print(f"unknown-objects: {args.attempts} attempts per mode on '{args.pile}' piles of {args.parts}, config hash {digest}", flush=True)
     progress = Progress("attempts", args.attempts * len(modes))
     t0 = time.monotonic()

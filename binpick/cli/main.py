@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "controller": ("services.estimation.service", "run the real-time controller (2 ms loop, motion, estimation)"),
     "bench": ("bench.cli", "run a benchmark: transport, vision, sim, ..."),
     "experiment": ("experiments.cli", "run an experiment of the paper's Section IV against the emulator"),
+    "report": ("experiments.report.cli", "measure the README's figures into docs/report.json and regenerate its table"),
 }
 
 

@@ -1,0 +1,406 @@
+"""The README's figures, one ``FigureSpec`` each: the command that measures it (at its stated size and
+at ``--quick`` size), the configuration that determines it, and how to read its values from the
+JSON the command writes. Adding a figure is adding one entry to ``FIGURES``.
+
+``config_hash`` is the one function that hashes a figure's configuration. For an experiment it is
+the hash the experiment itself prints (both go through the experiment's ``config_parts`` and
+``experiments.frozen.freeze``); for a benchmark it covers the command's arguments (less ``--out``)
+and the settings files and objects the benchmark builds, so a hash check needs no rerun.
+"""
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from typing import Callable
+
+from experiments.evaluator import wilson_interval
+from experiments.frozen import REPO, freeze, service_models
+
+
+@dataclass(frozen=True)
+class Measured:
+    """A figure read from its command's JSON: named values, the count they were measured over, and
+    the README's text for them."""
+
+    values: dict[str, dict]
+    count: int
+    count_of: str
+    text: str
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    name: str
+    what: str  # the README's "what" column
+    argv: tuple[str, ...]  # at the README's stated size
+    quick_argv: tuple[str, ...]  # small sizes, for ``binpick report --quick``
+    config: Callable[[list[str]], dict]  # argv -> the parts ``freeze`` hashes
+    extract: Callable[[dict], Measured]  # the command's JSON -> values
+    json_name: str | None = None  # None: ``--out`` names the JSON file; else --out is a folder holding it
+    long: bool = False  # an hour or more at the stated size
+    extra_args: tuple[str, ...] = field(default=())  # appended to every run, not part of the figure (e.g. a run folder)
+
+
+def strip_out(argv: list[str] | tuple[str, ...]) -> list[str]:
+    """argv without ``--out VALUE`` / ``--out=VALUE``: where a command writes does not determine its figure."""
+    out, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a == "--out":
+            skip = True
+        elif not a.startswith("--out="):
+            out.append(a)
+    return out
+
+
+def config_hash(spec: FigureSpec, argv: list[str] | tuple[str, ...]) -> str:
+    """The 16-hex-digit hash of what determines ``spec``'s figure when measured by ``argv``."""
+    return freeze(**spec.config(strip_out(argv)))[1]
+
+
+# -- what determines a figure ------------------------------------------------------------------
+def _file_sha256(relpath: str) -> str | None:
+    p = REPO / relpath
+    return hashlib.sha256(p.read_bytes()).hexdigest() if p.exists() else None
+
+
+def _files(*relpaths: str) -> dict[str, str | None]:
+    return {p: _file_sha256(p) for p in relpaths}
+
+
+def _vision_params():
+    from services.vision.algorithm.params import VisionParams
+
+    return VisionParams()
+
+
+def _controller():
+    from services.estimation.config import ControllerConfig
+
+    return ControllerConfig.load(None, [])
+
+
+def _emulator() -> dict:
+    from sim.config import EmulatorConfig
+
+    return EmulatorConfig().to_dict()
+
+
+def _arm():
+    from binpick.robot import RX60
+
+    return RX60
+
+
+def _package_version(name: str) -> str | None:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(name)
+    except PackageNotFoundError:
+        return None
+
+
+CELL_FILES = ("config/cell.json", "config/grippers/parallel_jaw.json")
+
+
+def bench_config(*parts: Callable[[], tuple[str, object]]) -> Callable[[list[str]], dict]:
+    """A benchmark's configuration: its argv and, by name, the objects and files it builds on."""
+
+    def config(argv: list[str]) -> dict:
+        return {"command": list(argv), **dict(p() for p in parts)}
+
+    return config
+
+
+# the parts a benchmark's configuration names (each looked up when hashed)
+def VISION() -> tuple[str, object]:
+    return "vision", _vision_params()
+
+
+def CONTROLLER() -> tuple[str, object]:
+    return "controller", _controller()
+
+
+def EMULATOR() -> tuple[str, object]:
+    return "emulator", _emulator()
+
+
+def ARM() -> tuple[str, object]:
+    return "arm", _arm()
+
+
+def CELL() -> tuple[str, object]:
+    return "files", _files(*CELL_FILES)
+
+
+def SERVICES() -> tuple[str, object]:
+    return "service_models", service_models()
+
+
+def ZENOH() -> tuple[str, object]:
+    return "eclipse-zenoh", _package_version("eclipse-zenoh")
+
+
+def experiment_config(module: str) -> Callable[[list[str]], dict]:
+    """An experiment's own configuration parts (``binpick experiment NAME ARGS``), as it freezes them."""
+
+    def config(argv: list[str]) -> dict:
+        import importlib
+
+        m = importlib.import_module(module)
+        return m.config_parts(m.build_parser().parse_args(argv[3:]))
+
+    return config
+
+
+# -- values ------------------------------------------------------------------------------------
+def value(x: float | None, unit: str, n: int | None = None) -> dict:
+    return {"value": None if x is None else float(x), "unit": unit, **({"n": int(n)} if n is not None else {})}
+
+
+def rate(successes: int, n: int) -> dict:
+    """A rate with its 95% Wilson interval and the count it was measured over."""
+    lo, hi = wilson_interval(int(successes), int(n))
+    return {"value": successes / n if n else None, "unit": "rate", "ci95": [lo, hi], "successes": int(successes), "n": int(n)}
+
+
+def _pct(r: dict) -> str:
+    return f"{100 * r['value']:.1f}% [{100 * r['ci95'][0]:.1f}, {100 * r['ci95'][1]:.1f}]" if r["value"] is not None else "-"
+
+
+def _g(x: float | None, digits: int = 3) -> str:
+    return "-" if x is None else f"{x:.{digits}g}"
+
+
+def microbench(data: dict) -> Measured:
+    """``bench/_microbench.py``'s JSON (kinematics, estimation): median and p99 per call of every step."""
+    values, parts, calls = {}, [], 0
+    for name, r in data["results"].items():
+        values[f"{name} median"] = value(r["median_us"], "us", r["calls"])
+        values[f"{name} p99"] = value(r["p99_us"], "us", r["calls"])
+        parts.append(f"{name} {_g(r['median_us'])} µs (p99 {_g(r['p99_us'])})")
+        calls = max(calls, r["calls"])
+    return Measured(values, calls, "calls per step", "median per call: " + "; ".join(parts))
+
+
+def vision(data: dict) -> Measured:
+    f = data["figures"]
+    statuses = f["statuses_per_frame_set"]
+    sets = sum(statuses.values())
+    values = {
+        "pose median": value(f["pose_ms"]["median"], "ms", f["pose_ms"]["n"]),
+        "pose p99": value(f["pose_ms"]["p99"], "ms", f["pose_ms"]["n"]),
+        "correlation and maxima median": value(f["correlation_and_maxima_ms"]["median"], "ms"),
+        "evaluation median": value(f["evaluation_ms"]["median"], "ms"),
+        "bare correlation median": value(f["correlation_only_ms"]["median"], "ms"),
+        "hypotheses per pose median": value(f["hypotheses"]["median"], "hypotheses"),
+        "total median": value(f["total_ms"]["median"], "ms", f["total_ms"]["n"]),
+        "total p99": value(f["total_ms"]["p99"], "ms", f["total_ms"]["n"]),
+        "frame sets with a valid pose": rate(statuses.get("pose", 0), sets),
+    }
+    v = {k: x["value"] for k, x in values.items()}
+    text = (f"pose median {_g(v['pose median'], 2)} ms, p99 {_g(v['pose p99'], 2)} ms (correlation + maxima "
+            f"{_g(v['correlation and maxima median'], 2)} ms, evaluation {_g(v['evaluation median'], 2)} ms, bare correlation "
+            f"{_g(v['bare correlation median'], 2)} ms; {_g(v['hypotheses per pose median'], 2)} hypotheses evaluated per pose, median); "
+            f"with averaging and marker calibration median {_g(v['total median'], 2)} ms, p99 {_g(v['total p99'], 2)} ms; "
+            f"a valid pose in {_pct(values['frame sets with a valid pose'])} of {sets} frame sets; paper 18 ms")
+    return Measured(values, f["pose_ms"]["n"], "poses (frame sets x repeats)", text)
+
+
+def _latency(s: dict, name: str) -> tuple[dict, str]:
+    lat = s.get("latency_ms", {})
+    vals = {f"{name} p50": value(lat.get("p50"), "ms", s["received"]), f"{name} p99": value(lat.get("p99"), "ms", s["received"]),
+            f"{name} delivered": rate(min(s["received"], s["sent"]), s["sent"])}
+    return vals, f"p50 {_g(lat.get('p50'), 2)} ms, p99 {_g(lat.get('p99'), 2)} ms"
+
+
+def transport_depth(data: dict) -> Measured:
+    s = data["phases"]["depth_30hz"]["sensors/kinect/depth"]
+    values, text = _latency(s, "depth")
+    return Measured(values, s["received"], "frames", f"{text}; {_pct(values['depth delivered'])} of {s['sent']} frames delivered")
+
+
+def transport_wrench(data: dict) -> Measured:
+    alone = data["phases"]["wrench_500hz"]["sensors/jr3/wrench"]
+    mixed = data["phases"]["wrench_500hz_with_depth_30hz"]["sensors/jr3/wrench"]
+    va, _ = _latency(alone, "alone")
+    vm, _ = _latency(mixed, "with depth")
+    values = {**va, **vm}
+    text = (f"p50 {_g(va['alone p50']['value'], 2)} / {_g(vm['with depth p50']['value'], 2)} ms, "
+            f"p99 {_g(va['alone p99']['value'], 2)} / {_g(vm['with depth p99']['value'], 2)} ms")
+    return Measured(values, min(alone["received"], mixed["received"]), "samples per phase", text)
+
+
+def express(data: dict) -> Measured:
+    values, n = {}, 0
+    for mode in ("batched", "express"):
+        r = data[mode]
+        values[f"{mode} CPU per put"] = value(r["cpu_us_per_put"], "us")
+        for q in ("p50", "p99"):
+            values[f"{mode} latency {q}"] = value(r["latency_us"][q], "us", r["received"])
+        values[f"{mode} delivered"] = rate(min(r["received"], r["expected"]), r["expected"])
+        n = max(n, r["received"])
+    v = {k: x["value"] for k, x in values.items()}
+    text = (f"CPU per put {_g(v['batched CPU per put'], 2)} vs {_g(v['express CPU per put'], 2)} µs; latency p50 "
+            f"{_g(v['batched latency p50'])} vs {_g(v['express latency p50'])} µs, p99 {_g(v['batched latency p99'])} vs "
+            f"{_g(v['express latency p99'])} µs")
+    return Measured(values, n, "messages received per mode", text)
+
+
+def sim_rtf(data: dict) -> Measured:
+    values = {f"{k} real-time factor": value(data[k]["real_time_factor"], "x") for k in
+              ("sync", "threaded", "process", "realtime_process") if k in data}
+    proc = data["process"]
+    values["render median"] = value(proc["render_ms"]["median"], "ms", proc.get("depth_frames"))
+    values["noise median"] = value(proc["noise_ms"]["median"], "ms", proc.get("depth_frames"))
+    v = {k: x["value"] for k, x in values.items()}
+    text = (f"{_g(v.get('sync real-time factor'))} with depth in the step, {_g(v.get('threaded real-time factor'))} rendering in a thread, "
+            f"{_g(v.get('process real-time factor'))} in a child process (render {_g(v['render median'], 2)} ms, noise "
+            f"{_g(v['noise median'], 2)} ms per frame, median); paced in real time {_g(v.get('realtime_process real-time factor'))}")
+    return Measured(values, int(proc.get("depth_frames", 0)), "depth frames (child process run)", text)
+
+
+def sim_service(data: dict) -> Measured:
+    s = data["service_realtime_with_recorder"]
+    values = {"real-time factor": value(s.get("real_time_factor"), "x", s.get("steps"))}
+    values.update({f"cores {k}": value(c, "cores") for k, c in s["cores_by_service"].items()})
+    cores = ", ".join(f"{k} {_g(c, 2)}" for k, c in s["cores_by_service"].items())
+    return Measured(values, int(s.get("steps") or 0), "emulator steps",
+                    f"real-time factor {_g(s.get('real_time_factor'), 2)}; cores used: {cores}")
+
+
+def realtime(data: dict) -> Measured:
+    values, parts, cycles = {}, [], 0
+    for mode in ("pipelined", "sequential"):
+        if mode not in data:
+            continue
+        p = data[mode]["pooled"]
+        values[f"{mode} placed"] = rate(p["successes"], p["attempts"])
+        values[f"{mode} dead time median"] = value(p["dead_time_ms_median"], "ms", p["cycles"])
+        values[f"{mode} dead time mean"] = value(p["dead_time_ms_mean"], "ms", p["cycles"])
+        values[f"{mode} cycle time median of runs"] = value(p["cycle_time_s_median_of_runs"], "s", p["runs"])
+        values[f"{mode} drive faults"] = value(p["drive_faults"], "faults")
+        cycles += p["cycles"]
+        parts.append(f"{mode}: dead time per cycle pooled over {p['cycles']} cycles median {_g(p['dead_time_ms_median'], 2)} ms, "
+                     f"mean {_g(p['dead_time_ms_mean'], 2)} ms; {p['successes']} of {p['attempts']} placed; cycle "
+                     f"{_g(p['cycle_time_s_median_of_runs'], 4)} s; {p['drive_faults']} drive faults; {p['runs_failed']} runs failed")
+    if "cycle_time_ratio_pipelined_over_sequential" in data:
+        gain = 1 - data["cycle_time_ratio_pipelined_over_sequential"]
+        values["cycle time gain"] = value(gain, "fraction")
+        parts.append(f"pipelining saves {100 * gain:.1f}% of the cycle")
+    return Measured(values, cycles, "cycles, pooled over piles and modes", "; ".join(parts))
+
+
+def control(data: dict) -> Measured:
+    c = data["cycle_compute_ms"]
+    n = data["cycles"]
+    values = {"cycle compute median": value(c["p50"], "ms", n), "cycle compute p99": value(c["p99"], "ms", n),
+              "cycle compute max": value(c["max"], "ms", n), "cycles over 2 ms": rate(data["deadline_overruns"], n),
+              "drive fault recoveries": value(data["drive_fault_recoveries"], "recoveries"),
+              "emulator real-time factor median": value(data["emulator"]["real_time_factor_median"], "x")}
+    text = (f"median {_g(c['p50'])} ms, p99 {_g(c['p99'], 2)} ms, max {_g(c['max'], 3)} ms; {data['deadline_overruns']} of {n} "
+            f"cycles over 2 ms ({_pct(values['cycles over 2 ms'])}); {data['drive_fault_recoveries']} drive-fault recoveries; "
+            f"emulator real-time factor median {_g(data['emulator']['real_time_factor_median'], 2)}")
+    return Measured(values, n, "controller cycles", text)
+
+
+def unknown_objects(data: dict) -> Measured:
+    values, parts, n = {}, [], 0
+    for r in data["results"]:
+        m = r["mode"]
+        values[f"{m} success"] = rate(r["successes"], r["attempts"])
+        values[f"{m} cycle time median"] = value(r["cycle_time_s_median"], "s")
+        values[f"{m} dead time median"] = value(1e3 * r["dead_time_s_median"], "ms")
+        values[f"{m} vision median"] = value(r["vision_ms_median"], "ms")
+        values[f"{m} vision p99"] = value(r["vision_ms_p99"], "ms")
+        n = max(n, r["attempts"])
+        kinds = ", ".join(f"{k} {v['successes']}/{v['attempts']}" for k, v in r["by_kind"].items())
+        parts.append(f"{m}: success {_pct(values[f'{m} success'])} of {r['attempts']} ({kinds}); cycle "
+                     f"{_g(r['cycle_time_s_median'])} s, dead time median {_g(1e3 * r['dead_time_s_median'], 3)} ms, vision median "
+                     f"{_g(r['vision_ms_median'], 2)} / p99 {_g(r['vision_ms_p99'], 2)} ms; parts left per pile median "
+                     f"{_g(r['parts_left_median'], 2)}")
+    if "cycle_time_gain" in data:
+        values["cycle time gain"] = value(data["cycle_time_gain"], "fraction")
+        parts.append(f"cycle {100 * data['cycle_time_gain']:.1f}% shorter pipelined")
+    return Measured(values, n, "attempts per mode", "; ".join(parts) + "; paper 95.4%")
+
+
+def piston_rods(data: dict) -> Measured:
+    s = data["summary"]
+    n = s["trials"]
+
+    def mean(key: str) -> float | None:
+        return s[key]["mean"] if s.get(key) else None
+
+    values = {"|angle error| mean": value(mean("abs_angle_error_deg"), "deg", n),
+              "|angle error| max": value(s["abs_angle_error_deg"]["max"] if s.get("abs_angle_error_deg") else None, "deg", n),
+              "|mass error| mean": value(mean("abs_mass_error_rel"), "fraction", n),
+              "centre of mass error mean": value(mean("com_error_mm"), "mm", n),
+              "switched": rate(s["switched"], n), "seated": rate(s["seated"], n),
+              "transfer increase with the switch": value(s.get("transfer_increase_actual"), "fraction"),
+              "transfer increase without a switch": value(s.get("transfer_increase_without_switch"), "fraction"),
+              "transfer start to switch mean": value(mean("transfer_start_to_switch_s"), "s")}
+    v = {k: x["value"] for k, x in values.items()}
+
+    def pc(x: float | None) -> str:
+        return "-" if x is None else f"{100 * x:+.1f}%"
+
+    text = (f"mean |angle error| about the approach axis {_g(v['|angle error| mean'], 2)} deg (max {_g(v['|angle error| max'], 2)}; "
+            f"paper 2.7; target 1.0); mass error {_g(None if v['|mass error| mean'] is None else 100 * v['|mass error| mean'], 2)}%, "
+            f"centre of mass {_g(v['centre of mass error mean'], 2)} mm; switched {_pct(values['switched'])}, seated in the feeder "
+            f"{_pct(values['seated'])} ({s['seated']}/{n}); transfer {pc(v['transfer increase with the switch'])} with the excitation "
+            f"and the switch (target < 10%; without a switch {pc(v['transfer increase without a switch'])}, paper ~20%); transfer "
+            f"start to switch {_g(v['transfer start to switch mean'], 2)} s")
+    return Measured(values, n, "trials", text)
+
+
+# -- the registry: one entry per README figure, in the README's order -------------------------
+FIGURES: tuple[FigureSpec, ...] = (
+    FigureSpec("transport-depth", "transport latency, 640x480 depth at 30 Hz, between two processes",
+               ("binpick", "bench", "transport"), ("binpick", "bench", "transport", "--duration", "3"),
+               bench_config(ZENOH), transport_depth),
+    FigureSpec("transport-wrench", "transport latency, 500 Hz wrench, alone / with depth on the link",
+               ("binpick", "bench", "transport"), ("binpick", "bench", "transport", "--duration", "3"),
+               bench_config(ZENOH), transport_wrench),
+    FigureSpec("express", "500 Hz streams batched vs express, six per step to two subscriber processes",
+               ("binpick", "bench", "express"), ("binpick", "bench", "express", "--rounds", "1", "--steps", "500"),
+               bench_config(ZENOH), express),
+    FigureSpec("vision", "vision, whole pose on emulator frames of the Fig. 8 piles (one core)",
+               ("binpick", "bench", "vision", "--source", "emulator", "--seeds", "3"),
+               ("binpick", "bench", "vision", "--source", "emulator", "--seeds", "1", "--repeats", "3"),
+               bench_config(VISION, EMULATOR, CELL), vision),
+    FigureSpec("sim", "emulator real-time factor, 20-part pile, arm moving, depth at 30 Hz",
+               ("binpick", "bench", "sim", "--service-seconds", "0"),
+               ("binpick", "bench", "sim", "--seconds", "1", "--service-seconds", "0"),
+               bench_config(EMULATOR, CELL), sim_rtf),
+    FigureSpec("sim-service", "the cell in real time: emulator (+ render process), controller, vision and recorder as separate processes on 2 cores",
+               ("binpick", "bench", "sim", "--service-seconds", "40"),
+               ("binpick", "bench", "sim", "--seconds", "1", "--service-seconds", "10"),
+               bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), sim_service),
+    FigureSpec("realtime", "the cell in real time (`binpick demo` per pile), all_mixed piles of 12, pipelined and sequential on the same piles, SCHED_FIFO",
+               ("binpick", "bench", "realtime", "--seeds", "0-4", "--with-sequential"),
+               ("binpick", "bench", "realtime", "--seeds", "0", "--with-sequential"),
+               bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), realtime, long=True),
+    FigureSpec("kinematics", "kinematics and deflection model per call",
+               ("binpick", "bench", "kinematics"), ("binpick", "bench", "kinematics", "--calls", "1000"),
+               bench_config(ARM), microbench),
+    FigureSpec("estimation", "estimator per 2 ms cycle (the steps of the online estimation, the stop rule)",
+               ("binpick", "bench", "estimation"), ("binpick", "bench", "estimation", "--calls", "1000"),
+               bench_config(CONTROLLER, ARM, CELL), microbench),
+    FigureSpec("control", "controller cycle compute over 10 minutes of real-time work (piles of 20, a fresh cell per pile; SCHED_FIFO)",
+               ("binpick", "bench", "control", "--duration", "600"), ("binpick", "bench", "control", "--duration", "60"),
+               bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), control, long=True),
+    FigureSpec("unknown-objects", "unknown objects, 261 attempts per mode on mixed piles of 12 (Section IV-A), in-process lockstep",
+               ("binpick", "experiment", "unknown-objects", "--attempts", "261"),
+               ("binpick", "experiment", "unknown-objects", "--attempts", "10"),
+               experiment_config("experiments.unknown_objects"), unknown_objects, json_name="summary.json", long=True),
+    FigureSpec("piston-rods", "known parts, 50 trials, one rod in the bin per trial (Section IV-B)",
+               ("binpick", "experiment", "piston-rods", "--trials", "50", "--seed", "1000"),
+               ("binpick", "experiment", "piston-rods", "--trials", "3", "--seed", "1000"),
+               experiment_config("experiments.piston_rods"), piston_rods, json_name="piston_rods.json", long=True),
+)
+
+BY_NAME: dict[str, FigureSpec] = {f.name: f for f in FIGURES}
+assert len(BY_NAME) == len(FIGURES), "figure names must be unique"

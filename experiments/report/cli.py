@@ -61,6 +61,9 @@ def plot(name: str, measured: Measured, path: Path) -> Path | None:
             err = [[x - scale * v["ci95"][0] for x, (_, v) in zip(xs, items)],
                    [scale * v["ci95"][1] - x for x, (_, v) in zip(xs, items)]]
         ax.barh(labels, xs, xerr=err, capsize=3, color="tab:blue")
+        positive = [x for x in xs if x > 0]
+        if err is None and len(positive) == len(xs) and max(xs) > 100 * min(xs):
+            ax.set_xscale("log")  # medians and tails of one figure lie decades apart
         ax.invert_yaxis()
         ax.set_xlabel("% (95% interval)" if unit == "rate" else unit)
         ax.tick_params(axis="y", labelsize=7)

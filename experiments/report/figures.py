@@ -171,7 +171,10 @@ def _pct(r: dict) -> str:
 
 
 def _g(x: float | None, digits: int = 3) -> str:
-    return "-" if x is None else f"{x:.{digits}g}"
+    """``digits`` significant digits, whole numbers from 10**digits on (no exponent)."""
+    if x is None:
+        return "-"
+    return f"{x:.0f}" if abs(x) >= 10**digits else f"{x:.{digits}g}"
 
 
 def microbench(data: dict) -> Measured:

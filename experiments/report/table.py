@@ -62,6 +62,10 @@ def row(entry: dict, current_hash: str) -> Row:
     recorded = entry.get("config_hash")
     stale = recorded != current_hash  # an unknown hash (None) is stale too
     figure = entry["figure"]
+    machine = entry.get("machine")
+    if machine:  # timings on a shared machine are only read with its load beside them
+        figure += (f" (load average {machine['load_average_start'][0]:.1f} at the start, {machine['load_average_end'][0]:.1f} at the end, "
+                   f"{machine['cores']} cores)")
     if entry.get("quick"):
         figure = f"*--quick sizes:* {figure}"
     if stale:

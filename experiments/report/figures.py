@@ -163,7 +163,10 @@ def value(x: float | None, unit: str, n: int | None = None) -> dict:
 def rate(successes: int, n: int) -> dict:
     """A rate with its 95% Wilson interval and the count it was measured over."""
     lo, hi = wilson_interval(int(successes), int(n))
-    return {"value": successes / n if n else None, "unit": "rate", "ci95": [lo, hi], "successes": int(successes), "n": int(n)}
+    p = successes / n if n else None
+    if p is not None:  # at 0 or n of n rounding leaves an end a hair inside the rate
+        lo, hi = min(lo, p), max(hi, p)
+    return {"value": p, "unit": "rate", "ci95": [lo, hi], "successes": int(successes), "n": int(n)}
 
 
 def _pct(r: dict) -> str:

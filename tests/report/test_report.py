@@ -77,14 +77,13 @@ def test_a_figure_hash_moves_with_its_arguments_and_configuration_not_with_its_o
     assert config_hash(kinematics, kinematics.argv) == k
 
 
-def test_an_experiment_figure_hashes_as_the_experiment_freezes():
-    from experiments import unknown_objects
-    from experiments.frozen import freeze
-
-    spec = BY_NAME["unknown-objects"]
-    argv = list(spec.argv)
-    assert config_hash(spec, argv) == freeze(**unknown_objects.config_parts(unknown_objects.build_parser().parse_args(argv[3:])))[1]
-    assert config_hash(spec, spec.quick_argv) != config_hash(spec, spec.argv)  # the attempt count is part of it
+def test_an_experiment_figure_hash_covers_its_sizes_and_settings():
+    uo, pr = BY_NAME["unknown-objects"], BY_NAME["piston-rods"]
+    assert config_hash(uo, uo.quick_argv) != config_hash(uo, uo.argv)  # the attempt count
+    assert config_hash(uo, [*uo.argv, "--set", "sequential=true"]) != config_hash(uo, uo.argv)  # a controller setting
+    assert config_hash(pr, pr.quick_argv) != config_hash(pr, pr.argv)  # the trial count
+    assert config_hash(pr, [*pr.argv[:-1], "2000"]) != config_hash(pr, pr.argv)  # the first seed
+    assert config_hash(pr, [*pr.argv, "--out", "/tmp/x"]) == config_hash(pr, pr.argv)
 
 
 def test_report_measures_a_figure_and_writes_its_row(tmp_path):

@@ -164,8 +164,10 @@ def main(argv: list[str]) -> int:
             entries = {e["name"]: e for e in report.get("figures", [])}
             for spec, r in zip(FIGURES, rows(report)):
                 state = "not measured" if spec.name not in entries else ("stale" if r.stale else "current")
-                print(f"{spec.name:<16} {state:<12} {'(long) ' if spec.long else ''}{' '.join(spec.argv)}\n"
-                      f"{'':<16} {'':<12} quick: {' '.join(spec.quick_argv)}")
+                if entries.get(spec.name, {}).get("quick"):
+                    state += " (quick)"
+                print(f"{spec.name:<16} {state:<16} {'(long) ' if spec.long else ''}{' '.join(spec.argv)}\n"
+                      f"{'':<16} {'':<16} quick: {' '.join(spec.quick_argv)}")
             return 0
         if args.check:
             problems = check(report, args.readme.read_text(encoding="utf-8"))

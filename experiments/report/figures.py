@@ -106,10 +106,12 @@ CELL_FILES = ("config/cell.json", "config/grippers/parallel_jaw.json")
 
 
 def bench_config(*parts: Callable[[], tuple[str, object]]) -> Callable[[list[str]], dict]:
-    """A benchmark's configuration: its argv and, by name, the objects and files it builds on."""
+    """A benchmark's configuration: its argv, its script (``bench/NAME.py``: what it times and how),
+    and, by name, the objects and files it builds on."""
 
     def config(argv: list[str]) -> dict:
-        return {"command": list(argv), **dict(p() for p in parts)}
+        script = f"bench/{argv[2]}.py"
+        return {"command": list(argv), "script": {script: _file_sha256(script)}, **dict(p() for p in parts)}
 
     return config
 

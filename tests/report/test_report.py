@@ -75,6 +75,8 @@ def test_a_figure_hash_moves_with_its_arguments_and_configuration_not_with_its_o
     monkeypatch.setattr(figures, "_vision_params", lambda: VisionParams(max_valid_poses=VisionParams().max_valid_poses + 1))
     assert config_hash(vision, vision.argv) != base
     assert config_hash(kinematics, kinematics.argv) == k
+    monkeypatch.setattr(figures, "_file_sha256", lambda path: "edited" if path == "bench/kinematics.py" else None)
+    assert config_hash(kinematics, kinematics.argv) != k  # what the benchmark times is part of it
 
 
 def test_an_experiment_figure_hash_covers_its_sizes_and_settings():

@@ -13,6 +13,7 @@ import datetime as dt
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import time
@@ -75,6 +76,18 @@ def plot(name: str, measured: Measured, path: Path) -> Path | None:
     return path
 
 
+def _own_plots(name: str, data: dict, plots_dir: Path) -> list[Path]:
+    """The plots a command makes itself (listed under "plots" in its JSON, as piston-rods does), beside the report's."""
+    out = []
+    for src in map(Path, data.get("plots") or []):
+        if src.suffix == ".png" and src.exists():
+            dst = plots_dir / f"{name}-{src.name}"
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, dst)
+            out.append(dst)
+    return out
+
+
 def _machine(load_start: tuple[float, float, float]) -> dict:
     return {"cores": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
             "load_average_start": [round(x, 2) for x in load_start], "load_average_end": [round(x, 2) for x in os.getloadavg()]}
@@ -120,10 +133,11 @@ def measure(specs: list[FigureSpec], quick: bool, work: Path, report_path: Path,
             failed += 1
             continue
         png = plot(spec.name, measured, plots_dir / f"{spec.name}.png")
+        pngs = ([png] if png else []) + _own_plots(spec.name, data, plots_dir)
         entry = {"name": spec.name, "what": spec.what, "figure": measured.text, "command": " ".join(argv), "argv": list(argv),
                  "quick": quick, "config_hash": config_hash(spec, argv), **facts,
                  "values": measured.values, "count": {"n": measured.count, "of": measured.count_of},
-                 "plots": [str(png.relative_to(REPO)) if png and png.is_relative_to(REPO) else str(png)] if png else [],
+                 "plots": [str(p.relative_to(REPO)) if p.is_relative_to(REPO) else str(p) for p in pngs],
                  "source": "binpick report"}
         for k in ("exit_code", "log"):
             entry.pop(k)

@@ -103,7 +103,7 @@ def run_command(argv: tuple[str, ...], spec: FigureSpec, work: Path) -> tuple[di
     facts = {"commit": sha, "dirty": dirty, "date": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")}
     load_start = os.getloadavg()
     t0 = time.monotonic()
-    cmd = [sys.executable, "-m", "binpick.cli.main", *argv[1:], *spec.extra_args, "--out", str(out if spec.json_name else json_path)]
+    cmd = [sys.executable, "-m", "binpick.cli.main", *argv[1:], "--out", str(out if spec.json_name else json_path)]
     with open(log, "w") as f:
         code = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO).returncode
     facts.update(wall_s=round(time.monotonic() - t0, 1), machine=_machine(load_start), exit_code=code, log=str(log))

@@ -10,7 +10,7 @@ and the settings files and objects the benchmark builds, so a hash check needs n
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 from experiments.evaluator import wilson_interval
@@ -38,7 +38,6 @@ class FigureSpec:
     extract: Callable[[dict], Measured]  # the command's JSON -> values
     json_name: str | None = None  # None: ``--out`` names the JSON file; else --out is a folder holding it
     long: bool = False  # an hour or more at the stated size
-    extra_args: tuple[str, ...] = field(default=())  # appended to every run, not part of the figure (e.g. a run folder)
 
 
 def strip_out(argv: list[str] | tuple[str, ...]) -> list[str]:

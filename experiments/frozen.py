@@ -35,10 +35,10 @@ def service_models() -> dict:
     parameters (Algorithm 1's margins, searches and thresholds), as the experiments build them."""
     from binpick.cell.cell import load_cell
     from services.estimation.arm import ArmModel
-    from services.vision.algorithm.params import VisionParams
+    from services.vision.algorithm.params import service_params
 
     arm = ArmModel(load_cell())
-    return {"arm": {"params": arm.params, "compensate_deflection": arm.compensate_deflection}, "vision": VisionParams()}
+    return {"arm": {"params": arm.params, "compensate_deflection": arm.compensate_deflection}, "vision": service_params()}
 
 
 def code_version() -> str:

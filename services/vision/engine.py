@@ -12,7 +12,7 @@ from binpick.cell.cell import CellDescription
 from binpick.cell.gripper import GripperGeometry
 from services.vision.algorithm.cell_model import CellModel
 from services.vision.algorithm.kernel import GraspType
-from services.vision.algorithm.params import VisionParams
+from services.vision.algorithm.params import service_params
 from services.vision.algorithm.pipeline import GripperPoseEstimator
 from services.vision.algorithm.result import VisionResult
 
@@ -42,12 +42,9 @@ class PoseReply:
 
 
 class VisionEngine:
-    def __init__(self, cell: CellDescription, gripper: GripperGeometry, n_frames: int = 3, buffer_frames: int = 12, seed: int = 0,
-                 alternatives: int = 3):
+    def __init__(self, cell: CellDescription, gripper: GripperGeometry, n_frames: int = 3, buffer_frames: int = 12, seed: int = 0):
         model = CellModel.from_description(cell)  # the nominal cell: what the services are told
-        # alternatives: valid poses kept per frame set, so a failed grasp retries without a new image
-        self.estimators = {g: GripperPoseEstimator(model, gripper, VisionParams(grasp=g, seed=seed, max_valid_poses=alternatives))
-                           for g in GraspType}
+        self.estimators = {g: GripperPoseEstimator(model, gripper, service_params(g, seed)) for g in GraspType}
         self.n_frames = n_frames
         self.frames: deque[DepthSample] = deque(maxlen=buffer_frames)
         self.pending: list[PoseRequest] = []

@@ -123,3 +123,24 @@ def test_valid_poses_are_ranked_by_reach_below_the_contact(cell_and_walls, gripp
     # beyond the cap every grasp counts alike: the evaluation order decides
     capped = GripperPoseEstimator(cell, gripper, VisionParams(max_valid_poses=2, quality_cap_m=0.02)).compute([depth])
     assert capped.pose.x_m == pytest.approx(first.pose.x_m)
+
+
+def test_every_part_point_in_a_jaws_band_is_a_contact(gripper):
+    """A 20 mm wide bar across the closing axis x at the centre, and a piece of the same part (an L's
+    other arm) in the jaws' band: 60 mm out, beyond the open jaw's outer face, the part is wider than
+    the open jaws (the contact radius is its farthest point in the band, 60 mm); 45 mm out, the
+    jaws centre themselves between the bar's far edge and the arm (19 mm) and reach the floor."""
+    z_top, floor = 1.0, 1.03
+    a = np.arange(-0.07, 0.0705, 0.001, dtype=np.float32)
+    X, Y = (v.ravel() for v in np.meshgrid(a, a))
+    for arm_x in (0.060, 0.045):
+        part = (np.abs(X) <= 0.010) | ((np.abs(X - arm_x) <= 0.003) & (np.abs(Y) <= 0.03))
+        D = np.where(part, z_top, floor).astype(np.float32)
+        ev = evaluate_jaws(JawScene(X, Y, D, X[part], Y[part], D[part]), (0.0, 0.0), z_top, 0.0, gripper, GraspType.OUTER, 0.004,
+                           clearance_m=0.005)
+        if arm_x > 0.05:
+            assert ev.reason == "part wider than the open jaws"
+        else:
+            assert ev.reason == "" and ev.centre_m[0] == pytest.approx(0.019, abs=1e-3)
+            assert ev.contact_radii_m == pytest.approx((0.029, 0.029), abs=1e-3)
+            assert ev.d_jaw_m == pytest.approx(floor - z_top, abs=1e-6)

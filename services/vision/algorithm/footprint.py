@@ -5,8 +5,7 @@ direction at angle phi + alpha_i; rho is the radial and tau the tangential coord
 relative to the grasp centre for that jaw.
 
 Outer grasp: the jaws come down open and close until they touch the part. The contact radius of jaw
-i is the part's farthest point inside the jaw's band (|tau| <= jaw_width / 2) and between the open
-jaws (rho <= gap_max / 2: a point farther out is under or beyond the open jaw); the jaw's footprint
+i is the part's farthest point inside the jaw's band (|tau| <= jaw_width / 2); the jaw's footprint
 hull over its closing sweep is the band from contact + margin out to the open jaw's outer face
 (gap_max / 2 + thickness).
 Inner grasp: the jaws come down closed and open until they touch the hole's wall. The wall radius of
@@ -34,7 +33,7 @@ import numpy as np
 
 from binpick.cell.gripper import GripperGeometry
 from services.vision.algorithm.kernel import GraspType
-from services.vision.algorithm.patch import LocalPatch
+from services.vision.algorithm.patch import LocalPatch, box_slices
 
 
 @dataclass(frozen=True)
@@ -70,6 +69,24 @@ class JawScene:
         dy = self.Y_m - np.float32(centre_m[1])
         keep = dx * dx + dy * dy <= np.float32(radius_m) ** 2
         return JawScene(self.X_m[keep], self.Y_m[keep], self.depth_m[keep], self.contact_X_m, self.contact_Y_m, self.contact_depth_m)
+
+
+def jaw_scene(patch: LocalPatch, camera, contact: np.ndarray, centre_m: tuple[float, float], r_reach_m: float, z_near_m: float,
+              z_far_m: float) -> JawScene:
+    """The patch's points that any footprint of any angle can reach, as a JawScene; contact (patch-
+    shaped bool): the points the jaws close on or open against.
+
+    Every footprint lies within r_reach_m of a grasp centre that self-centring keeps inside the
+    contact region's extent (r_reg around centre_m): only the pixels seeing that disc, between
+    z_near_m and z_far_m, count (the pixel box first, then the disc)."""
+    cX, cY, cD = patch.X_m[contact], patch.Y_m[contact], patch.depth_m[contact]
+    if not len(cX):
+        return JawScene.from_patch(patch, contact)
+    r_reg = float(np.sqrt(np.max((cX - np.float32(centre_m[0])) ** 2 + (cY - np.float32(centre_m[1])) ** 2)))
+    R = r_reg + r_reach_m
+    sl = box_slices(patch, camera, centre_m, R, z_near_m, z_far_m)
+    scene = JawScene(patch.X_m[sl].ravel(), patch.Y_m[sl].ravel(), patch.depth_m[sl].ravel(), cX, cY, cD)
+    return scene.near(centre_m, R)
 
 
 def _rho_tau(dx: np.ndarray, dy: np.ndarray, angle: float) -> tuple[np.ndarray, np.ndarray]:
@@ -108,7 +125,7 @@ def _opposed_pair(gripper: GripperGeometry) -> bool:
 
 
 def _contacts(scene: JawScene, centre, phi: float, gripper: GripperGeometry, grasp: GraspType,
-              band_m: float = 0.002, within_open_jaws: bool = False) -> tuple[list[float], list[float]]:
+              band_m: float = 0.002) -> tuple[list[float], list[float]]:
     """Per jaw contact radius (outer: farthest part point; inner: nearest wall point), NaN if none,
     and the median depth (m, camera z) of the contact points within band_m of it (NaN if unknown;
     the median: the part's edge pixels mix its depth with the floor's)."""
@@ -117,12 +134,8 @@ def _contacts(scene: JawScene, centre, phi: float, gripper: GripperGeometry, gra
     dy = scene.contact_Y_m - np.float32(centre[1])
     radii, depths = [], []
     frames = _jaw_frames(dx, dy, phi, gripper.jaw_angles_deg)
-    # outer grasps: only part points between the open jaws can be closed on; the part's points beyond
-    # (an L's or V's other arm, across the closing direction) are no contact, and any of them under
-    # an open jaw is in its footprint (an obstacle for d_a)
-    r_in = np.float32(gripper.gap_max_m / 2.0) if grasp is GraspType.OUTER and within_open_jaws else np.float32(np.inf)
     for rho, abs_tau in frames:
-        sel = (abs_tau <= half_w) & (rho > 0) & (rho <= r_in)
+        sel = (abs_tau <= half_w) & (rho > 0)
         if not sel.any():
             radii.append(np.nan)
             depths.append(np.nan)
@@ -148,7 +161,6 @@ def evaluate_jaws(
     pad_m: float = 0.0,
     clearance_m: float = 0.0,
     contact_band_m: float = 0.002,
-    contacts_within_open_jaws: bool = False,
 ) -> JawEvaluation:
     """Jaw contacts, self-centring, footprints and d_jaw for a grasp at centre_m with closing angle phi.
 
@@ -156,12 +168,10 @@ def evaluate_jaws(
     can reach into a footprint by up to half a pixel without any of its pixel centres inside).
     clearance_m widens it further on the same sides (positioning error of the arm); margin_m is the
     gap kept between a jaw and the part it closes on (outer) or the wall it opens against (inner).
-    contacts_within_open_jaws (outer): part points beyond gap_max / 2 are no contacts (False: every
-    part point in a jaw's band is, however far out).
     """
     t = gripper.jaw_thickness_m
     centre = (float(centre_m[0]), float(centre_m[1]))
-    radii, contact_depths = _contacts(scene, centre, phi_C_rad, gripper, grasp, contact_band_m, contacts_within_open_jaws)
+    radii, contact_depths = _contacts(scene, centre, phi_C_rad, gripper, grasp, contact_band_m)
     if grasp is GraspType.OUTER:
         radii = [0.0 if np.isnan(r) else r for r in radii]
     elif any(np.isnan(r) for r in radii):
@@ -170,16 +180,6 @@ def evaluate_jaws(
         delta = 0.5 * (radii[0] - radii[1])
         centre = (centre[0] + delta * np.cos(phi_C_rad), centre[1] + delta * np.sin(phi_C_rad))
         radii = [radii[0] - delta, radii[1] + delta]
-        # with contacts cut at the open jaws the cut moves with the centre: the contacts again from
-        # the centred position (a part reaching past the cut on one side), until the centre stays
-        for _ in range(4 if grasp is GraspType.OUTER and contacts_within_open_jaws else 0):
-            if abs(delta) < 1e-4:
-                break
-            radii, contact_depths = _contacts(scene, centre, phi_C_rad, gripper, grasp, contact_band_m, True)
-            radii = [0.0 if np.isnan(r) else r for r in radii]
-            delta = 0.5 * (radii[0] - radii[1])
-            centre = (centre[0] + delta * np.cos(phi_C_rad), centre[1] + delta * np.sin(phi_C_rad))
-            radii = [radii[0] - delta, radii[1] + delta]
     r_open_out = gripper.gap_max_m / 2.0 + t
     level = [d - z_top_m for d in contact_depths if not np.isnan(d)]
     contact_level = max(max(level), 0.0) if level else 0.0

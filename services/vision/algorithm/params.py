@@ -22,10 +22,6 @@ class VisionParams:
     # bin): 3 mm margins measured 86 % success (9 jaw/housing collisions in 130) against 92 % at 6 mm
     outer_contact_margin_m: float = 0.006  # clearance between an open jaw and the part it closes on
     clearance_margin_m: float = 0.006  # jaw footprints and palm grown by this on their outer and tangential sides
-    # outer grasps: part points farther out than the open jaws (gap_max / 2) are no contacts (an L's
-    # or V's other arm; under an open jaw they are footprint obstacles); False: all in the band are
-    # (the paper's). Measured only together with the rescue and the snap (see rescue_step_m): off
-    contacts_within_open_jaws: bool = False
     min_contact_overlap_m: float = 0.008  # d_a must reach this far below the jaws' contact level on the part
     quality_cap_m: float = 0.02  # overlap beyond this counts no more when valid poses are ranked
     palm_margin_m: float = 0.005  # descent capped at finger_length - palm_margin (palm above the part)
@@ -50,47 +46,16 @@ class VisionParams:
     # 90.4 -> 92.3 % success, successes per pile 2.56 -> 3.25 and 1.83 -> 2.59
     angle_search_deg: float = 60.0
     angle_step_deg: float = 15.0
-    # also turn jaws whose d_a <= epsilon_p at the skeleton's angle (a jaw on a neighbour): more
-    # poses (3.62 successes per pile, seeds 0..), but on a region merged with a lower neighbour the
-    # turned jaws may close on both parts (test_region_split); off
-    angle_search_low_d_a: bool = False
-    # outer grasps: a valid grasp slides along the part's axis towards the centroid of the part's
-    # whole region in steps of slide_step_m (nearest the centroid first; the first whose jaws and
-    # tool pass with a quality at most slide_quality_tol_m below the grasp's); 0: no slide. How far
-    # is bounded by centre_slack_m. Cell, 130 attempts, slide_step_m 0.005 with centre_slack_m
-    # 0.07 against 0: seeds 0.. 116/130 (34 piles) -> 115/130 (34), seeds 60.. 119/130 (47 piles)
-    # -> 119/130 (48); 13 of 156 poses of seeds 0..19 moved, most by < 2 cm (a tilted rod shows
-    # only its top end within region_depth_m, a centroid of that piece is no nearer its centre of
-    # mass; the held rods' median centre-of-mass offset stayed 42 mm): off
-    slide_step_m: float = 0.0
-    slide_quality_tol_m: float = 0.004
-    # outer grasps whose jaws at the hypothesis fail (overlap, tool collision, wider than the open
-    # jaws; with rescue_low_d_a also d_a <= epsilon_p): centres on the skeleton of the part's whole
-    # region rescue_step_m apart (at most rescue_max_candidates, nearest its centroid first), jaws
-    # across the skeleton, the best valid one by quality; 0: none. The stuck last frames of 34 piles
-    # (all_mixed seeds 0..33): 2 -> 9 with a pose (12 with rescue_low_d_a), with the snap and the
-    # contacts cut. Cell, 130 attempts (with snap_radius_m 0.015, contacts_within_open_jaws,
-    # slide, centre_slack_m 0.07, rescue_low_d_a off): seeds 0..: 116/130 (34 piles) -> 115/130
-    # (33 piles); seeds 60..: 119/130 (47 piles, 2.53 per pile) -> 108/130 (41 piles, 2.63 per
-    # pile): piles cleared further, but the rescued grasps fail more often (collisions 1 -> 5,
-    # slips and losses 7 -> 13): off
-    rescue_step_m: float = 0.0
-    rescue_max_candidates: int = 12
-    rescue_low_d_a: bool = False
-    # outer grasps: a hypothesis on the bin floor moves to the highest part pixel within this; 0: stays
-    # (10 % of the hypotheses of the first 10 piles' requests lie on the floor; measured with the rescue)
-    snap_radius_m: float = 0.0
-    # outer grasps: jaws whose contacts enclose a hollow stretch longer than this along the closing
-    # direction (hollow.py: points deeper than the jaw tips or hollow_depth_m below the grasped top,
-    # solid on both sides, on most of the jaw's width) are refused at that angle (a ring across its
-    # bore, two parts with a gap: two line contacts, the part turns out of the jaws); 0: no check.
-    # Cell, 130 attempts, all_mixed seeds 0.. (controller with the contact grasp): off 122/130 (34
-    # piles; rods 32/35, held 30-50 mm wide 10/12) -> 0.010: 120/130 (39 piles; rods 27/31, 30-50
-    # mm 6/8), 0.015: 119/130 (37 piles; rods 28/32, 30-50 mm 8/10). Of the 129 grasps of the off
-    # run, 0.010 would refuse 9: 8 were placed (rods across a seen-through small-end bore, one
-    # across the big end's), 1 failed (a metal blank); the failed ring grasps show no hollow (at
-    # most 3 mm on every line: their bore is not seen through): off
-    max_hollow_between_jaws_m: float = 0.0
-    hollow_depth_m: float = 0.008
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)
+
+
+# The vision service keeps this many valid poses per frame set: a failed grasp retries with the next
+# one without waiting for a new image.
+SERVICE_VALID_POSES = 3
+
+
+def service_params(grasp: GraspType = GraspType.OUTER, seed: int = 0) -> VisionParams:
+    """Algorithm 1's parameters as the vision service runs it: the engine, ``binpick bench vision``
+    and the experiments' frozen configuration take them from here."""
+    return VisionParams(grasp=grasp, seed=seed, max_valid_poses=SERVICE_VALID_POSES)

@@ -88,3 +88,48 @@ def extract_patch(
     R = cell.X_WC[:3, :3]
     height = np.float32(cell.X_WC[2, 3] - cell.bin.floor_z_m) + filled * (np.float32(R[2, 0]) * un + np.float32(R[2, 1]) * vn + np.float32(R[2, 2]))
     return LocalPatch(r0, c0, filled, valid, X, Y, height.astype(np.float32))
+
+
+def nearest_depth_m(cell: CellModel, m_d: float) -> float:
+    """Smallest depth any relevant point can have (m): M_d, or the bin walls' top if nearer."""
+    z = m_d
+    if cell.bin.wall_top_z_m is not None:
+        z = min(z, float(cell.X_WC[2, 3] - cell.bin.wall_top_z_m))
+    return z - 0.005
+
+
+def _box_pixels(camera, x_m: float, y_m: float, half_m: float, z_near_m: float, z_far_m: float) -> np.ndarray:
+    """(8, 2) pixels of the box of half size half_m around (x_m, y_m) (camera x-y) between two depths."""
+    corners = np.array([[x_m + sx * half_m, y_m + sy * half_m, z] for sx in (-1, 1) for sy in (-1, 1) for z in (z_near_m, z_far_m)])
+    return camera.project(corners)
+
+
+def patch_box(camera, u: float, v: float, depth0_m: float, half_m: float, z_near_m: float, z_far_m: float
+              ) -> tuple[tuple[int, int], tuple[int, int], bool]:
+    """(rows, cols, inside): the pixel box holding every point within half_m (x-y) of the ray through
+    (u, v) at depth0_m, between depths z_near_m and z_far_m, clipped to the image; inside: no clipping."""
+    x0, y0 = (u - camera.cx) / camera.fx * depth0_m, (v - camera.cy) / camera.fy * depth0_m
+    uv = _box_pixels(camera, x0, y0, half_m, z_near_m, z_far_m)
+    c0, c1 = int(np.floor(uv[:, 0].min())) - 1, int(np.ceil(uv[:, 0].max())) + 2
+    r0, r1 = int(np.floor(uv[:, 1].min())) - 1, int(np.ceil(uv[:, 1].max())) + 2
+    inside = c0 >= 0 and r0 >= 0 and c1 <= camera.width and r1 <= camera.height
+    return (max(r0, 0), min(r1, camera.height)), (max(c0, 0), min(c1, camera.width)), inside
+
+
+def patch_sees(patch: LocalPatch, camera, centre_m: tuple[float, float], half_m: float, z_near_m: float, z_far_m: float) -> bool:
+    """True if every point within half_m (x-y) of centre_m, between depths z_near_m and z_far_m, is
+    seen by a pixel of the patch (a footprint test on the patch is then complete)."""
+    uv = _box_pixels(camera, centre_m[0], centre_m[1], half_m, z_near_m, z_far_m)
+    h, w = patch.shape
+    return bool(uv[:, 0].min() >= patch.c0 and uv[:, 0].max() <= patch.c0 + w - 1
+                and uv[:, 1].min() >= patch.r0 and uv[:, 1].max() <= patch.r0 + h - 1)
+
+
+def box_slices(patch: LocalPatch, camera, centre_m: tuple[float, float], half_m: float, z_near_m: float, z_far_m: float
+               ) -> tuple[slice, slice]:
+    """The patch's rows and columns that see points within half_m (x-y) of centre_m between the depths."""
+    uv = _box_pixels(camera, centre_m[0], centre_m[1], half_m, z_near_m, z_far_m)
+    h, w = patch.shape
+    c0, c1 = max(int(np.floor(uv[:, 0].min())) - patch.c0, 0), min(int(np.ceil(uv[:, 0].max())) - patch.c0 + 1, w)
+    r0, r1 = max(int(np.floor(uv[:, 1].min())) - patch.r0, 0), min(int(np.ceil(uv[:, 1].max())) - patch.r0 + 1, h)
+    return slice(r0, r1), slice(c0, c1)

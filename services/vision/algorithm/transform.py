@@ -55,3 +55,9 @@ def grasp_pose_W(X_WC: np.ndarray, p_C: np.ndarray, phi_C_rad: float, period_rad
     (rotations about z_G by the period) the one with Phi_W in [-period/2, period/2) is returned.
     """
     return pose_from_phi_C(X_WC, p_C, canonical_phi_C(X_WC, phi_C_rad, period_rad), period_rad)
+
+
+def closing_angle_W(X_WC: np.ndarray, phi_C_rad: float, period_rad: float) -> float:
+    """Phi_W of a closing direction at phi_C_rad in C: its angle about z_W, wrapped to the period."""
+    x_W = X_WC[:3, :3] @ np.array([np.cos(phi_C_rad), np.sin(phi_C_rad), 0.0])
+    return wrap_angle(float(np.arctan2(x_W[1], x_W[0])), period_rad)

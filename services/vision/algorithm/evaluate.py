@@ -1,0 +1,179 @@
+"""One hypothesis of Algorithm 1 evaluated: the local patch, the orientation Phi, the jaws' approach
+depth d_a and the tool's collision test; a valid one becomes a gripper pose.
+
+    patch around the hypothesis (the gripper's prism from M_d down to the jaw tips)
+    d_a bound: refuse at once when no footprint near could reach deep enough
+    for the part region at region_depth_m, then the tighter ones (a part merged with a neighbour):
+        orientation: threshold + skeleton + RANSAC line -> Phi; the grasped surface z and centre
+        for Phi, then the angles around it (when the jaws went down but not deep enough):
+            d_a from the jaw footprints (> epsilon_p, overlap below the contact level)
+            collision of the tool above the jaws (d_a shrinks to clear it)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.vision.algorithm.angles import closing_angles
+from services.vision.algorithm.approach_depth import approach_depth, approach_depth_bound_m, bound_reason
+from services.vision.algorithm.calibration import DepthCorrection
+from services.vision.algorithm.choose import grasp_quality
+from services.vision.algorithm.context import GraspContext
+from services.vision.algorithm.features import region_features
+from services.vision.algorithm.footprint import JawScene, evaluate_jaws, jaw_scene
+from services.vision.algorithm.frames import AveragedDepth
+from services.vision.algorithm.orientation import OrientationEstimate, estimate_orientation
+from services.vision.algorithm.patch import LocalPatch, extract_patch, nearest_depth_m, patch_box, patch_sees
+from services.vision.algorithm.result import GripperPose, Hypothesis, RegionFeatures
+from services.vision.algorithm.surface import grasp_surface
+from services.vision.algorithm.tool_collision import collision_reason, tool_descent
+from services.vision.algorithm.transform import canonical_phi_C, closing_angle_W, pose_from_phi_C
+
+TOO_WIDE = "part wider than the open jaws"
+NAN = float("nan")
+
+
+@dataclass(frozen=True)
+class Fit:
+    """Jaws and tool that pass at one closing angle."""
+
+    phi_tool_C_rad: float  # x_G of the pose in C (the tool's turn included)
+    d_a_m: float
+    centre_m: tuple[float, float]  # (X_C, Y_C) of the self-centred grasp
+    contact_level_m: float
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """What one hypothesis gave: the hypothesis (with its pose when valid), the region's features
+    for a valid one, and for a part found wider than the open jaws its pixels (full resolution),
+    so that other maxima on it are skipped."""
+
+    hypothesis: Hypothesis
+    features: RegionFeatures | None = None
+    too_wide_px: frozenset[tuple[int, int]] | None = None
+
+    @property
+    def pose(self) -> GripperPose | None:
+        return self.hypothesis.pose
+
+
+def evaluate_hypothesis(ctx: GraspContext, avg: AveragedDepth, correction: DepthCorrection, u: float, v: float, score: float,
+                        depth0_m: float, m_d: float, k: int) -> Evaluation:
+    """The k-th hypothesis, at full-resolution pixel (u, v) with correlation score (m) and depth
+    depth0_m, in frames whose closest point in the bin is m_d away."""
+    cam, p, g = ctx.cell.camera, ctx.params, ctx.gripper
+
+    def reject(reason: str, phi: float = NAN, d_a: float = NAN) -> Evaluation:
+        return Evaluation(Hypothesis((u, v), score, phi, d_a, reason))
+
+    z_near = nearest_depth_m(ctx.cell, m_d)
+    rows, cols, inside = patch_box(cam, u, v, depth0_m, ctx.r_patch_m, z_near, depth0_m + g.finger_length_m)
+    if not inside:
+        return reject("gripper footprint leaves the image")
+    patch = extract_patch(avg, ctx.cell, correction, rows, cols, ctx.fb_px_m, ctx.projector_side)
+    rc, cc = int(round(v)) - patch.r0, int(round(u)) - patch.c0
+    radius_px = int(np.ceil(ctx.r_kernel_m / (depth0_m / cam.fx)))
+    bound = approach_depth_bound_m(patch, rc, cc, radius_px)
+    if bound is not None and bound <= g.epsilon_p_m:
+        return reject(bound_reason(bound), NAN, bound)
+    # a part region never holds the bin's walls (their tops can be as high as a part against them;
+    # they stay obstacles for every footprint); the margin covers the camera's calibration error
+    in_bin = ctx.cell.inside_bin(patch.X_m, patch.Y_m, patch.depth_m, p.wall_margin_m) if ctx.outer else None
+    # the paper's region at the hypothesis first; when it is wider than the open jaws, or the jaws
+    # placed on it hit something, it may be the part merged with a touching neighbour a little
+    # lower: then tighter regions (only the top of the pile there) get their own axis, centre and
+    # jaws; every footprint test still sees the full depth
+    depths = (p.region_depth_m,) + tuple(d for d in p.split_region_depths_m if d < p.region_depth_m) if ctx.outer else (p.region_depth_m,)
+    for i_depth, region_depth in enumerate(depths):
+        rng = np.random.default_rng(np.random.SeedSequence([p.seed, k] + ([i_depth] if i_depth else [])))
+        fit, reason, phi_W, d_a, est, z_top = orient_and_fit(ctx, patch, rc, cc, radius_px, rng, depth0_m, region_depth, in_bin, z_near)
+        if fit is not None or not (reason == TOO_WIDE or reason.startswith("approach depth")):
+            break
+    if fit is None:
+        too_wide = None
+        if reason == TOO_WIDE:
+            # other maxima on the same part find the same region (and axis, or all axes tried)
+            rr, cr = np.nonzero(est.region)
+            too_wide = frozenset(zip((rr + patch.r0).tolist(), (cr + patch.c0).tolist()))
+        return Evaluation(Hypothesis((u, v), score, phi_W, d_a, reason), too_wide_px=too_wide)
+    p_C = np.array([fit.centre_m[0], fit.centre_m[1], z_top])
+    X_WG, phi_W = pose_from_phi_C(ctx.cell.X_WC, p_C, fit.phi_tool_C_rad, ctx.period_rad)
+    uv = cam.project(p_C)
+    pose = GripperPose(X_WG, float(X_WG[0, 3]), float(X_WG[1, 3]), float(X_WG[2, 3]), phi_W, float(fit.d_a_m), (float(uv[0]), float(uv[1])),
+                       float(z_top), p.grasp.value, float(fit.contact_level_m))
+    return Evaluation(Hypothesis((u, v), score, phi_W, float(fit.d_a_m), "", pose), region_features(patch, est, p.grasp, ctx.cell.X_WC))
+
+
+def orient_and_fit(ctx: GraspContext, patch: LocalPatch, rc: int, cc: int, radius_px: int, rng: np.random.Generator, depth0_m: float,
+                   region_depth_m: float, in_bin: np.ndarray | None, z_near_m: float
+                   ) -> tuple[Fit | None, str, float, float, OrientationEstimate | None, float | None]:
+    """Phi from the region reaching region_depth_m below the top, then the jaws, d_a and the tool at
+    it and at the angles around it: (the best fit or None, the skeleton angle's reason, its Phi_W, its
+    d_a, the orientation estimate, the grasped surface's depth)."""
+    cam, p = ctx.cell.camera, ctx.params
+    est = estimate_orientation(patch, rc, cc, radius_px, p.grasp, rng, cam.fx, cam.fy, p.ransac_iterations, p.ransac_inlier_px,
+                               region_depth_m=region_depth_m, allowed=in_bin)
+    if est is None:
+        return None, "no region at the hypothesis", NAN, NAN, None, None
+    z_top, centre = grasp_surface(patch, est, p.grasp, cam, p.z_window_m, depth0_m)
+    if z_top is None:
+        return None, "no valid surface at the hypothesis", NAN, NAN, est, None
+    contact = (est.region if ctx.outer else est.solid) & patch.valid
+    pad = 0.75 * z_top / cam.fx  # about half a pixel's diagonal at the grasp depth (m)
+    scene = jaw_scene(patch, cam, contact, centre, ctx.r_reach_m, z_near_m, z_top + ctx.d_max_m)
+    best, best_q = None, -np.inf
+    first_reason, first_phi, first_da = "", NAN, NAN
+    q_cap = grasp_quality(np.inf, 0.0, p.grasp, p.quality_cap_m)
+    for i, phi in enumerate(closing_angles(est.phi_C_rad, est.ambiguous, ctx.offsets_rad, ctx.period_rad, p.fallback_angles)):
+        fit, reason, phi_W, d_a = fit_angle(ctx, scene, patch, centre, z_top, phi, pad, z_near_m)
+        if i == 0:
+            first_reason, first_phi, first_da = reason, phi_W, d_a
+            if fit is None and not est.ambiguous and not (reason.startswith("jaw tips reach") or "collision" in reason):
+                # only jaws that could go down but not deep enough, or a tool that hits a
+                # neighbour, are turned: across its own axis the region is at its narrowest
+                # (wider there: turned jaws would close on a part merged with a neighbour), and a
+                # jaw landing on something right beside the part is a neighbour too close to
+                # tell apart (the tighter regions are next)
+                break
+        if fit is None:
+            continue
+        q = grasp_quality(fit.d_a_m, fit.contact_level_m, p.grasp, p.quality_cap_m)
+        if q > best_q:
+            best, best_q = fit, q
+        # the skeleton's angle is the paper's choice; of the others, stop at the first that holds
+        # as well as any could (quality capped); ties keep the angle nearest the skeleton's
+        # (without the search: the first valid one, as the paper's fallback for no clear axis)
+        if i == 0 or q >= q_cap or p.angle_search_deg <= 0.0:
+            break
+    if best is not None:
+        return best, "", NAN, NAN, est, z_top
+    return None, first_reason, first_phi, first_da, est, z_top
+
+
+def fit_angle(ctx: GraspContext, scene: JawScene, patch: LocalPatch, centre: tuple[float, float], z_top: float, phi: float, pad: float,
+              z_near_m: float) -> tuple[Fit | None, str, float, float]:
+    """Jaws, d_a, overlap and tool for one closing angle phi (rad, in C): (fit or None, reason,
+    Phi_W, d_a)."""
+    p, g = ctx.params, ctx.gripper
+    jaws = evaluate_jaws(scene, centre, z_top, phi, g, p.grasp, ctx.contact_margin_m, pad, ctx.clearance_m)
+    phi_W = closing_angle_W(ctx.cell.X_WC, phi, ctx.period_rad)
+    if jaws.reason:
+        return None, jaws.reason, phi_W, NAN
+    d_a, reason = approach_depth(jaws, ctx.d_max_m, g.epsilon_p_m, p.min_contact_overlap_m, ctx.outer)
+    if reason:
+        return None, reason, phi_W, d_a
+    if not patch_sees(patch, ctx.cell.camera, jaws.centre_m, ctx.r_reach_m, z_near_m, z_top + d_a):
+        return None, "tool footprint leaves the analysed patch", phi_W, d_a
+    # the pose X_WG takes (x_G in [-90, 90) deg in W); a tool whose outline is not symmetric may take
+    # a symmetric equivalent of the jaws when that side is clear
+    phi_tool = canonical_phi_C(ctx.cell.X_WC, phi, ctx.period_rad)
+    descent, turn, hit = tool_descent(scene.X_m, scene.Y_m, scene.depth_m, ctx.tool, jaws.centre_m, phi_tool, ctx.tool_turns_rad, z_top, d_a,
+                                      pad + ctx.clearance_m)
+    reason = collision_reason(descent, hit, jaws.contact_level_m, g.epsilon_p_m, p.min_contact_overlap_m, ctx.outer)
+    if reason:
+        # a tool that leaves the jaws no descent reports the jaws' own d_a, one that leaves too little what it leaves
+        return None, reason, phi_W, d_a if descent <= g.epsilon_p_m else descent
+    return Fit(phi_tool + turn, descent, jaws.centre_m, jaws.contact_level_m), "", phi_W, descent

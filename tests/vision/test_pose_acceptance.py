@@ -109,11 +109,14 @@ def test_touching_boxes_no_grasp_hits_the_neighbour(estimator, cell_and_walls, g
     # the neighbour matters: descending to the floor instead of d_a would hit it
     assert pose.d_a_m < pose.z_m - 0.01
     assert collisions(replace(pose, d_a_m=pose.z_m), gripper, shapes, tol_m=tol) != []
-    # every hypothesis on the lower box of a pair was rejected (its jaws or palm would hit the taller one)
-    p_e = cell.project_W(np.array([-0.08, 0.0, 0.03]))[0]
-    for h in res.hypotheses:
-        if np.hypot(*(np.array(h.pixel) - p_e)) < 6 and h.reason == "":
-            assert collisions(pose, gripper, shapes, tol_m=tol) == []
+    # with the alternatives too: every valid pose is collision-free, and none lies on the lower box e
+    # of the pair e, f (its jaws or palm would hit the taller f)
+    alternatives = GripperPoseEstimator(cell, gripper, VisionParams(max_valid_poses=3)).compute(frames)
+    valid = [h.pose for h in alternatives.hypotheses if h.valid]
+    assert len(valid) >= 2
+    for p in valid:
+        assert collisions(p, gripper, shapes, tol_m=tol) == []
+        assert not (abs(p.x_m - e.x_m) < e.size_x_m / 2 and abs(p.y_m - e.y_m) < e.size_y_m / 2), (p.x_m, p.y_m)
 
 
 def test_touching_boxes_of_equal_height_are_grasped_as_one(estimator, cell_and_walls, gripper):

@@ -1,0 +1,61 @@
+"""Pose requests of a recording, each with the depth frames it was answered from and the result
+recorded for it (recordings of cell keys ``sensors/kinect/depth``, ``vision/request``,
+``vision/result``, e.g. tests/fixtures/vision_hard_frames.mcap)."""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from binpick import codec, keys
+from binpick.msgs.v1 import vision_pb2
+from services.recorder.mcap_reader import McapReader
+from services.recorder.samples import iter_samples
+from services.vision.algorithm.kernel import GraspType
+from services.vision.engine import DepthSample
+
+FRAME_SETS_METADATA = "frame_sets"  # metadata record: request stamp (ns) -> JSON of what the request was
+
+
+@dataclass(frozen=True)
+class RecordedRequest:
+    """A pose request of a recording with the frames it was answered from and the result recorded."""
+
+    label: str  # what the recording says of it (e.g. "no pose", "late in the pile")
+    seed: int  # RANSAC seed of the engine that answered it
+    grasp: GraspType
+    frames: list[DepthSample]  # oldest first
+    exclude_p_W: np.ndarray | None  # (K, 3) failed grasps
+    exclude_radius_m: float
+    request: vision_pb2.GripperPoseRequest
+    result: vision_pb2.GripperPoseResult  # as recorded
+
+
+def recorded_requests(path: str | Path) -> list[RecordedRequest]:
+    """The requests answered in a recording, in the order of their results; label and seed come from
+    its "frame_sets" metadata record (tests/fixtures/make_vision_hard_frames.py writes it)."""
+    reader = McapReader(path)
+    frames, requests, results = {}, {}, []
+    for s in iter_samples(reader):
+        if s.key.endswith("/" + keys.KINECT_DEPTH.suffix):
+            img = codec.decode(keys.KINECT_DEPTH.msg_type, s.payload)
+            depth = np.frombuffer(img.data, dtype="<u2").reshape(img.height, img.step // 2)[:, : img.width]
+            frames[codec.stamp_ns(img)] = DepthSample(0, codec.stamp_ns(img), depth)
+        elif s.key.endswith("/" + keys.VISION_REQUEST.suffix):
+            req = codec.decode(vision_pb2.GripperPoseRequest, s.payload)
+            requests[req.header.stamp_ns] = req
+        elif s.key.endswith("/" + keys.VISION_RESULT.suffix):
+            results.append(codec.decode(vision_pb2.GripperPoseResult, s.payload))
+    meta = reader.state.metadata.get(FRAME_SETS_METADATA, {})
+    out = []
+    for res in results:
+        req = requests[res.request_stamp_ns]
+        what = json.loads(meta.get(str(res.request_stamp_ns), "{}"))
+        exclude = np.array([[p.x, p.y, p.z] for p in req.exclude_p_w]) if req.exclude_p_w else None
+        out.append(RecordedRequest(what.get("label", ""), int(what.get("pile_seed", 0)),
+                                   GraspType.INNER if req.grasp_type == vision_pb2.INNER else GraspType.OUTER,
+                                   [replace(frames[t], seq=q) for t, q in zip(res.frame_stamps_ns, res.frame_seqs)], exclude,
+                                   req.exclude_radius_m, req, res))
+    return out

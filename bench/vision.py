@@ -4,7 +4,7 @@ The paper: 18 ms per pose = 10 ms convolution and maxima search + 8 ms evaluatio
 Here, single-threaded (cv2.setNumThreads(1), one BLAS thread), per pose:
 
 - correlation_and_maxima: search image (downsampled height), M_d, kernel, correlation, maxima;
-- evaluation: every hypothesis evaluated until the first valid one (orientation, d_a, palm);
+- evaluation: hypotheses evaluated until max_valid_poses are valid (orientation, d_a, tool);
 - pose = the two together (the paper's figure); total = pose + n-frame averaging + marker calibration;
 - the bare correlation alone (cv2.filter2D of the search image with K'_G, and of the full-resolution
   image with the full-resolution kernel, which takes OpenCV's DFT path), timed apart;

@@ -18,6 +18,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("experiments.demo", "the main job: run the whole cell on loopback and clear a pile"),
     "router": ("binpick.cli.router", "run a Zenoh router-mode session for the cell's peers"),
+    "certs": ("binpick.security.cli", "make the cell's keystore: a CA and one certificate per service (mutual TLS)"),
     "launch": ("binpick.launch.cli", "start the services of a deployment file and keep them alive"),
     "status": ("binpick.cli.status", "list the services alive in a cell and their stats"),
     "get": ("binpick.cli.get", "query a key expression and print the decoded replies"),

@@ -27,6 +27,8 @@ from binpick.transport import (
 )
 from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT, run_bounded
 
+DEFAULT_SECURE_ENDPOINT = "tls/127.0.0.1:7447"  # the cell's router on loopback, with a keystore
+
 log = logging.getLogger(__name__)
 # a service asked to stop exits within this even when Zenoh teardown blocks (a clean teardown takes
 # milliseconds; supervisors here give a stopped service 2.5-5 s before the next signal)
@@ -44,6 +46,11 @@ def add_common_args(parser: argparse.ArgumentParser) -> None:
                        help=f"endpoint to connect to, repeatable (default: the config file's, else {DEFAULT_ROUTER_ENDPOINT})")
     group.add_argument("--listen", action="append", metavar="ENDPOINT",
                        help="endpoint to listen on, repeatable (default: the config file's, else tcp/127.0.0.1:0)")
+    group.add_argument("--keystore", type=Path, default=None, metavar="DIR",
+                       help="a cell keystore (binpick certs init DIR): connect as a mutual-TLS client of the router with "
+                            "--identity's certificate, listening on nothing (default: no TLS, no identity)")
+    group.add_argument("--identity", default=None, metavar="NAME",
+                       help="the certificate to connect with, from --keystore (sim, controller, vision, recorder, viewer, ...)")
     group.add_argument("--log-level", default="INFO", choices=("DEBUG", "INFO", "WARNING", "ERROR"))
     group.add_argument("--nice", type=int, default=None, metavar="N",
                        help="scheduling niceness of this service and all its threads; negative numbers win the CPU "
@@ -140,7 +147,10 @@ def single_threaded_compute() -> None:
 
 
 def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
-    """Options given on the command line override the config file; without a file, the defaults apply."""
+    """Options given on the command line override the config file; without a file, the defaults apply.
+    With ``--keystore`` the session is a TLS client of the router (binpick.security.session)."""
+    if getattr(args, "keystore", None) is not None:
+        return _secure_settings(args)
     if args.zenoh_config is not None:
         return ZenohSettings(
             mode=args.zenoh_mode,
@@ -155,6 +165,19 @@ def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
         connect=tuple(args.connect) if args.connect else default.connect,
         listen=tuple(args.listen) if args.listen else default.listen,
     )
+
+
+def _secure_settings(args: argparse.Namespace) -> ZenohSettings:
+    from binpick.errors import ConfigError
+    from binpick.security.session import client_settings
+
+    if args.identity is None:
+        raise ConfigError("--keystore needs --identity NAME (whose certificate to connect with)")
+    if args.zenoh_mode not in (None, "client") or args.listen or args.zenoh_config is not None:
+        raise ConfigError("with --keystore a session is a TLS client of its router: no --zenoh-mode peer/router, "
+                          "--listen or --zenoh-config")
+    connect = tuple(args.connect) if args.connect else (DEFAULT_SECURE_ENDPOINT,)
+    return client_settings(args.keystore, args.identity, connect)
 
 
 def setup_logging(service: str, level: str = "INFO") -> None:

@@ -1,0 +1,1 @@
+"""The cell's security: identities and certificates, access-control rules, secure sessions."""

@@ -25,6 +25,7 @@ from binpick.launch.launcher import Launcher, new_run_dir
 from binpick.msgs.convert import pose_X, vec3
 from binpick.msgs.v1 import cycle_pb2
 from binpick.transport import TypedSubscriber, ZenohSettings, close_session, open_session
+from binpick.security.session import client_settings, secure_deployment
 from experiments.evaluator import GraspEvaluator
 
 _EDGE = {cycle_pb2.CycleEvent.START: "start", cycle_pb2.CycleEvent.END: "end", cycle_pb2.CycleEvent.INSTANT: "instant"}
@@ -162,23 +163,32 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--cell", default=keys.DEFAULT_CELL, help="cell name (default: %(default)s)")
     parser.add_argument("--no-record", action="store_true", help="do not record the run")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a controller setting")
+    parser.add_argument("--insecure", action="store_true",
+                        help="plain TCP, no identities or access control (default: a keystore in the run folder, mutual TLS)")
     args = parser.parse_args(argv)
 
     endpoint = f"tcp/127.0.0.1:{args.port or free_port()}"
     run_dir = args.run_dir or new_run_dir()
+    # --- security (binpick/security): the cell's own CA in the run folder, every link mutual TLS
+    keystore = None if args.insecure else Path(run_dir) / "keystore"
+    spec = deployment(args, endpoint) if keystore is None else secure_deployment(deployment(args, endpoint), keystore)
+    endpoint = spec["router"]["endpoint"]
+    tool_args = "" if keystore is None else f" --keystore {keystore}"
+    # ---
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
     print(f"binpick demo: {args.scenario} pile of {args.parts}, seed {args.seed}, {'lockstep' if args.lockstep else 'real time'}"
           f"{', sequential baseline' if args.sequential else ''}; run folder {run_dir}", flush=True)
-    launcher = Launcher(parse_deployment(deployment(args, endpoint)), run_dir=run_dir)
+    launcher = Launcher(parse_deployment(spec), run_dir=run_dir)
     t0 = time.monotonic()
     watcher = session = None
     try:
         launcher.start()
-        print(f"  query the running cell from another shell: binpick status --connect {endpoint}; "
-              f"binpick get --connect {endpoint} 'binpick/{args.cell}/**/$*pose'", flush=True)
-        session = open_session(ZenohSettings(connect=(endpoint,)))
+        print(f"  query the running cell from another shell: binpick status --connect {endpoint}{tool_args}; "
+              f"binpick get --connect {endpoint}{tool_args} 'binpick/{args.cell}/**/$*pose'", flush=True)
+        session = open_session(ZenohSettings(connect=(endpoint,)) if keystore is None
+                               else client_settings(keystore, "evaluator", (endpoint,)))
         watcher = DemoWatcher(session, args.cell)
         last_note = 0.0
         while not stop.is_set():

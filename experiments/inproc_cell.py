@@ -111,8 +111,8 @@ class InProcessCell:
                 self._drain(cmd)
                 break
             gripper = None if cmd.gripper is None else GripperCommand(close=cmd.gripper == "close")
-            # as the emulator service does, every command may clear a fault of the previous one
-            out = self.emu.step(Command(JointCommand(out.step, cmd.position_rad, cmd.velocity_rad_s, reset_fault=True), gripper))
+            # the drives leave a fault only for a command that asks to (in lockstep every one does)
+            out = self.emu.step(Command(JointCommand(out.step, cmd.position_rad, cmd.velocity_rad_s, reset_fault=cmd.reset_fault), gripper))
             log.steps += 1
         else:
             log.finish_reason = f"sim time limit {max_sim_s:.0f} s reached"

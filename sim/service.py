@@ -55,7 +55,9 @@ class Inbox:
 
     def on_robot_command(self, received) -> None:
         jc = messages.joint_command(received.msg)
-        jc = JointCommand(jc.step, jc.position_rad, jc.velocity_radps, reset_fault=True, acceleration_radps2=jc.acceleration_radps2)
+        # a fault is left only when the command asks to (the controller's, after it planned again)
+        jc = JointCommand(jc.step, jc.position_rad, jc.velocity_radps, reset_fault=bool(received.msg.reset_fault),
+                          acceleration_radps2=jc.acceleration_radps2)
         with self._cond:
             if received.msg.HasField("gripper_action"):
                 # carried in the joint command: applied in exactly the step it answers

@@ -19,7 +19,7 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="binpick get", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("keyexpr", help="Zenoh key expression or selector, e.g. 'binpick/cell0/**/$*pose'")
     add_common_args(parser)
-    parser.set_defaults(zenoh_mode="client")  # a one-shot tool: client mode answers reliably at once
+    parser.set_defaults(zenoh_mode="client", identity="viewer")  # a one-shot tool: client mode answers reliably at once; with --keystore, as the viewer
     parser.add_argument("--timeout", type=float, default=2.0, help="seconds to wait for replies (default: %(default)s)")
     parser.add_argument("--json", action="store_true", help="one JSON object per line instead of text")
     args = parser.parse_args(argv)

@@ -12,7 +12,7 @@ from binpick.transport import alive_services, close_session, get, open_session
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="binpick status", description=__doc__)
     add_common_args(parser)
-    parser.set_defaults(zenoh_mode="client")  # a one-shot tool: client mode answers reliably at once
+    parser.set_defaults(zenoh_mode="client", identity="viewer")  # a one-shot tool: client mode answers reliably at once; with --keystore, as the viewer
     parser.add_argument("--timeout", type=float, default=1.0, help="seconds to wait for replies (default: %(default)s)")
     parser.add_argument("--brief", action="store_true", help="names only, no stats")
     args = parser.parse_args(argv)

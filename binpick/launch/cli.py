@@ -37,7 +37,8 @@ def main(argv: list[str]) -> int:
     if args.dry_run:
         where = "embedded, listening on" if deployment.router.embedded else "external (zenohd), at"
         print(f"cell {deployment.cell}; router {where} {deployment.router.endpoint}")
-        for spec in deployment.services:
+        router = deployment.router_service()
+        for spec in ((router,) if router is not None else ()) + deployment.services:
             command = spec.command(deployment.cell, run_dir, deployment.deploy_dir)
             token = spec.liveliness or "(none)"
             print(f"{spec.name}: liveliness {token}, restart {spec.restart}, startup timeout {spec.startup_timeout_s:g} s")

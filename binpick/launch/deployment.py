@@ -31,8 +31,10 @@ from binpick.launch.restart_policy import RestartPolicy
 from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT
 
 RESTART_MODES = ("on-crash", "always", "never")
-_TOP_KEYS = {"cell", "router", "zenoh", "restart_policy", "shutdown", "services", "description"}
-_SERVICE_KEYS = {"name", "argv", "env", "cwd", "zenoh", "zenoh_args", "restart", "startup_timeout_s", "liveliness", "critical", "description"}
+_TOP_KEYS = {"cell", "router", "zenoh", "restart_policy", "shutdown", "services", "description", "security"}
+_SERVICE_KEYS = {"name", "argv", "env", "cwd", "zenoh", "zenoh_args", "restart", "startup_timeout_s", "liveliness", "critical", "description",
+                 "identity"}
+_SECURITY_KEYS = {"keystore", "create", "router_hosts", "acl_mode", "audit"}
 _ZENOH_KEYS = {"config", "mode", "connect", "listen"}
 
 
@@ -44,6 +46,8 @@ class ZenohArgs:
     mode: str = "peer"
     connect: tuple[str, ...] = ()
     listen: tuple[str, ...] = ()
+    keystore: Path | None = None        # secure cell: a TLS client with ``identity``'s certificate
+    identity: str | None = None
 
     def argv(self, cell: str) -> list[str]:
         out = ["--cell", cell]
@@ -54,7 +58,24 @@ class ZenohArgs:
             out += ["--connect", endpoint]
         for endpoint in self.listen:
             out += ["--listen", endpoint]
+        if self.keystore is not None:
+            out += ["--keystore", str(self.keystore), "--identity", str(self.identity)]
         return out
+
+
+@dataclass(frozen=True)
+class SecuritySpec:
+    """A secure cell (see binpick/security): every session a mutual-TLS client of the router with
+    its own identity, the router enforcing the cell's access control.
+
+    ``keystore``: the folder of ``binpick certs init`` (made there on first launch if ``create``);
+    ``acl_mode``: ``cell`` or ``replay``; ``audit``: the router counts and logs what it refuses."""
+
+    keystore: Path
+    create: bool = True
+    router_hosts: tuple[str, ...] = ("127.0.0.1", "localhost")
+    acl_mode: str = "cell"
+    audit: bool = True
 
 
 @dataclass(frozen=True)
@@ -122,6 +143,18 @@ class Deployment:
     restart_policy: RestartPolicy = RestartPolicy()
     shutdown: ShutdownSpec = ShutdownSpec()
     source: Path | None = None
+    security: SecuritySpec | None = None
+
+    def router_service(self) -> ServiceSpec | None:
+        """A secure cell's embedded router, as the first process to start (``binpick router``):
+        its own process, so Zenoh's log of what it refuses can be read (binpick.security.audit)."""
+        if self.security is None or not self.router.embedded:
+            return None
+        argv = ["binpick", "router", "--keystore", str(self.security.keystore), "--listen", self.router.endpoint,
+                "--cell", self.cell, "--acl-mode", self.security.acl_mode]
+        if not self.security.audit:
+            argv.append("--no-audit")
+        return ServiceSpec(name="router", argv=tuple(argv), zenoh=None, restart="on-crash", liveliness=None, critical=True)
 
     @property
     def deploy_dir(self) -> Path:
@@ -175,6 +208,9 @@ def parse_deployment(data: Any, source: Path | None = None) -> Deployment:
         raise DeploymentError(f"{where}: {exc}") from exc
 
     router = _router(data.get("router", {}), base, f"{where}: router")
+    security = _security(data["security"], base, f"{where}: security") if data.get("security") is not None else None
+    if security is not None and not router.endpoint.startswith("tls/"):
+        raise DeploymentError(f"{where}: router: a secure cell's router endpoint must be tls/, not {router.endpoint!r}")
     zenoh = _zenoh(data.get("zenoh", {}), None, base, router, f"{where}: zenoh")
     policy = _policy(data.get("restart_policy", {}), f"{where}: restart_policy")
     shutdown = _shutdown(data.get("shutdown", {}), f"{where}: shutdown")
@@ -187,6 +223,8 @@ def parse_deployment(data: Any, source: Path | None = None) -> Deployment:
     tokens: set[str] = set()
     for i, raw in enumerate(raw_services):
         spec = _service(raw, zenoh, base, router, f"{where}: services[{i}]")
+        if security is not None:
+            spec = _secured(spec, raw, security, f"{where}: services[{i}] ({spec.name})")
         if spec.name in names:
             raise DeploymentError(f"{where}: services[{i}]: a service named {spec.name!r} is already listed")
         if spec.liveliness is not None and spec.liveliness in tokens:
@@ -195,7 +233,43 @@ def parse_deployment(data: Any, source: Path | None = None) -> Deployment:
         if spec.liveliness is not None:
             tokens.add(spec.liveliness)
         services.append(spec)
-    return Deployment(cell, router, zenoh, tuple(services), policy, shutdown, source)
+    return Deployment(cell, router, zenoh, tuple(services), policy, shutdown, source, security)
+
+
+def _security(raw: Any, base: Path, where: str) -> SecuritySpec:
+    if not isinstance(raw, dict) or not isinstance(raw.get("keystore"), str):
+        raise DeploymentError(f"{where}: must be an object with a 'keystore' folder")
+    _known(raw, _SECURITY_KEYS, where)
+    keystore = Path(raw["keystore"])
+    keystore = keystore if keystore.is_absolute() else (base / keystore).resolve()
+    hosts = raw.get("router_hosts", list(SecuritySpec.router_hosts))
+    if not isinstance(hosts, list) or not hosts or not all(isinstance(h, str) for h in hosts):
+        raise DeploymentError(f"{where}: 'router_hosts' must be a non-empty list of addresses")
+    mode = raw.get("acl_mode", "cell")
+    if mode not in ("cell", "replay"):
+        raise DeploymentError(f"{where}: 'acl_mode' must be cell or replay, not {mode!r}")
+    flags = {name: raw.get(name, True) for name in ("create", "audit")}
+    for name, value in flags.items():
+        if not isinstance(value, bool):
+            raise DeploymentError(f"{where}: {name!r} must be true or false")
+    return SecuritySpec(keystore, flags["create"], tuple(hosts), mode, flags["audit"])
+
+
+def _secured(spec: ServiceSpec, raw: dict, security: SecuritySpec, where: str) -> ServiceSpec:
+    """A service of a secure cell: a TLS client of the router with its identity (default: its name), no listener."""
+    if spec.zenoh is None:
+        return spec
+    from binpick.security.identities import IDENTITIES
+
+    identity = raw.get("identity", spec.name)
+    if identity not in IDENTITIES:
+        raise DeploymentError(f"{where}: no identity {identity!r} in a cell keystore (known: {', '.join(IDENTITIES)}); "
+                              "name one with 'identity'")
+    for endpoint in spec.zenoh.connect:
+        if not endpoint.startswith("tls/"):
+            raise DeploymentError(f"{where}: a secure cell connects over tls/ only, not {endpoint!r}")
+    zenoh = replace(spec.zenoh, mode="client", config=None, listen=(), keystore=security.keystore, identity=identity)
+    return replace(spec, zenoh=zenoh)
 
 
 def _service(raw: Any, zenoh: ZenohArgs, base: Path, router: RouterSpec, where: str) -> ServiceSpec:

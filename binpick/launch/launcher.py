@@ -116,16 +116,23 @@ class Launcher:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self._log = open(self.run_dir / "launcher.log", "a", buffering=1)
         d = self.deployment
-        for spec in d.services:
+        router = d.router_service()
+        if d.security is not None:
+            self._ensure_keystore()
+        for spec in ((router,) if router is not None else ()) + d.services:
             command = spec.command(d.cell, self.run_dir, d.deploy_dir)
             env = spec.environment(d.cell, self.run_dir, d.deploy_dir)
             process = ManagedProcess(command, self.run_dir / f"{spec.name}.log", env, spec.cwd)
             self.runs[spec.name] = ServiceRun(spec, process)
         self._write_plan()
+        if router is not None:  # a secure cell's router runs in a process of its own: up before anyone connects
+            self._spawn(self.runs[router.name], time.monotonic())
         self._open_session()
         for run in self.runs.values():
             if self.stop_requested.is_set():
                 return
+            if run.starts:
+                continue
             self._spawn(run, time.monotonic())
             if wait:
                 self._poll_until(lambda: run.state in (State.ALIVE, State.EXITED, State.FAILED))
@@ -341,9 +348,33 @@ class Launcher:
 
     # ---------------------------------------------------------------- helpers
 
+    def _ensure_keystore(self) -> None:
+        """A secure cell's keystore: made on first launch (if the deployment allows), else checked."""
+        from binpick.security.certs import Keystore, init_keystore
+        from binpick.security.identities import IDENTITIES
+
+        sec = self.deployment.security
+        store = Keystore(sec.keystore)
+        if not store.ca_cert.exists():
+            if not sec.create:
+                raise LaunchError(f"keystore {sec.keystore} has no CA: make one with binpick certs init {sec.keystore} "
+                                  "(and copy it to every host of the cell)")
+            init_keystore(sec.keystore, self.deployment.cell, sec.router_hosts)
+            self._say("launcher", "started", f"made a keystore for the cell in {sec.keystore} (a CA and {len(IDENTITIES)} identities)")
+        for spec in self.deployment.services:
+            if spec.zenoh is not None and spec.zenoh.identity is not None:
+                store.check(spec.zenoh.identity)
+
     def _open_session(self) -> None:
         d = self.deployment
-        if d.router.embedded:
+        if d.security is not None:
+            from binpick.security.session import ROUTER_WAIT_MS, client_settings
+
+            # the launcher only watches liveliness: the viewer's rights are all it needs
+            settings = client_settings(d.security.keystore, "viewer", (d.router.endpoint,), wait_ms=ROUTER_WAIT_MS)
+            where = "its own process" if d.router.embedded else "not embedded"
+            what = f"viewer identity, a mutual-TLS client of the router at {d.router.endpoint} ({where})"
+        elif d.router.embedded:
             settings = ZenohSettings(mode="router", connect=(), listen=(d.router.endpoint,), config_file=d.router.config)
             what = f"embedded router listening on {d.router.endpoint}"
         else:

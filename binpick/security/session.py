@@ -53,8 +53,7 @@ def client_settings(keystore: Path | str, identity: str, connect: tuple[str, ...
     }
     if wait_ms:
         extra["connect/timeout_ms"] = wait_ms
-        extra["connect/retry/period_init_ms"] = 100
-        extra["connect/retry/period_max_ms"] = 500
+        extra["connect/retry"] = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}
     return ZenohSettings(mode="client", connect=check_tls(connect, f"identity {identity}"), listen=(), extra=extra)
 
 
@@ -74,3 +73,15 @@ def router_settings(keystore: Path | str, listen: tuple[str, ...], connect: tupl
         extra["connect/exit_on_failure"] = False
     return ZenohSettings(mode="router", connect=check_tls(connect, "router connect") if connect else (),
                          listen=check_tls(listen, "router listen"), extra=extra)
+
+
+def secure_deployment(spec: dict, keystore: Path | str, audit: bool = True) -> dict:
+    """A deployment dict (binpick.launch) made secure: its own keystore (made at launch if missing),
+    the router on the same port over tls/, every binpick service a TLS client with its own identity."""
+    router = dict(spec.get("router", {}))
+    endpoint = router.get("endpoint", "tcp/127.0.0.1:7447")
+    if endpoint.startswith("tcp/"):
+        endpoint = "tls/" + endpoint[len("tcp/"):]
+    router["endpoint"] = endpoint
+    router.pop("config", None)
+    return {**spec, "router": router, "security": {"keystore": str(keystore), "audit": audit}}

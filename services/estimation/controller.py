@@ -21,6 +21,9 @@ from services.estimation.vision_link import VisionLink, VisionPose
 
 # Steps caught up after a stall, at most (100 ms); past that the trajectory falls behind sim time.
 _MAX_CATCH_UP_CYCLES = 50
+# After a recovery the commands ask the drives to leave their fault for this many steps: the
+# drives apply a command up to 25 steps late, so one of them lands even through a stall.
+RESET_FAULT_STEPS = 25
 
 Program = Callable[["Controller"], Generator[None, None, str | None]]
 
@@ -46,6 +49,7 @@ class Controller:
         self._last_step: int | None = None
         self._fault: tuple[int, str, np.ndarray | None] | None = None  # a refusal the drives reported, not yet recovered from
         self._recovered_at_step = -1
+        self._reset_until_step = -1  # commands up to this step ask the drives to leave their fault
         self._attempt_open = False
 
     # ---- the loop -------------------------------------------------------------------------------
@@ -69,6 +73,10 @@ class Controller:
                                         self.setpoint.acceleration_rad_s2)
         if self._fault is not None:
             self._recover(frame)
+        # Lockstep has no fault feedback (a lockstep cell never stalls; the controller does not
+        # read robot/state there), so each command asks to go on from a refusal, as the one
+        # answering the next step; in real time only the commands after a recovery ask.
+        out.reset_fault = self.lockstep or frame.step <= self._reset_until_step
         for _ in range(cycles):
             if self.finished:
                 break
@@ -92,6 +100,9 @@ class Controller:
         if fault_step > self._recovered_at_step and self._fault is None:
             held = None if q_held_rad is None or len(q_held_rad) != 6 else np.asarray(q_held_rad, float).copy()
             self._fault = (fault_step, message, held)
+        elif fault_step <= self._recovered_at_step and self._last_step is not None and self._last_step > self._reset_until_step:
+            # the drives still hold the fault recovered from: none of the asking commands reached them in time
+            self._reset_until_step = self._last_step + RESET_FAULT_STEPS
 
     def _recover(self, frame: SensorFrame) -> None:
         """Stop the program, plan again from the setpoint the drives hold, start the program afresh.
@@ -102,6 +113,7 @@ class Controller:
         fault_step, message, q_held = self._fault
         self._fault = None
         self._recovered_at_step = frame.step
+        self._reset_until_step = frame.step + RESET_FAULT_STEPS
         self.count("drive_fault_recoveries")
         if self._attempt_open:
             self.event("attempt", "end", "failed: drive fault")

@@ -251,6 +251,7 @@ class ControllerService:
         cmd.position_rad[:] = out.position_rad.tolist()
         cmd.velocity_radps[:] = out.velocity_rad_s.tolist()
         cmd.acceleration_radps2[:] = out.acceleration_rad_s2.tolist()
+        cmd.reset_fault = out.reset_fault
         if out.gripper is not None:
             cmd.gripper_action = robot_pb2.GripperCommand.CLOSE if out.gripper == "close" else robot_pb2.GripperCommand.OPEN
         else:

@@ -71,3 +71,4 @@ class ControlOutput:
     grasp_pose: GraspPoseOut | None = None        # published on estimation/grasp_pose
     place_pose_W: np.ndarray | None = None        # X_WG of the place pose, on estimation/place_pose
     finished: bool = False               # the run is over (bin empty, attempts used up)
+    reset_fault: bool = False            # ask the drives to leave a fault with these setpoints (after a recovery)

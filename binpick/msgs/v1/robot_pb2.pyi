@@ -10,18 +10,20 @@ from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
 DESCRIPTOR: _descriptor.FileDescriptor
 
 class RobotCommand(_message.Message):
-    __slots__ = ("header", "position_rad", "velocity_radps", "acceleration_radps2", "gripper_action")
+    __slots__ = ("header", "position_rad", "velocity_radps", "acceleration_radps2", "gripper_action", "reset_fault")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     POSITION_RAD_FIELD_NUMBER: _ClassVar[int]
     VELOCITY_RADPS_FIELD_NUMBER: _ClassVar[int]
     ACCELERATION_RADPS2_FIELD_NUMBER: _ClassVar[int]
     GRIPPER_ACTION_FIELD_NUMBER: _ClassVar[int]
+    RESET_FAULT_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     position_rad: _containers.RepeatedScalarFieldContainer[float]
     velocity_radps: _containers.RepeatedScalarFieldContainer[float]
     acceleration_radps2: _containers.RepeatedScalarFieldContainer[float]
     gripper_action: GripperCommand.Action
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., position_rad: _Optional[_Iterable[float]] = ..., velocity_radps: _Optional[_Iterable[float]] = ..., acceleration_radps2: _Optional[_Iterable[float]] = ..., gripper_action: _Optional[_Union[GripperCommand.Action, str]] = ...) -> None: ...
+    reset_fault: bool
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., position_rad: _Optional[_Iterable[float]] = ..., velocity_radps: _Optional[_Iterable[float]] = ..., acceleration_radps2: _Optional[_Iterable[float]] = ..., gripper_action: _Optional[_Union[GripperCommand.Action, str]] = ..., reset_fault: _Optional[bool] = ...) -> None: ...
 
 class RobotFault(_message.Message):
     __slots__ = ("code", "message", "step")

@@ -32,6 +32,10 @@ def main(argv: list[str]) -> int:
         print(f"binpick launch: {exc}", file=sys.stderr)
         return 2
     if args.router_endpoint:
+        if deployment.security is not None and not args.router_endpoint.startswith("tls/"):
+            print(f"binpick launch: {args.deployment} is a secure cell: its router endpoint must be tls/, not {args.router_endpoint!r}",
+                  file=sys.stderr)
+            return 2
         deployment = deployment.with_router_endpoint(args.router_endpoint)
     run_dir = args.run_dir or new_run_dir()
     if args.dry_run:

@@ -28,19 +28,25 @@ def test_shipped_deployment_loads_and_its_binpick_commands_exist(path):
         if spec.argv[0] == "binpick":
             assert spec.argv[1] in COMMANDS, f"{path.name}: {spec.name} runs 'binpick {spec.argv[1]}', which is not a command"
             assert spec.liveliness is not None and spec.zenoh is not None
-            assert spec.zenoh.config is not None and spec.zenoh.config.is_file()
+            if deployment.security is None:
+                assert spec.zenoh.config is not None and spec.zenoh.config.is_file()
+            else:  # a TLS client with its own identity, no config file (which could make it listen)
+                assert spec.zenoh.config is None and spec.zenoh.listen == () and spec.zenoh.mode == "client"
+                assert spec.zenoh.identity == spec.name
             assert spec.zenoh.connect == (deployment.router.endpoint,)
 
 
 def test_cell_json_is_the_single_host_cell():
     deployment = load_deployment(REPO / "deploy" / "cell.json")
-    assert deployment.router.embedded and deployment.router.endpoint == "tcp/127.0.0.1:7447"
+    assert deployment.router.embedded and deployment.router.endpoint == "tls/127.0.0.1:7447"
+    assert deployment.security.keystore == REPO / "deploy" / "keystore"
     assert [s.name for s in deployment.services] == ["recorder", "sim", "vision", "controller"]
+    assert deployment.router_service().argv[:2] == ("binpick", "router")
     command = deployment.service("recorder").command("cell0", Path("/tmp/run"), deployment.deploy_dir)
     assert command[:3] == [sys.executable, "-m", "binpick.cli.main"]
     assert command[3:10] == ["record", "-k", "binpick/cell0/**", "-o", "/tmp/run/cell.mcap", "--name", "recorder"]
-    assert command[10:] == ["--cell", "cell0", "--zenoh-config", str(REPO / "deploy" / "zenoh" / "peer.json5"),
-                            "--zenoh-mode", "peer", "--connect", "tcp/127.0.0.1:7447"]
+    assert command[10:] == ["--cell", "cell0", "--zenoh-mode", "client", "--connect", "tls/127.0.0.1:7447",
+                            "--keystore", str(REPO / "deploy" / "keystore"), "--identity", "recorder"]
 
 
 def test_two_host_files_start_zenohd_first_and_join_it():
@@ -55,10 +61,11 @@ def test_two_host_files_start_zenohd_first_and_join_it():
 
 def test_dry_run_prints_every_command_line(tmp_path):
     result = run_binpick("launch", str(REPO / "deploy" / "cell.json"), "--dry-run", "--run-dir", str(tmp_path),
-                         "--router-endpoint", "tcp/127.0.0.1:7999", timeout=30)
+                         "--router-endpoint", "tls/127.0.0.1:7999", timeout=30)
     lines = result.stdout.splitlines()
-    assert lines[0] == "cell cell0; router embedded, listening on tcp/127.0.0.1:7999"
-    assert sum(1 for line in lines if "--connect tcp/127.0.0.1:7999" in line) == 4
+    assert lines[0] == "cell cell0; router embedded, listening on tls/127.0.0.1:7999"
+    assert sum(1 for line in lines if "--connect tls/127.0.0.1:7999" in line) == 4
+    assert sum(1 for line in lines if "router --keystore" in line and "--listen tls/127.0.0.1:7999" in line) == 1
     assert f"{tmp_path}/cell.mcap" in result.stdout
     assert not any(tmp_path.iterdir())  # nothing started, nothing written
 
@@ -134,5 +141,23 @@ def test_cell_sh_runs_binpick_launch_on_cell_json(tmp_path):
     result = subprocess.run([str(REPO / "deploy" / "cell.sh"), "--dry-run", "--run-dir", str(tmp_path)],
                             capture_output=True, text=True, timeout=30, env=env)
     assert result.returncode == 0, result.stderr
-    assert result.stdout.splitlines()[0] == "cell cell0; router embedded, listening on tcp/127.0.0.1:7447"
-    assert [line.split(":")[0] for line in result.stdout.splitlines()[1::2]] == ["recorder", "sim", "vision", "controller"]
+    assert result.stdout.splitlines()[0] == "cell cell0; router embedded, listening on tls/127.0.0.1:7447"
+    assert [line.split(":")[0] for line in result.stdout.splitlines()[1::2]] == ["router", "recorder", "sim", "vision", "controller"]
+
+
+def test_a_secure_deployment_makes_every_binpick_service_a_tls_client_with_its_identity(tmp_path):
+    d = parse_deployment({"router": {"endpoint": "tls/127.0.0.1:7001"}, "security": {"keystore": str(tmp_path / "ks")},
+                          "zenoh": {"mode": "peer", "listen": ["tcp/127.0.0.1:0"]},
+                          "services": [{"name": "sim", "argv": ["binpick", "sim"]},
+                                       {"name": "watch", "argv": ["binpick", "status"], "identity": "viewer"},
+                                       {"name": "plain", "argv": ["sleep", "1"]}]})
+    sim, watch, plain = d.services
+    assert sim.command("c", Path("/r"), Path("/d"))[-8:] == [
+        "--zenoh-mode", "client", "--connect", "tls/127.0.0.1:7001", "--keystore", str(tmp_path / "ks"), "--identity", "sim"]
+    assert (watch.zenoh.identity, watch.zenoh.listen, plain.zenoh) == ("viewer", (), None)
+    assert d.router_service().argv[-6:] == ("--listen", "tls/127.0.0.1:7001", "--cell", "cell0", "--acl-mode", "cell")
+    with pytest.raises(DeploymentError, match="must be tls/"):
+        parse_deployment({"router": {"endpoint": "tcp/127.0.0.1:7001"}, "security": {"keystore": "ks"}, "services": [{"name": "sim", "argv": ["binpick", "sim"]}]})
+    with pytest.raises(DeploymentError, match="no identity 'probe'"):
+        parse_deployment({"router": {"endpoint": "tls/127.0.0.1:7001"}, "security": {"keystore": "ks"},
+                          "services": [{"name": "probe", "argv": ["binpick", "status"]}]})

@@ -125,8 +125,11 @@ class Launcher:
             process = ManagedProcess(command, self.run_dir / f"{spec.name}.log", env, spec.cwd)
             self.runs[spec.name] = ServiceRun(spec, process)
         self._write_plan()
-        if router is not None:  # a secure cell's router runs in a process of its own: up before anyone connects
-            self._spawn(self.runs[router.name], time.monotonic())
+        # A secure cell's router runs in a process of its own (the embedded one, or a router the
+        # file lists first, as the two-host files do): it must be up before the launcher connects.
+        first = next(iter(self.runs.values()))
+        if router is not None or (d.security is not None and first.spec.liveliness is None and first.spec.zenoh is None):
+            self._spawn(first, time.monotonic())
         self._open_session()
         for run in self.runs.values():
             if self.stop_requested.is_set():

@@ -1,6 +1,6 @@
 #!/bin/sh
-# Vision PC of the two-host layout: zenohd plus the vision service (see deploy/README.md).
+# Vision PC of the two-host layout: the cell's router plus the vision service (see deploy/README.md).
+# Both hosts need the same keystore in deploy/keystore/ (binpick certs init, then copy it; see deploy/README.md).
 set -eu
 here="$(cd "$(dirname "$0")" && pwd)"
-command -v zenohd >/dev/null || { echo "zenohd not found: cargo install zenohd --version 1.10.2" >&2; exit 1; }
 exec "$here/../run_binpick.sh" launch "$here/vision_host.json" "$@"

@@ -27,6 +27,9 @@ def test_shipped_deployment_loads_and_its_binpick_commands_exist(path):
     for spec in deployment.services:
         if spec.argv[0] == "binpick":
             assert spec.argv[1] in COMMANDS, f"{path.name}: {spec.name} runs 'binpick {spec.argv[1]}', which is not a command"
+            if spec.argv[1] == "router":  # a host's router takes its own options, not a client's
+                assert spec.zenoh is None
+                continue
             assert spec.liveliness is not None and spec.zenoh is not None
             if deployment.security is None:
                 assert spec.zenoh.config is not None and spec.zenoh.config.is_file()
@@ -49,14 +52,16 @@ def test_cell_json_is_the_single_host_cell():
                             "--keystore", str(REPO / "deploy" / "keystore"), "--identity", "recorder"]
 
 
-def test_two_host_files_start_zenohd_first_and_join_it():
+def test_two_host_files_start_their_secure_router_first_and_join_it():
     for name in ("vision_host.json", "realtime_host.json"):
         deployment = load_deployment(REPO / "deploy" / "two_host" / name)
-        assert not deployment.router.embedded
+        assert not deployment.router.embedded and deployment.router.endpoint.startswith("tls/")
+        assert deployment.security is not None and not deployment.security.create  # one CA, copied to both hosts
         first = deployment.services[0]
-        assert first.argv[0] == "zenohd" and first.liveliness is None and first.zenoh is None
-        config = Path(first.command("cell0", Path("/tmp/run"), deployment.deploy_dir)[2])
-        assert config.resolve().is_file()
+        assert first.argv[:2] == ("binpick", "router") and first.liveliness is None and first.zenoh is None
+        command = first.command("cell0", Path("/tmp/run"), deployment.deploy_dir)
+        assert Path(command[command.index("--keystore") + 1]).resolve() == deployment.security.keystore
+        assert all(e.startswith("tls/") for i, e in enumerate(command) if command[i - 1] in ("--listen", "--connect"))
 
 
 def test_dry_run_prints_every_command_line(tmp_path):

@@ -39,6 +39,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--no-audit", action="store_true",
                         help="with --keystore: do not count refusals (they are counted from Zenoh's trace log, which costs CPU)")
     parser.add_argument("--cell", default=keys.DEFAULT_CELL, help="cell whose alive/ and stats/ keys this router declares (default: %(default)s)")
+    parser.add_argument("--name", default="router",
+                        help="name of its liveliness token and stats key; each host's router its own (default: %(default)s)")
     parser.add_argument("--log-level", default="INFO")
     args = parser.parse_args(argv)
     setup_logging("router", args.log_level)
@@ -60,16 +62,16 @@ def main(argv: list[str]) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
     session = open_session(settings)
-    stats = Stats("router")
+    stats = Stats(args.name)
     started = time.monotonic()
 
     def answer(_query: zenoh.Query):
         extra = audit.counters() if audit is not None else {}
         msg = stats.to_msg(0, time.monotonic() - started, extra)
-        return [(keys.stats_key("router", args.cell), codec.encode(msg), None)]
+        return [(keys.stats_key(args.name, args.cell), codec.encode(msg), None)]
 
-    server = QueryServer(session, keys.stats_key("router", args.cell), answer)
-    token = declare_alive(session, "router", args.cell)
+    server = QueryServer(session, keys.stats_key(args.name, args.cell), answer)
+    token = declare_alive(session, args.name, args.cell)
     log.info("router listening on %s%s%s", list(settings.listen) or "the config file's endpoints",
              f", linking to {list(settings.connect)}" if settings.connect else "",
              f"; mutual TLS and access control from {args.keystore} ({args.acl_mode})" if args.keystore else "")

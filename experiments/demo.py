@@ -169,9 +169,12 @@ def main(argv: list[str]) -> int:
 
     endpoint = f"tcp/127.0.0.1:{args.port or free_port()}"
     run_dir = args.run_dir or new_run_dir()
-    # --- security (binpick/security): the cell's own CA in the run folder, every link mutual TLS
+    # --- security (binpick/security): the cell's own CA in the run folder, every link mutual TLS.
+    # The router counts refusals in lockstep; in real time the count (0.1-0.35 of a core, bench
+    # secure_link) is left off, the rules are enforced all the same.
     keystore = None if args.insecure else Path(run_dir) / "keystore"
-    spec = deployment(args, endpoint) if keystore is None else secure_deployment(deployment(args, endpoint), keystore)
+    spec = deployment(args, endpoint) if keystore is None else \
+        secure_deployment(deployment(args, endpoint), keystore, audit=args.lockstep)
     endpoint = spec["router"]["endpoint"]
     tool_args = "" if keystore is None else f" --keystore {keystore}"
     # ---

@@ -48,17 +48,19 @@ def test_rules_are_default_deny_and_name_every_identity():
     assert "put_recorder" not in rules and "put_viewer" not in rules
 
 
-@pytest.fixture
-def secure_router(tmp_path):
+@pytest.fixture(params=["cell"])
+def secure_router(tmp_path, request):
     store = init_keystore(tmp_path / "ks")
     endpoint = f"tls/127.0.0.1:{free_port()}"
-    router = open_session(router_settings(store.root, (endpoint,)))
+    router = open_session(router_settings(store.root, (endpoint,), mode=request.param))
     yield store, endpoint
     close_session(router)
 
 
-def test_the_router_delivers_only_the_owners_puts_and_withholds_truth_from_services(secure_router):
+@pytest.mark.parametrize("secure_router", ["cell", "replay"], indirect=True)
+def test_the_router_delivers_only_the_owners_puts_and_withholds_truth_from_services(secure_router, request):
     store, endpoint = secure_router
+    owners = acl.owners(request.node.callspec.params["secure_router"])
     received: list[tuple[str, bytes]] = []
     seen_by_vision: list[str] = []
     lock = threading.Lock()
@@ -77,7 +79,7 @@ def test_the_router_delivers_only_the_owners_puts_and_withholds_truth_from_servi
             for topic in keys.TOPICS:
                 session.put(topic.key(CELL), name.encode())
         deadline = time.monotonic() + 5.0
-        expected = {(t.key(CELL), acl.OWNERS[t.suffix].encode()) for t in keys.TOPICS}
+        expected = {(t.key(CELL), owners[t.suffix].encode()) for t in keys.TOPICS}
         while time.monotonic() < deadline and set(received) != expected:
             time.sleep(0.05)
         time.sleep(0.3)  # and nothing else comes after them

@@ -4,6 +4,7 @@
   binpick certs issue DIR NAME [--router-host ...]  a new key pair and certificate for one identity (rotation)
   binpick certs show DIR                            every certificate: CN, issuer, expiry, addresses
   binpick certs acl [--mode cell|replay]           the routers' access_control section, as JSON
+  binpick certs router-config DIR --listen EP [--connect EP] -o FILE   a whole router config (for zenohd -c FILE)
 
 Private keys (``*.key``) are written mode 0600 and must never be committed; a keystore inside the
 repository (deploy/keystore/) is ignored by git.
@@ -36,7 +37,21 @@ def main(argv: list[str]) -> int:
     p_show.add_argument("dir", type=Path)
     p_acl = sub.add_parser("acl", help="print the routers' access_control section (JSON)")
     p_acl.add_argument("--mode", choices=MODES, default="cell")
+    p_conf = sub.add_parser("router-config", help="a router's whole Zenoh config: mutual TLS and the access control (zenohd -c)")
+    p_conf.add_argument("dir", type=Path)
+    p_conf.add_argument("--listen", action="append", required=True, metavar="ENDPOINT")
+    p_conf.add_argument("--connect", action="append", default=[], metavar="ENDPOINT")
+    p_conf.add_argument("--mode", choices=MODES, default="cell")
+    p_conf.add_argument("-o", "--out", type=Path, required=True)
     args = parser.parse_args(argv)
+    if args.command == "router-config":
+        from binpick.security.session import router_config
+
+        config = router_config(args.dir, tuple(args.listen), tuple(args.connect), args.mode)
+        args.out.write_text(f"// binpick certs router-config {args.dir}: mutual TLS and the cell's access control\n"
+                            + json.dumps(config, indent=2) + "\n")
+        print(f"wrote {args.out}")
+        return 0
     if args.command == "init":
         store = init_keystore(args.dir, args.cell, tuple(args.router_host or DEFAULT_ROUTER_HOSTS), force=args.force)
         print(f"keystore {store.root}: a CA and {len(IDENTITIES)} identities ({', '.join(IDENTITIES)})")

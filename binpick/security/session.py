@@ -85,3 +85,19 @@ def secure_deployment(spec: dict, keystore: Path | str, audit: bool = True) -> d
     router["endpoint"] = endpoint
     router.pop("config", None)
     return {**spec, "router": router, "security": {"keystore": str(keystore), "audit": audit}}
+
+
+def router_config(keystore: Path | str, listen: tuple[str, ...], connect: tuple[str, ...] = (), mode: str = "cell") -> dict:
+    """:func:`router_settings` as one Zenoh config object, for a file any Zenoh router reads
+    (``zenohd -c FILE``, or ``binpick router --zenoh-config FILE`` without a keystore)."""
+    settings = router_settings(keystore, listen, connect, mode)
+    config: dict = {"mode": "router", "listen": {"endpoints": list(settings.listen)},
+                    "connect": {"endpoints": list(settings.connect or ())},
+                    "scouting": {"multicast": {"enabled": False}}}
+    for path, value in settings.extra.items():
+        node = config
+        *parents, leaf = path.split("/")
+        for name in parents:
+            node = node.setdefault(name, {})
+        node[leaf] = value
+    return config

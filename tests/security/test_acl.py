@@ -105,3 +105,33 @@ def test_no_certificate_or_another_cas_certificate_cannot_connect(secure_router,
     for settings in (plain, no_cert, client_settings(other.root, "controller", (endpoint,))):
         with pytest.raises(Exception, match="cannot open"):
             open_session(settings)
+
+
+def test_a_router_config_file_enforces_the_same_rules(tmp_path):
+    """The file ``binpick certs router-config`` writes (for zenohd) loads as a router config that
+    refuses the viewer's command and passes the controller's."""
+    store = init_keystore(tmp_path / "ks")
+    endpoint = f"tls/127.0.0.1:{free_port()}"
+    path = tmp_path / "router.json5"
+    from tests.conftest import run_binpick
+    from binpick.transport.session import ZenohSettings
+
+    run_binpick("certs", "router-config", str(store.root), "--listen", endpoint, "-o", str(path))
+    router = open_session(ZenohSettings(mode=None, connect=None, listen=None, config_file=path, multicast_scouting=None))
+    sessions = {n: open_session(client_settings(store.root, n, (endpoint,))) for n in ("sim", "controller", "viewer")}
+    got = []
+    try:
+        sub = sessions["sim"].declare_subscriber(keys.ROBOT_COMMAND.key(CELL), lambda s: got.append(s.payload.to_bytes()))
+        time.sleep(0.5)
+        sessions["viewer"].put(keys.ROBOT_COMMAND.key(CELL), b"viewer")
+        sessions["controller"].put(keys.ROBOT_COMMAND.key(CELL), b"controller")
+        deadline = time.monotonic() + 3
+        while not got and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.2)
+        sub.undeclare()
+    finally:
+        for s in sessions.values():
+            close_session(s)
+        close_session(router)
+    assert got == [b"controller"]

@@ -90,8 +90,16 @@ def secure_deployment(spec: dict, keystore: Path | str, audit: bool = True) -> d
 def router_config(keystore: Path | str, listen: tuple[str, ...], connect: tuple[str, ...] = (), mode: str = "cell") -> dict:
     """:func:`router_settings` as one Zenoh config object, for a file any Zenoh router reads
     (``zenohd -c FILE``, or ``binpick router --zenoh-config FILE`` without a keystore)."""
-    settings = router_settings(keystore, listen, connect, mode)
-    config: dict = {"mode": "router", "listen": {"endpoints": list(settings.listen)},
+    return _as_config(router_settings(keystore, listen, connect, mode))
+
+
+def client_config(keystore: Path | str, identity: str, connect: tuple[str, ...]) -> dict:
+    """:func:`client_settings` as one Zenoh config object (``--zenoh-config FILE``)."""
+    return _as_config(client_settings(keystore, identity, connect))
+
+
+def _as_config(settings: ZenohSettings) -> dict:
+    config: dict = {"mode": settings.mode, "listen": {"endpoints": list(settings.listen or ())},
                     "connect": {"endpoints": list(settings.connect or ())},
                     "scouting": {"multicast": {"enabled": False}}}
     for path, value in settings.extra.items():

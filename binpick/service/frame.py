@@ -13,6 +13,7 @@ from pathlib import Path
 import zenoh
 
 from binpick import codec, keys
+from binpick.launch.running_cell import find_running_cell
 from binpick.service.stats import Stats
 from binpick.transport import (
     DropCounter,
@@ -146,9 +147,22 @@ def single_threaded_compute() -> None:
         pass
 
 
-def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
+def settings_from_args(args: argparse.Namespace, discover: bool = False) -> ZenohSettings:
     """Options given on the command line override the config file; without a file, the defaults apply.
-    With ``--keystore`` the session is a TLS client of the router (binpick.security.session)."""
+    With ``--keystore`` the session is a TLS client of the router (binpick.security.session).
+
+    ``discover`` (the client tools): with neither ``--connect`` nor ``--zenoh-config`` (nor
+    ``--keystore``), connect to the cell that the newest launcher under ``runs/`` runs (``binpick
+    demo`` picks a free port when 7447 is taken; a secure cell names its viewer's TLS config), else
+    to the default router endpoint."""
+    if discover and args.zenoh_config is None and not args.connect and getattr(args, "keystore", None) is None:
+        running = find_running_cell()
+        if running is not None:
+            args.connect = [running.endpoint]
+            if running.zenoh_config is not None:
+                args.zenoh_config = running.zenoh_config
+            if getattr(args, "cell", None) == keys.DEFAULT_CELL:
+                args.cell = running.cell
     if getattr(args, "keystore", None) is not None:
         return _secure_settings(args)
     if args.zenoh_config is not None:
@@ -212,13 +226,16 @@ class ServiceFrame:
         self.session: zenoh.Session | None = None
 
     @classmethod
-    def from_args(cls, service: str, args: argparse.Namespace, ready_on_enter: bool = True) -> "ServiceFrame":
+    def from_args(cls, service: str, args: argparse.Namespace, ready_on_enter: bool = True,
+                  discover: bool = False) -> "ServiceFrame":
         """``ready_on_enter=False``: the service calls :meth:`ready` once its publishers and
-        subscribers are declared, so "alive" means ready, not just connected."""
+        subscribers are declared, so "alive" means ready, not just connected. ``discover``: see
+        :func:`settings_from_args` (tools that join a running cell)."""
         setup_logging(service, args.log_level)
         apply_niceness(getattr(args, "nice", None))
         apply_realtime_priority(getattr(args, "rt_priority", None))
-        return cls(service, settings_from_args(args), cell=args.cell, ready_on_enter=ready_on_enter)
+        settings = settings_from_args(args, discover=discover)
+        return cls(service, settings, cell=args.cell, ready_on_enter=ready_on_enter)
 
     def __enter__(self) -> "ServiceFrame":
         if self._handle_signals and threading.current_thread() is threading.main_thread():

@@ -1,5 +1,5 @@
 """The controller's side of the vision service: one outstanding request, and the rule that says
-when its reply takes effect (DESIGN.md, "Time and determinism").
+when its reply takes effect (docs/design.md, "Time and determinism").
 
 In lockstep a pose takes effect at a deadline fixed when it is requested: when its n frames are in
 (an upper bound: n frame periods at 30 Hz and one control step from the first frame it may use, the
@@ -20,10 +20,12 @@ STEP_NS = 2_000_000
 
 @dataclass
 class VisionHypothesis:
-    X_WG: np.ndarray
+    X_WG: np.ndarray | None          # valid hypotheses only
     approach_depth_m: float
     score: float
     valid: bool
+    p_W: np.ndarray | None = None    # the surface point of the correlation maximum (rejected ones too)
+    reason: str = ""                 # why it was rejected ("" when valid)
 
 
 @dataclass

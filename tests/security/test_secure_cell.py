@@ -123,19 +123,28 @@ def listening_sockets(pid: int) -> list[str]:
     return found
 
 
-def run_cell(run_dir: Path, keystore: Path, hostile: bool) -> tuple[Watch, dict]:
-    endpoint = f"tls/127.0.0.1:{free_port()}"
-    launcher = Launcher(parse_deployment(cell_spec(endpoint, keystore)), run_dir=run_dir, out=lambda line: None)
+def run_cell(run_dir: Path, keystore: Path, hostile: bool, secure: bool = True) -> tuple[Watch, dict]:
+    endpoint = f"{'tls' if secure else 'tcp'}/127.0.0.1:{free_port()}"
+    spec = cell_spec(endpoint, keystore)
+    if not secure:  # the old layout: plain TCP, no identities, no rules
+        del spec["security"]
+    settings = (lambda name: client_settings(keystore, name, (endpoint,))) if secure else \
+        (lambda name: ZenohSettings(connect=(endpoint,)))
+    launcher = Launcher(parse_deployment(spec), run_dir=run_dir, out=lambda line: None)
     report: dict = {"sent": {}}
     stop = threading.Event()
     sessions = []
     try:
         launcher.start()
-        evaluator = open_session(client_settings(keystore, "evaluator", (endpoint,)))
+        evaluator = open_session(settings("evaluator"))
         sessions.append(evaluator)
         watch = Watch(evaluator)
         thread = None
-        if hostile:
+        if hostile and not secure:
+            viewer = open_session(settings("viewer"))
+            sessions.append(viewer)
+            thread = threading.Thread(target=attack, args=(viewer, watch, stop, report["sent"]), daemon=True)
+        elif hostile:
             report["listening"] = {name: listening_sockets(pids[-1]) for name, pids in launcher.pids().items() if name != "router"}
             report["refused_sessions"] = strangers(endpoint, run_dir / "other_ca")
             viewer = open_session(client_settings(keystore, "viewer", (endpoint,)))
@@ -146,7 +155,7 @@ def run_cell(run_dir: Path, keystore: Path, hostile: bool) -> tuple[Watch, dict]
             launcher.poll()
             if thread is not None and not thread.is_alive() and watch.last_step >= 0:
                 thread.start()
-            if hostile and watch.last_step > STEPS // 2 and "status" not in report:
+            if hostile and secure and watch.last_step > STEPS // 2 and "status" not in report:
                 report["status"] = run_binpick("status", "--connect", endpoint, "--keystore", str(keystore), check=False)
                 report["get"] = run_binpick("get", "--connect", endpoint, "--keystore", str(keystore), f"binpick/{CELL}/robot/state", check=False)
                 report["get_truth"] = run_binpick("get", "--connect", endpoint, "--keystore", str(keystore),
@@ -211,3 +220,17 @@ def test_strangers_and_the_viewer_cannot_move_the_arm_of_a_running_secure_cell(t
         assert f"refused/viewer/put/ingress/{topic.key(CELL)}:" in status.stdout, status.stdout
     assert report["get"].returncode == 0 and "binpick.v1.RobotState" in report["get"].stdout, report["get"].stdout
     assert report["get_truth"].returncode == 1 and "no reply" in report["get_truth"].stdout
+
+
+@pytest.mark.long
+def test_the_same_attack_moves_the_arm_of_a_cell_without_security(tmp_path):
+    """What the test above guards against: the same forged traffic on the old layout (plain TCP,
+    no rules) drives the arm off the undisturbed run's path and moves the gripper."""
+    keystore = tmp_path / "unused"
+    calm, _ = run_cell(tmp_path / "calm", keystore, hostile=False, secure=False)
+    hostile, report = run_cell(tmp_path / "hostile", keystore, hostile=True, secure=False)
+    steps = range(STEPS + 1)
+    worst = max(max(abs(a - b) for a, b in zip(calm.joints[s], hostile.joints[s])) for s in steps)
+    moved_gripper = sum(hostile.gripper.get(s) != calm.gripper.get(s) for s in steps)
+    # which forged command lands first is a race, so only that the arm and the gripper were moved
+    assert worst > 100 * ENCODER_RAD and moved_gripper > 0, (worst, moved_gripper, hostile.refused_by_drives, report["sent"])

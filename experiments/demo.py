@@ -28,6 +28,7 @@ from binpick.transport import TypedSubscriber, ZenohSettings, close_session, ope
 from binpick.security.session import client_settings, secure_deployment
 from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT
 from experiments.evaluator import GraspEvaluator
+from binpick.viz.run_plots import write_plots
 from services.estimation.controller import DRIVE_FAULT_DETAIL
 
 DEFAULT_ROUTER_PORT = int(DEFAULT_ROUTER_ENDPOINT.rsplit(":", 1)[1])
@@ -84,7 +85,7 @@ REALTIME_SCHEDULING = {
 
 def deployment(args, endpoint: str) -> dict:
     mode = "lockstep" if args.lockstep else "realtime"
-    controller = ["binpick", "controller", "--mode", mode, "--program", "unknown-objects"]
+    controller = ["binpick", "controller", "--mode", mode, "--program", args.program]
     if args.sequential:
         controller.append("--sequential")
     for item in args.set:
@@ -101,6 +102,9 @@ def deployment(args, endpoint: str) -> dict:
     if not args.no_record:
         services.append({"name": "recorder", "argv": ["binpick", "record", "-k", "binpick/{cell}/**", "-o", "{run_dir}/demo.mcap"],
                          "startup_timeout_s": 20})
+    if args.foxglove is not None:  # a viewer: not waited for, and its failure never stops the cell
+        services.append({"name": "foxglove", "argv": ["binpick", "foxglove", "--port", str(args.foxglove)],
+                         "liveliness": None, "critical": False, "identity": "viewer"})
     services += [
         {"name": "controller", "argv": controller, "startup_timeout_s": 30},
         {"name": "vision", "argv": vision, "startup_timeout_s": 30},
@@ -205,6 +209,10 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--cell", default=keys.DEFAULT_CELL, help="cell name (default: %(default)s)")
     parser.add_argument("--no-record", action="store_true", help="do not record the run")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a controller setting")
+    parser.add_argument("--program", choices=("unknown-objects", "known-parts"), default="unknown-objects",
+                        help="robot program: unknown objects (Section IV-A) or known piston rods with inertial estimation (IV-B) (default: %(default)s)")
+    parser.add_argument("--foxglove", type=int, nargs="?", const=8765, metavar="PORT",
+                        help="serve the cell live to Foxglove on ws://127.0.0.1:PORT (default port 8765; binpick foxglove)")
     parser.add_argument("--insecure", action="store_true",
                         help="plain TCP, no identities or access control (default: a keystore in the run folder, mutual TLS)")
     args = parser.parse_args(argv)
@@ -234,6 +242,8 @@ def main(argv: list[str]) -> int:
         elsewhere = "" if default_port and keystore is None else f" (from another folder add --connect {endpoint}{tool_args})"
         print(f"  query the running cell from another shell: binpick status; "
               f"binpick get 'binpick/{args.cell}/**/$*pose'{elsewhere}", flush=True)
+        if args.foxglove is not None:
+            print(f"  live in Foxglove: open a connection to ws://127.0.0.1:{args.foxglove} (layout deploy/foxglove/binpick.json)", flush=True)
         session = open_session(ZenohSettings(connect=(endpoint,)) if keystore is None
                                else client_settings(keystore, "evaluator", (endpoint,)))
         watcher = DemoWatcher(session, args.cell)
@@ -283,9 +293,10 @@ def main(argv: list[str]) -> int:
         "recording": str(run_dir / "demo.mcap") if not args.no_record else None,
     }
     (Path(run_dir) / "summary.json").write_text(json.dumps(summary, indent=2))
+    plots = write_plots(Path(run_dir), [watcher.evaluator.phase_log], summary, title="binpick demo") if watcher else []
     print()
     print(summary_table(summary))
-    print(f"\nrecording and logs in {run_dir} (binpick info {run_dir}/demo.mcap)")
+    print(f"\nrecording and logs in {run_dir} (binpick info {run_dir}/demo.mcap); plots {', '.join(Path(p).name for p in plots)}")
     if launcher.failed:
         return 1
     status, why = exit_status(summary["finished"], watcher.last_attempt_detail if watcher else "", summary["drive_faults"])

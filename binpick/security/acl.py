@@ -31,7 +31,8 @@ OWNERS: dict[str, str] = {
     keys.JOINT_STATE.suffix: "sim",
     keys.ROBOT_STATE.suffix: "sim",
     keys.GRIPPER_STATE.suffix: "sim",
-    keys.TRANSFORMS.suffix: "sim",         # the arm's frames follow the drives' joint states
+    keys.TRANSFORMS.suffix: "controller",  # the frame tree (services/estimation/cell_view.py)
+    keys.SCENE.suffix: "controller",
     keys.TRUTH_PARTS.suffix: "sim",
     keys.TRUTH_GRASP.suffix: "sim",
     keys.ROBOT_COMMAND.suffix: "controller",
@@ -45,6 +46,7 @@ OWNERS: dict[str, str] = {
     keys.GRIPPER_POSE.suffix: "vision",
     keys.VISION_CORRELATION.suffix: "vision",
     keys.VISION_FOOTPRINTS.suffix: "vision",
+    keys.VISION_POINTS.suffix: "vision",
 }
 
 TRUTH_READERS: frozenset[str] = frozenset({"recorder", "evaluator", "router"})

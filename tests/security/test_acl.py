@@ -23,7 +23,9 @@ def test_every_topic_has_one_owner_as_the_issue_lists():
     by_owner = lambda name: {s for s, o in table.items() if o == name}  # noqa: E731
     controller, sim, vision = by_owner("controller"), by_owner("sim"), by_owner("vision")
     assert {"robot/command", "gripper/command", "vision/request", "cycle/events"} <= controller
-    assert all(s.startswith("estimation/") for s in controller - {"robot/command", "gripper/command", "vision/request", "cycle/events"})
+    # besides those: its estimates, and the frame tree and scene it draws for viewers
+    assert all(s.startswith("estimation/") or s in ("tf", "scene")
+               for s in controller - {"robot/command", "gripper/command", "vision/request", "cycle/events"})
     assert all(t.suffix in sim for t in keys.TOPICS if t.suffix.startswith(("sensors/", "sim/")))
     assert {"robot/state", "robot/joint_state", "gripper/state"} <= sim
     assert vision == {t.suffix for t in keys.TOPICS if t.suffix.startswith("vision/")} - {"vision/request"}

@@ -25,6 +25,7 @@ from binpick.launch.launcher import Launcher, new_run_dir
 from binpick.msgs.convert import pose_X, vec3
 from binpick.msgs.v1 import cycle_pb2
 from binpick.transport import TypedSubscriber, ZenohSettings, close_session, open_session
+from binpick.security.session import client_settings, secure_deployment
 from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT
 from experiments.evaluator import GraspEvaluator
 from binpick.viz.run_plots import write_plots
@@ -103,7 +104,7 @@ def deployment(args, endpoint: str) -> dict:
                          "startup_timeout_s": 20})
     if args.foxglove is not None:  # a viewer: not waited for, and its failure never stops the cell
         services.append({"name": "foxglove", "argv": ["binpick", "foxglove", "--port", str(args.foxglove)],
-                         "liveliness": None, "critical": False})
+                         "liveliness": None, "critical": False, "identity": "viewer"})
     services += [
         {"name": "controller", "argv": controller, "startup_timeout_s": 30},
         {"name": "vision", "argv": vision, "startup_timeout_s": 30},
@@ -212,26 +213,39 @@ def main(argv: list[str]) -> int:
                         help="robot program: unknown objects (Section IV-A) or known piston rods with inertial estimation (IV-B) (default: %(default)s)")
     parser.add_argument("--foxglove", type=int, nargs="?", const=8765, metavar="PORT",
                         help="serve the cell live to Foxglove on ws://127.0.0.1:PORT (default port 8765; binpick foxglove)")
+    parser.add_argument("--insecure", action="store_true",
+                        help="plain TCP, no identities or access control (default: a keystore in the run folder, mutual TLS)")
     args = parser.parse_args(argv)
 
     endpoint = f"tcp/127.0.0.1:{router_port(args.port)}"
     run_dir = args.run_dir or new_run_dir()
+    # --- security (binpick/security): the cell's own CA in the run folder, every link mutual TLS.
+    # The router counts refusals in lockstep; in real time the count (0.1-0.35 of a core, bench
+    # secure_link) is left off, the rules are enforced all the same.
+    keystore = None if args.insecure else Path(run_dir) / "keystore"
+    spec = deployment(args, endpoint) if keystore is None else \
+        secure_deployment(deployment(args, endpoint), keystore, audit=args.lockstep)
+    endpoint = spec["router"]["endpoint"]
+    tool_args = "" if keystore is None else f" --keystore {keystore}"
+    # ---
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
     print(f"binpick demo: {args.scenario} pile of {args.parts}, seed {args.seed}, {'lockstep' if args.lockstep else 'real time'}"
           f"{', sequential baseline' if args.sequential else ''}; run folder {run_dir}", flush=True)
-    launcher = Launcher(parse_deployment(deployment(args, endpoint)), run_dir=run_dir)
+    launcher = Launcher(parse_deployment(spec), run_dir=run_dir)
     t0 = time.monotonic()
     watcher = session = None
     try:
         launcher.start()
-        elsewhere = "" if endpoint == DEFAULT_ROUTER_ENDPOINT else f" (from another folder add --connect {endpoint})"
+        default_port = endpoint.rsplit(":", 1)[1] == str(DEFAULT_ROUTER_PORT)
+        elsewhere = "" if default_port and keystore is None else f" (from another folder add --connect {endpoint}{tool_args})"
         print(f"  query the running cell from another shell: binpick status; "
               f"binpick get 'binpick/{args.cell}/**/$*pose'{elsewhere}", flush=True)
         if args.foxglove is not None:
             print(f"  live in Foxglove: open a connection to ws://127.0.0.1:{args.foxglove} (layout deploy/foxglove/binpick.json)", flush=True)
-        session = open_session(ZenohSettings(connect=(endpoint,)))
+        session = open_session(ZenohSettings(connect=(endpoint,)) if keystore is None
+                               else client_settings(keystore, "evaluator", (endpoint,)))
         watcher = DemoWatcher(session, args.cell)
         last_note = 0.0
         while not stop.is_set():

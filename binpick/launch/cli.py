@@ -32,12 +32,17 @@ def main(argv: list[str]) -> int:
         print(f"binpick launch: {exc}", file=sys.stderr)
         return 2
     if args.router_endpoint:
+        if deployment.security is not None and not args.router_endpoint.startswith("tls/"):
+            print(f"binpick launch: {args.deployment} is a secure cell: its router endpoint must be tls/, not {args.router_endpoint!r}",
+                  file=sys.stderr)
+            return 2
         deployment = deployment.with_router_endpoint(args.router_endpoint)
     run_dir = args.run_dir or new_run_dir()
     if args.dry_run:
         where = "embedded, listening on" if deployment.router.embedded else "external (zenohd), at"
         print(f"cell {deployment.cell}; router {where} {deployment.router.endpoint}")
-        for spec in deployment.services:
+        router = deployment.router_service()
+        for spec in ((router,) if router is not None else ()) + deployment.services:
             command = spec.command(deployment.cell, run_dir, deployment.deploy_dir)
             token = spec.liveliness or "(none)"
             print(f"{spec.name}: liveliness {token}, restart {spec.restart}, startup timeout {spec.startup_timeout_s:g} s")

@@ -118,16 +118,26 @@ class Launcher:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self._log = open(self.run_dir / "launcher.log", "a", buffering=1)
         d = self.deployment
-        for spec in d.services:
+        router = d.router_service()
+        if d.security is not None:
+            self._ensure_keystore()
+        for spec in ((router,) if router is not None else ()) + d.services:
             command = spec.command(d.cell, self.run_dir, d.deploy_dir)
             env = spec.environment(d.cell, self.run_dir, d.deploy_dir)
             process = ManagedProcess(command, self.run_dir / f"{spec.name}.log", env, spec.cwd)
             self.runs[spec.name] = ServiceRun(spec, process)
         self._write_plan()
+        # A secure cell's router runs in a process of its own (the embedded one, or a router the
+        # file lists first, as the two-host files do): it must be up before the launcher connects.
+        first = next(iter(self.runs.values()))
+        if router is not None or (d.security is not None and first.spec.liveliness is None and first.spec.zenoh is None):
+            self._spawn(first, time.monotonic())
         self._open_session()
         for run in self.runs.values():
             if self.stop_requested.is_set():
                 return
+            if run.starts:
+                continue
             self._spawn(run, time.monotonic())
             if wait:
                 self._poll_until(lambda: run.state in (State.ALIVE, State.EXITED, State.FAILED))
@@ -344,9 +354,33 @@ class Launcher:
 
     # ---------------------------------------------------------------- helpers
 
+    def _ensure_keystore(self) -> None:
+        """A secure cell's keystore: made on first launch (if the deployment allows), else checked."""
+        from binpick.security.certs import Keystore, init_keystore
+        from binpick.security.identities import IDENTITIES
+
+        sec = self.deployment.security
+        store = Keystore(sec.keystore)
+        if not store.ca_cert.exists():
+            if not sec.create:
+                raise LaunchError(f"keystore {sec.keystore} has no CA: make one with binpick certs init {sec.keystore} "
+                                  "(and copy it to every host of the cell)")
+            init_keystore(sec.keystore, self.deployment.cell, sec.router_hosts)
+            self._say("launcher", "started", f"made a keystore for the cell in {sec.keystore} (a CA and {len(IDENTITIES)} identities)")
+        for spec in self.deployment.services:
+            if spec.zenoh is not None and spec.zenoh.identity is not None:
+                store.check(spec.zenoh.identity)
+
     def _open_session(self) -> None:
         d = self.deployment
-        if d.router.embedded:
+        if d.security is not None:
+            from binpick.security.session import ROUTER_WAIT_MS, client_settings
+
+            # the launcher only watches liveliness: the viewer's rights are all it needs
+            settings = client_settings(d.security.keystore, "viewer", (d.router.endpoint,), wait_ms=ROUTER_WAIT_MS)
+            where = "its own process" if d.router.embedded else "not embedded"
+            what = f"viewer identity, a mutual-TLS client of the router at {d.router.endpoint} ({where})"
+        elif d.router.embedded:
             settings = ZenohSettings(mode="router", connect=(), listen=(d.router.endpoint,), config_file=d.router.config)
             what = f"embedded router listening on {d.router.endpoint}"
         else:
@@ -356,8 +390,21 @@ class Launcher:
             what = f"{z.mode} session connected to {list(settings.connect)} (router not embedded)"
         self._session = open_session(settings)
         self._watcher = AliveWatcher(self._session, d.cell, on_change=lambda name, up: self._changes.put((name, up)))
-        announce(self.run_dir, d.router.endpoint, d.cell)
+        announce(self.run_dir, d.router.endpoint, d.cell, self._viewer_config())
         self._say("launcher", "started", f"{what}; cell {d.cell}; run folder {self.run_dir}")
+
+    def _viewer_config(self) -> Path | None:
+        """A secure cell: the viewer's TLS client config in the run folder, which the tools that
+        find this cell through runs/latest connect with (binpick status, get)."""
+        if self.deployment.security is None:
+            return None
+        from binpick.security.session import client_config
+
+        path = self.run_dir / "viewer.json5"
+        config = client_config(self.deployment.security.keystore, "viewer", (self.deployment.router.endpoint,))
+        path.write_text("// the viewer's mutual-TLS client config for this run's cell (binpick status, get)\n"
+                        + json.dumps(config, indent=2) + "\n")
+        return path
 
     def _grace(self) -> tuple[float, float]:
         return (self.deployment.shutdown.sigint_grace_s, self.deployment.shutdown.sigterm_grace_s)

@@ -150,7 +150,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--port", type=int, default=8765, help="WebSocket port, 0 for any free one (default: %(default)s)")
     parser.add_argument("--truth", action="store_true", help="offer the emulator's ground truth too (sim/truth/**)")
     add_common_args(parser)
-    parser.set_defaults(zenoh_mode="client")  # a viewer: through the router, never a peer of the 2 ms loop
+    parser.set_defaults(zenoh_mode="client", identity="viewer")  # a viewer: through the router, never a peer of the 2 ms loop
     args = parser.parse_args(argv)
     logging.basicConfig(level=args.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s")
     import signal

@@ -12,7 +12,8 @@ from binpick.launch import DeploymentError, load_deployment, parse_deployment
 
 from conftest import REPO, run_binpick
 
-SHIPPED = sorted((REPO / "deploy").glob("**/*.json"))
+# deployment files: every JSON under deploy/ but the Foxglove layout (deploy/foxglove/)
+SHIPPED = sorted(p for p in (REPO / "deploy").glob("**/*.json") if "foxglove" not in p.relative_to(REPO / "deploy").parts)
 
 
 def test_the_shipped_deployments_are_found():

@@ -1,7 +1,11 @@
 """Message codecs: protobuf bytes on the wire, a small attachment beside them.
 
 The attachment carries what Foxglove message types have no field for: the publisher's sequence
-number, and the wall-clock send time used only to measure transport latency (never for decisions).
+number, the wall-clock send time used only to measure transport latency (never for decisions),
+and the publisher's id, so a receiver tells a restarted sender (a new id) from a replayed or
+reordered sample. Attachments of 16 bytes (recorded before the id existed) read with sender 0.
+
+Every payload is checked against its type's contract (:mod:`binpick.contract`) when decoded.
 """
 from __future__ import annotations
 
@@ -10,24 +14,33 @@ from dataclasses import dataclass
 
 from google.protobuf.message import DecodeError, Message
 
+from binpick import contract
 from binpick.errors import MalformedMessage
 
-_ATTACHMENT = struct.Struct("<QQ")
+_ATTACHMENT_V0 = struct.Struct("<QQ")
+_ATTACHMENT = struct.Struct("<QQQ")
 
 
 @dataclass(frozen=True)
 class Attachment:
     seq: int
     send_wall_ns: int
+    sender: int = 0  # the publisher's id (64 bits of its Zenoh entity id); 0 = not known
 
     def to_bytes(self) -> bytes:
-        return _ATTACHMENT.pack(self.seq, self.send_wall_ns)
+        if not self.sender:
+            return _ATTACHMENT_V0.pack(self.seq, self.send_wall_ns)
+        return _ATTACHMENT.pack(self.seq, self.send_wall_ns, self.sender)
 
     @classmethod
     def from_bytes(cls, data: bytes | None) -> "Attachment | None":
-        if data is None or len(data) != _ATTACHMENT.size:
+        if data is None:
             return None
-        return cls(*_ATTACHMENT.unpack(data))
+        if len(data) == _ATTACHMENT.size:
+            return cls(*_ATTACHMENT.unpack(data))
+        if len(data) == _ATTACHMENT_V0.size:
+            return cls(*_ATTACHMENT_V0.unpack(data))
+        return None
 
 
 def encode(msg: Message) -> bytes:
@@ -40,28 +53,9 @@ def decode(msg_type: type[Message], payload: bytes) -> Message:
     try:
         msg.ParseFromString(payload)
     except (DecodeError, RuntimeError, ValueError) as exc:
-        raise MalformedMessage(f"{msg_type.DESCRIPTOR.full_name}: cannot parse {len(payload)} bytes: {exc}") from exc
-    _check(msg)
+        raise MalformedMessage(f"{msg_type.DESCRIPTOR.full_name}: cannot parse {len(payload)} bytes: {exc}", "parse") from exc
+    contract.check(msg)
     return msg
-
-
-def _check(msg: Message) -> None:
-    """Semantic checks protobuf cannot make: a stamp present, image buffers of the stated size."""
-    name = msg.DESCRIPTOR.full_name
-    fields = msg.DESCRIPTOR.fields_by_name
-    if "header" in fields:
-        if not msg.HasField("header"):
-            raise MalformedMessage(f"{name}: no header")
-    elif "timestamp" in fields and not msg.HasField("timestamp"):
-        raise MalformedMessage(f"{name}: no timestamp")
-    if name == "foxglove.RawImage":
-        if msg.width == 0 or msg.height == 0 or not msg.encoding:
-            raise MalformedMessage(f"{name}: an image needs a width, a height and an encoding")
-        expected = msg.step * msg.height
-        if msg.step < msg.width or len(msg.data) != expected:
-            raise MalformedMessage(
-                f"{name}: data holds {len(msg.data)} bytes, {msg.height} rows of step {msg.step} need {expected}"
-            )
 
 
 def stamp_ns(msg: Message) -> int:

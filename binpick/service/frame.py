@@ -220,8 +220,7 @@ class ServiceFrame:
         self.stop.set()
 
     def _answer_stats(self, _query: zenoh.Query):
-        extra = {f"dropped_malformed/{k}": v for k, v in self.drops.by_key.items()}
-        extra["dropped_malformed"] = self.drops.total
+        extra = self.drops.counters()
         msg = self.stats.to_msg(self.last_stamp_ns, time.monotonic() - self._started, extra)
         return [(keys.stats_key(self.service, self.cell), codec.encode(msg), None)]
 

@@ -47,6 +47,7 @@ class Controller:
         self._fault: tuple[int, str, np.ndarray | None] | None = None  # a refusal the drives reported, not yet recovered from
         self._recovered_at_step = -1
         self._attempt_open = False
+        self._sensor_restart: tuple[np.ndarray | None] | None = None  # the sensors started over, not yet resumed from
 
     # ---- the loop -------------------------------------------------------------------------------
     def on_frame(self, frame: SensorFrame) -> ControlOutput:
@@ -56,6 +57,8 @@ class Controller:
         busy; the stale frames were skipped). The program then runs one cycle per elapsed step, on
         the newest frame, so the trajectory stays on sim time: setpoints that lagged behind it would
         look to the drives like a velocity jump. In lockstep every step is answered (one cycle)."""
+        if self._sensor_restart is not None:
+            self._last_step = None  # steps count from the new emulator's 0: no catch-up across the restart
         cycles = 1
         if not self.lockstep and self._last_step is not None:
             cycles = min(max(frame.step - self._last_step, 1), _MAX_CATCH_UP_CYCLES)
@@ -67,7 +70,9 @@ class Controller:
             self._start_program(frame)
         out = self._out = ControlOutput(frame.step, self.setpoint.position_rad, self.setpoint.velocity_rad_s,
                                         self.setpoint.acceleration_rad_s2)
-        if self._fault is not None:
+        if self._sensor_restart is not None:
+            self._resume_after_restart(frame)
+        elif self._fault is not None:
             self._recover(frame)
         for _ in range(cycles):
             if self.finished:
@@ -106,6 +111,28 @@ class Controller:
         if self._attempt_open:
             self.event("attempt", "end", "failed: drive fault")
         self.event("run", "instant", f"drive fault at step {fault_step} ({message}): program restarted from the setpoint the drives hold")
+        if self._program is not None:
+            self._program.close()
+        self._start_program(frame, q_held)
+
+    def on_sensor_restart(self, q_held_rad: np.ndarray | None = None) -> None:
+        """The sensor streams started over (a restarted emulator: its steps count from 0 again, its
+        drives hold ``q_held_rad``, from its robot/state, if known). Resumed from in the next cycle."""
+        held = None if q_held_rad is None or len(q_held_rad) != 6 else np.asarray(q_held_rad, float).copy()
+        self._sensor_restart = (held,)
+
+    def _resume_after_restart(self, frame: SensorFrame) -> None:
+        """The arm is read again and the program starts afresh from where the new drives hold (the
+        encoders of an arm at rest when they did not say); the old emulator's faults are forgotten."""
+        (q_held,) = self._sensor_restart
+        self._sensor_restart = None
+        self._fault = None
+        self._recovered_at_step = -1  # the new emulator's fault steps start from 0
+        self.count("sensor_restarts")
+        if self._attempt_open:
+            self.event("attempt", "end", "failed: the emulator restarted")
+        self.event("run", "instant", f"the sensor streams started over at step {frame.step}: program restarted from "
+                   + ("the setpoint the drives hold" if q_held is not None else "the encoders"))
         if self._program is not None:
             self._program.close()
         self._start_program(frame, q_held)

@@ -1,7 +1,9 @@
 """Collects one emulator step's samples (JR3, ADIS, joint state, gripper state) into a SensorFrame.
 
 The samples travel on their own keys; a frame is complete when all four of one step are in.
-Older incomplete steps are dropped and counted (a late or lost sample), never waited for.
+Older incomplete steps are dropped and counted (a late or lost sample), never waited for. A
+sample of a step already answered is late, unless its stream started over (a new sender, or a
+step far behind: a restarted emulator counts from 0 again): then the assembler starts afresh.
 """
 from __future__ import annotations
 
@@ -14,17 +16,29 @@ from services.estimation.sensor_frame import SensorFrame
 _PARTS = ("wrench", "imu", "joints", "gripper")
 
 
+# A step this far behind the last one answered is no late sample (samples of one sender arrive in
+# order, and the controller's channels keep 256): the sender's steps start over.
+RESTART_STEPS_BACK = 50
+
+
 class FrameAssembler:
     def __init__(self) -> None:
         self._pending: dict[int, dict] = {}
         self.dropped_incomplete = 0
         self.last_step = -1
+        self.restarts = 0
 
-    def add(self, msg) -> SensorFrame | None:
+    def add(self, msg, new_stream: bool = False) -> SensorFrame | None:
+        """The frame ``msg`` completes, if any; ``new_stream``: the sample is a new sender's first."""
         step = int(msg.header.step)
         if step <= self.last_step:
-            self.dropped_incomplete += 1  # a sample for a step already answered
-            return None
+            if new_stream or step + RESTART_STEPS_BACK < self.last_step:
+                self._pending.clear()
+                self.last_step = -1
+                self.restarts += 1
+            else:
+                self.dropped_incomplete += 1  # a sample for a step already answered
+                return None
         slot = self._pending.setdefault(step, {"stamp_ns": int(msg.header.stamp_ns)})
         if isinstance(msg, sensors_pb2.Wrench):
             slot["wrench"] = msg

@@ -45,6 +45,7 @@ _STATUS = {
     vision_pb2.GripperPoseResult.BIN_EMPTY: "bin empty",
     vision_pb2.GripperPoseResult.INVALID_FRAME: "invalid frame",
 }
+_SENSOR_RESTART = object()  # the reader's word to the loop: the sensor streams started over
 _EDGE = {"start": cycle_pb2.CycleEvent.START, "end": cycle_pb2.CycleEvent.END, "instant": cycle_pb2.CycleEvent.INSTANT}
 
 
@@ -79,6 +80,7 @@ class ControllerService:
             self._samples.append(frame.pull_subscriber(keys.ROBOT_STATE))
         self._last_sample = frame.pull_subscriber(keys.GRIPPER_STATE)  # the emulator publishes it last in a step
         self._reader_error: BaseException | None = None
+        self._held_rad: tuple[int, list[float]] | None = None  # (step, setpoint) of the newest robot/state
         self._reader = threading.Thread(target=self._read_sensors, name="sensor-reader", daemon=True)
         frame.subscriber(keys.VISION_RESULT, on_message=self.inbox.put)
         self.pub_command = frame.publisher(keys.ROBOT_COMMAND)
@@ -87,6 +89,7 @@ class ControllerService:
         self.pub_inertial = frame.publisher(keys.INERTIAL_ESTIMATE)
         self.pub_grasp_pose = frame.publisher(keys.GRASP_POSE)
         self.pub_place_pose = frame.publisher(keys.PLACE_POSE)
+        self._restart_pending = False
         self.cycle_index = 0
         self.attempt = 0
         self.compute = frame.stats.latency("cycle_compute")
@@ -116,10 +119,17 @@ class ControllerService:
 
     def _sample(self, received) -> None:
         if received.key.endswith(keys.ROBOT_STATE.suffix):
+            self._held_rad = (int(received.msg.header.step), list(received.msg.commanded_position_rad))
             if received.msg.fault.code:  # only faults matter here: the rest of the state comes with the frames
                 self.inbox.put(received)
             return
-        sensor_frame = self.assembler.add(received.msg)
+        restarts = self.assembler.restarts
+        sensor_frame = self.assembler.add(received.msg, received.new_stream)
+        if self.assembler.restarts != restarts:
+            log.warning("the sensor streams started over (%s at step %d): the emulator restarted", received.key,
+                        received.msg.header.step)
+            self.frame.stats.count("sensor_restarts")
+            self.inbox.put(_SENSOR_RESTART)
         if sensor_frame is not None:
             self.inbox.put(sensor_frame)
 
@@ -129,6 +139,9 @@ class ControllerService:
             return item
         if item is None:
             raise RuntimeError("the sensor reader failed") from self._reader_error
+        if item is _SENSOR_RESTART:
+            self._restart_pending = True
+            return None
         if item.key.endswith(keys.VISION_RESULT.suffix):
             self._take_vision(item)
             return None
@@ -170,6 +183,10 @@ class ControllerService:
                             sensor_frame = newer
                 if sensor_frame is None:
                     continue
+                if self._restart_pending:
+                    self._restart_pending = False
+                    held = self._held_rad  # the new drives' setpoint, read before this step's last sample
+                    self.ctl.on_sensor_restart(held[1] if held is not None and held[0] == sensor_frame.step else None)
                 deadline = self.ctl.vision_deadline_ns()
                 if self.lockstep and deadline is not None and sensor_frame.stamp_ns >= deadline:
                     if not self._block_for_vision():

@@ -15,6 +15,7 @@ from services.recorder.errors import RecordingError
 
 PROFILE = "binpick"
 COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+_U64_MAX = (1 << 64) - 1
 DEFAULT_CHUNK_SIZE = 4 * 1024 * 1024  # ~0.2 s of 30 Hz 640x480 depth; small streams close chunks by flush()
 
 
@@ -61,9 +62,10 @@ class McapWriter:
         return self._writer.register_channel(topic, message_encoding, schema_id, dict(metadata or {}))
 
     def write(self, channel_id: int, data: bytes, log_time_ns: int, publish_time_ns: int, sequence: int) -> None:
-        """Appends one message; ``sequence`` is stored modulo 2**32 (MCAP's field is 32 bits)."""
-        self._writer.add_message(channel_id=channel_id, log_time=int(log_time_ns), data=data,
-                                 publish_time=max(0, int(publish_time_ns)), sequence=int(sequence) & 0xFFFFFFFF)
+        """Appends one message; ``sequence`` is stored modulo 2**32 (MCAP's field is 32 bits), times
+        are held to MCAP's unsigned 64 bits (a stamp outside them would end the writer)."""
+        self._writer.add_message(channel_id=channel_id, log_time=min(max(0, int(log_time_ns)), _U64_MAX), data=data,
+                                 publish_time=min(max(0, int(publish_time_ns)), _U64_MAX), sequence=int(sequence) & 0xFFFFFFFF)
         self.message_count += 1
         self.unflushed_messages += 1
 

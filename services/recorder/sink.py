@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 from google.protobuf.message import Message
 
-from binpick import codec, keys
+from binpick import codec, contract, keys
 from binpick.errors import MalformedMessage
 from binpick.service.stats import Stats
 from services.recorder import channels
@@ -95,6 +95,8 @@ class SampleSink:
         try:
             stamp = codec.stamp_ns(msg_type.FromString(payload))
         except Exception:  # protobuf's parse errors differ between backends
+            stamp = 0
+        if not 0 < stamp <= contract.MAX_STAMP_NS:  # random bytes parse into any stamp, or none: no clock's
             stamp = 0
         return stamp or self._last_stamp_by_key.get(key, self.last_stamp_ns)
 

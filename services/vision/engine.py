@@ -55,6 +55,16 @@ class VisionEngine:
     def add_frame(self, sample: DepthSample) -> None:
         self.frames.append(sample)
 
+    def restart(self, stamp_ns: int, request_margin_ns: int = 5_000_000_000) -> int:
+        """The camera started over at ``stamp_ns`` (a new pile, a new clock): forget its frames, and
+        the requests stamped more than ``request_margin_ns`` after it (asked on the old clock, they
+        would wait for ever). Returns how many requests were dropped."""
+        self.frames.clear()
+        kept = [r for r in self.pending if r.stamp_ns <= stamp_ns + request_margin_ns]
+        dropped = len(self.pending) - len(kept)
+        self.pending = kept
+        return dropped
+
     def submit(self, request: PoseRequest) -> None:
         if request.n_frames <= 0:
             request.n_frames = self.n_frames

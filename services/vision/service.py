@@ -19,6 +19,7 @@ from binpick import keys
 from binpick.cell.cell import load_cell
 from binpick.cell.gripper import load_gripper
 from binpick.codec import stamp_ns
+from binpick.errors import MalformedMessage
 from binpick.msgs.v1 import vision_pb2
 from binpick.service import ServiceFrame, add_common_args
 from binpick.service.frame import single_threaded_compute
@@ -29,12 +30,68 @@ from services.vision.messages import correlation_image, gripper_pose_msg, result
 log = logging.getLogger("binpick.vision")
 
 
-def depth_sample(received) -> DepthSample | None:
+def depth_sample(received, shape_px: tuple[int, int]) -> DepthSample:
+    """A depth frame as vision uses it, or :class:`MalformedMessage`: 16UC1 millimetres of the
+    camera's size (the codec has checked that its rows hold whole pixels of the stated step)."""
     img = received.msg
     if img.encoding != "16UC1":
-        return None
+        raise MalformedMessage(f"depth frame encoded {img.encoding!r}, not 16UC1 millimetres", "image_encoding")
+    if (img.height, img.width) != shape_px:
+        raise MalformedMessage(f"depth frame of {img.width} x {img.height} px from a {shape_px[1]} x {shape_px[0]} px camera",
+                               "image_shape")
     depth = np.frombuffer(img.data, dtype="<u2").reshape(img.height, img.step // 2)[:, : img.width]
     return DepthSample(received.seq if received.seq is not None else 0, stamp_ns(img), depth)
+
+
+class VisionService:
+    """What vision does with each message it takes, apart from Zenoh: depth frames into the
+    engine, requests queued, replies computed and handed to ``publish(reply, cpu_ms)``.
+
+    A depth stream that starts over (a new sender, or stamps going back: a restarted emulator)
+    starts a new pile: frames of the old one are dropped, and so are requests that only frames
+    from the old one's clock could answer."""
+
+    def __init__(self, engine: VisionEngine, frame: ServiceFrame, shape_px: tuple[int, int], publish):
+        self.engine = engine
+        self.frame = frame
+        self.stats = frame.stats
+        self.shape_px = shape_px
+        self.publish = publish
+        # Sim-time figures of the camera stream as vision sees it (a starved renderer shows here):
+        # the gap between frames (33 ms at 30 Hz) and how long after a request its newest frame was taken.
+        self.frame_gap = self.stats.latency("frame_interval_sim")
+        self.last_frame_stamp_ns: int | None = None
+
+    def handle(self, received) -> None:
+        if isinstance(received.msg, vision_pb2.GripperPoseRequest):
+            req = received.msg
+            exclude = np.array([[p.x, p.y, p.z] for p in req.exclude_p_w]) if req.exclude_p_w else None
+            self.engine.submit(PoseRequest(int(req.header.stamp_ns), GraspType.INNER if req.grasp_type == vision_pb2.INNER else GraspType.OUTER,
+                                           int(req.n_frames), int(req.min_frame_stamp_ns), exclude, req.exclude_radius_m))
+            self.stats.count("requests")
+        else:
+            try:
+                sample = depth_sample(received, self.shape_px)
+            except MalformedMessage as exc:
+                self.frame.drops.add(received.key, str(exc), exc.reason)
+                return
+            if received.new_stream or (self.last_frame_stamp_ns is not None and sample.stamp_ns < self.last_frame_stamp_ns):
+                dropped = self.engine.restart(sample.stamp_ns)
+                self.stats.count("depth_stream_restarts")
+                log.warning("the depth stream started over at %.3f s (a restarted camera): %d old requests dropped",
+                            sample.stamp_ns * 1e-9, dropped)
+                self.last_frame_stamp_ns = None
+            self.engine.add_frame(sample)
+            self.stats.count("frames")
+            if self.last_frame_stamp_ns is not None and sample.stamp_ns > self.last_frame_stamp_ns:
+                self.frame_gap.add((sample.stamp_ns - self.last_frame_stamp_ns) * 1e-6)
+            self.last_frame_stamp_ns = sample.stamp_ns
+            self.frame.last_stamp_ns = sample.stamp_ns
+        cpu0_s = time.thread_time()
+        replies = self.engine.ready()
+        cpu_ms = 1e3 * (time.thread_time() - cpu0_s)
+        for reply in replies:
+            self.publish(reply, cpu_ms / len(replies))
 
 
 def main(argv: list[str]) -> int:
@@ -60,51 +117,31 @@ def main(argv: list[str]) -> int:
         # CPU time of the thread over a request's compute: well below pose_total means vision waited
         # for a core (starved by the real-time processes and the camera), not that it is slow.
         compute_cpu = stats.latency("pose_cpu")
-        # Sim-time figures of the camera stream as vision sees it (a starved renderer shows here):
-        # the gap between frames (33 ms at 30 Hz) and how long after a request its newest frame was taken.
-        frame_gap = stats.latency("frame_interval_sim")
         frames_wait = stats.latency("request_to_newest_frame_sim")
-        last_frame_stamp_ns = None
+
+        def publish(reply, cpu_ms: float) -> None:
+            msg = result_msg(reply)
+            compute.add(msg.timings.total_ms)
+            compute_cpu.add(cpu_ms)
+            if reply.frames:
+                frames_wait.add((reply.frames[-1].stamp_ns - reply.request.stamp_ns) * 1e-6)
+            stats.count(f"status/{reply.result.status.value}")
+            if reply.result.pose is not None:
+                pub_pose.put(gripper_pose_msg(reply))
+            pub_result.put(msg)
+            if not args.no_debug_images:
+                image = correlation_image(reply)
+                if image is not None:
+                    pub_corr.put(image)
+            log.info("pose request at %.3f s: %s %s (%.1f ms, %.1f ms CPU)", reply.request.stamp_ns * 1e-9,
+                     reply.result.status.value, reply.result.reason, msg.timings.total_ms, cpu_ms)
+
+        service = VisionService(engine, frame, (cell.camera.height, cell.camera.width), publish)
         frame.ready()
         while not frame.stop.is_set():
             try:
                 received = inbox.get(timeout=0.2)
             except queue.Empty:
                 continue
-            if isinstance(received.msg, vision_pb2.GripperPoseRequest):
-                req = received.msg
-                exclude = np.array([[p.x, p.y, p.z] for p in req.exclude_p_w]) if req.exclude_p_w else None
-                engine.submit(PoseRequest(int(req.header.stamp_ns), GraspType.INNER if req.grasp_type == vision_pb2.INNER else GraspType.OUTER,
-                                          int(req.n_frames), int(req.min_frame_stamp_ns), exclude, req.exclude_radius_m))
-                stats.count("requests")
-            else:
-                sample = depth_sample(received)
-                if sample is None:
-                    stats.count("frames_wrong_encoding")
-                    continue
-                engine.add_frame(sample)
-                stats.count("frames")
-                if last_frame_stamp_ns is not None and sample.stamp_ns > last_frame_stamp_ns:
-                    frame_gap.add((sample.stamp_ns - last_frame_stamp_ns) * 1e-6)
-                last_frame_stamp_ns = sample.stamp_ns
-                frame.last_stamp_ns = sample.stamp_ns
-            cpu0_s = time.thread_time()
-            replies = engine.ready()
-            cpu_ms = 1e3 * (time.thread_time() - cpu0_s)
-            for reply in replies:
-                msg = result_msg(reply)
-                compute.add(msg.timings.total_ms)
-                compute_cpu.add(cpu_ms / len(replies))
-                if reply.frames:
-                    frames_wait.add((reply.frames[-1].stamp_ns - reply.request.stamp_ns) * 1e-6)
-                stats.count(f"status/{reply.result.status.value}")
-                if reply.result.pose is not None:
-                    pub_pose.put(gripper_pose_msg(reply))
-                pub_result.put(msg)
-                if not args.no_debug_images:
-                    image = correlation_image(reply)
-                    if image is not None:
-                        pub_corr.put(image)
-                log.info("pose request at %.3f s: %s %s (%.1f ms, %.1f ms CPU)", reply.request.stamp_ns * 1e-9,
-                         reply.result.status.value, reply.result.reason, msg.timings.total_ms, cpu_ms / len(replies))
+            service.handle(received)
     return 0

@@ -224,3 +224,20 @@ def any_payload(draw, msg_type):
     if cls == "corrupted":
         return draw(corrupted(msg_type))
     return codec.encode(draw(valid(msg_type) if cls == "valid" else boundary(msg_type)))
+
+
+class _Bytes:
+    def __init__(self, data: bytes):
+        self._data = data
+
+    def to_bytes(self) -> bytes:
+        return self._data
+
+
+class FakeSample:
+    """What a service's subscriber gets from Zenoh, for driving its decode-and-handle path in process."""
+
+    def __init__(self, key: str, payload: bytes, attachment: bytes | None = None):
+        self.key_expr = key
+        self.payload = _Bytes(payload)
+        self.attachment = None if attachment is None else _Bytes(attachment)

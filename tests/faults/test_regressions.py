@@ -1,0 +1,194 @@
+"""The crashes and the silent stall a fuzzing client and signals found in a running cell (issue 19's
+table), each as a test: a 3-position robot/command, a depth frame whose step is not 2 x width,
+random bytes on a Foxglove-typed key at the recorder, a restarted emulator the controller never
+answered again, and a command stamped 2^64 - 1 that made ``binpick info`` report 584 years."""
+from __future__ import annotations
+
+import json
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
+from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
+
+from binpick import codec, keys
+from binpick.msgs.v1 import robot_pb2, stats_pb2
+from binpick.transport import DropCounter, TypedPublisher, TypedSubscriber, close_session, get, open_session
+from binpick.transport.pubsub import decode_sample
+from services.recorder.info import inspect_recording
+from services.recorder.mcap_reader import McapReader
+from services.recorder.mcap_writer import McapWriter
+from services.recorder.sink import SampleSink
+from sim import messages
+from sim.commands import Command
+from sim.config import DriveLimits, EmulatorConfig
+from sim.scenarios import build
+from support.messages import FakeSample
+from support.probes import wait_until
+from tests.conftest import binpick_cmd
+
+CELL = "faultcell"
+
+
+def _realtime_emulator():
+    return build("empty", 0, EmulatorConfig(depth=False, drive=DriveLimits(max_command_age_steps=25, extrapolate_missing_steps=25)),
+                 depth="off")
+
+
+def _counters(session, service: str) -> dict[str, int]:
+    for reply in get(session, keys.stats_key(service, CELL), timeout_s=2.0):
+        if reply.ok is not None:
+            return dict(codec.decode(stats_pb2.ServiceStats, reply.ok.payload.to_bytes()).counters)
+    return {}
+
+
+def test_a_three_position_robot_command_is_refused_at_the_edge_and_the_emulator_steps_on():
+    """Was: sim/emulator.py _accept_realtime, operands could not be broadcast together with shapes (3,) (6,)."""
+    from sim.service import Inbox
+
+    emu = _realtime_emulator()
+    try:
+        inbox, drops = Inbox(), DropCounter()
+        cmd = robot_pb2.RobotCommand(position_rad=[0.1, 0.2, 0.3], velocity_radps=[0.0] * 6)
+        cmd.header.step = emu.step_index
+        received = decode_sample(FakeSample(keys.ROBOT_COMMAND.key(CELL), codec.encode(cmd)), keys.ROBOT_COMMAND, drops)
+        if received is not None:
+            inbox.on_robot_command(received)
+        for _ in range(3):
+            o = emu.step(Command(inbox.take_latest(), inbox.take_gripper(None)))
+        assert received is None and drops.by_reason == {"length": 1}
+        assert o.robot.fault.code == 0 and o.step == 3
+    finally:
+        emu.close()
+
+
+def _depth_1281(stamp_s: int = 1) -> RawImage:
+    # 240 rows of 1281 bytes: the codec's step x height check holds, yet no row holds whole 16-bit pixels
+    img = RawImage(width=640, height=240, step=1281, encoding="16UC1", frame_id="kinect", data=bytes(1281 * 240))
+    img.timestamp.seconds = stamp_s
+    return img
+
+
+def test_a_depth_frame_whose_step_is_not_whole_pixels_does_not_reach_vision(zenoh_router, peer_session):
+    """Was: services/vision/service.py, cannot reshape array of size 307440 into shape (480,640)."""
+    proc = subprocess.Popen(binpick_cmd("vision", "--cell", CELL, "--connect", zenoh_router, "--no-debug-images"),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert wait_until(lambda: _counters(peer_session, "vision") != {} or proc.poll() is not None, 60.0)
+        pub = TypedPublisher(peer_session, keys.KINECT_DEPTH, CELL)
+        time.sleep(0.5)  # the subscription reaches the router
+        pub.put(_depth_1281())
+        odd = RawImage(width=320, height=240, step=640, encoding="16UC1", frame_id="kinect", data=bytes(640 * 240))
+        odd.timestamp.seconds = 2
+        pub.put(odd)  # whole pixels, but not the camera's size
+        assert wait_until(lambda: _counters(peer_session, "vision").get("dropped/image_shape", 0) == 1, 10.0)
+        counters = _counters(peer_session, "vision")
+        assert proc.poll() is None
+        assert counters["dropped/image_step"] == 1 and counters.get("frames", 0) == 0
+    finally:
+        proc.terminate()
+        out = proc.communicate(timeout=30)[0]
+    assert "Traceback" not in out, out
+
+
+def test_random_bytes_on_a_foxglove_key_are_recorded_and_the_file_finalises(tmp_path):
+    """Was: mcap/records.py write8(publish_time), struct.error: argument out of range; the recorder restarted."""
+    pose = PoseInFrame(frame_id="world")
+    pose.timestamp.seconds = 2**62  # what random bytes parse into: 4.6e27 ns, no 64-bit stamp
+    good = PoseInFrame(frame_id="world")
+    good.timestamp.seconds = 3
+    sink = SampleSink(McapWriter(tmp_path / "r.mcap"))
+    key = keys.GRIPPER_POSE.key(CELL)
+    assert sink.add(key, codec.encode(good), codec.Attachment(0, 1).to_bytes(), 10)
+    assert sink.add(key, codec.encode(pose), codec.Attachment(1, 1).to_bytes(), 11)
+    assert sink.add(key, bytes(range(7, 250, 3)), codec.Attachment(2, 1).to_bytes(), 12)
+    sink.finish()
+    reader = McapReader(tmp_path / "r.mcap")
+    raws = list(reader.messages())
+    assert reader.finalised and len(raws) == 3
+    assert [r.publish_time_ns for r in raws] == [3_000_000_000] * 3  # the key's last sensible stamp
+    assert sink.malformed[key] == 2
+
+
+def _emulator_streams(session):
+    return {t: TypedPublisher(session, t, CELL) for t in (keys.JR3_WRENCH, keys.ADIS_IMU, keys.JOINT_STATE, keys.ROBOT_STATE,
+                                                            keys.GRIPPER_STATE)}
+
+
+def _run_steps(pubs, emu, n: int) -> None:
+    """Publish ``n`` steps of an arm at rest, paced at 2 ms, in the emulator's order (gripper state last)."""
+    t0 = time.monotonic()
+    for i in range(n):
+        o = emu.step(None)
+        pubs[keys.JR3_WRENCH].put(messages.wrench_msg(o))
+        pubs[keys.ADIS_IMU].put(messages.imu_msg(o))
+        pubs[keys.JOINT_STATE].put(messages.joint_state_msg(o))
+        pubs[keys.ROBOT_STATE].put(messages.robot_state_msg(o))
+        pubs[keys.GRIPPER_STATE].put(messages.gripper_state_msg(o))
+        time.sleep(max(0.0, t0 + 0.002 * (i + 1) - time.monotonic()))
+
+
+def test_the_controller_answers_a_restarted_emulator(zenoh_router, peer_session, peer_settings):
+    """Was: SIGKILL of the emulator, restarted at once, and the controller sent no command again (its
+    frame assembler kept the old last step and dropped every sample of the new emulator, from step 0)."""
+    commands = TypedSubscriber(peer_session, keys.ROBOT_COMMAND.key(CELL), keys.ROBOT_COMMAND)
+    proc = subprocess.Popen(binpick_cmd("controller", "--mode", "realtime", "--cell", CELL, "--connect", zenoh_router),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    first = open_session(peer_settings)
+    try:
+        assert wait_until(lambda: _counters(peer_session, "controller") != {} or proc.poll() is not None, 60.0)
+        emu = _realtime_emulator()
+        pubs = _emulator_streams(first)
+        time.sleep(0.5)
+        _run_steps(pubs, emu, 600)  # the first emulator runs to step 600
+        assert wait_until(lambda: commands.queue.qsize() > 100, 5.0), "the controller never answered the first emulator"
+        close_session(first)  # killed: its session goes, a new one comes with steps from 0
+        emu.close()
+        commands.drain()
+        second = open_session(peer_settings)
+        try:
+            emu = _realtime_emulator()
+            pubs = _emulator_streams(second)
+            time.sleep(0.5)
+            _run_steps(pubs, emu, 300)
+            time.sleep(0.3)
+            answered = [r.msg.header.step for r in commands.drain()]
+            emu.close()
+            counters = _counters(peer_session, "controller")
+        finally:
+            close_session(second)
+        assert proc.poll() is None
+        assert len(answered) > 100 and max(answered) <= 300, answered[-5:]
+        assert counters["sensor_restarts"] >= 1
+    finally:
+        proc.terminate()
+        out = proc.communicate(timeout=30)[0]
+    assert "sensor streams started over" in out
+
+
+def test_info_flags_a_stamp_of_2_64_minus_1_and_leaves_it_out_of_the_duration(tmp_path, capsys):
+    """Was: ``binpick info`` reported a run of 18446744073.710 s."""
+    from services.recorder.info import main as info_main
+
+    writer = McapWriter(tmp_path / "r.mcap")
+    from services.recorder import channels
+    from services.recorder.schema import PROTOBUF, protobuf_schema
+
+    ch = writer.add_channel(keys.ROBOT_COMMAND.key(CELL), PROTOBUF, protobuf_schema(robot_pb2.RobotCommand),
+                            channels.channel_metadata(True, False))
+    for i in range(100):
+        stamp = 2**64 - 1 if i == 50 else 2_000_000 * i
+        writer.write(ch, b"", 1_000 + i, stamp, i if i < 60 else i + 5)  # 5 messages lost after seq 59
+    writer.finish()
+    info = inspect_recording(tmp_path / "r.mcap")
+    assert info.duration_s == pytest.approx(0.198)
+    assert info.stamps_flagged == 1 and info.messages_missing == 5
+    assert info.keys[0].rate_hz == pytest.approx(98 / 0.198)  # 99 sensible stamps over 0.198 s
+    assert info_main([str(tmp_path / "r.mcap")]) == 0
+    out = capsys.readouterr().out
+    assert "duration: 0.198 s" in out and "1 messages carry stamps that make no sense" in out
+    assert "5 messages missing in 1 sequence gaps" in out
+    as_json = inspect_recording(tmp_path / "r.mcap").to_dict()
+    assert json.loads(json.dumps(as_json))["stamps_flagged"] == 1

@@ -160,7 +160,7 @@ def _break_contract(draw, msg) -> bool:
         if "header" in fields:
             msg.header.stamp_ns = big
         else:
-            msg.timestamp.seconds = min(big // 1_000_000_000, 2**63 - 1)
+            msg.timestamp.seconds = min(big // 1_000_000_000 + 1, 2**63 - 1)
     elif how == "no_header":
         msg.ClearField("header")
     elif how == "nanos":

@@ -1,0 +1,16 @@
+"""Hypothesis settings for the fuzz tests: a fixed seed in CI (derandomize), a longer random run on
+request with ``BINPICK_FUZZ_EXAMPLES=N`` (examples per test; e.g. 2000)."""
+from __future__ import annotations
+
+import os
+
+from hypothesis import HealthCheck, settings
+
+_LONG = int(os.environ.get("BINPICK_FUZZ_EXAMPLES", "0"))
+
+
+def fuzz_settings(ci_examples: int):
+    """``ci_examples`` per test from a fixed seed, or BINPICK_FUZZ_EXAMPLES from a random one."""
+    return settings(max_examples=_LONG or ci_examples, derandomize=not _LONG, deadline=None, database=None,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much,
+                                           HealthCheck.function_scoped_fixture])

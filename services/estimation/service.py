@@ -22,7 +22,7 @@ import zenoh
 from binpick import keys
 from binpick.cell.cell import load_cell
 from binpick.msgs.convert import pose_in_frame, pose_X, set_pose, set_vec3
-from binpick.msgs.v1 import cycle_pb2, estimation_pb2, robot_pb2, vision_pb2
+from binpick.msgs.v1 import cycle_pb2, estimation_pb2, robot_pb2, sensors_pb2, vision_pb2
 from binpick.service import ServiceFrame, add_common_args
 from binpick.service.frame import tune_for_realtime
 from binpick.service.stats import DurationLog
@@ -61,6 +61,28 @@ def vision_pose_from_msg(msg: vision_pb2.GripperPoseResult) -> VisionPose:
         reason=msg.reason,
         compute_ms=msg.timings.total_ms,
     )
+
+
+# encoders of an arm held at a joint limit read past it by its sag and servo lag, never by this much
+_REACH_MARGIN_RAD = 0.05
+
+
+def out_of_reach(msg, lower_rad: np.ndarray, upper_rad: np.ndarray) -> str | None:
+    """Why a joint state or robot state names joint angles the arm cannot have (past its limits by
+    more than the margin), or None: the controller's check at its edge, beyond the codec's contract
+    (plans start from these angles, and no trajectory starts outside the limits)."""
+    if isinstance(msg, robot_pb2.RobotState):
+        q = msg.commanded_position_rad
+    elif isinstance(msg, sensors_pb2.JointState):
+        q = msg.position_rad
+    else:
+        return None
+    if not len(q):
+        return None
+    q = np.asarray(q)
+    if np.all(q >= lower_rad - _REACH_MARGIN_RAD) and np.all(q <= upper_rad + _REACH_MARGIN_RAD):
+        return None
+    return f"joint angles {np.round(q, 3).tolist()} rad are outside the arm's limits"
 
 
 class ControllerService:
@@ -118,6 +140,10 @@ class ControllerService:
             self.inbox.put(None)
 
     def _sample(self, received) -> None:
+        why = out_of_reach(received.msg, self.ctl.limits.lower_rad, self.ctl.limits.upper_rad)
+        if why is not None:
+            self.frame.drops.add(received.key, why, "range")
+            return
         if received.key.endswith(keys.ROBOT_STATE.suffix):
             self._held_rad = (int(received.msg.header.step), list(received.msg.commanded_position_rad))
             if received.msg.fault.code:  # only faults matter here: the rest of the state comes with the frames

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import os
 
-from hypothesis import HealthCheck, settings
+from hypothesis import HealthCheck, Phase, settings
 
 _LONG = int(os.environ.get("BINPICK_FUZZ_EXAMPLES", "0"))
 
 
-def fuzz_settings(ci_examples: int):
-    """``ci_examples`` per test from a fixed seed, or BINPICK_FUZZ_EXAMPLES from a random one."""
-    return settings(max_examples=_LONG or ci_examples, derandomize=not _LONG, deadline=None, database=None,
+def fuzz_settings(ci_examples: int, shrink: bool = True):
+    """``ci_examples`` per test from a fixed seed, or BINPICK_FUZZ_EXAMPLES from a random one.
+    ``shrink=False`` for a running cell, which repeats no case exactly."""
+    phases = tuple(Phase) if shrink else (Phase.explicit, Phase.generate)
+    return settings(max_examples=_LONG or ci_examples, derandomize=not _LONG, deadline=None, database=None, phases=phases,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much,
                                            HealthCheck.function_scoped_fixture])

@@ -172,7 +172,7 @@ def sensor_step(draw, emu_output):
 @given(data=st.data())
 def test_controller_sensor_streams_and_vision_results(controller, emulator, data):
     from services.estimation.frame_assembler import FrameAssembler
-    from services.estimation.service import vision_pose_from_msg
+    from services.estimation.service import out_of_reach, vision_pose_from_msg
 
     assembler, drops, guards = FrameAssembler(), DropCounter(), {}
     for _ in range(data.draw(st.integers(1, 4))):
@@ -180,14 +180,17 @@ def test_controller_sensor_streams_and_vision_results(controller, emulator, data
             seq = data.draw(st.integers(0, 10))
             received = decode_sample(FakeSample(topic.key(CELL), payload, codec.Attachment(seq, 0, 1).to_bytes()), topic, drops,
                                      guards.setdefault(topic, StreamGuard()))
-            if received is None:
+            if received is None or out_of_reach(received.msg, controller.limits.lower_rad, controller.limits.upper_rad):
                 continue
             if topic is keys.ROBOT_STATE:
                 if received.msg.fault.code:
                     controller.on_drive_fault(int(received.msg.fault.step), received.msg.fault.message,
                                               np.array(received.msg.commanded_position_rad))
                 continue
+            restarts = assembler.restarts
             frame = assembler.add(received.msg, received.new_stream)
+            if assembler.restarts != restarts:
+                controller.on_sensor_restart(None)
             if frame is not None:
                 out = controller.on_frame(frame)
                 assert np.all(np.isfinite(out.position_rad))

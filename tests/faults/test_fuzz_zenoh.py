@@ -12,8 +12,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from binpick import codec, keys
-from binpick.msgs.v1 import stats_pb2
+from binpick import codec, contract, keys
+from binpick.msgs.v1 import robot_pb2, sensors_pb2, stats_pb2, vision_pb2
 from binpick.transport import TypedPublisher, close_session, get, open_session, router_settings
 from binpick.transport import ZenohSettings
 from services.recorder.info import inspect_recording
@@ -78,18 +78,29 @@ _ATTACHMENT = st.one_of(st.none(), st.binary(max_size=40),
 
 
 @pytest.mark.slow
-@fuzz_settings(12)
+@fuzz_settings(25, shrink=False)
 @given(data=st.data())
 def test_a_fuzzing_client_on_every_input_key(cell, data):
-    for _ in range(data.draw(st.integers(1, 3))):
-        topic = data.draw(st.sampled_from(INPUTS))
+    for topic in INPUTS:
         cell["pubs"][topic].put_raw(data.draw(any_payload(topic.msg_type)), data.draw(_ATTACHMENT))
     time.sleep(0.02)
-    assert all(p.poll() is None for p in cell["procs"].values())
+    dead = [name for name, p in cell["procs"].items() if p.poll() is not None]
+    assert not dead, {name: _tail(cell["logs"][name]) for name in dead}
+
+
+def _tail(log, n: int = 3000) -> str:
+    log.flush()
+    log.seek(0)
+    return log.read()[-n:]
 
 
 @pytest.mark.slow
 def test_after_the_fuzzing_every_service_is_up_counted_it_and_the_recording_finalises(cell):
+    # one payload each service must refuse, whatever the draws above sent
+    pubs = cell["pubs"]
+    pubs[keys.ROBOT_COMMAND].put(robot_pb2.RobotCommand(position_rad=[0.0] * 3, header={"stamp_ns": 1}))
+    pubs[keys.VISION_REQUEST].put(vision_pb2.GripperPoseRequest(n_frames=1000, header={"stamp_ns": 1}))
+    pubs[keys.JR3_WRENCH].put(sensors_pb2.Wrench(force_n={"x": float("nan")}, header={"stamp_ns": 1}))
     time.sleep(0.5)
     session = cell["session"]
     counters = {name: _counters(session, name) for name in SERVICES}
@@ -103,7 +114,8 @@ def test_after_the_fuzzing_every_service_is_up_counted_it_and_the_recording_fina
     assert recorder.wait(timeout=20) == 0
     info = inspect_recording(cell["tmp"] / "fuzz.mcap")
     assert info.finalised and info.complete and info.message_count > 0
-    assert info.duration_s < 3600  # fuzzed stamps are flagged, not summed
+    # fuzzed valid messages carry any stamp up to 2^62 ns, which the file keeps; none past it is summed
+    assert info.duration_s * 1e9 <= contract.MAX_STAMP_NS
     for name, log in cell["logs"].items():
         log.seek(0)
         assert "Traceback" not in log.read(), name

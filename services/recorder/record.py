@@ -35,13 +35,21 @@ class Recorder:
 
     The Zenoh callback only copies the sample's bytes into a queue; decoding stamps, compressing
     and writing happen on the writer thread. Call :meth:`close` to stop and finalise the file.
+    The queue holds at most ``max_backlog_bytes`` of payload: a sample beyond that is dropped and
+    counted per key (on the stats key and in the file's metadata), never waited for, so the
+    recorder neither grows without bound nor slows a publisher.
     """
 
-    def __init__(self, session: zenoh.Session, key_exprs: list[str], sink: SampleSink, flush_interval_s: float = 1.0):
+    def __init__(self, session: zenoh.Session, key_exprs: list[str], sink: SampleSink, flush_interval_s: float = 1.0,
+                 max_backlog_bytes: int = 256 * 1024 * 1024):
         self.sink = sink
         self.flush_interval_s = flush_interval_s
+        self.max_backlog_bytes = max_backlog_bytes
         self.error: BaseException | None = None
         self.failed = threading.Event()
+        self.dropped: dict[str, int] = {}
+        self._backlog_lock = threading.Lock()
+        self._backlog_bytes = 0
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._exprs = [zenoh.KeyExpr(k) for k in key_exprs]
         self._thread = threading.Thread(target=self._run, name="recorder-writer", daemon=True)
@@ -57,14 +65,31 @@ class Recorder:
             # a sample matching an earlier key expression arrives on that subscriber too: keep one copy
             if earlier and any(expr.includes(sample.key_expr) for expr in earlier):
                 return
+            payload = sample.payload.to_bytes()
+            with self._backlog_lock:
+                if self._backlog_bytes + len(payload) > self.max_backlog_bytes:
+                    key = str(sample.key_expr)
+                    self.dropped[key] = self.dropped.get(key, 0) + 1
+                    return
+                self._backlog_bytes += len(payload)
             attachment = sample.attachment
-            put((str(sample.key_expr), sample.payload.to_bytes(), attachment.to_bytes() if attachment is not None else None, time.time_ns()))
+            put((str(sample.key_expr), payload, attachment.to_bytes() if attachment is not None else None, time.time_ns()))
 
         return on_sample
 
     @property
     def backlog(self) -> int:
         return self._queue.qsize()
+
+    @property
+    def backlog_bytes(self) -> int:
+        with self._backlog_lock:
+            return self._backlog_bytes
+
+    @property
+    def dropped_total(self) -> int:
+        with self._backlog_lock:
+            return sum(self.dropped.values())
 
     def _run(self) -> None:
         try:
@@ -77,6 +102,8 @@ class Recorder:
                 if item is _STOP:
                     return
                 if item is not None:
+                    with self._backlog_lock:
+                        self._backlog_bytes -= len(item[1])
                     self.sink.add(*item)
                 now = time.monotonic()
                 if now >= next_flush:
@@ -102,7 +129,9 @@ class Recorder:
         self._queue.put(_STOP)
         self._thread.join()
         if self.error is None:
-            self.sink.finish(extra_metadata)
+            with self._backlog_lock:
+                dropped = json.dumps(dict(self.dropped), sort_keys=True)
+            self.sink.finish({"dropped": dropped, **(extra_metadata or {})})
 
 
 def next_free_path(path: Path) -> Path:
@@ -129,6 +158,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="close the open chunk at least this often, s; bounds what a SIGKILL loses (default: %(default)s)")
     parser.add_argument("--drop-malformed", action="store_true",
                         help="count payloads that do not decode as their key's type but leave them out (default: keep them verbatim)")
+    parser.add_argument("--max-backlog-mb", type=float, default=256.0,
+                        help="payload bytes waiting to be written, at most; beyond it samples are dropped and counted (default: %(default)s)")
     parser.add_argument("--name", default="recorder", help="service name for liveliness and stats (default: %(default)s)")
     add_common_args(parser)
     return parser
@@ -155,7 +186,7 @@ def main(argv: list[str]) -> int:
             writer = McapWriter(output, compression=args.compression, chunk_size=args.chunk_size, overwrite=args.force)
             sink = SampleSink(writer, frame.stats, keep_malformed=not args.drop_malformed, on_drop=frame.drops.add)
             try:
-                recorder = Recorder(frame.session, key_exprs, sink, args.flush_interval)
+                recorder = Recorder(frame.session, key_exprs, sink, args.flush_interval, int(args.max_backlog_mb * 1024 * 1024))
             except Exception:
                 sink.finish()  # an empty but valid file rather than a half-written one
                 raise
@@ -164,6 +195,8 @@ def main(argv: list[str]) -> int:
             while not frame.wait(0.2) and not recorder.failed.is_set():
                 frame.last_stamp_ns = recorder.sink.last_stamp_ns
                 frame.stats.set_value("queue_backlog", recorder.backlog)
+                frame.stats.set_value("queue_backlog_bytes", recorder.backlog_bytes)
+                frame.stats.set_value("dropped_backlog", recorder.dropped_total)
             recorder.close({"key_exprs": json.dumps(key_exprs), "cell": args.cell,
                             "started_wall_ns": str(started_ns), "stopped_wall_ns": str(time.time_ns())})
             if recorder.error is not None:

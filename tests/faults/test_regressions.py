@@ -192,3 +192,43 @@ def test_info_flags_a_stamp_of_2_64_minus_1_and_leaves_it_out_of_the_duration(tm
     assert "5 messages missing in 1 sequence gaps" in out
     as_json = inspect_recording(tmp_path / "r.mcap").to_dict()
     assert json.loads(json.dumps(as_json))["stamps_flagged"] == 1
+
+
+class _GatedSink(SampleSink):
+    """A sink whose writes wait for a gate: a writer thread that fell behind."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        import threading
+
+        self.gate = threading.Event()
+
+    def add(self, *args):
+        self.gate.wait()
+        return super().add(*args)
+
+
+def test_a_recorder_behind_holds_a_bounded_backlog_and_writes_what_it_dropped(tmp_path, peer_session, peer_settings):
+    """Was: a flood of vision/request grew the recorder's queue to 137,454 messages (lost on a kill)."""
+    from services.recorder.record import Recorder
+
+    sink = _GatedSink(McapWriter(tmp_path / "r.mcap"))
+    recorder = Recorder(peer_session, [keys.all_keys(CELL)], sink, flush_interval_s=0.1, max_backlog_bytes=20_000)
+    sender = open_session(peer_settings)
+    try:
+        pub = TypedPublisher(sender, keys.KINECT_DEPTH, CELL)
+        time.sleep(0.5)
+        for i in range(60):
+            img = RawImage(width=500, height=1, step=1000, encoding="16UC1", frame_id="kinect", data=bytes(1000))
+            codec.set_stamp_ns(img, 1_000_000 * (i + 1))
+            pub.put(img)
+        assert wait_until(lambda: sum(recorder.dropped.values()) + recorder.backlog >= 59, 10.0)
+        assert recorder.backlog_bytes <= 20_000
+    finally:
+        close_session(sender)
+    sink.gate.set()
+    recorder.close()
+    info = inspect_recording(tmp_path / "r.mcap")
+    kept = sum(k.count for k in info.keys)
+    assert 0 < kept <= 21 and info.recorder_dropped == recorder.dropped_total
+    assert kept + info.recorder_dropped == 60

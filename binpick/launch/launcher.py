@@ -4,7 +4,9 @@ It opens the cell's router-mode session itself (embedded default; or joins an ex
 starts each service in order and waits for its liveliness token, restarts crashed services with
 exponential backoff (giving up after too many restarts within a window), writes each service's
 stdout and stderr to ``<run_dir>/<name>.log`` and its own progress lines to ``launcher.log``, and
-stops everything with SIGINT, then SIGTERM, then SIGKILL.
+stops everything with SIGINT, then SIGTERM, then SIGKILL. It watches progress as well as
+liveliness (:mod:`binpick.launch.progress`): a service alive but stalled is reported after 100 ms
+and restarted after 2 s.
 
 Nothing here runs inside a Zenoh callback except putting liveliness changes on a queue.
 """
@@ -24,6 +26,7 @@ from pathlib import Path
 from binpick.launch.deployment import Deployment, ServiceSpec
 from binpick.launch.errors import LaunchError
 from binpick.launch.process import ManagedProcess, describe_exit
+from binpick.launch.progress import ProgressProbe, StallWatch
 from binpick.transport import AliveWatcher, ZenohSettings, close_session, open_session
 
 
@@ -43,7 +46,7 @@ class LaunchEvent:
 
     t_s: float               # seconds since the launcher started (monotonic clock)
     service: str
-    kind: str                # started, alive, token_lost, not_alive, crashed, exited, restart_scheduled, gave_up, signal, stopped
+    kind: str                # started, alive, token_lost, not_alive, stalled, resumed, stall_restart, crashed, exited, restart_scheduled, gave_up, signal, stopped
     text: str
     data: dict = field(default_factory=dict)
 
@@ -61,6 +64,7 @@ class ServiceRun:
     alive_at_s: float | None = None
     token_lost_at_s: float | None = None
     startup_timed_out: bool = False
+    stall_restart: bool = False  # stopped by the launcher because it made no progress
     exit_codes: list[int] = field(default_factory=list)
     pids: list[int] = field(default_factory=list)
 
@@ -102,6 +106,9 @@ class Launcher:
         self._stopping = False
         self._session = None
         self._watcher: AliveWatcher | None = None
+        self._progress: ProgressProbe | None = None
+        self.stalls = StallWatch()
+        self.stall_count: dict[str, int] = {}
         self._log = None
         self.runs: dict[str, ServiceRun] = {}
 
@@ -192,6 +199,9 @@ class Launcher:
                 self._say(run.spec.name, "stopped", f"pid {run.process.pid} still running after SIGKILL")
 
     def _close(self) -> None:
+        if self._progress is not None:
+            self._progress.close()
+            self._progress = None
         if self._watcher is not None:
             try:
                 self._watcher.undeclare()
@@ -242,6 +252,30 @@ class Launcher:
                     self._say(run.spec.name, "signal", f"still running after the grace period: {sig.name}", signal=sig.name)
             elif run.state == State.BACKOFF and now >= run.next_start_at_s and not self._stopping:
                 self._spawn(run, now)
+        self._check_progress(now)
+
+    def _check_progress(self, now: float) -> None:
+        """Report a service that is alive but makes no progress; restart it if that lasts."""
+        if self._progress is None or self._stopping:
+            return
+        for token, (progressed, waiting) in self._progress.observe().items():
+            run = self._run_by_token(token)
+            if run is None or run.state != State.ALIVE or run.process.stopping:
+                continue
+            if run.alive_at_s is None or now - run.alive_at_s < self.stalls.restart_s:
+                self.stalls.reset(token, now)  # still settling in after its start
+                continue
+            verdict = self.stalls.update(token, now, progressed, waiting)
+            if verdict == "stall":
+                self.stall_count[run.spec.name] = self.stall_count.get(run.spec.name, 0) + 1
+                self._say(run.spec.name, "stalled", f"alive but no progress for {self.stalls.stalled_for_s(token, now) * 1e3:.0f} ms "
+                          f"while work waits (pid {run.process.pid})")
+            elif verdict == "resumed":
+                self._say(run.spec.name, "resumed", f"progressing again (pid {run.process.pid})")
+            elif verdict == "restart":
+                run.stall_restart = True
+                self._say(run.spec.name, "stall_restart", f"no progress for {self.stalls.restart_s:g} s: stopping pid {run.process.pid} to restart it")
+                run.process.begin_stop(now, self._grace())
 
     def _poll_until(self, done: Callable[[], bool], poll_s: float = 0.02) -> None:
         while not done() and not self.stop_requested.is_set():
@@ -281,7 +315,7 @@ class Launcher:
                       signals=[s.name for s in sent])
             return
         ran_s = now - run.process.started_at_s
-        crashed = code != 0 or run.startup_timed_out
+        crashed = code != 0 or run.startup_timed_out or run.stall_restart
         if crashed:
             tail = run.process.tail(self._tail_lines)
             text = f"crashed ({describe_exit(code)}) after {ran_s:.2f} s; last lines of {run.process.log_path}:"
@@ -290,6 +324,7 @@ class Launcher:
         else:
             self._say(name, "exited", f"exited normally after {ran_s:.2f} s", code=code)
         run.startup_timed_out = False
+        run.stall_restart = False
         restart = run.spec.restart == "always" or (run.spec.restart == "on-crash" and crashed)
         if not restart:
             run.state = State.FAILED if crashed else State.EXITED
@@ -353,6 +388,7 @@ class Launcher:
             what = f"{z.mode} session connected to {list(settings.connect)} (router not embedded)"
         self._session = open_session(settings)
         self._watcher = AliveWatcher(self._session, d.cell, on_change=lambda name, up: self._changes.put((name, up)))
+        self._progress = ProgressProbe(self._session, d.cell)
         self._say("launcher", "started", f"{what}; cell {d.cell}; run folder {self.run_dir}")
 
     def _grace(self) -> tuple[float, float]:

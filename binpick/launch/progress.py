@@ -1,0 +1,134 @@
+"""Alive is not enough: a service can hold its liveliness token and make no progress.
+
+A **stall** is work waiting with no progress: the emulator steps and the controller sends no
+command, a vision request waits and vision publishes no result, the recorder's backlog stays above
+zero while it writes nothing. :class:`StallWatch` is the pure rule (report after ``report_s`` without
+progress, ask for a restart after ``restart_s``); :class:`ProgressProbe` observes the cell for it
+without Python on Zenoh's threads: a one-slot ring channel per key, polled, tells whether a sample
+came since the last poll, and the recorder's stats key gives its backlog and what it wrote.
+"""
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+
+import zenoh
+
+from binpick import codec, keys
+from binpick.msgs.v1 import stats_pb2
+from binpick.transport.queryable import get
+
+REPORT_S = 0.1
+RESTART_S = 2.0
+
+
+@dataclass
+class _Watched:
+    last_progress_s: float
+    reported: bool = False
+    restarted: bool = False
+
+
+class StallWatch:
+    """Per service: how long work has waited without progress; says when to report and restart."""
+
+    def __init__(self, report_s: float = REPORT_S, restart_s: float = RESTART_S):
+        self.report_s = report_s
+        self.restart_s = restart_s
+        self._watched: dict[str, _Watched] = {}
+
+    def reset(self, service: str, now_s: float) -> None:
+        """A (re)started service: its clock starts now."""
+        self._watched[service] = _Watched(now_s)
+
+    def update(self, service: str, now_s: float, progressed: bool, work_waiting: bool) -> str | None:
+        """``"stall"`` once the service has made no progress for report_s while work waited,
+        ``"restart"`` once that reaches restart_s, ``"resumed"`` when a reported stall ends, else None."""
+        w = self._watched.setdefault(service, _Watched(now_s))
+        if progressed or not work_waiting:
+            was = w.reported
+            w.last_progress_s, w.reported, w.restarted = now_s, False, False
+            return "resumed" if was else None
+        waited = now_s - w.last_progress_s
+        if waited >= self.restart_s and not w.restarted:
+            w.restarted = True
+            return "restart"
+        if waited >= self.report_s and not w.reported:
+            w.reported = True
+            return "stall"
+        return None
+
+    def stalled_for_s(self, service: str, now_s: float) -> float:
+        w = self._watched.get(service)
+        return 0.0 if w is None else now_s - w.last_progress_s
+
+
+class _Latest:
+    """Whether a sample came on ``key`` since the last look (a one-slot ring: no callback, no queue)."""
+
+    def __init__(self, session: zenoh.Session, key: str):
+        self._sub = session.declare_subscriber(key, zenoh.handlers.RingChannel(1))
+
+    def came(self) -> bool:
+        came = False
+        while self._sub.try_recv() is not None:
+            came = True
+        return came
+
+    def undeclare(self) -> None:
+        self._sub.undeclare()
+
+
+class ProgressProbe:
+    """What each watched service has done since the last :meth:`observe`: (progressed, work_waiting)
+    for the liveliness tokens ``controller``, ``vision`` and ``recorder``."""
+
+    def __init__(self, session: zenoh.Session, cell: str, stats_period_s: float = 0.1):
+        self._session = session
+        self._cell = cell
+        self._steps = _Latest(session, keys.JR3_WRENCH.key(cell))
+        self._commands = _Latest(session, keys.ROBOT_COMMAND.key(cell))
+        self._requests = _Latest(session, keys.VISION_REQUEST.key(cell))
+        self._results = _Latest(session, keys.VISION_RESULT.key(cell))
+        self._request_waiting = False
+        self._recorder: list[tuple[float, int]] = []  # the recorder's (queue_backlog, recorded), newest last
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._stats_period_s = stats_period_s
+        self._thread = threading.Thread(target=self._poll_recorder, name="progress-recorder", daemon=True)
+        self._thread.start()
+
+    def _poll_recorder(self) -> None:
+        key = keys.stats_key("recorder", self._cell)
+        while not self._stop.wait(self._stats_period_s):
+            try:
+                for reply in get(self._session, key, timeout_s=0.5):
+                    if reply.ok is not None:
+                        stats = codec.decode(stats_pb2.ServiceStats, reply.ok.payload.to_bytes())
+                        with self._lock:
+                            self._recorder.append((stats.values.get("queue_backlog", 0.0), stats.counters.get("recorded", 0)))
+            except Exception:  # the session closing, or a recorder not there: no figure this time
+                continue
+
+    def observe(self) -> dict[str, tuple[bool, bool]]:
+        out = {"controller": (self._commands.came(), self._steps.came())}
+        if self._requests.came():
+            self._request_waiting = True
+        answered = self._results.came()
+        if answered:
+            self._request_waiting = False
+        out["vision"] = (answered, self._request_waiting)
+        with self._lock:
+            seen, self._recorder = self._recorder, self._recorder[-1:]
+        if len(seen) >= 2:  # progress: it wrote something; work: samples wait in its queue
+            out["recorder"] = (seen[-1][1] > seen[0][1], seen[-1][0] > 0.0)
+        return out
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        for sub in (self._steps, self._commands, self._requests, self._results):
+            try:
+                sub.undeclare()
+            except Exception:
+                pass

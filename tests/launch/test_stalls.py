@@ -1,0 +1,52 @@
+"""Alive is not enough: a stall (work waiting, no progress) is reported at 100 ms and restarted at 2 s."""
+from __future__ import annotations
+
+import time
+
+from binpick import keys
+from binpick.launch.progress import ProgressProbe, StallWatch
+from binpick.launch.probe import probe_wrench
+from binpick.msgs.v1 import robot_pb2
+from binpick.transport import TypedPublisher
+
+
+def test_stall_watch_reports_at_100_ms_restarts_at_2_s_and_sees_it_resume():
+    w = StallWatch(report_s=0.1, restart_s=2.0)
+    verdicts = []
+    for i in range(300):  # 10 ms ticks: work waits from t = 0, progress never comes until t = 2.5 s
+        t = 0.01 * i
+        verdicts.append((round(t, 2), w.update("controller", t, progressed=t >= 2.5, work_waiting=True)))
+    said = [(t, v) for t, v in verdicts if v is not None]
+    assert said == [(0.1, "stall"), (2.0, "restart"), (2.5, "resumed")]
+
+
+def test_no_work_is_no_stall():
+    w = StallWatch()
+    assert all(w.update("vision", 0.05 * i, progressed=False, work_waiting=False) is None for i in range(100))
+
+
+def test_the_probe_sees_a_controller_that_answers_no_step(peer_session):
+    cell = "stallcell"
+    probe = ProgressProbe(peer_session, cell)
+    steps = TypedPublisher(peer_session, keys.JR3_WRENCH, cell)
+    commands = TypedPublisher(peer_session, keys.ROBOT_COMMAND, cell)
+    watch = StallWatch()
+    try:
+        time.sleep(0.3)
+        t0 = time.monotonic()
+        said = []
+        for i in range(150):  # 0.75 s of steps at 200 Hz, commands only for the first 0.25 s
+            steps.put(probe_wrench(i))
+            if i < 50:
+                commands.put(robot_pb2.RobotCommand(position_rad=[0.0] * 6, header={"step": i}))
+                t_stopped = time.monotonic() - t0  # the last command went out by then
+            time.sleep(0.005)
+            if i % 10 == 9:  # the launcher polls every 50 ms
+                progressed, waiting = probe.observe()["controller"]
+                verdict = watch.update("controller", time.monotonic() - t0, progressed, waiting)
+                if verdict:
+                    said.append((verdict, time.monotonic() - t0))
+        assert [v for v, _ in said] == ["stall"]
+        assert said[0][1] >= t_stopped + 0.1  # reported once no command came for 100 ms, not before
+    finally:
+        probe.close()

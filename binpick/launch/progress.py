@@ -20,6 +20,9 @@ from binpick.transport.queryable import get
 
 REPORT_S = 0.1
 RESTART_S = 2.0
+# vision answers a request in 75-200 ms in the running cell (it waits for n new frames and computes):
+# a report at 100 ms would name every request a stall
+REPORT_S_BY_SERVICE = {"vision": 0.5}
 
 
 @dataclass
@@ -32,9 +35,10 @@ class _Watched:
 class StallWatch:
     """Per service: how long work has waited without progress; says when to report and restart."""
 
-    def __init__(self, report_s: float = REPORT_S, restart_s: float = RESTART_S):
+    def __init__(self, report_s: float = REPORT_S, restart_s: float = RESTART_S, report_s_by_service: dict[str, float] | None = None):
         self.report_s = report_s
         self.restart_s = restart_s
+        self.report_s_by_service = dict(REPORT_S_BY_SERVICE if report_s_by_service is None else report_s_by_service)
         self._watched: dict[str, _Watched] = {}
 
     def reset(self, service: str, now_s: float) -> None:
@@ -53,7 +57,7 @@ class StallWatch:
         if waited >= self.restart_s and not w.restarted:
             w.restarted = True
             return "restart"
-        if waited >= self.report_s and not w.reported:
+        if waited >= self.report_s_by_service.get(service, self.report_s) and not w.reported:
             w.reported = True
             return "stall"
         return None
@@ -89,6 +93,9 @@ class ProgressProbe:
         self._steps = _Latest(session, keys.JR3_WRENCH.key(cell))
         self._commands = _Latest(session, keys.ROBOT_COMMAND.key(cell))
         self._requests = _Latest(session, keys.VISION_REQUEST.key(cell))
+        # camera info goes with every depth frame (small, unlike the frame): a request waits for
+        # vision only while frames come, else it waits for the camera
+        self._frames = _Latest(session, keys.KINECT_CAMERA_INFO.key(cell))
         self._results = _Latest(session, keys.VISION_RESULT.key(cell))
         self._request_waiting = False
         self._recorder: list[tuple[float, int]] = []  # the recorder's (queue_backlog, recorded), newest last
@@ -117,7 +124,7 @@ class ProgressProbe:
         answered = self._results.came()
         if answered:
             self._request_waiting = False
-        out["vision"] = (answered, self._request_waiting)
+        out["vision"] = (answered, self._request_waiting and self._frames.came())
         with self._lock:
             seen, self._recorder = self._recorder, self._recorder[-1:]
         if len(seen) >= 2:  # progress: it wrote something; work: samples wait in its queue
@@ -127,7 +134,7 @@ class ProgressProbe:
     def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2.0)
-        for sub in (self._steps, self._commands, self._requests, self._results):
+        for sub in (self._steps, self._commands, self._requests, self._results, self._frames):
             try:
                 sub.undeclare()
             except Exception:

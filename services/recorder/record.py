@@ -50,6 +50,7 @@ class Recorder:
         self.dropped: dict[str, int] = {}
         self._backlog_lock = threading.Lock()
         self._backlog_bytes = 0
+        self._drain_deadline: float | None = None  # set by close(): what is still queued after it is counted, not written
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
         self._exprs = [zenoh.KeyExpr(k) for k in key_exprs]
         self._thread = threading.Thread(target=self._run, name="recorder-writer", daemon=True)
@@ -104,7 +105,11 @@ class Recorder:
                 if item is not None:
                     with self._backlog_lock:
                         self._backlog_bytes -= len(item[1])
-                    self.sink.add(*item)
+                        late = self._drain_deadline is not None and time.monotonic() > self._drain_deadline
+                        if late:
+                            self.dropped[item[0]] = self.dropped.get(item[0], 0) + 1
+                    if not late:
+                        self.sink.add(*item)
                 now = time.monotonic()
                 if now >= next_flush:
                     if self.sink.writer.unflushed_messages:
@@ -116,11 +121,16 @@ class Recorder:
             log.exception("writing %s failed", self.sink.writer.path)
             self.failed.set()
 
-    def close(self, extra_metadata: dict[str, str] | None = None) -> None:
-        """Stops receiving, writes what is queued, and finalises the file."""
+    def close(self, extra_metadata: dict[str, str] | None = None, drain_s: float | None = None) -> None:
+        """Stops receiving, writes what is queued (for at most ``drain_s``; the rest is counted as
+        dropped, so a stop under load still finalises the file within a supervisor's grace period),
+        and finalises the file."""
         if self._closed:
             return
         self._closed = True
+        if drain_s is not None:
+            with self._backlog_lock:
+                self._drain_deadline = time.monotonic() + drain_s
         for sub in self._subscribers:
             try:
                 sub.undeclare()
@@ -160,6 +170,9 @@ def _parser() -> argparse.ArgumentParser:
                         help="count payloads that do not decode as their key's type but leave them out (default: keep them verbatim)")
     parser.add_argument("--max-backlog-mb", type=float, default=256.0,
                         help="payload bytes waiting to be written, at most; beyond it samples are dropped and counted (default: %(default)s)")
+    parser.add_argument("--stop-drain", type=float, default=2.0, metavar="S",
+                        help="on stop, write what is queued for at most this long, count the rest as dropped, and finalise "
+                             "(the launcher's SIGINT grace is 5 s; default: %(default)s)")
     parser.add_argument("--name", default="recorder", help="service name for liveliness and stats (default: %(default)s)")
     add_common_args(parser)
     return parser
@@ -198,13 +211,13 @@ def main(argv: list[str]) -> int:
                 frame.stats.set_value("queue_backlog_bytes", recorder.backlog_bytes)
                 frame.stats.set_value("dropped_backlog", recorder.dropped_total)
             recorder.close({"key_exprs": json.dumps(key_exprs), "cell": args.cell,
-                            "started_wall_ns": str(started_ns), "stopped_wall_ns": str(time.time_ns())})
+                            "started_wall_ns": str(started_ns), "stopped_wall_ns": str(time.time_ns())}, drain_s=args.stop_drain)
             if recorder.error is not None:
                 print(f"binpick record: writing {output} failed: {recorder.error}", file=sys.stderr)
                 return 1
-            log.info("finalised %s: %d messages on %d keys, %d malformed, %d skipped (unknown keys), %d bytes",
+            log.info("finalised %s: %d messages on %d keys, %d malformed, %d skipped (unknown keys), %d dropped, %d bytes",
                      output, sum(sink.recorded.values()), len(sink.recorded), sum(sink.malformed.values()),
-                     sum(sink.skipped_unknown.values()), output.stat().st_size)
+                     sum(sink.skipped_unknown.values()), recorder.dropped_total, output.stat().st_size)
     except BinpickError as exc:
         print(f"binpick record: {exc}", file=sys.stderr)
         return 1

@@ -232,3 +232,35 @@ def test_a_recorder_behind_holds_a_bounded_backlog_and_writes_what_it_dropped(tm
     kept = sum(k.count for k in info.keys)
     assert 0 < kept <= 21 and info.recorder_dropped == recorder.dropped_total
     assert kept + info.recorder_dropped == 60
+
+
+class _SlowSink(SampleSink):
+    """A sink that takes 20 ms a sample: a loaded machine."""
+
+    def add(self, *args):
+        time.sleep(0.02)
+        return super().add(*args)
+
+
+def test_a_stop_under_load_writes_what_it_can_in_its_drain_time_and_counts_the_rest(tmp_path, peer_session, peer_settings):
+    """Was: a loaded demo's recorder was SIGKILLed after the grace period, its file unreadable."""
+    from services.recorder.record import Recorder
+
+    sink = _SlowSink(McapWriter(tmp_path / "r.mcap"))
+    recorder = Recorder(peer_session, [keys.all_keys(CELL)], sink, flush_interval_s=0.1)
+    sender = open_session(peer_settings)
+    try:
+        pub = TypedPublisher(sender, keys.GRIPPER_POSE, CELL)
+        time.sleep(0.5)
+        for i in range(200):
+            pose = PoseInFrame(frame_id="world")
+            codec.set_stamp_ns(pose, 1_000_000 * (i + 1))
+            pub.put(pose)
+        assert wait_until(lambda: recorder.backlog + sum(sink.recorded.values()) >= 199, 10.0)
+    finally:
+        close_session(sender)
+    recorder.close(drain_s=0.3)  # about 15 of the queued samples get written
+    info = inspect_recording(tmp_path / "r.mcap")
+    kept = sum(k.count for k in info.keys)
+    assert info.finalised and 0 < kept < 150
+    assert kept + info.recorder_dropped == 200

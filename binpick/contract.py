@@ -66,11 +66,17 @@ def _joints(name: str, what: str, values, optional: bool = False) -> None:
     _finite(name, what, values)
 
 
+_ENUM_VALUES: dict[tuple[str, str], frozenset[int]] = {}
+
+
 def _enum(name: str, msg: Message, field: str) -> None:
-    enum = msg.DESCRIPTOR.fields_by_name[field].enum_type
+    valid = _ENUM_VALUES.get((name, field))
+    if valid is None:
+        enum = msg.DESCRIPTOR.fields_by_name[field].enum_type
+        valid = _ENUM_VALUES[(name, field)] = frozenset(enum.values_by_number)
     value = getattr(msg, field)
-    if enum.values_by_number.get(value) is None:
-        _fail(name, "enum", f"{field} = {value} is no {enum.name}")
+    if value not in valid:
+        _fail(name, "enum", f"{field} = {value} is not one of its enum's values")
 
 
 def _all_finite(name: str, msg: Message) -> None:
@@ -210,14 +216,21 @@ _CHECKS: dict[str, Callable[[str, Message], None]] = {
 }
 
 
+_PLANS: dict[type, tuple[str, Callable | None, Callable | None]] = {}
+
+
+def _plan(msg_type: type) -> tuple[str, Callable | None, Callable | None]:
+    """What to check for a type, worked out once: its name, its stamp check, its own clauses."""
+    d = msg_type.DESCRIPTOR
+    stamp = _header if "header" in d.fields_by_name else _timestamp if "timestamp" in d.fields_by_name else None
+    plan = _PLANS[msg_type] = (d.full_name, stamp, _CHECKS.get(d.full_name))
+    return plan
+
+
 def check(msg: Message) -> None:
     """Raise :class:`MalformedMessage` (with its ``reason``) if ``msg`` breaks its type's contract."""
-    name = msg.DESCRIPTOR.full_name
-    fields = msg.DESCRIPTOR.fields_by_name
-    if "header" in fields:
-        _header(name, msg)
-    elif "timestamp" in fields:
-        _timestamp(name, msg)
-    specific = _CHECKS.get(name)
+    name, stamp, specific = _PLANS.get(type(msg)) or _plan(type(msg))
+    if stamp is not None:
+        stamp(name, msg)
     if specific is not None:
         specific(name, msg)

@@ -24,6 +24,7 @@ from binpick.errors import BinpickError
 from binpick.service.frame import ServiceFrame, add_common_args
 from services.recorder.mcap_writer import COMPRESSIONS, DEFAULT_CHUNK_SIZE, McapWriter
 from services.recorder.sink import SampleSink
+from services.recorder.spool import Spool
 
 log = logging.getLogger("binpick.recorder")
 
@@ -35,13 +36,14 @@ class Recorder:
 
     The Zenoh callback only copies the sample's bytes into a queue; decoding stamps, compressing
     and writing happen on the writer thread. Call :meth:`close` to stop and finalise the file.
-    The queue holds at most ``max_backlog_bytes`` of payload: a sample beyond that is dropped and
-    counted per key (on the stats key and in the file's metadata), never waited for, so the
-    recorder neither grows without bound nor slows a publisher.
+    The queue holds at most ``max_backlog_bytes`` of payload in memory; beyond that samples wait
+    in an on-disk spool (:class:`Spool`, up to ``max_spool_bytes``) until the writer catches up,
+    and only beyond both is a sample dropped, counted per key (on the stats key and in the file's
+    metadata). Nothing waits for the writer, so the recorder never slows a publisher.
     """
 
     def __init__(self, session: zenoh.Session, key_exprs: list[str], sink: SampleSink, flush_interval_s: float = 1.0,
-                 max_backlog_bytes: int = 256 * 1024 * 1024):
+                 max_backlog_bytes: int = 256 * 1024 * 1024, max_spool_bytes: int = 4 * 1024**3):
         self.sink = sink
         self.flush_interval_s = flush_interval_s
         self.max_backlog_bytes = max_backlog_bytes
@@ -52,6 +54,8 @@ class Recorder:
         self._backlog_bytes = 0
         self._drain_deadline: float | None = None  # set by close(): what is still queued after it is counted, not written
         self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._spool = Spool(sink.writer.path.parent, max_spool_bytes) if max_spool_bytes > 0 else None
+        self._spooling = False  # once samples go to the spool, all do until it is empty (arrival order)
         self._exprs = [zenoh.KeyExpr(k) for k in key_exprs]
         self._thread = threading.Thread(target=self._run, name="recorder-writer", daemon=True)
         self._thread.start()
@@ -67,20 +71,31 @@ class Recorder:
             if earlier and any(expr.includes(sample.key_expr) for expr in earlier):
                 return
             payload = sample.payload.to_bytes()
-            with self._backlog_lock:
-                if self._backlog_bytes + len(payload) > self.max_backlog_bytes:
-                    key = str(sample.key_expr)
-                    self.dropped[key] = self.dropped.get(key, 0) + 1
-                    return
-                self._backlog_bytes += len(payload)
             attachment = sample.attachment
-            put((str(sample.key_expr), payload, attachment.to_bytes() if attachment is not None else None, time.time_ns()))
+            item = (str(sample.key_expr), payload, attachment.to_bytes() if attachment is not None else None, time.time_ns())
+            with self._backlog_lock:
+                spool = self._spooling or self._backlog_bytes + len(payload) > self.max_backlog_bytes
+                if spool:
+                    self._spooling = True
+                else:
+                    self._backlog_bytes += len(payload)
+            if not spool:
+                put(item)
+            elif self._spool is None or not self._spool.append(*item):
+                with self._backlog_lock:
+                    self.dropped[item[0]] = self.dropped.get(item[0], 0) + 1
 
         return on_sample
 
     @property
     def backlog(self) -> int:
-        return self._queue.qsize()
+        """Samples waiting to be written, in memory and in the spool."""
+        return self._queue.qsize() + (self._spool.count if self._spool is not None else 0)
+
+    @property
+    def spooled(self) -> int:
+        """Samples that waited in the spool, in all."""
+        return self._spool.spooled if self._spool is not None else 0
 
     @property
     def backlog_bytes(self) -> int:
@@ -95,16 +110,33 @@ class Recorder:
     def _run(self) -> None:
         try:
             next_flush = time.monotonic() + self.flush_interval_s
+            stopping = False
             while True:
+                from_memory = True
                 try:
-                    item = self._queue.get(timeout=max(0.0, next_flush - time.monotonic()))
+                    item = self._queue.get_nowait()
                 except queue.Empty:
-                    item = None
+                    # memory is empty: the spool's samples came after it, so they are next
+                    item = self._spool.pop() if self._spool is not None else None
+                    from_memory = False
+                    if item is None:
+                        with self._backlog_lock:
+                            if self._spool is None or not self._spool.count:
+                                self._spooling = False
+                        if stopping:
+                            return
+                        try:
+                            item = self._queue.get(timeout=max(0.0, next_flush - time.monotonic()))
+                            from_memory = True
+                        except queue.Empty:
+                            item = None
                 if item is _STOP:
-                    return
+                    stopping = True  # no sample comes any more: write what is in memory and in the spool
+                    continue
                 if item is not None:
                     with self._backlog_lock:
-                        self._backlog_bytes -= len(item[1])
+                        if from_memory:
+                            self._backlog_bytes -= len(item[1])
                         late = self._drain_deadline is not None and time.monotonic() > self._drain_deadline
                         if late:
                             self.dropped[item[0]] = self.dropped.get(item[0], 0) + 1
@@ -114,7 +146,7 @@ class Recorder:
                 if now >= next_flush:
                     if self.sink.writer.unflushed_messages:
                         self.sink.flush()
-                    self.sink.stats.set_value("queue_backlog", self._queue.qsize())
+                    self.sink.stats.set_value("queue_backlog", self.backlog)
                     next_flush = now + self.flush_interval_s
         except BaseException as exc:  # a full disk must stop the service, not leave it recording nothing
             self.error = exc
@@ -138,6 +170,8 @@ class Recorder:
                 pass
         self._queue.put(_STOP)
         self._thread.join()
+        if self._spool is not None:
+            self._spool.close()
         if self.error is None:
             with self._backlog_lock:
                 dropped = json.dumps(dict(self.dropped), sort_keys=True)
@@ -170,6 +204,9 @@ def _parser() -> argparse.ArgumentParser:
                         help="count payloads that do not decode as their key's type but leave them out (default: keep them verbatim)")
     parser.add_argument("--max-backlog-mb", type=float, default=256.0,
                         help="payload bytes waiting to be written, at most; beyond it samples are dropped and counted (default: %(default)s)")
+    parser.add_argument("--max-spool-gb", type=float, default=4.0,
+                        help="beyond the memory backlog, samples wait in a spool file beside the output, up to this size; "
+                             "0: none, drop beyond memory (default: %(default)s)")
     parser.add_argument("--stop-drain", type=float, default=2.0, metavar="S",
                         help="on stop, write what is queued for at most this long, count the rest as dropped, and finalise "
                              "(the launcher's SIGINT grace is 5 s; default: %(default)s)")
@@ -199,7 +236,8 @@ def main(argv: list[str]) -> int:
             writer = McapWriter(output, compression=args.compression, chunk_size=args.chunk_size, overwrite=args.force)
             sink = SampleSink(writer, frame.stats, keep_malformed=not args.drop_malformed, on_drop=frame.drops.add)
             try:
-                recorder = Recorder(frame.session, key_exprs, sink, args.flush_interval, int(args.max_backlog_mb * 1024 * 1024))
+                recorder = Recorder(frame.session, key_exprs, sink, args.flush_interval, int(args.max_backlog_mb * 1024 * 1024),
+                                    int(args.max_spool_gb * 1024**3))
             except Exception:
                 sink.finish()  # an empty but valid file rather than a half-written one
                 raise
@@ -210,6 +248,7 @@ def main(argv: list[str]) -> int:
                 frame.stats.set_value("queue_backlog", recorder.backlog)
                 frame.stats.set_value("queue_backlog_bytes", recorder.backlog_bytes)
                 frame.stats.set_value("dropped_backlog", recorder.dropped_total)
+                frame.stats.set_value("spooled", recorder.spooled)
             recorder.close({"key_exprs": json.dumps(key_exprs), "cell": args.cell,
                             "started_wall_ns": str(started_ns), "stopped_wall_ns": str(time.time_ns())}, drain_s=args.stop_drain)
             if recorder.error is not None:

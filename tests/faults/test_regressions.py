@@ -208,12 +208,16 @@ class _GatedSink(SampleSink):
         return super().add(*args)
 
 
-def test_a_recorder_behind_holds_a_bounded_backlog_and_writes_what_it_dropped(tmp_path, peer_session, peer_settings):
-    """Was: a flood of vision/request grew the recorder's queue to 137,454 messages (lost on a kill)."""
+@pytest.mark.parametrize("spool_bytes", [4 * 1024**2, 0], ids=["spool", "no-spool"])
+def test_a_recorder_behind_holds_a_bounded_backlog_spools_the_rest_and_writes_what_it_dropped(tmp_path, peer_session, peer_settings,
+                                                                                             spool_bytes):
+    """Was: a flood of vision/request grew the recorder's queue to 137,454 messages (lost on a kill).
+    Memory holds 20 kB here: with a spool nothing is lost; without one the rest is dropped and counted."""
     from services.recorder.record import Recorder
 
     sink = _GatedSink(McapWriter(tmp_path / "r.mcap"))
-    recorder = Recorder(peer_session, [keys.all_keys(CELL)], sink, flush_interval_s=0.1, max_backlog_bytes=20_000)
+    recorder = Recorder(peer_session, [keys.all_keys(CELL)], sink, flush_interval_s=0.1, max_backlog_bytes=20_000,
+                        max_spool_bytes=spool_bytes)
     sender = open_session(peer_settings)
     try:
         pub = TypedPublisher(sender, keys.KINECT_DEPTH, CELL)
@@ -230,8 +234,12 @@ def test_a_recorder_behind_holds_a_bounded_backlog_and_writes_what_it_dropped(tm
     recorder.close()
     info = inspect_recording(tmp_path / "r.mcap")
     kept = sum(k.count for k in info.keys)
-    assert 0 < kept <= 21 and info.recorder_dropped == recorder.dropped_total
-    assert kept + info.recorder_dropped == 60
+    assert kept + info.recorder_dropped == 60 and info.recorder_dropped == recorder.dropped_total
+    if spool_bytes:
+        assert kept == 60 and recorder.spooled >= 39 and info.messages_missing == 0
+        assert [r.publish_time_ns for r in McapReader(tmp_path / "r.mcap").messages()] == [1_000_000 * (i + 1) for i in range(60)]
+    else:
+        assert 0 < kept <= 21
 
 
 class _SlowSink(SampleSink):
@@ -247,7 +255,7 @@ def test_a_stop_under_load_writes_what_it_can_in_its_drain_time_and_counts_the_r
     from services.recorder.record import Recorder
 
     sink = _SlowSink(McapWriter(tmp_path / "r.mcap"))
-    recorder = Recorder(peer_session, [keys.all_keys(CELL)], sink, flush_interval_s=0.1)
+    recorder = Recorder(peer_session, [keys.all_keys(CELL)], sink, flush_interval_s=0.1, max_backlog_bytes=2_000)  # spooled
     sender = open_session(peer_settings)
     try:
         pub = TypedPublisher(sender, keys.GRIPPER_POSE, CELL)

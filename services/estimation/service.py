@@ -22,7 +22,7 @@ import zenoh
 from binpick import keys
 from binpick.cell.cell import load_cell
 from binpick.msgs.convert import pose_in_frame, pose_X, set_pose, set_vec3, vec3
-from binpick.msgs.v1 import cycle_pb2, estimation_pb2, robot_pb2, vision_pb2
+from binpick.msgs.v1 import cycle_pb2, estimation_pb2, robot_pb2, sensors_pb2, vision_pb2
 from binpick.service import ServiceFrame, add_common_args
 from binpick.service.frame import tune_for_realtime
 from binpick.service.stats import DurationLog
@@ -46,6 +46,7 @@ _STATUS = {
     vision_pb2.GripperPoseResult.BIN_EMPTY: "bin empty",
     vision_pb2.GripperPoseResult.INVALID_FRAME: "invalid frame",
 }
+_SENSOR_RESTART = object()  # the reader's word to the loop: the sensor streams started over
 _EDGE = {"start": cycle_pb2.CycleEvent.START, "end": cycle_pb2.CycleEvent.END, "instant": cycle_pb2.CycleEvent.INSTANT}
 
 
@@ -65,6 +66,28 @@ def vision_pose_from_msg(msg: vision_pb2.GripperPoseResult) -> VisionPose:
     )
 
 
+# encoders of an arm held at a joint limit read past it by its sag and servo lag, never by this much
+_REACH_MARGIN_RAD = 0.05
+
+
+def out_of_reach(msg, lower_rad: np.ndarray, upper_rad: np.ndarray) -> str | None:
+    """Why a joint state or robot state names joint angles the arm cannot have (past its limits by
+    more than the margin), or None: the controller's check at its edge, beyond the codec's contract
+    (plans start from these angles, and no trajectory starts outside the limits)."""
+    if isinstance(msg, robot_pb2.RobotState):
+        q = msg.commanded_position_rad
+    elif isinstance(msg, sensors_pb2.JointState):
+        q = msg.position_rad
+    else:
+        return None
+    if not len(q):
+        return None
+    q = np.asarray(q)
+    if np.all(q >= lower_rad - _REACH_MARGIN_RAD) and np.all(q <= upper_rad + _REACH_MARGIN_RAD):
+        return None
+    return f"joint angles {np.round(q, 3).tolist()} rad are outside the arm's limits"
+
+
 class ControllerService:
     def __init__(self, frame: ServiceFrame, controller: Controller, lockstep: bool, exit_when_done: bool = False,
                  cycle_log: DurationLog | None = None):
@@ -82,6 +105,7 @@ class ControllerService:
             self._samples.append(frame.pull_subscriber(keys.ROBOT_STATE))
         self._last_sample = frame.pull_subscriber(keys.GRIPPER_STATE)  # the emulator publishes it last in a step
         self._reader_error: BaseException | None = None
+        self._held_rad: tuple[int, list[float]] | None = None  # (step, setpoint) of the newest robot/state
         self._reader = threading.Thread(target=self._read_sensors, name="sensor-reader", daemon=True)
         frame.subscriber(keys.VISION_RESULT, on_message=self.inbox.put)
         self.pub_command = frame.publisher(keys.ROBOT_COMMAND)
@@ -90,6 +114,7 @@ class ControllerService:
         self.pub_inertial = frame.publisher(keys.INERTIAL_ESTIMATE)
         self.pub_grasp_pose = frame.publisher(keys.GRASP_POSE)
         self.pub_place_pose = frame.publisher(keys.PLACE_POSE)
+        self._restart_pending = False
         self.cycle_index = 0
         self.attempt = 0
         self.compute = frame.stats.latency("cycle_compute")
@@ -119,11 +144,22 @@ class ControllerService:
             self.inbox.put(None)
 
     def _sample(self, received) -> None:
+        why = out_of_reach(received.msg, self.ctl.limits.lower_rad, self.ctl.limits.upper_rad)
+        if why is not None:
+            self.frame.drops.add(received.key, why, "range")
+            return
         if received.key.endswith(keys.ROBOT_STATE.suffix):
+            self._held_rad = (int(received.msg.header.step), list(received.msg.commanded_position_rad))
             if received.msg.fault.code:  # only faults matter here: the rest of the state comes with the frames
                 self.inbox.put(received)
             return
-        sensor_frame = self.assembler.add(received.msg)
+        restarts = self.assembler.restarts
+        sensor_frame = self.assembler.add(received.msg, received.new_stream)
+        if self.assembler.restarts != restarts:
+            log.warning("the sensor streams started over (%s at step %d): the emulator restarted", received.key,
+                        received.msg.header.step)
+            self.frame.stats.count("sensor_restarts")
+            self.inbox.put(_SENSOR_RESTART)
         if sensor_frame is not None:
             self.inbox.put(sensor_frame)
 
@@ -133,6 +169,9 @@ class ControllerService:
             return item
         if item is None:
             raise RuntimeError("the sensor reader failed") from self._reader_error
+        if item is _SENSOR_RESTART:
+            self._restart_pending = True
+            return None
         if item.key.endswith(keys.VISION_RESULT.suffix):
             self._take_vision(item)
             return None
@@ -174,6 +213,10 @@ class ControllerService:
                             sensor_frame = newer
                 if sensor_frame is None:
                     continue
+                if self._restart_pending:
+                    self._restart_pending = False
+                    held = self._held_rad  # the new drives' setpoint, read before this step's last sample
+                    self.ctl.on_sensor_restart(held[1] if held is not None and held[0] == sensor_frame.step else None)
                 deadline = self.ctl.vision_deadline_ns()
                 if self.lockstep and deadline is not None and sensor_frame.stamp_ns >= deadline:
                     if not self._block_for_vision():

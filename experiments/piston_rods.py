@@ -41,7 +41,7 @@ from experiments.inproc_cell import InProcessCell
 from services.estimation.arm import ArmModel
 from services.estimation.config import ControllerConfig
 from services.estimation.controller import Controller
-from services.estimation.inertial import invariant_features
+from services.estimation.inertial import invariant_features, is_physically_consistent
 from services.estimation.known_part.excitation_choice import make_excitation
 from services.estimation.known_part.grasp_pose import known_part_description
 from services.estimation.known_part.reference import load_threshold, reference_path, save_reference
@@ -123,6 +123,38 @@ def yaw_error_deg(X_GO_est: np.ndarray, X_GO_true: np.ndarray) -> float:
     return float(np.rad2deg(np.angle(np.exp(1j * a))))
 
 
+def grasp_pose_methods(gp, X_GO_true: np.ndarray) -> dict:
+    """Both grasp-pose methods of the switch, side by side, from the published hypotheses: the
+    paper's principal-axes hypothesis (Eq. 5-6, the best-scored survivor, the one marked "refined")
+    and the centre of mass + jaw gap pose (:mod:`services.estimation.known_part.inner_grasp_gap`,
+    label "+com+gap"); which one the placement used is read from the chosen hypothesis' label."""
+    out: dict = {}
+    chosen = gp.hypotheses[gp.chosen]
+    out["placement_method"] = "com_gap" if chosen.label.endswith("+com+gap") else "principal_axes"
+    eq6 = [h for h in gp.hypotheses if h.reject_reason.startswith("refined")]
+    if eq6:
+        out["yaw_error_principal_axes_deg"] = yaw_error_deg(eq6[0].X_GO, X_GO_true)
+    elif out["placement_method"] == "principal_axes":
+        out["yaw_error_principal_axes_deg"] = yaw_error_deg(chosen.X_GO, X_GO_true)
+    com_gap = [h for h in gp.hypotheses if h.label.endswith("+com+gap")]
+    if com_gap:
+        out["yaw_error_com_gap_deg"] = yaw_error_deg(com_gap[0].X_GO, X_GO_true)
+    return out
+
+
+def consistency_counts(estimates: list) -> dict:
+    """Of the published inertial estimates (each one feeds the stop rule's features; the switch's
+    also the hypotheses and the arm's payload): how many the estimator projected, how many of its
+    raw estimates were physically inconsistent, and how many inconsistent ones were published (and
+    so used), each checked here on the pseudo-inertia independently of the projection's flag."""
+    return {
+        "estimates_published": len(estimates),
+        "estimates_projected": int(sum(bool(e.projected) for e in estimates)),
+        "raw_estimates_inconsistent": int(sum(e.phi_raw is not None and not is_physically_consistent(e.phi_raw) for e in estimates)),
+        "physically_inconsistent_used": int(sum(not is_physically_consistent(e.phi) for e in estimates)),
+    }
+
+
 def run_trial(seed: int, config: ControllerConfig, emu_config: EmulatorConfig, max_sim_s: float = 40.0) -> dict:
     config = replace(config, max_attempts=1)  # one rod per trial
     cell = load_cell()
@@ -160,12 +192,12 @@ def run_trial(seed: int, config: ControllerConfig, emu_config: EmulatorConfig, m
         t_sw = truth_at["switch:instant"]
         _, gp = rec.grasp_pose
         X_GO = gp.hypotheses[gp.chosen].X_GO
-        phi = [i for _, _, i in rec.inertial][-1].phi
+        switch_estimate = [i for _, _, i in rec.inertial][-1]
+        phi = switch_estimate.phi
+        result["switch_estimate_projected"] = bool(switch_estimate.projected)
         # the estimate of the switch cycle is the last one published
         result["yaw_error_deg"] = yaw_error_deg(X_GO, t_sw.X_GO)
-        eq6 = [h for h in gp.hypotheses if h.reject_reason.startswith("refined")]
-        if eq6:
-            result["yaw_error_eq6_deg"] = yaw_error_deg(eq6[0].X_GO, t_sw.X_GO)
+        result.update(grasp_pose_methods(gp, t_sw.X_GO))
         result["position_error_mm"] = float(np.linalg.norm(X_GO[:3, 3] - t_sw.X_GO[:3, 3]) * 1e3)
         result["position_error_G_mm"] = ((X_GO[:3, 3] - t_sw.X_GO[:3, 3]) * 1e3).tolist()
         result["tilt_true_deg"] = float(np.degrees(np.arccos(min(1.0, abs(t_sw.X_GO[2, 2])))))
@@ -176,6 +208,8 @@ def run_trial(seed: int, config: ControllerConfig, emu_config: EmulatorConfig, m
         result["transfer_start_to_switch_s"] = (steps["switch:instant"] - steps["transfer:start"]) * 1e-9
         result["switch_detail"] = truth_at["switch_detail"]
         result["hypotheses"] = [(h.label, h.score, h.reject_reason) for h in gp.hypotheses]
+    result.update(consistency_counts([i for _, _, i in rec.inertial]))
+    result["controller_counters"] = dict(rec.counters)
     if "transfer:end" in steps and "transfer:start" in steps:
         result["transfer_s"] = (steps["transfer:end"] - steps["transfer:start"]) * 1e-9
         q_a = rec.commanded["transfer:start"]
@@ -313,12 +347,33 @@ def summarise(results: list[dict]) -> dict:
     for r in results:
         for a in r["attempts"] or ["no attempt"]:
             outcomes[a] = outcomes.get(a, 0) + 1
+    def mean_abs(key, scale=1.0):
+        v = [abs(r[key]) * scale for r in results if key in r]
+        return float(np.mean(v)) if v else None
+
+    methods = sorted({r["placement_method"] for r in sw if "placement_method" in r})
     return {
         "trials": len(results),
         "switched": len(sw),
+        "rejected": int(sum(a.startswith("rejected") for r in results for a in r["attempts"])),
+        # the angle about the approach axis at the switch, both methods from the same estimate
+        "placement_method": methods[0] if len(methods) == 1 else methods,
+        "angle_error_deg_mean": mean_abs("yaw_error_deg"),
+        "angle_error_deg_mean_com_gap": mean_abs("yaw_error_com_gap_deg"),
+        "angle_error_deg_mean_principal_axes": mean_abs("yaw_error_principal_axes_deg"),
+        "angle_error_deg_max_com_gap": max((abs(r["yaw_error_com_gap_deg"]) for r in results if "yaw_error_com_gap_deg" in r), default=None),
+        "angle_error_deg_max_principal_axes": max((abs(r["yaw_error_principal_axes_deg"]) for r in results if "yaw_error_principal_axes_deg" in r), default=None),
+        "mass_error_pct_mean": mean_abs("mass_error_rel", 100.0),
+        "com_error_mm_mean": mean_abs("com_error_mm"),
+        "estimates_published": int(sum(r["estimates_published"] for r in results)),
+        "estimates_projected": int(sum(r["estimates_projected"] for r in results)),
+        "raw_estimates_inconsistent": int(sum(r["raw_estimates_inconsistent"] for r in results)),
+        "physically_inconsistent_used": int(sum(r["physically_inconsistent_used"] for r in results)),
+        "switch_estimates_projected": int(sum(bool(r.get("switch_estimate_projected")) for r in sw)),
         "seated": int(sum(r["seated"] for r in results)),
         "abs_angle_error_deg": stat("yaw_error_deg", abs),
-        "abs_angle_error_eq6_deg": stat("yaw_error_eq6_deg", abs),
+        "abs_angle_error_principal_axes_deg": stat("yaw_error_principal_axes_deg", abs),
+        "abs_angle_error_com_gap_deg": stat("yaw_error_com_gap_deg", abs),
         "abs_mass_error_rel": stat("mass_error_rel", abs),
         "com_error_mm": stat("com_error_mm"),
         "grasp_position_error_mm": stat("position_error_mm"),
@@ -371,9 +426,16 @@ def main(argv: list[str]) -> int:
     print(f"\npiston rods, {s['trials']} trials, configuration hash {digest}")
     print(f"  switched {s['switched']}, seated in the feeder (ground truth) {s['seated']}/{s['trials']}; outcomes {s['outcomes']}")
     if s["abs_angle_error_deg"]:
-        print(f"  mean |angle error| about the approach axis {s['abs_angle_error_deg']['mean']:.2f} deg (max {s['abs_angle_error_deg']['max']:.2f}); paper 2.7 deg")
-        print(f"  mean |mass error| {100 * s['abs_mass_error_rel']['mean']:.2f} %, mean centre-of-mass error {s['com_error_mm']['mean']:.2f} mm")
+        print(f"  mean |angle error| about the approach axis {s['abs_angle_error_deg']['mean']:.2f} deg (max {s['abs_angle_error_deg']['max']:.2f}), "
+              f"the placement's method ({s['placement_method']}); paper 2.7 deg")
+        for name, key in (("centre of mass + jaw gap", "com_gap"), ("principal axes (Eq. 5-6)", "principal_axes")):
+            if s[f"angle_error_deg_mean_{key}"] is not None:
+                print(f"    {name}: angle_error_deg_mean_{key} {s[f'angle_error_deg_mean_{key}']:.2f} deg (max {s[f'angle_error_deg_max_{key}']:.2f})")
+        print(f"  mean |mass error| {s['mass_error_pct_mean']:.2f} %, mean centre-of-mass error {s['com_error_mm_mean']:.2f} mm")
         print(f"  grasp to switch {s['grasp_to_switch_s']['mean']:.3f} s (transfer start to switch {s['transfer_start_to_switch_s']['mean']:.3f} s)")
+    print(f"  rejected {s['rejected']}; inertial estimates published {s['estimates_published']}, raw ones physically inconsistent "
+          f"{s['raw_estimates_inconsistent']}, projected {s['estimates_projected']} (at the switch {s['switch_estimates_projected']}), "
+          f"physically_inconsistent_used {s['physically_inconsistent_used']}")
     if s["transfer_s_without_excitation"]:
         print(f"  transfer time: without excitation {s['transfer_s_without_excitation']:.3f} s, with excitation and no switch "
               f"{s['transfer_s_with_excitation_no_switch']:.3f} s ({100 * s['transfer_increase_without_switch']:+.1f} %), "

@@ -261,8 +261,11 @@ class ControllerService:
     def _publish_estimates(self, out: ControlOutput, stamp_ns: int) -> None:
         if out.inertial is not None:
             e = out.inertial
-            msg = estimation_pb2.InertialEstimate(skld=e.skld, samples=e.samples, estimation_step=e.estimation_step)
+            msg = estimation_pb2.InertialEstimate(skld=e.skld, samples=e.samples, estimation_step=e.estimation_step,
+                                                  projected=e.projected)
             msg.phi.extend(e.phi.tolist())
+            if e.phi_raw is not None:
+                msg.phi_raw.extend(e.phi_raw.tolist())
             msg.covariance.extend(e.covariance.ravel().tolist())
             msg.features.extend(e.features.tolist())
             msg.feature_covariance.extend(e.feature_covariance.ravel().tolist())

@@ -38,6 +38,8 @@ class InertialEstimateOut:
     skld: float
     samples: int
     estimation_step: int = 0
+    phi_raw: np.ndarray | None = None   # (10,) the estimator's own, before the projection onto the
+    projected: bool = False             # physically consistent set (phi is the projected one)
 
 
 @dataclass

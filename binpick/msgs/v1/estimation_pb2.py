@@ -25,7 +25,7 @@ _sym_db = _symbol_database.Default()
 from binpick.msgs.v1 import common_pb2 as binpick_dot_msgs_dot_v1_dot_common__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n binpick/msgs/v1/estimation.proto\x12\nbinpick.v1\x1a\x1c\x62inpick/msgs/v1/common.proto\"\xbd\x01\n\x10InertialEstimate\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12\x0b\n\x03phi\x18\x02 \x03(\x01\x12\x12\n\ncovariance\x18\x03 \x03(\x01\x12\x10\n\x08\x66\x65\x61tures\x18\x04 \x03(\x01\x12\x1a\n\x12\x66\x65\x61ture_covariance\x18\x05 \x03(\x01\x12\x0c\n\x04skld\x18\x06 \x01(\x01\x12\x0f\n\x07samples\x18\x07 \x01(\x04\x12\x17\n\x0f\x65stimation_step\x18\x08 \x01(\r\"j\n\x13GraspPoseHypothesis\x12\x1e\n\x04X_GO\x18\x01 \x01(\x0b\x32\x10.binpick.v1.Pose\x12\r\n\x05score\x18\x02 \x01(\x01\x12\r\n\x05label\x18\x03 \x01(\t\x12\x15\n\rreject_reason\x18\x04 \x01(\t\"\xbd\x01\n\x11GraspPoseEstimate\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12\x33\n\nhypotheses\x18\x02 \x03(\x0b\x32\x1f.binpick.v1.GraspPoseHypothesis\x12\x0e\n\x06\x63hosen\x18\x03 \x01(\x05\x12\x1e\n\x04X_GO\x18\x04 \x01(\x0b\x32\x10.binpick.v1.Pose\x12\x0c\n\x04skld\x18\x05 \x01(\x01\x12\x11\n\tconverged\x18\x06 \x01(\x08\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n binpick/msgs/v1/estimation.proto\x12\nbinpick.v1\x1a\x1c\x62inpick/msgs/v1/common.proto\"\xe1\x01\n\x10InertialEstimate\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12\x0b\n\x03phi\x18\x02 \x03(\x01\x12\x12\n\ncovariance\x18\x03 \x03(\x01\x12\x10\n\x08\x66\x65\x61tures\x18\x04 \x03(\x01\x12\x1a\n\x12\x66\x65\x61ture_covariance\x18\x05 \x03(\x01\x12\x0c\n\x04skld\x18\x06 \x01(\x01\x12\x0f\n\x07samples\x18\x07 \x01(\x04\x12\x17\n\x0f\x65stimation_step\x18\x08 \x01(\r\x12\x11\n\tprojected\x18\t \x01(\x08\x12\x0f\n\x07phi_raw\x18\n \x03(\x01\"j\n\x13GraspPoseHypothesis\x12\x1e\n\x04X_GO\x18\x01 \x01(\x0b\x32\x10.binpick.v1.Pose\x12\r\n\x05score\x18\x02 \x01(\x01\x12\r\n\x05label\x18\x03 \x01(\t\x12\x15\n\rreject_reason\x18\x04 \x01(\t\"\xbd\x01\n\x11GraspPoseEstimate\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12\x33\n\nhypotheses\x18\x02 \x03(\x0b\x32\x1f.binpick.v1.GraspPoseHypothesis\x12\x0e\n\x06\x63hosen\x18\x03 \x01(\x05\x12\x1e\n\x04X_GO\x18\x04 \x01(\x0b\x32\x10.binpick.v1.Pose\x12\x0c\n\x04skld\x18\x05 \x01(\x01\x12\x11\n\tconverged\x18\x06 \x01(\x08\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -33,9 +33,9 @@ _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'binpick.msgs.v1.estimation_
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
   _globals['_INERTIALESTIMATE']._serialized_start=79
-  _globals['_INERTIALESTIMATE']._serialized_end=268
-  _globals['_GRASPPOSEHYPOTHESIS']._serialized_start=270
-  _globals['_GRASPPOSEHYPOTHESIS']._serialized_end=376
-  _globals['_GRASPPOSEESTIMATE']._serialized_start=379
-  _globals['_GRASPPOSEESTIMATE']._serialized_end=568
+  _globals['_INERTIALESTIMATE']._serialized_end=304
+  _globals['_GRASPPOSEHYPOTHESIS']._serialized_start=306
+  _globals['_GRASPPOSEHYPOTHESIS']._serialized_end=412
+  _globals['_GRASPPOSEESTIMATE']._serialized_start=415
+  _globals['_GRASPPOSEESTIMATE']._serialized_end=604
 # @@protoc_insertion_point(module_scope)

@@ -8,7 +8,7 @@ from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
 DESCRIPTOR: _descriptor.FileDescriptor
 
 class InertialEstimate(_message.Message):
-    __slots__ = ("header", "phi", "covariance", "features", "feature_covariance", "skld", "samples", "estimation_step")
+    __slots__ = ("header", "phi", "covariance", "features", "feature_covariance", "skld", "samples", "estimation_step", "projected", "phi_raw")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     PHI_FIELD_NUMBER: _ClassVar[int]
     COVARIANCE_FIELD_NUMBER: _ClassVar[int]
@@ -17,6 +17,8 @@ class InertialEstimate(_message.Message):
     SKLD_FIELD_NUMBER: _ClassVar[int]
     SAMPLES_FIELD_NUMBER: _ClassVar[int]
     ESTIMATION_STEP_FIELD_NUMBER: _ClassVar[int]
+    PROJECTED_FIELD_NUMBER: _ClassVar[int]
+    PHI_RAW_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     phi: _containers.RepeatedScalarFieldContainer[float]
     covariance: _containers.RepeatedScalarFieldContainer[float]
@@ -25,7 +27,9 @@ class InertialEstimate(_message.Message):
     skld: float
     samples: int
     estimation_step: int
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., phi: _Optional[_Iterable[float]] = ..., covariance: _Optional[_Iterable[float]] = ..., features: _Optional[_Iterable[float]] = ..., feature_covariance: _Optional[_Iterable[float]] = ..., skld: _Optional[float] = ..., samples: _Optional[int] = ..., estimation_step: _Optional[int] = ...) -> None: ...
+    projected: bool
+    phi_raw: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., phi: _Optional[_Iterable[float]] = ..., covariance: _Optional[_Iterable[float]] = ..., features: _Optional[_Iterable[float]] = ..., feature_covariance: _Optional[_Iterable[float]] = ..., skld: _Optional[float] = ..., samples: _Optional[int] = ..., estimation_step: _Optional[int] = ..., projected: _Optional[bool] = ..., phi_raw: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class GraspPoseHypothesis(_message.Message):
     __slots__ = ("X_GO", "score", "label", "reject_reason")

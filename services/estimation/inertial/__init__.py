@@ -13,6 +13,14 @@ from .errors import (
 )
 from .gripper_compensation import subtract_gripper
 from .invariant_features import N_FEATURES, invariant_features, invariant_features_batch
+from .physical_consistency import (
+    PhysicalProjection,
+    is_physically_consistent,
+    phi_from_pseudo_inertia,
+    project_to_physical,
+    pseudo_inertia,
+    second_moments_about_com,
+)
 from .principal_axes import PrincipalAxes, principal_axes
 from .recursive_iv import RecursiveInstrumentalVariables
 from .recursive_ls import RecursiveLeastSquares
@@ -41,6 +49,7 @@ __all__ = [
     "NonPhysicalParametersError",
     "NotEnoughExcitationError",
     "NotPositiveDefiniteError",
+    "PhysicalProjection",
     "PrincipalAxes",
     "RecursiveInstrumentalVariables",
     "RecursiveLeastSquares",
@@ -52,9 +61,14 @@ __all__ = [
     "effective_wrench_covariance",
     "invariant_features",
     "invariant_features_batch",
+    "is_physically_consistent",
     "offset_from_rest",
     "offset_prior",
+    "phi_from_pseudo_inertia",
     "principal_axes",
+    "project_to_physical",
+    "pseudo_inertia",
+    "second_moments_about_com",
     "signal_jacobians",
     "split_offset",
     "subtract_gripper",

@@ -10,7 +10,13 @@ Turns the controller's SensorFrames into estimates of phi_obj in S:
 * **IV** on [phi; offset] (16 parameters; the recursive estimate in information form, see
   :mod:`.batch_iv`) with the prior on the offset from the rest reference and the
   effective weight (residual covariance incl. the regressor's own noise, at the current estimate);
-* **Eq. 4**: the gripper's nominal phi at the measured jaw gap subtracted.
+* **Eq. 4**: the gripper's nominal phi at the measured jaw gap subtracted;
+* **physical consistency**: the object's estimate projected onto the rigid-body set (pseudo-inertia
+  positive semidefinite, :mod:`services.estimation.inertial.physical_consistency`) before anything
+  uses it (the stop rule's features, the pose hypotheses, the arm's payload, the published
+  estimate); the raw estimate is kept alongside. The IV itself stays unconstrained: its effective
+  weight is linearised at its own (raw) estimate, a noise model that needs no rigid body (R_eff is
+  positive definite for any phi), so the raw estimate is the plain IV whose efficiency the tests check.
 
 Pure: arrays in, arrays out; time is the frames' step count.
 """
@@ -30,6 +36,7 @@ from services.estimation.inertial import (
     data_matrix_from_inertial,
     effective_wrench_covariance,
     offset_from_rest,
+    project_to_physical,
     split_offset,
     subtract_gripper,
 )
@@ -74,10 +81,12 @@ class EstimatorSettings:
 class ObjectEstimate:
     """One cycle's estimate of the object in S (after Eq. 4)."""
 
-    phi: np.ndarray          # (10,)
-    covariance: np.ndarray   # (10, 10)
+    phi: np.ndarray          # (10,) physically consistent (projected when phi_raw was not)
+    covariance: np.ndarray   # (10, 10) the IV's covariance of phi_raw
     offset: np.ndarray       # (6,) JR3 offset [N; N m]
     samples: int             # samples in the recursion
+    phi_raw: np.ndarray      # (10,) the IV estimate after Eq. 4, before the projection
+    projected: bool          # phi_raw lay outside the consistent set (or on its boundary)
 
 
 class OnlineInertialEstimator:
@@ -96,7 +105,7 @@ class OnlineInertialEstimator:
         self._rest_y: list[np.ndarray] = []
         self._rest_g: list[np.ndarray] = []
         self._rest_gap_m = 0.0
-        self._est: RecursiveInstrumentalVariables | None = None
+        self._est: InformationFormIV | None = None
         self._src: EncoderInstrumentSource | None = None
         self._phi_gripper = np.zeros(10)
         self._cycles = 0
@@ -175,6 +184,7 @@ class OnlineInertialEstimator:
         self._src = EncoderInstrumentSource(kf, self.cell.X_FS, self.params, g_B=self.g_B)
         self._cycles = 0
         self.rejected = 0
+        self.projected = 0
         self._gated_in_row = 0
         self.last = None
 
@@ -210,10 +220,12 @@ class OnlineInertialEstimator:
         if not est.update(self._Va, self._Za, self._y, noise_cov=R_eff):
             return None
         phi_tot, b, cov_tot, _ = split_offset(est.phi, est.covariance)
+        phi_obj_raw, cov_obj = subtract_gripper(phi_tot, cov_tot, self._phi_gripper, self._cov_gripper)
+        proj = project_to_physical(phi_obj_raw)
+        self.projected += proj.projected
         m_obj = phi_tot[0] - self._phi_gripper[0]
         plausible = (abs(m_obj - self._m_nominal) < self.settings.plausible_mass_rel * self._m_nominal
                      and np.linalg.norm(phi_tot[1:4]) < self.settings.plausible_com_m * phi_tot[0])
         self._phi_current = phi_tot if plausible else self._phi_nominal
-        phi_obj, cov_obj = subtract_gripper(phi_tot, cov_tot, self._phi_gripper, self._cov_gripper)
-        self.last = ObjectEstimate(phi_obj, cov_obj, b, est.n_updates)
+        self.last = ObjectEstimate(proj.phi, cov_obj, b, est.n_updates, proj.phi_raw, proj.projected)
         return self.last

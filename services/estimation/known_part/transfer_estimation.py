@@ -104,7 +104,8 @@ class TransferEstimation:
         if e is None:
             return CycleResult()
         d = self.rule.update(e.phi, e.covariance, cycle=self.cycle_index)
-        out = CycleResult(InertialEstimateOut(e.phi, e.covariance, d.f_mean, d.f_cov, d.skld, e.samples, self.estimation_step))
+        out = CycleResult(InertialEstimateOut(e.phi, e.covariance, d.f_mean, d.f_cov, d.skld, e.samples, self.estimation_step,
+                                              phi_raw=e.phi_raw, projected=e.projected))
         if not (d.fired_now and self.switch):
             return out
         try:

@@ -20,7 +20,7 @@ import numpy as np
 from binpick.geometry.transforms import rot_z
 from binpick.robot.errors import RobotKinematicsError
 from services.estimation.controller import Controller
-from services.estimation.inertial import StopRule
+from services.estimation.inertial import StopRule, is_physically_consistent
 from services.estimation.known_part.estimation_step import excite_in_place
 from services.estimation.known_part.excitation_choice import make_excitation
 from services.estimation.known_part.grasp_pose import known_part_description, place_pose
@@ -314,6 +314,11 @@ class _Estimation:
         k = self.estimation.cycle_index
         if r.inertial is not None:
             ctl.publish_inertial(r.inertial)
+            if r.inertial.projected:
+                ctl.count("inertial_estimates_projected")
+            if not is_physically_consistent(r.inertial.phi):
+                # the projection makes this impossible; a check that it stays so
+                ctl.count("physically_inconsistent_used")
         if r.note:
             ctl.count("hypotheses_all_pruned")
             if r.note != self.last_note:  # once per kind, not every cycle it repeats

@@ -1,11 +1,20 @@
-"""``binpick bench estimation``: per-update time of the online inertial estimation and the stop rule.
+"""``binpick bench estimation``: what the known-part program computes every 2 ms cycle of the
+transfer, timed per cycle.
 
-What the 2 ms control loop runs every cycle during the transfer motion: the data matrices V (from the
-inertial sensors) and Z (encoders through the Kalman filter and the forward kinematics), one update
-of the recursive instrumental-variables estimator (10 parameters, or 16 with the sensor offsets),
-Eq. (4), and the stop rule (scaled unscented transform of the invariant features + SKLD). Also, once
-per part, the pose hypotheses and their scoring. Prints median, p99 and max per call in microseconds
-and writes them to a JSON file.
+The headline is :meth:`TransferEstimation.cycle`, the call the controller makes each cycle: the
+encoders through the Kalman filter and the forward kinematics (the instruments Z), the regressor V
+from the JR3's accelerometers and the gyro, the effective weight, the information-form IV on 16
+parameters (a 16 x 16 inverse every cycle), Eq. 4, the projection onto the physically consistent
+set, and the stop rule (scaled unscented transform of the invariant features + SKLD) with the
+piston rod's reference and threshold from config/parts. Its parts are timed on their own as well,
+and once per part the grasp pose at the switch (hypotheses, checks, the centre of mass + jaw gap).
+
+The signals: the transfer the program commands (ruckig with the chosen sinusoids on the hand
+joints, from above the bin to above the feeder) through the arm's kinematics, a piston rod held in
+the nominal inner grasp, white noise at the sensors' datasheet levels, quantised encoders.
+Prints median, p99 and max per call in microseconds (wall time; for the whole cycle also the
+thread's CPU time, which a shared machine's preemption does not inflate) and writes them to a JSON
+file with the machine's load average.
 """
 
 from __future__ import annotations
@@ -15,172 +24,151 @@ import time
 
 import numpy as np
 
-from binpick.cell.gripper import load_gripper
-from binpick.dynamics.load_model import data_matrix, phi_from_body, transform_phi, wrench
-from binpick.geometry.transforms import inv_X, make_X, rot_x, rot_z
-from binpick.robot import tool_motion
-from services.estimation.grasp import Bore, GraspType, PartDescription, pose_hypotheses, score_hypotheses
-from services.estimation.inertial import (
-    EncoderInstrumentSource,
-    EncoderKalmanFilter,
-    N_PARAMS_WITH_OFFSET,
-    RecursiveInstrumentalVariables,
-    RecursiveLeastSquares,
-    ReferenceFeatures,
-    StopRule,
-    augment_with_offset,
-    data_matrix_from_inertial,
-    invariant_features,
-    split_offset,
-    subtract_gripper,
-)
+from binpick.cell.cell import load_cell
+from binpick.dynamics.load_model import wrench
+from binpick.geometry.transforms import inv_X
+from binpick.robot import RX60, tool_motion
+from services.estimation.arm import ArmModel
+from services.estimation.grasp import NoFeasibleHypothesisError
+from services.estimation.config import ControllerConfig
+from services.estimation.inertial import StopRule, effective_wrench_covariance, project_to_physical
+from services.estimation.known_part.batch_iv import InformationFormIV
+from services.estimation.known_part.excitation_choice import make_excitation, sample_transfer
+from services.estimation.known_part.grasp_pose import choose_grasp_pose, known_part_description
+from services.estimation.known_part.reference import load_reference, load_threshold
+from services.estimation.known_part.sensor_noise import SensorNoise
+from services.estimation.known_part.transfer_estimation import TransferEstimation
+from services.estimation.motion import JointLimits
+from services.estimation.sensor_frame import SensorFrame
 
 from bench._microbench import report, time_calls
 
-DT_S = 0.002
+GAP_REST_M, GAP_HELD_M = 0.004, 0.0275
 
 
+def _transfer(cell, cfg: ControllerConfig):
+    """(q, qd, motions at S) of the commanded transfer from above the bin to above the feeder."""
+    arm = ArmModel(cell)
+    X = np.eye(4)
+    X[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    X[:3, 3] = cell.bin.floor_centre_W + [0.0, 0.0, 0.32]
+    q_a = arm.ik_gripper(X, np.array([-0.14, 0.37, 1.82, 0.0, 0.95, 3.0]))
+    X[:3, 3] = cell.feeder.X_WF[:3, 3] + [0.0, 0.0, 0.10]
+    q_b = arm.ik_gripper(X, q_a)
+    exc = make_excitation(cfg.excitation_amplitude_rad, cfg.excitation_base_frequency_hz, cfg.excitation_ramp_s)
+    q, qd, qdd, _ = sample_transfer(q_a, q_b, JointLimits.of(arm.params, cfg.limit_scale), exc, cfg.dt_s)
+    g_B = cell.X_WB[:3, :3].T @ np.array([0.0, 0.0, -9.81])
+    return q, qd, [tool_motion(q[k], qd[k], qdd[k], RX60, X_FT=cell.X_FS, g_B=g_B) for k in range(len(q))], g_B
 
 
-def _signals(rng, n):
-    """A joint trajectory with sinusoids on the hand joints and the exact sensor motion."""
-    t = np.arange(n)[:, None] * DT_S
-    q0 = np.array([0.0, 0.4, 1.2, 0.0, 0.8, 0.0])
-    amp = np.array([0.3, 0.2, 0.25, 0.4, 0.4, 0.5])
-    om = 2 * np.pi * np.array([0.3, 0.4, 0.35, 1.3, 1.7, 2.1])
-    q = q0 + amp * np.sin(om * t)
-    qd = amp * om * np.cos(om * t)
-    qdd = -amp * om**2 * np.sin(om * t)
-    X_FS = make_X(np.eye(3), np.array([0.0, 0.0, 0.03]))
-    motions = [tool_motion(q[k], qd[k], qdd[k], X_FT=X_FS) for k in range(n)]
-    phi = phi_from_body(1.2, np.array([0.01, -0.02, 0.08]), np.diag([2e-3, 3e-3, 3.5e-3]))
-    y = np.array([wrench(phi, m.a_T, m.g_T, m.w_T, m.alpha_T) for m in motions]) + rng.normal(0, 0.2, (n, 6))
-    sf = np.array([m.a_T - m.g_T for m in motions]) + rng.normal(0, 0.5, (n, 3))
-    w = np.array([m.w_T for m in motions]) + rng.normal(0, 0.01, (n, 3))
-    al = np.array([m.alpha_T for m in motions]) + rng.normal(0, 2.0, (n, 3))
-    q_enc = np.round(q / 2e-5) * 2e-5
-    return q_enc, X_FS, phi, y, sf, w, al
+def _frames(rng, cell, est: TransferEstimation, q, qd, motions, g_B, rest_cycles: int):
+    """The rest frames (gripper alone) and the transfer frames (rod held) with sensor noise."""
+    n = SensorNoise()
+    quantum = 2.0 * np.pi / 2**20
+    R_SI = cell.X_SI[:3, :3]
+    b = rng.normal(0.0, [1.0, 1.0, 1.0, 0.05, 0.05, 0.05])
+    sig_y = np.sqrt(np.diag(n.wrench_cov))
 
+    def frame(k, m, phi, gap):
+        y = wrench(phi, m.a_T, m.g_T, m.w_T, m.alpha_T) + b + rng.normal(0.0, sig_y)
+        return SensorFrame(k, k * 2_000_000, np.round(q[k] / quantum) * quantum, qd[k], y[:3], y[3:],
+                           m.a_T - m.g_T + rng.normal(0.0, n.jr3_accel_sigma_mps2, 3),
+                           m.alpha_T + rng.normal(0.0, n.jr3_angaccel_sigma_radps2, 3),
+                           R_SI.T @ m.w_T + rng.normal(0.0, n.gyro_sigma_radps, 3), np.zeros(3), gap, False, True)
 
-def _rod() -> PartDescription:
-    """A piston-rod-like flat part (for the hypothesis timing): two bores, 1.5 mm samples."""
-    step, t = 0.0015, 0.02
-    xs = (np.arange(-24, 106) + 0.5) * step
-    ys = (np.arange(-24, 24) + 0.5) * step
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    rb, rs = np.hypot(X, Y), np.hypot(X - 0.14, Y)
-    keep = ((rb <= 0.035) & (rb >= 0.02)) | ((rs <= 0.018) & (rs >= 0.011)) | (
-        (X >= 0) & (X <= 0.14) & (np.abs(Y) <= 0.01) & (rb >= 0.02) & (rs >= 0.011)
-    )
-    zs = (np.arange(4) + 0.5) / 4 * t - t / 2
-    pts = np.array([[x, y, z] for x, y in zip(X[keep], Y[keep]) for z in zs])
-    dm = 7850.0 * step * step * t / 4
-    c = pts.mean(axis=0)
-    d = pts - c
-    inertia = dm * (np.sum(d * d) * np.eye(3) - d.T @ d)
-    z = np.array([0.0, 0.0, 1.0])
-    return PartDescription(
-        "rod", dm * len(pts), c, inertia, t,
-        (Bore(np.zeros(3), z, 0.04, t), Bore(np.array([0.14, 0, 0]), z, 0.022, t)),
-        pts, (np.diag([1.0, -1, -1]),),
-    )
+    m0 = tool_motion(q[0], np.zeros(6), np.zeros(6), RX60, X_FT=cell.X_FS, g_B=g_B)
+    rest = [frame(0, m0, cell.phi_gripper_S(GAP_REST_M), GAP_REST_M) for _ in range(rest_cycles)]
+    phi_held = cell.phi_gripper_S(GAP_HELD_M) + est.phi_obj_nominal_S
+    return rest, [frame(k, motions[k], phi_held, GAP_HELD_M) for k in range(len(q))]
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="binpick bench estimation", description=__doc__)
-    parser.add_argument("--calls", type=int, default=5000, help="cycles per measurement (default 5000)")
+    parser = argparse.ArgumentParser(prog="binpick bench estimation", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--transfers", type=int, default=8, help="transfers of ~700 cycles each (default 8)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
-    parser.add_argument(
-        "--out", default="out/bench_estimation.json", help="JSON file to write the figures to"
-    )
+    parser.add_argument("--out", default="out/bench_estimation.json", help="JSON file to write the figures to")
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
-    n = args.calls
-    q_enc, X_FS, phi, y, sf, w, al = _signals(rng, n)
+    cell, cfg = load_cell(), ControllerConfig()
+    part = known_part_description(cfg.known_part)
+    reference = load_reference(cfg.known_part)
+    threshold = load_threshold(cfg.known_part) or StopRule.threshold_for(cfg.stop_confidence)
+    q, qd, motions, g_B = _transfer(cell, cfg)
 
-    V = np.empty((6, 10))
-    Va = np.empty((6, N_PARAMS_WITH_OFFSET))
-    Za = np.empty((6, N_PARAMS_WITH_OFFSET))
-    src = EncoderInstrumentSource(EncoderKalmanFilter(6, DT_S, 2e-5, 1e2, q0_rad=q_enc[0]), X_FS)
-    Zs = np.array([src.update(q).copy() for q in q_enc])
+    def new_estimation():
+        # the program's own construction; no switch, so every cycle of the transfer runs the rule
+        return TransferEstimation(cell, part, reference, threshold, cfg.inner_grasp_depth_m, cfg.stop_min_cycles,
+                                  switch=False, params=RX60, dt_s=cfg.dt_s, refine=cfg.refine_inner_grasp)
 
-    def start(est, aug=False):
-        for k in range(50):
-            data_matrix_from_inertial(sf[k], w[k], al[k], out=V)
-            if aug:
-                augment_with_offset(V, out=Va)
-                augment_with_offset(Zs[k], out=Za)
-                est.update(Va, Za, y[k])
-            else:
-                est.update(V, Zs[k], y[k])
-        assert est.started
-        return est
+    # wall time per call, and the thread's CPU time (what the call costs when the machine is shared)
+    cycle_us, update_us, rule_us, cycle_cpu_us = [], [], [], []
+    finals = []
+    for _ in range(args.transfers):
+        est = new_estimation()
+        rest, transfer = _frames(rng, cell, est, q, qd, motions, g_B, cfg.rest_cycles)
+        for f in rest:
+            est.add_rest(f)
+        est.start(transfer[0])
+        for f in transfer[1:]:
+            c0, t0 = time.thread_time_ns(), time.perf_counter_ns()
+            r = est.cycle(f)
+            t1, c1 = time.perf_counter_ns(), time.thread_time_ns()
+            if r.inertial is not None:  # the settling cycles return early and are left out
+                cycle_us.append((t1 - t0) / 1e3)
+                cycle_cpu_us.append((c1 - c0) / 1e3)
+        finals.append(est.estimator.last)
+        # the parts, on a fresh estimation over the same frames
+        est2 = new_estimation()
+        for f in rest:
+            est2.add_rest(f)
+        est2.start(transfer[0])
+        rule = StopRule(reference, threshold)
+        for f in transfer[1:]:
+            t0 = time.perf_counter_ns()
+            e = est2.estimator.update(f)
+            t1 = time.perf_counter_ns()
+            if e is None:
+                continue
+            rule.update(e.phi, e.covariance)
+            t2 = time.perf_counter_ns()
+            update_us.append((t1 - t0) / 1e3)
+            rule_us.append((t2 - t1) / 1e3)
 
-    riv = start(RecursiveInstrumentalVariables(10, weight=np.eye(6) * 25.0))
-    riv16 = start(RecursiveInstrumentalVariables(N_PARAMS_WITH_OFFSET, weight=np.eye(6) * 25.0), aug=True)
-    rls = RecursiveLeastSquares(10, weight=np.eye(6) * 25.0)
-    for k in range(50):
-        rls.update(data_matrix_from_inertial(sf[k], w[k], al[k], out=V), y[k])
+    def stats(us):
+        us = np.asarray(us)
+        return {"median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)), "max_us": float(us.max()), "calls": int(us.size)}
 
-    def riv_step(k):
-        data_matrix_from_inertial(sf[k], w[k], al[k], out=V)
-        riv.update(V, Zs[k], y[k])
+    last = finals[-1]
+    iv = InformationFormIV(16)
+    Va = np.hstack([np.ones((6, 10)), np.eye(6)]) + rng.normal(0.0, 0.1, (6, 16))
+    for _ in range(10):
+        iv.update(Va + rng.normal(0.0, 0.1, (6, 16)), Va, rng.normal(size=6), np.eye(6))
+    n = SensorNoise()
+    ks = [(k,) for k in range(2000)]
+    ws = rng.normal(0.0, 1.0, (2000, 3))
+    phi_tot = cell.phi_gripper_S(GAP_HELD_M) + last.phi
+    X_GS = inv_X(cell.X_SG)
 
-    def riv16_step(k):
-        augment_with_offset(data_matrix_from_inertial(sf[k], w[k], al[k], out=V), out=Va)
-        augment_with_offset(Zs[k], out=Za)
-        riv16.update(Va, Za, y[k])
-
-    def rls_step(k):
-        rls.update(data_matrix_from_inertial(sf[k], w[k], al[k], out=V), y[k])
-
-    src2 = EncoderInstrumentSource(EncoderKalmanFilter(6, DT_S, 2e-5, 1e2, q0_rad=q_enc[0]), X_FS)
-    ref = ReferenceFeatures.from_tolerances(
-        phi[0], invariant_features(phi)[1:], 0.01 * phi[0], 0.02 * invariant_features(phi)[1:]
-    )
-    rule = StopRule(ref, StopRule.threshold_for(0.95))
-    phi_c, cov_c = riv.phi, riv.covariance
-    phi_g = np.zeros(10)
-
-    def stop_step(k):
-        rule.update(phi_c, cov_c, cycle=k)
-
-    # The whole cycle: encoders -> Z, inertial sensors -> V, 16-parameter update, Eq. (4), stop rule.
-    riv16b = start(RecursiveInstrumentalVariables(N_PARAMS_WITH_OFFSET, weight=np.eye(6) * 25.0), aug=True)
-    src3 = EncoderInstrumentSource(EncoderKalmanFilter(6, DT_S, 2e-5, 1e2, q0_rad=q_enc[0]), X_FS)
-    rule2 = StopRule(ref, StopRule.threshold_for(0.95))
-
-    def cycle(k):
-        Z = src3.update(q_enc[k])
-        augment_with_offset(Z, out=Za)
-        augment_with_offset(data_matrix_from_inertial(sf[k], w[k], al[k], out=V), out=Va)
-        riv16b.update(Va, Za, y[k])
-        p, _, c, _ = split_offset(riv16b.phi, riv16b.covariance)
-        rule2.update(*subtract_gripper(p, c, phi_g), cycle=k)
-
-    part = _rod()
-    gripper = load_gripper("parallel_jaw")
-    X_GS = make_X(rot_z(0.5), np.array([0.0, 0.0, -0.12]))
-    R_GO = rot_z(0.7) @ rot_x(np.pi)
-    X_GO = make_X(R_GO, -R_GO @ np.array([0.14, 0, 0]) + np.array([0, 0, -0.012]))
-    phi_S = transform_phi(part.phi_O, inv_X(X_GS) @ X_GO)
-
-    def hypotheses(_):
-        score_hypotheses(pose_hypotheses(phi_S, part, X_GS), part, gripper, GraspType.INNER)
-
-    ks = [(k,) for k in range(50, n)]
+    def grasp_pose(_):
+        try:
+            choose_grasp_pose(last.phi, last.covariance if cfg.refine_inner_grasp else None, part, X_GS,
+                              cell.gripper.geometry, GAP_HELD_M, 1.0, bore_sides=est.bore_sides)
+        except NoFeasibleHypothesisError:
+            pass  # the same work, and the program estimates on
     results = {
-        "data_matrix_V": time_calls(lambda k: data_matrix(sf[k], np.zeros(3), w[k], al[k], out=V), ks),
-        "encoder_source_Z (KF + FK + V)": time_calls(lambda k: src2.update(q_enc[k]), ks),
-        "riv_update_10 (incl. V)": time_calls(riv_step, ks),
-        "riv_update_16_offsets (incl. V)": time_calls(riv16_step, ks),
-        "rls_update_10 (incl. V)": time_calls(rls_step, ks),
-        "riv_covariance_10": time_calls(lambda k: riv.covariance, ks),
-        "stop_rule_update (UT + SKLD)": time_calls(stop_step, ks),
-        "full_cycle (Z, V, riv16, Eq.4, stop rule)": time_calls(cycle, ks),
-        "hypotheses_and_scoring (once per part)": time_calls(hypotheses, ks[:300]),
+        "cycle: TransferEstimation.cycle (Z, V, R_eff, IV 16, Eq. 4, projection, stop rule)": stats(cycle_us),
+        "cycle, thread CPU time": stats(cycle_cpu_us),
+        "  OnlineInertialEstimator.update (all but the stop rule)": stats(update_us),
+        "  StopRule.update (UT + SKLD)": stats(rule_us),
+        "  InformationFormIV.update (16 x 16 inverse)": time_calls(lambda k: iv.update(Va, Va, ws[k % 2000].repeat(2), np.eye(6)), ks),
+        "  effective_wrench_covariance": time_calls(
+            lambda k: effective_wrench_covariance(phi_tot, ws[k], n.wrench_cov, n.jr3_accel_sigma_mps2**2, n.gyro_sigma_radps**2,
+                                                  n.jr3_angaccel_sigma_radps2**2), ks),
+        "  project_to_physical": time_calls(lambda k: project_to_physical(last.phi_raw), ks),
+        "choose_grasp_pose (once per part, at the switch)": time_calls(grasp_pose, ks[:200]),
     }
-    return report("estimation", args.seed, results, args.out, label="step")
+    return report("estimation", args.seed, results, args.out, label="per call")
 
 
 if __name__ == "__main__":

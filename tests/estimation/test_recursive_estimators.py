@@ -1,5 +1,8 @@
 """Recursive IV and RLS: exact recovery, equivalence with the batch solution, consistent covariance
-(NEES chi-square test over many seeds), and the regressor-noise bias of RLS that IV avoids."""
+(NEES chi-square test over many seeds), and the regressor-noise bias of RLS that IV avoids. The
+noisy tests run on the production estimator (:class:`InformationFormIV`, which the known-part
+program runs; least squares is the same class with the regressor as its own instruments) as well as
+on the recursive form."""
 
 import numpy as np
 import pytest
@@ -11,6 +14,8 @@ from services.estimation.inertial import (
     RecursiveInstrumentalVariables,
     RecursiveLeastSquares,
 )
+
+from services.estimation.known_part.batch_iv import InformationFormIV
 
 from .synthetic import phi_of, random_body, rich_states, rigid_body_wrench, smooth_motion
 
@@ -103,7 +108,43 @@ def test_no_estimate_before_the_data_determine_phi():
         riv.phi
 
 
-def _nees_run(seed, n, use_instruments, per_sample_weight):
+class _Estimator:
+    """One interface over the two IV implementations: ``kind`` "information_form" (production) or
+    "recursive"; ``least_squares`` uses the regressor as its own instruments."""
+
+    def __init__(self, kind: str, n_params: int, weight: np.ndarray | None = None, least_squares: bool = False):
+        self.kind, self.least_squares = kind, least_squares
+        self.weight = np.eye(6) if weight is None else weight
+        if kind == "information_form":
+            self.est = InformationFormIV(n_params)
+        elif least_squares:
+            self.est = RecursiveLeastSquares(n_params, weight=weight)
+        else:
+            self.est = RecursiveInstrumentalVariables(n_params, weight=weight)
+
+    def update(self, V, Z, y, weight=None):
+        if self.least_squares:
+            Z = V
+        if self.kind == "information_form":
+            self.est.update(V, Z, y, noise_cov=np.linalg.inv(self.weight if weight is None else weight))
+        elif self.least_squares:
+            self.est.update(V, y, weight)
+        else:
+            self.est.update(V, Z, y, weight)
+
+    @property
+    def phi(self):
+        return self.est.phi
+
+    @property
+    def covariance(self):
+        return self.est.covariance
+
+
+KINDS = ["information_form", "recursive"]
+
+
+def _nees_run(seed, n, use_instruments, per_sample_weight, kind="information_form"):
     rng = np.random.default_rng(seed)
     m, p, I_C, _ = random_body(rng)
     phi = phi_of(m, p, I_C)
@@ -116,7 +157,7 @@ def _nees_run(seed, n, use_instruments, per_sample_weight):
     else:
         Z = V
     sig = np.array([0.3, 0.3, 0.3, 0.02, 0.02, 0.02])  # N, N m
-    est = RecursiveInstrumentalVariables(10, weight=np.diag(1 / sig**2))
+    est = _Estimator(kind, 10, weight=np.diag(1 / sig**2))
     for k in range(n):
         s = sig * (rng.uniform(0.5, 2.0) if per_sample_weight else 1.0)
         y = V[k] @ phi + rng.normal(0.0, s)
@@ -126,11 +167,13 @@ def _nees_run(seed, n, use_instruments, per_sample_weight):
 
 
 @pytest.mark.parametrize(
-    "use_instruments,per_sample_weight", [(False, False), (True, False), (True, True)]
+    "use_instruments,per_sample_weight,kind",
+    [(False, False, "information_form"), (True, False, "information_form"), (True, True, "information_form"),
+     (True, True, "recursive")],
 )
-def test_nees_passes_chi_square_over_many_seeds(use_instruments, per_sample_weight):
+def test_nees_passes_chi_square_over_many_seeds(use_instruments, per_sample_weight, kind):
     n_seeds = 150
-    nees = np.array([_nees_run(s, 150, use_instruments, per_sample_weight) for s in range(n_seeds)])
+    nees = np.array([_nees_run(s, 150, use_instruments, per_sample_weight, kind) for s in range(n_seeds)])
     # Sum of n_seeds chi^2_10 variables: two-sided 95% interval of chi^2_{10 n_seeds}.
     lo, hi = scipy.stats.chi2.ppf([0.025, 0.975], 10 * n_seeds)
     assert lo < nees.sum() < hi, (nees.mean(), lo / n_seeds, hi / n_seeds)
@@ -140,7 +183,7 @@ def test_nees_passes_chi_square_over_many_seeds(use_instruments, per_sample_weig
     assert inside > 0.88
 
 
-def _bias_run(seed, n=1500):
+def _bias_run(seed, n=1500, kind="information_form"):
     """Errors (RLS, RIV) in phi with noise in the regressor's signals (accelerometer, gyro)."""
     rng = np.random.default_rng(1000 + seed)
     # The same body every seed, so the bias is a mean over seeds of one quantity.
@@ -157,16 +200,17 @@ def _bias_run(seed, n=1500):
     Z = stacked_data_matrix(
         a + rng.normal(0, 1.0, a.shape), g, w + rng.normal(0, 0.02, w.shape), al + rng.normal(0, 2.0, al.shape)
     ).reshape(n, 6, 10)
-    riv = RecursiveInstrumentalVariables(10)
-    rls = RecursiveLeastSquares(10)
+    riv = _Estimator(kind, 10)
+    rls = _Estimator(kind, 10, least_squares=True)
     for k in range(n):
         riv.update(V[k], Z[k], y[k])
-        rls.update(V[k], y[k])
+        rls.update(V[k], Z[k], y[k])
     return rls.phi - phi, riv.phi - phi, phi
 
 
-def test_regressor_noise_biases_rls_but_not_iv():
-    runs = [_bias_run(s) for s in range(24)]
+@pytest.mark.parametrize("kind", KINDS)
+def test_regressor_noise_biases_rls_but_not_iv(kind):
+    runs = [_bias_run(s, kind=kind) for s in range(24)]
     e_rls = np.array([r[0] for r in runs])
     e_riv = np.array([r[1] for r in runs])
     phi = runs[0][2]

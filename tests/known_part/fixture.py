@@ -47,8 +47,10 @@ SENSOR_TOPICS = (keys.JR3_WRENCH, keys.ADIS_IMU, keys.JOINT_STATE, keys.GRIPPER_
 
 
 def inertial_msg(e, stamp_ns: int, step: int, with_cov: bool) -> estimation_pb2.InertialEstimate:
-    msg = estimation_pb2.InertialEstimate(skld=e.skld, samples=e.samples, estimation_step=e.estimation_step)
+    msg = estimation_pb2.InertialEstimate(skld=e.skld, samples=e.samples, estimation_step=e.estimation_step,
+                                          projected=e.projected)
     msg.phi.extend(e.phi.tolist())
+    msg.phi_raw.extend(e.phi_raw.tolist())
     msg.features.extend(e.features.tolist())
     if with_cov:
         msg.covariance.extend(e.covariance.ravel().tolist())

@@ -65,6 +65,8 @@ def test_replay_gives_the_recorded_estimates(recorded, replayed):
     for step, msg in recorded.estimates.items():
         e = published[step]
         assert close(msg.phi, e.phi, 1e-2)
+        assert close(msg.phi_raw, e.phi_raw, 1e-2)
+        assert msg.projected == e.projected
         assert close(msg.features, e.features, 1e-2)
         assert close([msg.skld], [e.skld], 5e-2)
         assert msg.samples == e.samples

@@ -390,6 +390,15 @@ def summarise(results: list[dict]) -> dict:
     }
 
 
+def write_report(out: Path, digest: str, argv: list[str], frozen: dict, results: list[dict], files: list[str],
+                 complete: bool) -> None:
+    report = {"config_hash": digest, "command": "binpick experiment piston-rods " + " ".join(argv), "complete": complete,
+              "trials_done": len(results), "summary": summarise(results), "frozen_config": frozen, "trials": results,
+              "plots": files}
+    with open(out / "piston_rods.json", "w", encoding="utf-8") as f:
+        json.dump(report, f, indent=1, default=float)
+
+
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="binpick experiment piston-rods", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -416,12 +425,11 @@ def main(argv: list[str]) -> int:
               f"switch {r.get('transfer_start_to_switch_s', float('nan')):.3f} s after the transfer start, "
               f"transfer {r.get('transfer_s', float('nan')):.3f} s (plain {r.get('transfer_plain_s', float('nan')):.3f} s), "
               f"wall {r['wall_s']:.1f} s", flush=True)
+        # after every trial, so a run stopped early leaves the trials it finished, marked partial
+        write_report(out, digest, argv, frozen, results, [], complete=k + 1 == args.trials)
     summary = summarise(results)
     files = plots(results, out)
-    report = {"config_hash": digest, "command": "binpick experiment piston-rods " + " ".join(argv), "summary": summary,
-              "frozen_config": frozen, "trials": results, "plots": files}
-    with open(out / "piston_rods.json", "w", encoding="utf-8") as f:
-        json.dump(report, f, indent=1, default=float)
+    write_report(out, digest, argv, frozen, results, files, complete=True)
     s = summary
     print(f"\npiston rods, {s['trials']} trials, configuration hash {digest}")
     print(f"  switched {s['switched']}, seated in the feeder (ground truth) {s['seated']}/{s['trials']}; outcomes {s['outcomes']}")

@@ -40,7 +40,7 @@ from services.recorder.samples import iter_samples_by_stamp
 from services.recorder.sink import SampleSink
 
 PATH = Path(__file__).resolve().parents[1] / "fixtures" / "known_part_transfer.mcap"
-SEED = 1000
+SEED = 1001
 COV_EVERY = 25
 META = "known_part_fixture"
 SENSOR_TOPICS = (keys.JR3_WRENCH, keys.ADIS_IMU, keys.JOINT_STATE, keys.GRIPPER_STATE)

@@ -8,6 +8,15 @@ the feeder's pins. Judged from ground truth here only (never by the service): th
 the approach axis at the switch (modulo the rod's symmetry), mass and centre-of-mass errors, the time
 from grasp to switch, transfer times, and whether the rod came to rest seated on the feeder.
 
+Both grasp-pose methods are judged on the same estimate at the switch: the paper's principal-axes
+hypothesis (Eq. 5-6, the best-scored survivor: ``angle_error_deg_mean_principal_axes``) and the
+centre of mass + jaw gap pose (``angle_error_deg_mean_com_gap``); ``angle_error_deg_mean`` is the
+one the placement used (``placement_method``, read from the chosen hypothesis). Every published
+inertial estimate is checked on its pseudo-inertia: ``physically_inconsistent_used`` counts those
+that are not a rigid body (the estimator projects, so 0), ``raw_estimates_inconsistent`` the raw IV
+estimates that were not, ``estimates_projected`` the projections. The JSON is rewritten after each
+trial (``complete``: false until the last).
+
 Transfer time without excitation: the time-optimal (ruckig, same limits) motion from the transfer's
 start to the same pre-place pose, planned offline; with excitation and no switch: the superposed
 transfer's planned duration; actual: transfer start to arrival at the pre-place pose.

@@ -27,6 +27,7 @@ from binpick.msgs.v1 import cycle_pb2
 from binpick.transport import TypedSubscriber, ZenohSettings, close_session, open_session
 from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT
 from experiments.evaluator import GraspEvaluator
+from binpick.viz.run_plots import write_plots
 from services.estimation.controller import DRIVE_FAULT_DETAIL
 
 DEFAULT_ROUTER_PORT = int(DEFAULT_ROUTER_ENDPOINT.rsplit(":", 1)[1])
@@ -83,7 +84,7 @@ REALTIME_SCHEDULING = {
 
 def deployment(args, endpoint: str) -> dict:
     mode = "lockstep" if args.lockstep else "realtime"
-    controller = ["binpick", "controller", "--mode", mode, "--program", "unknown-objects"]
+    controller = ["binpick", "controller", "--mode", mode, "--program", args.program]
     if args.sequential:
         controller.append("--sequential")
     for item in args.set:
@@ -100,6 +101,9 @@ def deployment(args, endpoint: str) -> dict:
     if not args.no_record:
         services.append({"name": "recorder", "argv": ["binpick", "record", "-k", "binpick/{cell}/**", "-o", "{run_dir}/demo.mcap"],
                          "startup_timeout_s": 20})
+    if args.foxglove is not None:  # a viewer: not waited for, and its failure never stops the cell
+        services.append({"name": "foxglove", "argv": ["binpick", "foxglove", "--port", str(args.foxglove)],
+                         "liveliness": None, "critical": False})
     services += [
         {"name": "controller", "argv": controller, "startup_timeout_s": 30},
         {"name": "vision", "argv": vision, "startup_timeout_s": 30},
@@ -204,6 +208,10 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--cell", default=keys.DEFAULT_CELL, help="cell name (default: %(default)s)")
     parser.add_argument("--no-record", action="store_true", help="do not record the run")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a controller setting")
+    parser.add_argument("--program", choices=("unknown-objects", "known-parts"), default="unknown-objects",
+                        help="robot program: unknown objects (Section IV-A) or known piston rods with inertial estimation (IV-B) (default: %(default)s)")
+    parser.add_argument("--foxglove", type=int, nargs="?", const=8765, metavar="PORT",
+                        help="serve the cell live to Foxglove on ws://127.0.0.1:PORT (default port 8765; binpick foxglove)")
     args = parser.parse_args(argv)
 
     endpoint = f"tcp/127.0.0.1:{router_port(args.port)}"
@@ -221,6 +229,8 @@ def main(argv: list[str]) -> int:
         elsewhere = "" if endpoint == DEFAULT_ROUTER_ENDPOINT else f" (from another folder add --connect {endpoint})"
         print(f"  query the running cell from another shell: binpick status; "
               f"binpick get 'binpick/{args.cell}/**/$*pose'{elsewhere}", flush=True)
+        if args.foxglove is not None:
+            print(f"  live in Foxglove: open a connection to ws://127.0.0.1:{args.foxglove} (layout deploy/foxglove/binpick.json)", flush=True)
         session = open_session(ZenohSettings(connect=(endpoint,)))
         watcher = DemoWatcher(session, args.cell)
         last_note = 0.0
@@ -269,9 +279,10 @@ def main(argv: list[str]) -> int:
         "recording": str(run_dir / "demo.mcap") if not args.no_record else None,
     }
     (Path(run_dir) / "summary.json").write_text(json.dumps(summary, indent=2))
+    plots = write_plots(Path(run_dir), [watcher.evaluator.phase_log], summary, title="binpick demo") if watcher else []
     print()
     print(summary_table(summary))
-    print(f"\nrecording and logs in {run_dir} (binpick info {run_dir}/demo.mcap)")
+    print(f"\nrecording and logs in {run_dir} (binpick info {run_dir}/demo.mcap); plots {', '.join(Path(p).name for p in plots)}")
     if launcher.failed:
         return 1
     status, why = exit_status(summary["finished"], watcher.last_attempt_detail if watcher else "", summary["drive_faults"])

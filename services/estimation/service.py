@@ -21,12 +21,13 @@ import zenoh
 
 from binpick import keys
 from binpick.cell.cell import load_cell
-from binpick.msgs.convert import pose_in_frame, pose_X, set_pose, set_vec3
+from binpick.msgs.convert import pose_in_frame, pose_X, set_pose, set_vec3, vec3
 from binpick.msgs.v1 import cycle_pb2, estimation_pb2, robot_pb2, vision_pb2
 from binpick.service import ServiceFrame, add_common_args
 from binpick.service.frame import tune_for_realtime
 from binpick.service.stats import DurationLog
 from services.estimation.arm import ArmModel
+from services.estimation.cell_view import CellViewPublisher
 from services.estimation.config import ControllerConfig
 from services.estimation.controller import Controller
 from services.estimation.frame_assembler import FrameAssembler
@@ -55,8 +56,10 @@ def vision_pose_from_msg(msg: vision_pb2.GripperPoseResult) -> VisionPose:
         newest_frame_stamp_ns=int(msg.header.stamp_ns),
         X_WG=pose_X(msg.X_WG) if msg.status == vision_pb2.GripperPoseResult.POSE else None,
         approach_depth_m=msg.approach_depth_m,
-        hypotheses=[VisionHypothesis(pose_X(h.X_WG), h.approach_depth_m, h.score, not h.reject_reason)
-                    for h in msg.hypotheses if h.HasField("X_WG")],
+        hypotheses=[VisionHypothesis(pose_X(h.X_WG) if h.HasField("X_WG") else None, h.approach_depth_m, h.score,
+                                     not h.reject_reason and h.HasField("X_WG"),
+                                     vec3(h.p_w) if h.HasField("p_w") else None, h.reject_reason)
+                    for h in msg.hypotheses if h.HasField("X_WG") or h.HasField("p_w")],
         reason=msg.reason,
         compute_ms=msg.timings.total_ms,
     )
@@ -95,6 +98,7 @@ class ControllerService:
         self.exit_when_done = exit_when_done
         self.finish_logged = False
         self.cycle_log = cycle_log  # every cycle's compute while the program runs (for benchmarks)
+        self.view = CellViewPublisher(frame, controller.arm)
 
     def _read_sensors(self) -> None:
         """Reader thread: wakes for the step's last sample, takes the step's others from their
@@ -181,6 +185,9 @@ class ControllerService:
                 self.compute.add(dt_ms)
                 if self.cycle_log is not None and not self.finish_logged:
                     self.cycle_log.add(dt_ms)
+                t1 = time.perf_counter()  # the view after the command: it never delays the drives
+                if self.view.on_cycle(sensor_frame, self.ctl.held_X_GO):
+                    self.view.cost.add((time.perf_counter() - t1) * 1e3)
                 if dt_ms > 2.0:
                     self.overruns += 1
                     stats.count("deadline_overruns")

@@ -72,7 +72,7 @@ class InProcessCell:
         self._frame_index = 0
         cfg = emulator.config
         self._rate_hz = cfg.depth_rate_hz
-        self.camera = DepthCamera(emulator.model, emulator.cell.camera, cfg.seed * 7919 + 11, emulator.cell.camera_zfar_m)
+        self.camera = emulator.new_depth_camera()  # the Kinect as emulated (true intrinsics)
 
     def _depth(self, out: StepOutput) -> None:
         if out.step < frame_step(self._frame_index, self.emu.steps_per_s, self._rate_hz):

@@ -344,9 +344,10 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="controller setting override")
     parser.add_argument("--make-reference", type=int, metavar="RUNS", default=0,
                         help="instead: RUNS dedicated estimation runs -> config/parts/piston_rod_reference.json")
+    parser.add_argument("--ideal-cell", action="store_true", help="the emulator without its calibration-sized errors (truth = the cell file)")
     args = parser.parse_args(argv)
     config = ControllerConfig.load(None, args.set)
-    emu_config = EmulatorConfig(depth=False)
+    emu_config = EmulatorConfig(depth=False, perfect_calibration=args.ideal_cell)
     if args.make_reference:
         return make_reference(args.make_reference, args.seed, config, emu_config, argv)
     out = Path(args.out)
@@ -363,12 +364,13 @@ def main(argv: list[str]) -> int:
               f"wall {r['wall_s']:.1f} s", flush=True)
     summary = summarise(results)
     files = plots(results, out)
-    report = {"config_hash": digest, "command": "binpick experiment piston-rods " + " ".join(argv), "summary": summary,
+    report = {"config_hash": digest, "command": "binpick experiment piston-rods " + " ".join(argv),
+              "emulator_perturbed": emu_config.perturbed, "summary": summary,
               "frozen_config": frozen, "trials": results, "plots": files}
     with open(out / "piston_rods.json", "w", encoding="utf-8") as f:
         json.dump(report, f, indent=1, default=float)
     s = summary
-    print(f"\npiston rods, {s['trials']} trials, configuration hash {digest}")
+    print(f"\npiston rods, {s['trials']} trials, configuration hash {digest}{'' if emu_config.perturbed else ', ideal cell'}")
     print(f"  switched {s['switched']}, seated in the feeder (ground truth) {s['seated']}/{s['trials']}; outcomes {s['outcomes']}")
     if s["abs_angle_error_deg"]:
         print(f"  mean |angle error| about the approach axis {s['abs_angle_error_deg']['mean']:.2f} deg (max {s['abs_angle_error_deg']['max']:.2f}); paper 2.7 deg")

@@ -137,16 +137,18 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--modes", default=",".join(MODES), help="comma-separated: pipelined, sequential (default: both)")
     parser.add_argument("--out", type=Path, default=Path("out/experiments/unknown_objects"), help="output folder (default: %(default)s)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a controller setting")
+    parser.add_argument("--ideal-cell", action="store_true", help="the emulator without its calibration-sized errors (truth = the cell file)")
     args = parser.parse_args(argv)
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     bad = [m for m in modes if m not in MODES]
     if bad:
         parser.error(f"unknown mode(s) {bad}; choose from {MODES}")
-    emulator = EmulatorConfig()
+    emulator = EmulatorConfig(perfect_calibration=args.ideal_cell)
     controller = ControllerConfig.load(None, args.set)
     frozen, digest = freeze(experiment="unknown-objects", pile=args.pile, parts=args.parts, seed=args.seed,
                             attempts=args.attempts, emulator=emulator.to_dict(), controller=controller, **service_models())
-    print(f"unknown-objects: {args.attempts} attempts per mode on '{args.pile}' piles of {args.parts}, config hash {digest}", flush=True)
+    print(f"unknown-objects: {args.attempts} attempts per mode on '{args.pile}' piles of {args.parts}, config hash {digest}"
+          f"{'' if emulator.perturbed else ', ideal cell (no perturbation)'}", flush=True)
     progress = Progress("attempts", args.attempts * len(modes))
     t0 = time.monotonic()
     results = []
@@ -154,7 +156,8 @@ def main(argv: list[str]) -> int:
         results.append(run_mode(mode, args.attempts, args.pile, args.parts, args.seed, emulator, controller, progress, i * args.attempts))
     progress.close()
     wall = time.monotonic() - t0
-    report = {"config_hash": digest, "code_version": code_version(), "wall_time_s": wall, "results": results, "config": frozen}
+    report = {"config_hash": digest, "code_version": code_version(), "emulator_perturbed": emulator.perturbed,
+              "wall_time_s": wall, "results": results, "config": frozen}
     by_mode = {r["mode"]: r for r in results}
     if "pipelined" in by_mode and "sequential" in by_mode:
         p, s = by_mode["pipelined"], by_mode["sequential"]

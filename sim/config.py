@@ -10,6 +10,8 @@ import hashlib
 import json
 from dataclasses import asdict, dataclass, field
 
+from sim.sensors.kinect import KinectNoiseParams
+
 
 @dataclass(frozen=True)
 class PhysicsConfig:
@@ -65,6 +67,11 @@ class Jr3Noise:
     accel_bias_sigma_mps2: float = 0.05
     angaccel_sigma_radps2: float = 1.0
     angaccel_bias_sigma_radps2: float = 0.2
+    # Warm-up (temperature) drift of the offsets: each channel moves by up to this much, settling
+    # with thermal_tau_s after power-up (the strain gauges and electronics warming in the wrist).
+    force_thermal_drift_n: float = 0.3
+    torque_thermal_drift_nm: float = 0.01
+    thermal_tau_s: float = 900.0
 
 
 @dataclass(frozen=True)
@@ -83,8 +90,23 @@ class EncoderConfig:
 
 
 @dataclass(frozen=True)
+class JawSensorConfig:
+    """The gripper's jaw-position sensor (an analogue stroke sensor on the piston): white noise and
+    the resolution it reads the inner gap to (0 for both: the exact gap)."""
+
+    noise_sigma_m: float = 2e-5
+    resolution_m: float = 5e-5
+
+
+@dataclass(frozen=True)
 class CalibrationError:
-    """One-sigma differences between the nominal cell file and the emulator's truth."""
+    """Differences between the nominal cell file and the emulator's truth.
+
+    The first group are one-sigma normal draws. The rest are what a real cell leaves after its
+    calibration, drawn bounded: a (lo, hi) pair is a magnitude uniform in [lo, hi] with a random sign
+    (scalars) or direction (vectors); a single value is a uniform draw in [-value, value] (relative
+    for ``*_rel``). ``sim.calibration.perturb_cell`` draws them; the services only read the nominal.
+    """
 
     camera_position_m: float = 0.002
     camera_rotation_deg: float = 0.15
@@ -93,6 +115,18 @@ class CalibrationError:
     gripper_inertia_rel: float = 0.03
     imu_rotation_deg: float = 0.3
     joint_stiffness_rel: float = 0.05  # of each joint's nominal stiffness
+    link_offset_m: tuple[float, float] = (1e-4, 5e-4)  # each joint's position relative to the one before
+    joint_zero_deg: tuple[float, float] = (0.01, 0.05)  # link angle minus the encoder's
+    link_mass_rel: tuple[float, float] = (0.03, 0.05)
+    link_com_rel: tuple[float, float] = (0.03, 0.05)  # of the link's extent from its joint
+    tool_position_m: tuple[float, float] = (2.5e-4, 5e-4)  # the TCP G in S (X_SG)
+    base_position_m: tuple[float, float] = (5e-4, 1e-3)  # X_WB
+    base_rotation_deg: tuple[float, float] = (0.025, 0.05)
+    focal_rel: float = 0.005  # fx, fy
+    principal_point_px: float = 2.0  # cx, cy
+    depth_scale_rel: float = 0.005  # the Kinect's depth scale
+    fixture_position_m: tuple[float, float] = (5e-4, 1e-3)  # bin, feeder and drop-off
+    noise_level_rel: float = 0.3  # white-noise levels of every sensor against the datasheet values
 
 
 @dataclass(frozen=True)
@@ -120,11 +154,22 @@ class EmulatorConfig:
     jr3: Jr3Noise = field(default_factory=Jr3Noise)
     adis: AdisNoise = field(default_factory=AdisNoise)
     encoders: EncoderConfig = field(default_factory=EncoderConfig)
+    jaw_sensor: JawSensorConfig = field(default_factory=JawSensorConfig)
+    kinect: KinectNoiseParams = field(default_factory=KinectNoiseParams)
     calibration: CalibrationError = field(default_factory=CalibrationError)
     drive: DriveLimits = field(default_factory=DriveLimits)
     depth: bool = True
     depth_rate_hz: int = 30
-    perfect_calibration: bool = False  # truth = nominal (for tests that need it)
+    # The one switch for an ideal cell (tests that need it): the truth is the nominal cell exactly,
+    # every sensor at its datasheet noise level, no JR3 warm-up drift, the exact jaw gap, and the
+    # Kinect without correlated noise, flying pixels or depth-scale error. The sensors' per-run
+    # biases, the JR3's random-walk drift, the Kinect's disparity quantisation, shadows and drift stay.
+    perfect_calibration: bool = False
+
+    @property
+    def perturbed(self) -> bool:
+        """Whether the emulator differs from what the services are told (recorded in summaries)."""
+        return not self.perfect_calibration
 
     def to_dict(self) -> dict:
         return asdict(self)

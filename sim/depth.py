@@ -18,7 +18,7 @@ import numpy as np
 
 from binpick.geometry.camera import PinholeCamera
 from sim.outputs import DepthFrame
-from sim.sensors.kinect import KinectDepthModel
+from sim.sensors.kinect import KinectDepthModel, KinectNoiseParams
 
 
 def frame_step(frame_index: int, steps_per_s: int, rate_hz: int) -> int:
@@ -30,7 +30,7 @@ class DepthCamera:
     """Renders the model's ``kinect`` camera and applies the Kinect noise model."""
 
     def __init__(self, model: mujoco.MjModel, camera: PinholeCamera, seed: int, zfar_m: float,
-                 noise: bool = True):
+                 noise: bool = True, params: KinectNoiseParams | None = None):
         self.model = model
         self.camera = camera
         self.renderer = mujoco.Renderer(model, camera.height, camera.width)
@@ -41,7 +41,7 @@ class DepthCamera:
                      mujoco.mjtRndFlag.mjRND_SKYBOX, mujoco.mjtRndFlag.mjRND_FOG, mujoco.mjtRndFlag.mjRND_HAZE):
             self.renderer.scene.flags[flag] = False
         self.zfar_m = zfar_m
-        self.kinect = KinectDepthModel(camera, seed) if noise else None
+        self.kinect = KinectDepthModel(camera, seed, params or KinectNoiseParams()) if noise else None
         self.render_s: list[float] = []
         self.noise_s: list[float] = []
 
@@ -76,13 +76,14 @@ class DepthWorker:
     """
 
     def __init__(self, model: mujoco.MjModel, camera: PinholeCamera, seed: int, zfar_m: float,
-                 sink: Callable[[DepthFrame], None], noise: bool = True, block_when_full: bool = False):
+                 sink: Callable[[DepthFrame], None], noise: bool = True, block_when_full: bool = False,
+                 params: KinectNoiseParams | None = None):
         self.model = model
         self.block_when_full = block_when_full
         self.data = mujoco.MjData(model)
         self.sink = sink
         self._q: queue.Queue = queue.Queue(maxsize=4)
-        self._cam_args = (camera, seed, zfar_m, noise)
+        self._cam_args = (camera, seed, zfar_m, noise, params)
         self.dropped = 0
         self.cam: DepthCamera | None = None
         self._ready = threading.Event()

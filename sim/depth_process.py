@@ -29,6 +29,7 @@ import numpy as np
 from binpick.geometry.camera import PinholeCamera
 from sim.errors import SimError
 from sim.outputs import DepthFrame
+from sim.sensors.kinect import KinectNoiseParams
 
 log = logging.getLogger("binpick.sim.depth")
 
@@ -47,7 +48,7 @@ class DepthTimings:
 
 
 def _child_main(model_bytes: bytes, camera: PinholeCamera, seed: int, zfar_m: float, noise: bool,
-                requests, frames) -> None:
+                requests, frames, params: KinectNoiseParams | None = None) -> None:
     """The render process: requests (qpos bytes, k, step, stamp) in, (header, uint16 bytes) out."""
     from binpick.service.frame import leave_realtime_priority, single_threaded_compute
     from sim.depth import DepthCamera  # imported here: the child builds its own GL context
@@ -62,7 +63,7 @@ def _child_main(model_bytes: bytes, camera: PinholeCamera, seed: int, zfar_m: fl
     try:
         model = pickle.loads(model_bytes)
         data = mujoco.MjData(model)
-        cam = DepthCamera(model, camera, seed, zfar_m, noise=noise)
+        cam = DepthCamera(model, camera, seed, zfar_m, noise=noise, params=params)
     except Exception as exc:  # reported to the parent, which raises it as a clear error
         frames.send(("error", f"{type(exc).__name__}: {exc}"))
         return
@@ -97,7 +98,7 @@ class DepthProcess:
 
     def __init__(self, model: mujoco.MjModel, camera: PinholeCamera, seed: int, zfar_m: float,
                  sink: Callable[[DepthFrame], None], noise: bool = True, block_when_full: bool = False,
-                 max_in_flight: int = 1):
+                 max_in_flight: int = 1, params: KinectNoiseParams | None = None):
         self.sink = sink
         self.block_when_full = block_when_full
         self.camera = camera
@@ -113,7 +114,7 @@ class DepthProcess:
         self._frames = child_frames_recv
         self._proc = ctx.Process(
             target=_child_main, name="binpick-depth", daemon=True,
-            args=(pickle.dumps(model), camera, int(seed), float(zfar_m), bool(noise), child_requests, child_frames_send),
+            args=(pickle.dumps(model), camera, int(seed), float(zfar_m), bool(noise), child_requests, child_frames_send, params),
         )
         self._proc.start()
         child_requests.close()

@@ -34,7 +34,7 @@ from sim.outputs import DepthFrame, GripperSample, RobotStateSample, StepOutput,
 from sim.parts.spec import PartSpec
 from sim.pneumatics import PneumaticDrive
 from sim.sensors.adis import AdisModel
-from sim.sensors.encoders import Encoders
+from sim.sensors.encoders import Encoders, JawSensor
 from sim.sensors.jr3 import Jr3Model
 
 G_W = np.array([0.0, 0.0, -9.81])
@@ -97,7 +97,8 @@ class CellEmulator:
         self.parts = tuple(parts)
         seed = config.seed
         rng_cal = None if config.perfect_calibration else np.random.default_rng([seed, 1])
-        self.truth_cell: TrueCell = perturb_cell(self.cell, config.calibration, rng_cal)
+        self.truth_cell: TrueCell = perturb_cell(self.cell, config.calibration, rng_cal, arm, config.jr3, config.adis,
+                                                 config.kinect, config.jaw_sensor)
         xml, assets = build_mjcf(CellModelSpec(self.cell, self.truth_cell, arm, config.physics, self.parts))
         self.mjcf = xml
         self.model = mujoco.MjModel.from_xml_string(xml, assets)
@@ -158,23 +159,25 @@ class CellEmulator:
         g = self.cell.gripper
         self.pneumatic = PneumaticDrive(g.valve_delay_s, g.pressure_time_constant_s, g.grip_force_n,
                                         closed=gripper_closed)
-        self.jr3 = Jr3Model(config.jr3, np.random.default_rng([seed, 2]))
-        self.adis = AdisModel(config.adis, np.random.default_rng([seed, 3]))
+        # the sensors as emulated (noise levels within the truth's spread of the datasheet values)
+        self.jr3 = Jr3Model(self.truth_cell.jr3, np.random.default_rng([seed, 2]))
+        self.adis = AdisModel(self.truth_cell.adis, np.random.default_rng([seed, 3]))
         self.encoders = Encoders(config.encoders.counts_per_rev)
+        self.jaw_sensor = JawSensor(self.truth_cell.jaw_sensor, np.random.default_rng([seed, 4]))
         self.step_index = 0
         self._next_frame = 0
         self._enc_idx: np.ndarray | None = None
         self._depth: DepthCamera | None = None
         self._depth_worker: DepthWorker | DepthProcess | None = None
-        kinect_seed = seed * 7919 + 11
+        self.kinect_seed = kinect_seed = seed * 7919 + 11
         if config.depth and depth == "sync":
-            self._depth = DepthCamera(m, self.cell.camera, kinect_seed, self.cell.camera_zfar_m)
+            self._depth = self.new_depth_camera()
         elif config.depth and depth in ("async", "process"):
             if depth_sink is None:
                 raise SimError(f"depth={depth!r} needs a depth_sink")
             worker = DepthWorker if depth == "async" else DepthProcess
-            self._depth_worker = worker(m, self.cell.camera, kinect_seed, self.cell.camera_zfar_m, depth_sink,
-                                        block_when_full=depth_block)
+            self._depth_worker = worker(m, self.truth_cell.camera, kinect_seed, self.cell.camera_zfar_m, depth_sink,
+                                        block_when_full=depth_block, params=self.truth_cell.kinect)
         elif depth not in ("sync", "async", "process", "off"):
             raise SimError(f"depth must be 'sync', 'async', 'process' or 'off', not {depth!r}")
         self.physics_s = 0.0
@@ -187,6 +190,12 @@ class CellEmulator:
         self.last_output = self._output()
 
     # ------------------------------------------------------------------ set-up
+    def new_depth_camera(self) -> DepthCamera:
+        """A renderer of this cell's Kinect as emulated: the true intrinsics and the truth's depth
+        model (for callers that render frames themselves, e.g. the in-process cell)."""
+        return DepthCamera(self.model, self.truth_cell.camera, self.kinect_seed, self.cell.camera_zfar_m,
+                           params=self.truth_cell.kinect)
+
     def _enc_slice(self) -> np.ndarray:
         if self._enc_idx is None:
             self._enc_idx = self._enc_slice_uncached()
@@ -456,7 +465,7 @@ class CellEmulator:
     def _gripper_sample(self) -> GripperSample:
         d = self.data
         geo = self.cell.gripper.geometry
-        width = geo.gap_min_m + float(d.qpos[self.jaw_qadr].sum())
+        width = self.jaw_sensor.read(geo.gap_min_m + float(d.qpos[self.jaw_qadr].sum()))
         speed = float(np.abs(d.qvel[self.jaw_dadr]).max())
         closing = self.pneumatic.target_closed
         target = -1.0 if closing else 1.0
@@ -522,7 +531,8 @@ class CellEmulator:
             q_link = q_link + d.qpos[self.flex_qadr]
         p_W_com = dict(zip(self.part_body, d.xipos[self._part_body_ids].copy()))
         return Truth(X_WO, dict(self.part_kind), held, X_GO, phi, phi_g, X_WG, X_WS, wrench,
-                     a_S, g_S, w_S, alpha_S, q_link, self.jr3.bias_wrench + self.jr3.drift_wrench, p_W_com)
+                     a_S, g_S, w_S, alpha_S, q_link, self.jr3.bias_wrench + self.jr3.drift_wrench + self.jr3.thermal_wrench,
+                     p_W_com)
 
     @property
     def depth_camera(self):

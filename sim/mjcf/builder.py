@@ -16,8 +16,8 @@ import numpy as np
 
 from binpick.cell.cell import CellDescription
 from binpick.dynamics.load_model import inertia_about_com, phi_from_body
-from binpick.robot.parameters import ArmParameters
-from sim.calibration import TrueCell
+from binpick.robot.parameters import ArmParameters, Primitive
+from sim.calibration import TrueArm, TrueCell, small_rotation
 from sim.config import PhysicsConfig
 from sim.parts.spec import PartSpec
 
@@ -81,9 +81,19 @@ class CellModelSpec:
     parts: tuple[PartSpec, ...] = ()
     with_arm: bool = True
 
+    @property
+    def true_cell(self) -> CellDescription:
+        """The cell with the truth's geometry (the nominal one for a truth made without it)."""
+        return self.truth.cell if self.truth.cell is not None else self.cell
 
-def _link_geoms(link) -> list[str]:
-    out = []
+    @property
+    def true_arm(self) -> TrueArm:
+        return self.truth.arm if self.truth.arm is not None else TrueArm.nominal(self.arm)
+
+
+def _link_geoms(link, phi: np.ndarray | None = None) -> list[str]:
+    """The link's solids; with phi, its inertia is that (the truth's) and the solids only its shape."""
+    out = [] if phi is None else [inertial_xml(phi)]
     for p in link.primitives:
         out.append(
             f'<geom type="{p.kind}" fromto="{f(p.p_from_m)} {f(p.p_to_m)}" size="{p.radius_m:.12g}" '
@@ -98,7 +108,7 @@ def _wrist_xml(spec: CellModelSpec) -> list[str]:
     g = cell.gripper
     geo = g.geometry
     r, h = 0.5 * g.jr3_diameter_m, g.jr3_height_m
-    X_FS, X_SG = cell.X_FS, cell.X_SG
+    X_FS, X_SG = cell.X_FS, spec.true_cell.X_SG
     out = [
         f'<geom name="jr3_robot_side" type="cylinder" pos="0 0 {h / 4:.12g}" size="{r:.12g} {h / 4:.12g}" '
         f'mass="{g.jr3_mass_robot_side_kg:.12g}" {ROBOT} rgba="0.3 0.3 0.35 1"/>',
@@ -134,15 +144,24 @@ def _wrist_xml(spec: CellModelSpec) -> list[str]:
     return out
 
 
+def _jr3_robot_side_phi(cell: CellDescription) -> np.ndarray:
+    """phi in L6 of the JR3's robot side (the cylinder below S that ``_wrist_xml`` puts on link 6)."""
+    g = cell.gripper
+    r, h = 0.5 * g.jr3_diameter_m, g.jr3_height_m
+    return Primitive("cylinder", (0.0, 0.0, 0.0), (0.0, 0.0, h / 2), r, g.jr3_mass_robot_side_kg).phi()
+
+
 def _arm_xml(spec: CellModelSpec) -> list[str]:
-    arm, phys, cell = spec.arm, spec.physics, spec.cell
-    X_WB = cell.X_WB
-    P = arm.joint_positions_at_zero_m
+    arm, phys = spec.arm, spec.physics
+    true_arm = spec.true_arm
+    X_WB = spec.true_cell.X_WB
     A = arm.joint_axes_at_zero
     out = [f'<body name="link0" pos="{f(X_WB[:3, 3])}" quat="{quat(X_WB[:3, :3])}">']
     out += _link_geoms(arm.links[0])
     for i in range(6):
-        rel = P[i] - (P[i - 1] if i > 0 else np.zeros(3))
+        rel = true_arm.joint_offsets_m[i]
+        # the encoder's zero error: the link sits turned by it about its own axis at qpos = 0
+        zero = f' quat="{quat(small_rotation(A[i] * true_arm.joint_zero_rad[i]))}"' if true_arm.joint_zero_rad[i] else ""
         rng = f"{arm.lower[i]:.12g} {arm.upper[i]:.12g}"
         jname = f"j{i + 1}"
         if phys.flexible_joints:
@@ -151,16 +170,19 @@ def _arm_xml(spec: CellModelSpec) -> list[str]:
                 '<inertial pos="0 0 0" mass="0.001" diaginertia="1e-7 1e-7 1e-7"/>',
                 f'<joint name="{jname}" axis="{f(A[i])}" range="{rng}" limited="true" '
                 f'armature="{phys.rotor_inertia_kgm2[i]:.12g}"/>',
-                f'<body name="link{i + 1}" pos="0 0 0">',
+                f'<body name="link{i + 1}" pos="0 0 0"{zero}>',
                 f'<joint name="{jname}_flex" axis="{f(A[i])}" stiffness="1" damping="0"/>',
             ]
         else:
             out += [
-                f'<body name="link{i + 1}" pos="{f(rel)}">',
+                f'<body name="link{i + 1}" pos="{f(rel)}"{zero}>',
                 f'<joint name="{jname}" axis="{f(A[i])}" range="{rng}" limited="true" '
                 f'armature="{phys.rotor_inertia_kgm2[i]:.12g}"/>',
             ]
-        out += _link_geoms(arm.links[i + 1])
+        phi = true_arm.link_phi[i + 1]
+        if i == 5:  # the JR3's robot side is a geom of link 6 (see _wrist_xml): its mass counts there
+            phi = phi + _jr3_robot_side_phi(spec.cell)
+        out += _link_geoms(arm.links[i + 1], phi)
     out += _wrist_xml(spec)
     for i in range(6):
         out.append("</body>")
@@ -195,7 +217,7 @@ def _open_box_xml(name: str, box, rgba: str, stand: bool) -> list[str]:
 
 
 def _world_xml(spec: CellModelSpec) -> list[str]:
-    cell, truth = spec.cell, spec.truth
+    cell, truth = spec.true_cell, spec.truth
     fr = f(spec.physics.world_friction)
     out = [f'<geom name="floor" type="plane" size="2 2 0.1" {WORLD} rgba="0.8 0.8 0.8 1" friction="{fr}"/>',
            '<light name="sun" pos="0.4 0 2.5" dir="0 0 -1" directional="true" castshadow="false"/>']

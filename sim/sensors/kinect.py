@@ -3,8 +3,12 @@
 The Kinect v1 measures disparity against a stored IR speckle pattern; depth z = f b / d with
 baseline b = 7.5 cm and 1/8 px disparity resolution. What this model does, per frame:
 
+0. depth scale: the true depth times ``depth_scale`` (what is left of the device's own baseline and
+   focal calibration, a fraction of a percent);
 1. lateral jitter: pixels in the band around depth edges take the depth of a random neighbour
    (in flat regions a 1 px shift changes nothing, so only the band is touched, which keeps it fast);
+   and flying pixels: a share ``flying_pixel_prob`` of the edge pixels that have a surface on both
+   sides read a depth between the near and the far one (the correlation window straddles the edge);
 2. projector shadows: the IR projector sits ``projector_offset_x_m`` along x_C; a surface point the
    projector cannot see (another surface hides it along the projector's ray) gets no depth. Along a
    row (the epipolar line) the projector column is u_P = u - f b / z; with the projector on +x_C a
@@ -13,7 +17,11 @@ baseline b = 7.5 cm and 1/8 px disparity resolution. What this model does, per f
 3. disparity noise and quantisation: d = f b / z + drift + N(0, sigma_d^2), rounded to 1/8 px
    (the white noise comes from a seeded bank read at a random offset per frame, for speed).
    sigma_d is set so the total axial standard deviation (noise and quantisation together) is
-   ``axial_sigma_ref_m`` at ``z_ref_m``; in depth it grows with z^2 (Khoshelham & Elberink 2012);
+   ``axial_sigma_ref_m`` at ``z_ref_m``; in depth it grows with z^2 (Khoshelham & Elberink 2012).
+   The noise is spatially correlated: disparity comes from matching a window of the speckle
+   pattern, so neighbouring pixels share their error; a share ``correlated_share`` of its variance
+   is white noise smoothed over ``correlation_px`` (Gaussian sigma), the rest is per pixel (Nguyen
+   et al. 2012 model the axial and lateral noise; the correlation length is the matching window's);
 4. slow thermal drift: a disparity offset and a small tilt across the image that settle with time
    constant ``drift_tau_s`` after power-up, plus a slow oscillation; amplitudes and phase from the
    seed; a deterministic function of stamp_ns (affine in disparity, so a depth error of a few mm);
@@ -53,6 +61,10 @@ class KinectNoiseParams:
     drift_tau_s: float = 300.0  # warm-up time constant (s)
     drift_wobble_m: float = 0.0005  # amplitude of the slow oscillation at z_ref_m (m)
     drift_wobble_period_s: float = 240.0
+    depth_scale: float = 1.0  # measured / true depth before noise
+    correlated_share: float = 0.5  # share of the disparity noise variance that is spatially correlated
+    correlation_px: float = 2.0  # Gaussian sigma (px) of the correlated share (a 9x9 matching window)
+    flying_pixel_prob: float = 0.15  # chance that an edge pixel between two surfaces reads a depth in between
 
 
 class KinectDepthModel:
@@ -85,7 +97,13 @@ class KinectDepthModel:
         # White noise bank (2H x 2W, unit variance, scaled by sigma_d); each frame reads a window at a
         # seeded random offset with a random sign: drawing 300k normals per frame would cost ~3 ms.
         bank_rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0xBA4C]))
-        self._bank = bank_rng.standard_normal(size=(2 * h, 2 * w), dtype=np.float32) * np.float32(self.sigma_d_px)
+        bank = bank_rng.standard_normal(size=(2 * h, 2 * w), dtype=np.float32)
+        if p.correlated_share > 0.0:
+            smooth = cv2.GaussianBlur(bank, (0, 0), p.correlation_px, borderType=cv2.BORDER_REFLECT)
+            smooth /= np.float32(smooth.std())  # unit variance again, so the total sigma is unchanged
+            white = bank_rng.standard_normal(size=(2 * h, 2 * w), dtype=np.float32)
+            bank = np.float32(np.sqrt(1.0 - p.correlated_share)) * white + np.float32(np.sqrt(p.correlated_share)) * smooth
+        self._bank = bank * np.float32(self.sigma_d_px)
 
     def _depth_table(self) -> np.ndarray:
         """uint16 mm for every quantised disparity level n (0 where the depth is out of range).
@@ -142,9 +160,13 @@ class KinectDepthModel:
         rng = np.random.default_rng(np.random.SeedSequence([self.seed, int(stamp_ns) & ((1 << 64) - 1), 0xF4]))
         hit = (z > 0.0) & (z < np.inf)  # NaN compares False
         z_far = np.where(hit, z, np.float32(np.inf))  # no hit = infinitely far
+        if p.depth_scale != 1.0:
+            z_far *= np.float32(p.depth_scale)
 
         # edges: largest depth step to an 8-neighbour (no hit counts as far away)
-        edge = (cv2.dilate(np.minimum(z_far, np.float32(2 * p.max_range_m)), None) - cv2.erode(z_far, None)) > p.edge_threshold_m
+        z_hi = cv2.dilate(np.minimum(z_far, np.float32(2 * p.max_range_m)), None)
+        z_lo = cv2.erode(z_far, None)
+        edge = (z_hi - z_lo) > p.edge_threshold_m
 
         # 1. lateral jitter on edge pixels: take a random neighbour's depth
         found = cv2.findNonZero(edge.view(np.uint8))  # (x, y) in row-major order, as np.nonzero; faster
@@ -155,6 +177,12 @@ class KinectDepthModel:
             src_vals = z_far[np.clip(ys + off[0], 0, h - 1), np.clip(xs + off[1], 0, w - 1)]
             z_far[ys, xs] = src_vals
             hit[ys, xs] = src_vals < np.inf
+            if p.flying_pixel_prob > 0.0:
+                lo, hi = z_lo[ys, xs], z_hi[ys, xs]
+                fly = (rng.random(ys.size) < p.flying_pixel_prob) & (hi <= p.max_range_m) & (lo < np.inf)
+                t = rng.random(int(fly.sum())).astype(np.float32)
+                z_far[ys[fly], xs[fly]] = lo[fly] + t * (hi[fly] - lo[fly])
+                hit[ys[fly], xs[fly]] = True
 
         # 2. projector shadows from the (jittered) geometry, per row
         d_true = np.float32(self._fb) / z_far  # 0 where nothing was hit

@@ -58,10 +58,17 @@ def _grasp_pose(x: float, y: float, z: float) -> np.ndarray:
     return X
 
 
+# The stiffness error alone (and the gripper's): the geometry and masses a calibrated cell still gets
+# wrong move the TCP by a millimetre or so on their own (tests/sim/test_perturbation.py).
+STIFFNESS_ERROR_ONLY = replace(CalibrationError(), link_offset_m=(0.0, 0.0), joint_zero_deg=(0.0, 0.0),
+                               link_mass_rel=(0.0, 0.0), link_com_rel=(0.0, 0.0), tool_position_m=(0.0, 0.0),
+                               base_position_m=(0.0, 0.0), base_rotation_deg=(0.0, 0.0))
+
+
 def _land(arm: ArmModel, X_WG: np.ndarray, seed: int) -> np.ndarray:
     """Drive the emulator from q_home to ik_gripper(X_WG) on a smooth 1.2 s joint path, hold 0.4 s, and
     return the true TCP position error (3,), mm."""
-    emu = CellEmulator(replace(EmulatorConfig(depth=False, seed=seed)), depth="off")
+    emu = CellEmulator(EmulatorConfig(depth=False, seed=seed, calibration=STIFFNESS_ERROR_ONLY), depth="off")
     q0 = np.array(RX60.q_home_rad)
     q1 = arm.ik_gripper(X_WG, q0)
     n_move, n_hold, dt = 600, 200, emu.cycle_s

@@ -26,6 +26,7 @@ from binpick.msgs.convert import pose_X, vec3
 from binpick.msgs.v1 import cycle_pb2
 from binpick.transport import TypedSubscriber, ZenohSettings, close_session, open_session
 from experiments.evaluator import GraspEvaluator
+from sim.config import EmulatorConfig
 
 _EDGE = {cycle_pb2.CycleEvent.START: "start", cycle_pb2.CycleEvent.END: "end", cycle_pb2.CycleEvent.INSTANT: "instant"}
 
@@ -222,6 +223,8 @@ def main(argv: list[str]) -> int:
         "mode": "lockstep" if args.lockstep else "realtime",
         "sequential": args.sequential,
         "scenario": args.scenario, "parts": args.parts, "seed": args.seed,
+        # binpick sim runs the default emulator configuration: the truth perturbed from the cell file
+        "emulator_perturbed": EmulatorConfig().perturbed,
         "recording": str(run_dir / "demo.mcap") if not args.no_record else None,
     }
     (Path(run_dir) / "summary.json").write_text(json.dumps(summary, indent=2))

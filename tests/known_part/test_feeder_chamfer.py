@@ -7,20 +7,18 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco
 import numpy as np
 
-from binpick.cell.cell import load_cell
 from sim.config import EmulatorConfig
 from sim.emulator import CellEmulator
 from sim.mjcf.builder import FEEDER_PIN_CHAMFER_DEG, FEEDER_PIN_CHAMFER_M
 from sim.parts import catalogue as cat
 from sim.scenes import Q_PARK_RAD, pose_change
 
-CELL = load_cell()
 CFG = EmulatorConfig(depth=False, seed=2)
 
 
 def test_pin_tips_follow_the_chamfer_cone():
     e = CellEmulator(CFG, parts=(), q_init_rad=np.array(Q_PARK_RAD), depth="off")
-    fd = CELL.feeder
+    fd = e.truth_cell.cell.feeder  # where the emulated feeder is (the cell file's, moved by the truth)
     top = fd.base_centre_F[2] + 0.5 * fd.base_size_m[2]
     c = min(FEEDER_PIN_CHAMFER_M, fd.pin_height_m - 0.002)
     slope = np.tan(np.deg2rad(FEEDER_PIN_CHAMFER_DEG))
@@ -39,13 +37,16 @@ def test_pin_tips_follow_the_chamfer_cone():
 def test_rod_dropped_off_its_seat_slides_onto_the_pins():
     # (measured: a free rod dropped 3 mm off wedges between a 45 deg chamfer and the base; held parts
     # are guided further by the compliant place)
+    probe = CellEmulator(CFG, parts=(), depth="off")
+    X_WF = probe.truth_cell.cell.feeder.X_WF  # the emulated feeder's seat
+    probe.close()
     for dy in (0.0025, -0.0025):
-        X = CELL.feeder.X_WF.copy()
+        X = X_WF.copy()
         X[1, 3] += dy        # beyond the pins' 1.5 mm clearance, within clearance + chamfer
         X[2, 3] += 0.0065    # just above the pins' tips
         e = CellEmulator(CFG, parts=(cat.piston_rod("rod").with_pose(X),), q_init_rad=np.array(Q_PARK_RAD), depth="off")
         for _ in range(250):
             o = e.step(None)
-        dp, da = pose_change(CELL.feeder.X_WF, o.truth.X_WO["rod"])
+        dp, da = pose_change(X_WF, o.truth.X_WO["rod"])
         e.close()
         assert dp < 0.002 and da < 1.0, (dy, dp, da)

@@ -30,6 +30,7 @@ from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT
 from experiments.evaluator import GraspEvaluator
 from binpick.viz.run_plots import write_plots
 from services.estimation.controller import DRIVE_FAULT_DETAIL
+from sim.config import EmulatorConfig
 
 DEFAULT_ROUTER_PORT = int(DEFAULT_ROUTER_ENDPOINT.rsplit(":", 1)[1])
 _EDGE = {cycle_pb2.CycleEvent.START: "start", cycle_pb2.CycleEvent.END: "end", cycle_pb2.CycleEvent.INSTANT: "instant"}
@@ -290,6 +291,8 @@ def main(argv: list[str]) -> int:
         "mode": "lockstep" if args.lockstep else "realtime",
         "sequential": args.sequential,
         "scenario": args.scenario, "parts": args.parts, "seed": args.seed,
+        # binpick sim runs the default emulator configuration: the truth perturbed from the cell file
+        "emulator_perturbed": EmulatorConfig().perturbed,
         "recording": str(run_dir / "demo.mcap") if not args.no_record else None,
     }
     (Path(run_dir) / "summary.json").write_text(json.dumps(summary, indent=2))

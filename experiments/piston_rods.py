@@ -237,7 +237,7 @@ def config_parts(args: argparse.Namespace) -> dict:
     """What the run's figures depend on, as ``freeze`` hashes it (``binpick report`` hashes the same, without a run):
     the settings, the part's reference features, and the trial count and first seed."""
     ref = reference_path(PART)
-    return dict(controller=ControllerConfig.load(None, args.set), emulator=EMULATOR_CONFIG.to_dict(),
+    return dict(controller=ControllerConfig.load(None, args.set), emulator=emulator_config(args).to_dict(),
                 reference_sha256=hashlib.sha256(ref.read_bytes()).hexdigest() if ref.exists() else None,
                 scene="one piston rod flat in the bin at a seeded random pose", trials=args.trials, seed=args.seed,
                 **service_models())
@@ -404,8 +404,9 @@ def summarise(results: list[dict]) -> dict:
 
 
 def write_report(out: Path, digest: str, argv: list[str], frozen: dict, results: list[dict], files: list[str],
-                 complete: bool) -> None:
+                 complete: bool, emulator_perturbed: bool) -> None:
     report = {"config_hash": digest, "command": "binpick experiment piston-rods " + " ".join(argv), "complete": complete,
+              "emulator_perturbed": emulator_perturbed,
               "trials_done": len(results), "summary": summarise(results), "frozen_config": frozen, "trials": results,
               "plots": files}
     with open(out / "piston_rods.json", "w", encoding="utf-8") as f:
@@ -421,13 +422,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="controller setting override")
     parser.add_argument("--make-reference", type=int, metavar="RUNS", default=0,
                         help="instead: RUNS dedicated estimation runs -> config/parts/piston_rod_reference.json")
+    parser.add_argument("--ideal-cell", action="store_true", help="the emulator without its calibration-sized errors (truth = the cell file)")
     return parser
+
+
+def emulator_config(args: argparse.Namespace) -> EmulatorConfig:
+    """The trials render no depth (one rod, its pose from the scene); --ideal-cell: no perturbation."""
+    return replace(EMULATOR_CONFIG, perfect_calibration=bool(getattr(args, "ideal_cell", False)))
 
 
 def main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
     config = ControllerConfig.load(None, args.set)
-    emu_config = EMULATOR_CONFIG
+    emu_config = emulator_config(args)
     if args.make_reference:
         return make_reference(args.make_reference, args.seed, config, emu_config, argv)
     out = Path(args.out)
@@ -443,12 +450,12 @@ def main(argv: list[str]) -> int:
               f"transfer {r.get('transfer_s', float('nan')):.3f} s (plain {r.get('transfer_plain_s', float('nan')):.3f} s), "
               f"wall {r['wall_s']:.1f} s", flush=True)
         # after every trial, so a run stopped early leaves the trials it finished, marked partial
-        write_report(out, digest, argv, frozen, results, [], complete=k + 1 == args.trials)
+        write_report(out, digest, argv, frozen, results, [], complete=k + 1 == args.trials, emulator_perturbed=emu_config.perturbed)
     summary = summarise(results)
     files = plots(results, out)
-    write_report(out, digest, argv, frozen, results, files, complete=True)
+    write_report(out, digest, argv, frozen, results, files, complete=True, emulator_perturbed=emu_config.perturbed)
     s = summary
-    print(f"\npiston rods, {s['trials']} trials, configuration hash {digest}")
+    print(f"\npiston rods, {s['trials']} trials, configuration hash {digest}{'' if emu_config.perturbed else ', ideal cell'}")
     print(f"  switched {s['switched']}, seated in the feeder (ground truth) {s['seated']}/{s['trials']}; outcomes {s['outcomes']}")
     if s["abs_angle_error_deg"]:
         print(f"  mean |angle error| about the approach axis {s['abs_angle_error_deg']['mean']:.2f} deg (max {s['abs_angle_error_deg']['max']:.2f}), "

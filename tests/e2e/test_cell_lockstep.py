@@ -62,7 +62,7 @@ def test_lockstep_cell_clears_a_pile_deterministically_within_limits(tmp_path):
     z_floor = cell.bin.floor_centre_W[2]
     left = [p for p in truth[-1].parts if p.name in start - placed]
     assert all(pose_X(p.X_WO)[2, 3] - z_floor < 0.008 for p in left), [(p.name, pose_X(p.X_WO)[2, 3]) for p in left]
-    assert summary["finished"] in ("bin empty", "no graspable part (no valid pose: no hypothesis passed)"), summary
+    assert summary["finished"] == "bin empty" or summary["finished"].startswith("no graspable part (no valid pose: no hypothesis passed)"), summary
 
     commands = recorded(a, keys.ROBOT_COMMAND)
     q = np.array([list(c.position_rad) for c in commands])

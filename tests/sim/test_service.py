@@ -38,7 +38,8 @@ def test_lockstep_service_round_trip(zenoh_router, peer_session):
             target = q.copy()
             if step == 20:
                 target[0] = 10.0  # past joint 1's limit: refused
-            cmd = robot_pb2.RobotCommand(position_rad=target.tolist())
+            # only a command that asks leaves a fault (the controller asks after it has planned again)
+            cmd = robot_pb2.RobotCommand(position_rad=target.tolist(), reset_fault=step == 21)
             cmd.header.step, cmd.header.stamp_ns = step, r.msg.header.stamp_ns
             pub.put(cmd)
         assert proc.wait(timeout=30) == 0
@@ -55,7 +56,7 @@ def test_lockstep_service_round_trip(zenoh_router, peer_session):
     states = got[keys.ROBOT_STATE]
     assert states[20].fault.code == robot_pb2.RobotFault.NONE
     assert states[21].fault.code == robot_pb2.RobotFault.JOINT_LIMIT and "joint 1" in states[21].fault.message
-    assert states[22].fault.code == robot_pb2.RobotFault.NONE  # the next feasible setpoint clears it
+    assert states[22].fault.code == robot_pb2.RobotFault.NONE  # the next feasible setpoint, asking, clears it
     # the refused setpoint is not the one held: the drives report the one before it (where a new plan starts)
     assert np.allclose(states[21].commanded_position_rad, q, atol=1e-12)
     assert states[-1].commands_refused == 1 and states[-1].commands_held == 0

@@ -6,6 +6,7 @@ import sys
 
 EXPERIMENTS = {
     "unknown-objects": ("experiments.unknown_objects", "Section IV-A: grasp success, cycle, dead and vision time, vs the sequential baseline"),
+    "clutter-removal": ("experiments.clutter_removal", "is the bin cleared? VGN's clutter-removal rounds (pile or packed), declutter rate"),
     "piston-rods": ("experiments.piston_rods", "Section IV-B: grasp pose from inertial parameters, early switch, feeder placement"),
 }
 

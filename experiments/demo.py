@@ -58,6 +58,8 @@ def deployment(args, endpoint: str) -> dict:
     sim = ["binpick", "sim", "--scenario", args.scenario, "--seed", str(args.seed), "--mode", mode]
     if args.parts:
         sim += ["--parts", str(args.parts)]
+    if args.objects:  # the emulator's 'user' pile: a seeded sample of the folder's meshes
+        sim += ["--objects", str(Path(args.objects).resolve()), "--scale", repr(args.scale)]
     vision = ["binpick", "vision"]
     if mode == "realtime":
         controller += REALTIME_SCHEDULING["controller"]
@@ -153,6 +155,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--scenario", default="all_mixed", help="pile type (identical_metal, mixed_metal, toys, all_mixed; default: %(default)s)")
     parser.add_argument("--parts", type=int, default=12, help="parts in the pile (default: %(default)s, as the experiments)")
     parser.add_argument("--seed", type=int, default=0, help="scene seed (default: %(default)s)")
+    parser.add_argument("--objects", type=Path, help="pile the .obj/.stl meshes of this folder instead (a seeded sample of --parts of them)")
+    parser.add_argument("--scale", type=float, default=1.0, help="metres per unit of the --objects meshes (default: %(default)s; 0.001 for millimetres)")
     parser.add_argument("--lockstep", action="store_true", help="deterministic lockstep instead of real time")
     parser.add_argument("--sequential", action="store_true", help="the baseline: vision only after each place, the robot waiting")
     parser.add_argument("--max-sim-s", type=float, default=240.0, help="stop after this much sim time (default: %(default)s)")

@@ -5,6 +5,8 @@
 * Dead time: the time the arm stood still (every joint slower than ``still_rad_s``) between the end
   of one release and the start of the next approach, from the joint states in sim time.
 * Cycle time: pick to pick, between consecutive attempt starts.
+* Clearing (removed, spilled, left; fits the jaws): :mod:`experiments.clearing` defines them,
+  :meth:`GraspEvaluator.clearing` applies them to the run.
 """
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from binpick.cell.cell import OpenBox
+from experiments.clearing import RoundClearing, judge_round
 from services.estimation.setpoint import CycleEventOut
 from sim.outputs import StepOutput
 
@@ -62,6 +65,7 @@ class GraspEvaluator:
     _parts: dict = field(default_factory=dict)
     _com: dict = field(default_factory=dict)
     kinds: dict = field(default_factory=dict)  # part name -> kind (from the truth), for per-kind figures
+    start_in_bin: set | None = None  # parts in the bin (and not in the drop-off) at the first truth sample
 
     def _parts_in(self, box: OpenBox) -> set[str]:
         """Parts whose centre of mass (else frame origin, when no centre came) lies in the box."""
@@ -86,6 +90,8 @@ class GraspEvaluator:
         part (a YCB mesh's origin, a piston rod's big-end bore)."""
         self._parts = X_WO
         self._com = p_W_com or {}
+        if self.start_in_bin is None:
+            self.start_in_bin = self._parts_in(self.bin) - self._parts_in(self.dropoff)
         for a in self.attempts:
             if a.success is None and a.end_ns is not None and stamp_ns >= a.end_ns + int(self.settle_s * 1e9):
                 arrived = a.in_bin & self._parts_in(self.dropoff)
@@ -142,6 +148,12 @@ class GraspEvaluator:
             elif phase == "release" and edge == "end":
                 self._in_dead_window = True
                 self._dead_acc_ns = 0
+
+    def clearing(self, widths_m: dict, opening_m: float) -> RoundClearing:
+        """Where the parts that lay in the bin at the start are at the last truth sample
+        (``widths_m``: part name -> narrowest hull width; ``opening_m``: the jaws' usable opening)."""
+        return judge_round(self.start_in_bin or set(), self._parts_in(self.bin), self._parts_in(self.dropoff),
+                           widths_m, opening_m, self.kinds)
 
     def pending(self) -> bool:
         return any(a.success is None for a in self.attempts)

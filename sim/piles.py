@@ -1,11 +1,15 @@
 """Seeded piles like the paper's Fig. 8, dropped into the bin and settled.
 
 Pile types: "identical_metal" (piston rods, Fig. 8a), "mixed_metal" (metal blanks, 8b), "toys"
-(plastic and wooden toys, 8c), "all_mixed" (everything, YCB objects and blobs included, 8d), and
-"user" (every mesh of a folder, ``objects_dir``). Parts are poured in layers: each layer spawned on
+(plastic and wooden toys, 8c), "all_mixed" (everything, YCB objects and blobs included, 8d), "blobs"
+(random meshes only) and "user" (a seeded sample of the meshes of a folder, ``objects_dir``). A
+third of the random meshes is held out (``heldout_blobs.txt``): piles take blobs from the other two
+thirds unless ``blob_set="holdout"`` asks for the held-out ones only. Parts are poured in layers: each layer spawned on
 a jittered grid just above the pile so far, with uniformly random orientations, and settled in a
 model of the bin alone (2 ms steps, pyramidal cones: settling needs no grasp-quality friction)
 until everything rests, before the next layer drops; parts that bounce out of the bin are left out.
+Or ``arrangement="packed"``: each part stood upright (its longest axis vertical, a random turn
+about it) at a random free spot of the bin floor, side by side, and settled (VGN's packed scenes).
 """
 
 from __future__ import annotations
@@ -23,9 +27,69 @@ from sim.config import CalibrationError, PhysicsConfig
 from sim.errors import SceneError
 from sim.mjcf.builder import CellModelSpec, build_mjcf
 from sim.parts import catalogue, meshes
+from sim.parts.geometry import collision_points_O
 from sim.parts.spec import PartSpec
 
-PILE_TYPES = ("identical_metal", "mixed_metal", "toys", "all_mixed", "user")
+PILE_TYPES = ("identical_metal", "mixed_metal", "toys", "all_mixed", "blobs", "user")
+BLOB_SETS = ("tuning", "holdout")
+ARRANGEMENTS = ("pile", "packed")
+N_BLOBS = 300
+HELDOUT_BLOBS_FILE = Path(__file__).resolve().parent / "parts" / "heldout_blobs.txt"
+
+
+def heldout_blobs() -> tuple[int, ...]:
+    """The held-out random meshes' indices, as the committed list says."""
+    rows = [ln.strip() for ln in HELDOUT_BLOBS_FILE.read_text().splitlines()]
+    return tuple(sorted(int(r) for r in rows if r and not r.startswith("#")))
+
+
+def blob_pool(blob_set: str = "tuning") -> tuple[int, ...]:
+    """Indices of the random meshes a pile may take: the held-out third, or the other two thirds."""
+    held = set(heldout_blobs())
+    if blob_set == "holdout":
+        return tuple(sorted(held))
+    if blob_set == "tuning":
+        return tuple(i for i in range(N_BLOBS) if i not in held)
+    raise SceneError(f"unknown blob set {blob_set!r}; choose one of {BLOB_SETS}")
+
+
+def _blob_from(pool: tuple[int, ...], name: str, k0: int, rng: np.random.Generator) -> PartSpec:
+    """Blob ``pool[k0]``; one whose file is unusable (e.g. NaN vertices) gives way to the next in the pool."""
+    for k in range(len(pool)):
+        try:
+            return meshes.blob(name, pool[(k0 + k) % len(pool)], rng)
+        except SceneError:
+            continue
+    raise SceneError(f"none of the {len(pool)} random meshes of the pool is usable")
+
+
+def user_files(objects_dir: str | Path) -> list[Path]:
+    """The .obj and .stl files of a folder, sorted by name."""
+    folder = Path(objects_dir)
+    if not folder.is_dir():
+        raise SceneError(f"objects folder {folder} is not a folder")
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".obj", ".stl") and p.is_file())
+    if not files:
+        raise SceneError(f"no .obj or .stl meshes in {folder}")
+    return files
+
+
+def check_user_objects(objects_dir: str | Path, scale: float = 1.0, max_size_m: float | None = None) -> list[Path]:
+    """Every mesh of the folder read and checked as a pile would take it (a SceneError names the
+    first bad file), so a run fails before its first pile rather than at the pile that draws it."""
+    files = user_files(objects_dir)
+    rng = np.random.default_rng(0)
+    for f in files:
+        meshes.user_mesh("check", f, rng, scale=scale, max_size_m=max_size_m)
+    return files
+
+
+def sample_files(files: list[Path], n: int, rng: np.random.Generator) -> list[Path]:
+    """n files drawn without replacement (a fresh shuffle of all of them for every len(files) drawn)."""
+    order: list[int] = []
+    while len(order) < n:
+        order += [int(i) for i in rng.permutation(len(files))]
+    return [files[i] for i in order[:n]]
 
 
 @dataclass(frozen=True)
@@ -44,9 +108,12 @@ def random_rotation(rng: np.random.Generator) -> np.ndarray:
 
 
 def pile_parts(pile_type: str, n_parts: int, rng: np.random.Generator,
-               objects_dir: str | Path | None = None) -> list[PartSpec]:
-    """The parts of a pile (unposed)."""
+               objects_dir: str | Path | None = None, objects_scale: float = 1.0,
+               blob_set: str = "tuning", max_size_m: float | None = None) -> list[PartSpec]:
+    """The parts of a pile (unposed). ``objects_scale``: metres per unit of a user's meshes;
+    ``max_size_m``: a user's mesh larger than this is refused (the bin's shorter inner side)."""
     out: list[PartSpec] = []
+    pool = blob_pool(blob_set)
     if pile_type == "identical_metal":
         from binpick.cell.parts import load_part
 
@@ -71,20 +138,16 @@ def pile_parts(pile_type: str, n_parts: int, rng: np.random.Generator,
             elif k == 3:
                 out.append(meshes.ycb(name, str(rng.choice(meshes.YCB_BIN_SIZED)), rng))
             else:
-                index = int(rng.integers(300))
-                for k in range(300):  # a blob whose file is unusable (e.g. NaN vertices) gives way to the next one
-                    try:
-                        out.append(meshes.blob(name, (index + k) % 300, rng))
-                        break
-                    except SceneError:
-                        continue
+                out.append(_blob_from(pool, name, int(rng.integers(len(pool))), rng))
+    elif pile_type == "blobs":
+        picks = rng.choice(len(pool), size=n_parts, replace=n_parts > len(pool))
+        out = [_blob_from(pool, f"blob_{i:02d}", int(k), rng) for i, k in enumerate(picks)]
     elif pile_type == "user":
         if objects_dir is None:
             raise SceneError("pile type 'user' needs objects_dir")
-        files = sorted(p for p in Path(objects_dir).iterdir() if p.suffix.lower() in (".obj", ".stl"))
-        if not files:
-            raise SceneError(f"no .obj or .stl meshes in {objects_dir}")
-        out = [meshes.user_mesh(f"user_{i:02d}", files[i % len(files)], rng) for i in range(n_parts)]
+        files = sample_files(user_files(objects_dir), n_parts, rng)
+        out = [meshes.user_mesh(f"user_{i:02d}", f, rng, scale=objects_scale, max_size_m=max_size_m)
+               for i, f in enumerate(files)]
     else:
         raise SceneError(f"unknown pile type {pile_type!r}; choose one of {PILE_TYPES}")
     return out
@@ -184,22 +247,84 @@ def settle(parts: list[PartSpec], cell: CellDescription, max_time_s: float = 3.0
 
 
 def make_pile(pile_type: str, seed: int, n_parts: int = 12, cell: CellDescription | None = None,
-              objects_dir: str | Path | None = None) -> Pile:
-    """A settled, seeded pile of n_parts in the cell's bin."""
+              objects_dir: str | Path | None = None, objects_scale: float = 1.0,
+              blob_set: str = "tuning", arrangement: str = "pile") -> Pile:
+    """A settled, seeded pile of n_parts in the cell's bin (``arrangement``: poured as a "pile",
+    or stood upright side by side, "packed")."""
     cell = cell if cell is not None else load_cell()
+    if arrangement not in ARRANGEMENTS:
+        raise SceneError(f"unknown arrangement {arrangement!r}; choose one of {ARRANGEMENTS}")
     rng = np.random.default_rng([seed, 7])
-    todo = pile_parts(pile_type, n_parts, rng, objects_dir)
-    # Poured in layers, each settled before the next is dropped on it: a part falls at most about its
-    # own size, not from a 1.3 m stack of bounding spheres (hard landings pushed parts into others).
-    settled: list[PartSpec] = []
+    todo = pile_parts(pile_type, n_parts, rng, objects_dir, objects_scale, blob_set,
+                      max_size_m=float(min(cell.bin.inner_size_m)))
     t = 0.0
-    while todo:
-        base = [(p.X_WO[:3, 3] + p.X_WO[:3, :3] @ meshes.mesh_centre_O(p), bounding_radius_m(p)) for p in settled]
-        layer, todo = _spawn(todo, cell, rng, base, max_rise_m=_LAYER_RISE_M)
-        settled, t_layer = settle(settled + layer, cell)
-        t += t_layer
+    not_placed: list[str] = []
+    if arrangement == "packed":
+        placed, not_placed = _stand_side_by_side(todo, cell, rng)
+        settled, t = settle(placed, cell)
+    else:
+        # Poured in layers, each settled before the next is dropped on it: a part falls at most about its
+        # own size, not from a 1.3 m stack of bounding spheres (hard landings pushed parts into others).
+        settled = []
+        while todo:
+            base = [(p.X_WO[:3, 3] + p.X_WO[:3, :3] @ meshes.mesh_centre_O(p), bounding_radius_m(p)) for p in settled]
+            layer, todo = _spawn(todo, cell, rng, base, max_rise_m=_LAYER_RISE_M)
+            settled, t_layer = settle(settled + layer, cell)
+            t += t_layer
     inside = [p for p in settled
               if cell.bin.contains_xy(p.X_WO[:3, 3]) and p.X_WO[2, 3] > cell.bin.floor_centre_W[2] - 0.01]
     names = {p.name for p in inside}
-    out = tuple(p.name for p in settled if p.name not in names)
+    out = tuple(p.name for p in settled if p.name not in names) + tuple(not_placed)
     return Pile(tuple(inside), t, out)
+
+
+_PACKED_GAP_M = 0.005  # between the footprints of parts stood side by side, and from the walls
+_PACKED_TRIES = 400
+
+
+def upright_rotation(points_O: np.ndarray, yaw_rad: float) -> np.ndarray:
+    """R_WO standing the part on end: its longest principal axis (of the collision points) along
+    z_W, turned by ``yaw_rad`` about it."""
+    c = points_O - points_O.mean(axis=0)
+    _, vecs = np.linalg.eigh(c.T @ c)
+    R_OP = vecs[:, [0, 1, 2]]  # ascending spread: column 2 is the longest axis
+    if np.linalg.det(R_OP) < 0.0:
+        R_OP[:, 0] = -R_OP[:, 0]
+    cy, sy = np.cos(yaw_rad), np.sin(yaw_rad)
+    R_WP = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    return R_WP @ R_OP.T
+
+
+def _stand_side_by_side(parts: list[PartSpec], cell: CellDescription, rng: np.random.Generator
+                        ) -> tuple[list[PartSpec], list[str]]:
+    """Each part stood upright at a uniformly random spot of the bin floor where its footprint
+    (a circle about its axis) keeps clear of the walls and of the parts placed before it. A part
+    with no such spot in _PACKED_TRIES draws is left out. Returns (placed, names left out)."""
+    b = cell.bin
+    half = 0.5 * np.asarray(b.inner_size_m, dtype=float)
+    taken: list[tuple[np.ndarray, float]] = []
+    out, left = [], []
+    for p in parts:
+        pts = collision_points_O(p)
+        R = upright_rotation(pts, float(rng.uniform(-np.pi, np.pi)))
+        q = pts @ R.T  # in W's axes, about O
+        mid_xy = 0.5 * (q[:, :2].min(axis=0) + q[:, :2].max(axis=0))
+        r = float(np.linalg.norm(q[:, :2] - mid_xy, axis=1).max())
+        room = half - r - _PACKED_GAP_M
+        spot = None
+        if np.all(room > 0.0):
+            for _ in range(_PACKED_TRIES):
+                xy = rng.uniform(-room, room)
+                if all(np.linalg.norm(xy - o) >= r + r_o + _PACKED_GAP_M for o, r_o in taken):
+                    spot = xy
+                    break
+        if spot is None:
+            left.append(p.name)
+            continue
+        taken.append((spot, r))
+        X = np.eye(4)
+        X[:3, :3] = R
+        X[:2, 3] = b.floor_centre_W[:2] + spot - mid_xy
+        X[2, 3] = b.floor_centre_W[2] + 0.002 - float(q[:, 2].min())
+        out.append(p.with_pose(X))
+    return out, left

@@ -260,6 +260,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
     ap.add_argument("--parts", type=int, default=None, help="parts in the pile (default: per scenario)")
     ap.add_argument("--objects", default=None, help="folder of .obj/.stl meshes (scenario 'user')")
+    ap.add_argument("--scale", type=float, default=1.0, help="metres per unit of the --objects meshes (default: %(default)s)")
     ap.add_argument("--no-depth", action="store_true", help="do not render the Kinect")
     ap.add_argument("--depth-render", choices=("process", "thread"), default="process",
                     help="realtime: render the Kinect in a child process (own GIL) or a thread (default: %(default)s)")
@@ -287,7 +288,7 @@ def main(argv: list[str]) -> int:
         log.info("building scenario %s seed %d (config %s)", a.scenario, a.seed, replace(cfg, seed=a.seed).config_hash())
         depth_mode = "sync" if a.mode == "lockstep" else ("process" if a.depth_render == "process" else "async")
         pubs_box: dict = {}
-        emu = build(a.scenario, a.seed, cfg, n_parts=a.parts, objects_dir=a.objects,
+        emu = build(a.scenario, a.seed, cfg, n_parts=a.parts, objects_dir=a.objects, objects_scale=a.scale,
                     depth=depth_mode if cfg.depth else "off",
                     depth_sink=(lambda f: pubs_box["p"].depth_frame(f)) if depth_mode != "sync" else None)
         pubs = Publishers(frame, emu.cell.camera, emu.steps_per_s, emu.config.depth_rate_hz)

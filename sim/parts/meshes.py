@@ -8,7 +8,7 @@ import os
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import ConvexHull
+from scipy.spatial import ConvexHull, QhullError
 
 from sim.errors import SceneError
 from sim.parts.spec import MeshGeom, PartSpec
@@ -98,16 +98,64 @@ def blob(name: str, index: int, rng: np.random.Generator, root: Path = OBJECTS_D
                     assets={f"{name}.obj": hull_obj(vertices)}, rgba=_colour(rng))
 
 
+USER_MIN_SIZE_M = 0.005  # a user's mesh smaller than this (its largest dimension) is refused: no grasp, likely in the wrong unit
+
+
+def stl_vertices(data: bytes) -> np.ndarray:
+    """(N, 3) vertices of an STL file, binary or ASCII; one with none, or a NaN or infinite one, is refused."""
+    if len(data) >= 84:
+        n = int(np.frombuffer(data[80:84], dtype="<u4")[0])
+        if len(data) == 84 + 50 * n:  # binary: 80-byte header, count, 50 bytes per triangle
+            rec = np.frombuffer(data[84:], dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]), count=n)
+            v = rec["v"].reshape(-1, 3).astype(float)
+            return _checked_vertices(v, "STL")
+    rows = [ln.split()[1:4] for ln in data.decode("utf-8", "replace").splitlines() if ln.strip().startswith("vertex")]
+    try:
+        v = np.array(rows, dtype=float).reshape(-1, 3)
+    except ValueError as e:
+        raise SceneError(f"STL file has an unreadable vertex ({e})") from e
+    return _checked_vertices(v, "STL")
+
+
+def _checked_vertices(v: np.ndarray, what: str) -> np.ndarray:
+    if len(v) == 0:
+        raise SceneError(f"{what} file has no vertices")
+    if not np.all(np.isfinite(v)):
+        raise SceneError(f"{what} file has {int((~np.isfinite(v)).any(axis=1).sum())} vertices that are not finite numbers")
+    return v
+
+
 def user_mesh(name: str, path: Path, rng: np.random.Generator, density_kg_m3: float = 700.0,
-              scale: float = 1.0) -> PartSpec:
-    """A user's mesh (OBJ or STL, metres): contacts with its convex hull; an OBJ is rendered as that
-    hull too (what the camera sees is what the jaws touch), an STL as the mesh."""
-    data = Path(path).read_bytes()
-    ext = Path(path).suffix.lower()
-    if ext == ".obj":
-        data = hull_obj(obj_vertices(data))
-    return PartSpec(name, "user", density_kg_m3, meshes=(MeshGeom(f"{name}{ext}", scale, "both"),),
-                    assets={f"{name}{ext}": data}, rgba=_colour(rng))
+              scale: float = 1.0, max_size_m: float | None = None) -> PartSpec:
+    """A user's mesh (OBJ or STL; ``scale`` metres per file unit): contacts and rendering both use
+    its convex hull, so that what the camera sees is what the jaws touch.
+
+    A file that cannot be read, has no vertices, a vertex that is not a finite number, no volume,
+    is smaller than 5 mm, or (with ``max_size_m``, the bin's shorter inner side) larger than the
+    bin, is a SceneError that names it; the size checks say the size in metres after ``scale``."""
+    path = Path(path)
+    if not (np.isfinite(scale) and scale > 0.0):
+        raise SceneError(f"mesh scale must be a positive number, not {scale}")
+    data = read_mesh_file(path)
+    try:
+        v = stl_vertices(data) if path.suffix.lower() == ".stl" else obj_vertices(data)
+        v_m = v * scale
+        try:
+            hull = ConvexHull(v_m)
+        except (QhullError, ValueError) as e:  # flat, or fewer than 4 points
+            raise SceneError(f"mesh has no volume ({len(v)} vertices, all in one plane or line)") from e
+        corners = v_m[hull.vertices]
+        size_m = float(np.max(np.linalg.norm(corners[:, None, :] - corners[None, :, :], axis=2)))
+        if size_m < USER_MIN_SIZE_M:
+            raise SceneError(f"mesh is {size_m * 1000:.2f} mm across at scale {scale:g}, smaller than "
+                             f"{USER_MIN_SIZE_M * 1000:.0f} mm (a mesh in other units than metres needs --scale)")
+        if max_size_m is not None and size_m > max_size_m:
+            raise SceneError(f"mesh is {size_m:.3f} m across at scale {scale:g}, larger than the bin "
+                             f"({max_size_m:.3f} m; a mesh in millimetres needs --scale 0.001)")
+    except SceneError as e:
+        raise SceneError(f"{path}: {e}") from None
+    return PartSpec(name, "user", density_kg_m3, meshes=(MeshGeom(f"{name}.obj", scale, "both"),),
+                    assets={f"{name}.obj": hull_obj(v)}, rgba=_colour(rng))
 
 
 def mesh_centre_O(spec: PartSpec) -> np.ndarray:

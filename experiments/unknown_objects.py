@@ -2,6 +2,10 @@
 with outer grasps, pipelined (vision hidden behind the transfer) and sequential (the robot waits
 for vision after each place), on the same seeded piles in one run, judged from ground truth.
 
+Besides grasp success and the times, every complete pile is judged for how far it was cleared
+(:mod:`experiments.clearing`: declutter rate, parts that fit the jaws, spills). The cell runner
+here (:func:`run_pile`, :class:`Tally`) is also ``binpick experiment clutter-removal``'s.
+
 Paper: 261 attempts, 95.4% success, cycle time equal to the robot's motion time.
 """
 from __future__ import annotations

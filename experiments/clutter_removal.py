@@ -61,11 +61,12 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--sequential", action="store_true", help="the baseline: vision only after each place")
     parser.add_argument("--out", type=Path, default=Path("out/experiments/clutter_removal"), help="output folder (default: %(default)s)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a controller setting")
+    parser.add_argument("--ideal-cell", action="store_true", help="the emulator without its calibration-sized errors (truth = the cell file)")
     args = parser.parse_args(argv)
     if args.rounds < 1:
         parser.error("--rounds must be at least 1")
     spec = pile_spec_of(parser, args, arrangement=args.scene)
-    emulator = EmulatorConfig()
+    emulator = EmulatorConfig(perfect_calibration=args.ideal_cell)
     controller = replace(ControllerConfig.load(None, [f"max_consecutive_failures={MAX_CONSECUTIVE_FAILURES}", *args.set]),
                          sequential=args.sequential, max_attempts=0)
     meshes = mesh_set_record(spec)
@@ -82,7 +83,8 @@ def main(argv: list[str]) -> int:
     def write(done: bool) -> dict:
         """summary.json after every round: an interrupted run keeps the rounds it finished."""
         r = {**tally.figures(opening_m), "parts_per_round": spec.parts, "scene": spec.arrangement}
-        report = {"config_hash": digest, "code_version": code_version(), "wall_time_s": time.monotonic() - t0,
+        report = {"config_hash": digest, "code_version": code_version(), "emulator_perturbed": emulator.perturbed,
+                  "wall_time_s": time.monotonic() - t0,
                   "finished": done, "rounds_asked": args.rounds, **meshes, **{key: r[key] for key in CLEARING_KEYS},
                   "result": r, "config": frozen}
         path.write_text(json.dumps(report, indent=2))

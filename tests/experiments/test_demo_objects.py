@@ -7,7 +7,7 @@ from experiments.demo import deployment
 
 def _args(**kw) -> argparse.Namespace:
     base = dict(lockstep=True, sequential=False, set=[], scenario="all_mixed", seed=4, parts=6, no_record=True,
-                cell="cell0", objects=None, scale=1.0)
+                cell="cell0", objects=None, scale=1.0, program="unknown-objects", foxglove=None)
     return argparse.Namespace(**{**base, **kw})
 
 

@@ -72,13 +72,16 @@ def move_linear(
     watch_contact_n: float | None = None,
     f_ref_S_n: np.ndarray | None = None,
     speed_scale: float = 1.0,
+    brake_jerk_scale: float = 4.0,
 ) -> Cycles:
     """Straight-line motion of the gripper frame to ``X_WG_target`` (same orientation as now).
 
     With ``watch_contact_n`` the force is compared with ``f_ref_S_n`` (the tared wrench at rest)
     every cycle; a deviation above it is an unexpected contact: the motion stops as fast as the
     Cartesian limits allow, ``ctl.contact_X_WG`` keeps the pose commanded when it was felt, and the
-    primitive returns "contact"."""
+    primitive returns "contact". The brake's jerk is ``brake_jerk_scale`` times the linear limit:
+    4 stays within the joints' limits on the vertical approach; a horizontal sweep low over the bin
+    floor stretches the arm, where 4 put joint 2 at 2.7 times its jerk limit (use 1 there)."""
     cfg = ctl.config
     q_prev = ctl.setpoint.position_rad.copy()
     X_start = ctl.arm.X_WG(q_prev)
@@ -127,7 +130,7 @@ def move_linear(
                 inp.target_acceleration = [0.0]
                 # harder than a normal stop, still within what the joints may do (checked in tests)
                 inp.max_acceleration = [1.5 * cfg.linear_acceleration_mps2]
-                inp.max_jerk = [4 * cfg.linear_jerk_mps3]
+                inp.max_jerk = [brake_jerk_scale * cfg.linear_jerk_mps3]
 
 
 def grip(ctl: Controller, action: str) -> Cycles:

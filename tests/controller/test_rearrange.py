@@ -7,6 +7,7 @@ import numpy as np
 
 from binpick.cell.cell import load_cell
 from services.estimation.config import ControllerConfig
+from services.estimation.motion import JointLimits, limit_violations
 from services.estimation.programs.rearrange import distance_to_wall_m, plan_push, push_orientation
 from services.estimation.vision_link import VisionHypothesis, VisionPose
 from tests.controller.test_cycle_logic import KinematicCell, run_cell
@@ -94,7 +95,8 @@ def crowded_parts():
 
 
 def test_after_no_pose_the_cell_pushes_the_pile_and_then_picks_it():
-    ctl, cell, _, events = run_cell(ControllerConfig(), crowded_parts(), max_steps=120000, make_cell=CrowdedCell)
+    ctl, cell, qs, events = run_cell(ControllerConfig(), crowded_parts(), max_steps=120000, make_cell=CrowdedCell)
+    assert limit_violations(qs, 0.002, JointLimits.of(ctl.arm.params), tolerance=1e-2) == []
     pushes = [e for _, e in events if e.phase == "rearrange" and e.edge == "end"]
     assert len(pushes) >= 1 and all(e.detail.startswith("pushed") for e in pushes)
     assert ctl.counters["rearrangements"] == len(pushes)

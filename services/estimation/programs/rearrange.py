@@ -142,7 +142,10 @@ def push(ctl: Controller, plan: PushPlan, q_out_rad: np.ndarray, clearance_m: fl
     yield from grip(ctl, "close")
     yield from move_joints(ctl, q_pre)
     f_tare = yield from measure_force(ctl, cfg.tare_cycles)
-    landed = yield from move_linear(ctl, X_down, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare)
+    # slowly, and braking gently on the contact: the jaws are meant to land on the part, low over
+    # the floor, where the arm is stretched and a hard brake exceeds joint 2's jerk limit
+    landed = yield from move_linear(ctl, X_down, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare,
+                                    speed_scale=speed_scale, brake_jerk_scale=1.0)
     if landed == "contact":
         # the jaws came down on a part: sweep from ``backoff_m`` above where it was felt (0: pressing
         # on it as hard as the contact watch allowed, so that it is dragged along)
@@ -150,7 +153,8 @@ def push(ctl: Controller, plan: PushPlan, q_out_rad: np.ndarray, clearance_m: fl
         X_sweep[2, 3] = ctl.contact_X_WG[2, 3] + backoff_m
         yield from move_linear(ctl, X_sweep)
         X_end[2, 3] = X_sweep[2, 3]
-    swept = yield from move_linear(ctl, X_end, watch_contact_n=force_n, f_ref_S_n=f_tare, speed_scale=speed_scale)
+    swept = yield from move_linear(ctl, X_end, watch_contact_n=force_n, f_ref_S_n=f_tare, speed_scale=speed_scale,
+                                   brake_jerk_scale=1.0)
     X_up = ctl.arm.X_WG(ctl.setpoint.position_rad)
     X_up[2, 3] = X_pre[2, 3]
     yield from move_linear(ctl, X_up)

@@ -59,7 +59,8 @@ class ControllerConfig:
     # again, up to this many pushes without a pose in between; 0: the run ends there. Ten all_mixed
     # piles of 12 (seeds 0-9, lockstep, 118 parts): no push 29 placed of 30 attempts, 86 parts left;
     # push from behind (lead 3 cm) 34/36, 80 left; dragged from on top (lead 0, pressing, 30 N)
-    # 38/42, 77 left; the same, a second push for another part 39/43, 76 left; with 4 pushes 40/44, 75 left
+    # 38/42, 77 left; the same, a second push for another part 39/43, 76 left; with 4 pushes 40/44, 75 left.
+    # After the perturbed emulator and the gentle brake (same seeds, 119 parts): no push 22/24, 97 left; push 31/34, 88 left
     max_rearrangements_in_row: int = 2
     push_lead_m: float = 0.0                # the jaws come down this far behind the pushed part (0: on it, and drag it)
     push_backoff_m: float = 0.0             # after landing on a part, sweep this far above where it was felt (0: pressing on it)

@@ -21,7 +21,8 @@ from services.recorder.samples import iter_samples
 from tests.conftest import REPO, binpick_cmd, free_port
 from tests.support.foxglove_ws import collect
 
-pytestmark = pytest.mark.slow
+# three minutes of lockstep demo with the live bridge: a long check, run by .ci/run after the suite
+pytestmark = [pytest.mark.slow, pytest.mark.long]
 
 LAYOUT = REPO / "deploy" / "foxglove" / "binpick.json"
 TF, SCENE, POINTS, FOOTPRINTS = (t.key() for t in (keys.TRANSFORMS, keys.SCENE, keys.VISION_POINTS, keys.VISION_FOOTPRINTS))

@@ -87,7 +87,7 @@ def wait_for_subscribers(session: zenoh.Session, out_keys: list[str], timeout_s:
 LIVE_ACTORS = ("sim", "controller", "vision")
 
 
-def live_actors(session: zenoh.Session, cell: str | None, timeout_s: float = 0.5) -> list[str]:
+def live_actors(session: zenoh.Session, cell: str | None, timeout_s: float = 2.0) -> list[str]:
     """``cell/name`` of the emulator, controller and vision services alive in ``cell`` (None: any cell)."""
     found = set()
     for reply in session.liveliness().get(liveliness_pattern(cell), timeout=timeout_s):

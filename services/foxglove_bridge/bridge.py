@@ -1,9 +1,9 @@
 """``binpick foxglove``: the cell, live, over the Foxglove WebSocket protocol (foxglove-sdk).
 
 Read-only: the bridge subscribes and forwards; it publishes nothing into the cell and advertises no
-client publishing, parameters or services to Foxglove. Every key of the key table is a Foxglove
-channel named like the recorder's MCAP channel (the Zenoh key, e.g. ``binpick/cell0/tf``) with the
-same protobuf schema, so the layout in deploy/foxglove/ opens a recording and the live cell alike.
+client publishing, parameters or services to Foxglove. Every key of the key table but the emulator's
+ground truth is a Foxglove channel named like the recorder's MCAP channel (the Zenoh key, e.g.
+``binpick/cell0/tf``) with the same protobuf schema, so the layout in deploy/foxglove/ opens a recording and the live cell alike.
 A key is subscribed in Zenoh only while a Foxglove client subscribes to it (the 500 Hz streams
 cost nothing when nobody looks); a latest-value key (the scene, the footprints, the poses) is
 fetched with a ``get`` when a client subscribes, so a late client still sees the scene. Messages
@@ -32,9 +32,9 @@ log = logging.getLogger("binpick.foxglove")
 LATEST_DELAY_S = 0.3  # after a subscription, before its latest value is sent (the server registers it first)
 
 
-def bridged_topics(include_truth: bool = False) -> list[keys.Topic]:
-    """The keys the bridge offers: the whole table, without the emulator's truth unless asked."""
-    return [t for t in keys.TOPICS if include_truth or not t.truth]
+def bridged_topics() -> list[keys.Topic]:
+    """The keys the bridge offers: the whole table but the emulator's ground truth (evaluators only)."""
+    return [t for t in keys.TOPICS if not t.truth]
 
 
 class _Listener:
@@ -68,6 +68,8 @@ class FoxgloveBridge:
                                                   schema=foxglove.Schema(name=spec.name, encoding=spec.encoding, data=spec.data))
             self.topics[key] = topic
         self._subscribers: dict[str, zenoh.Subscriber] = {}
+        self._idle = threading.Event()  # set while serve() is not running: close() waits for it
+        self._idle.set()
         self._clients: dict[str, int] = {}
         self.forwarded: dict[str, int] = {key: 0 for key in self.channels}
         self.server = foxglove.start_server(name=f"binpick {cell}", host=host, port=port, context=self.context,
@@ -116,6 +118,13 @@ class FoxgloveBridge:
     def serve(self, stop: threading.Event) -> None:
         """Handle clients' subscriptions until ``stop`` is set."""
         latest_due: list[tuple[float, str]] = []
+        self._idle.clear()
+        try:
+            self._serve(stop, latest_due)
+        finally:
+            self._idle.set()
+
+    def _serve(self, stop: threading.Event, latest_due: list[tuple[float, str]]) -> None:
         while not stop.is_set():
             now = time.monotonic()
             for due, key in [d for d in latest_due if d[0] <= now]:
@@ -135,7 +144,9 @@ class FoxgloveBridge:
                 self._unsubscribe(key)
 
     def close(self) -> None:
-        for sub in self._subscribers.values():
+        """Stop serving; call after setting serve()'s stop event (it waits for serve() to return)."""
+        self._idle.wait(timeout=2.0)
+        for sub in list(self._subscribers.values()):
             try:
                 sub.undeclare()
             except Exception:
@@ -148,7 +159,6 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="binpick foxglove", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--host", default="127.0.0.1", help="address the WebSocket server binds to (default: %(default)s)")
     parser.add_argument("--port", type=int, default=8765, help="WebSocket port, 0 for any free one (default: %(default)s)")
-    parser.add_argument("--truth", action="store_true", help="offer the emulator's ground truth too (sim/truth/**)")
     add_common_args(parser)
     parser.set_defaults(zenoh_mode="client", identity="viewer")  # a viewer: through the router, never a peer of the 2 ms loop
     args = parser.parse_args(argv)
@@ -161,7 +171,7 @@ def main(argv: list[str]) -> int:
     session = open_session(settings_from_args(args))
     try:
         try:
-            bridge = FoxgloveBridge(session, args.cell, args.host, args.port, bridged_topics(args.truth))
+            bridge = FoxgloveBridge(session, args.cell, args.host, args.port, bridged_topics())
         except RuntimeError as exc:  # the port is taken, say
             raise BinpickError(f"cannot start the Foxglove WebSocket server on {args.host}:{args.port}: {exc}") from exc
         # one line a launcher or a test can read: where to point Foxglove

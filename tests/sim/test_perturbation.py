@@ -243,10 +243,9 @@ def _imports(path: Path) -> set[str]:
 
 
 # Where a truth key may be named: its definition, its schema, the command-line inspection tools,
-# the access rules that keep it from the services, and the Foxglove bridge (a viewer, relaying
-# truth only when asked with --truth; a secure cell's router refuses it the viewer's identity).
+# and the access rules that keep it from the services.
 TRUTH_ALLOWED = {"binpick/keys.py"}
-TRUTH_ALLOWED_DIRS = ("binpick/msgs/", "binpick/cli/", "binpick/security/", "services/foxglove_bridge/")
+TRUTH_ALLOWED_DIRS = ("binpick/msgs/", "binpick/cli/", "binpick/security/")
 TRUTH_NAMES = ("TRUTH_PARTS", "TRUTH_GRASP", "truth_pb2", "sim/truth", "PartPoses", "GraspTruth")
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 from binpick.cell.gripper import load_gripper
 from experiments.clearing import jaw_opening_m
 from experiments.frozen import code_version, freeze, service_models
-from experiments.unknown_objects import (CLEARING_KEYS, Tally, add_pile_arguments, clearing_lines, mesh_set_record,
+from experiments.unknown_objects import (CLEARING_KEYS, PileSpec, Tally, add_pile_arguments, clearing_lines, mesh_set_record,
                                          pile_spec_of, run_pile)
 from services.estimation.config import ControllerConfig
 from sim.config import EmulatorConfig
@@ -50,7 +50,7 @@ def table(r: dict) -> str:
     return "\n".join(f"{a:<{w}}  {b}" for a, b in rows)
 
 
-def main(argv: list[str]) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="binpick experiment clutter-removal", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--rounds", type=int, default=40, help="rounds, each a fresh scene (default: %(default)s)")
@@ -62,16 +62,34 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--out", type=Path, default=Path("out/experiments/clutter_removal"), help="output folder (default: %(default)s)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a controller setting")
     parser.add_argument("--ideal-cell", action="store_true", help="the emulator without its calibration-sized errors (truth = the cell file)")
+    return parser
+
+
+def settings(args: argparse.Namespace) -> tuple[EmulatorConfig, ControllerConfig]:
+    emulator = EmulatorConfig(perfect_calibration=args.ideal_cell)
+    controller = replace(ControllerConfig.load(None, [f"max_consecutive_failures={MAX_CONSECUTIVE_FAILURES}", *args.set]),
+                         sequential=args.sequential, max_attempts=0)
+    return emulator, controller
+
+
+def config_parts(args: argparse.Namespace, spec: PileSpec | None = None) -> dict:
+    """What determines this experiment's figures (``experiments.frozen.freeze`` hashes it; ``binpick
+    report`` calls it to tell a stale figure without rerunning)."""
+    spec = spec if spec is not None else pile_spec_of(build_parser(), args, arrangement=args.scene)
+    emulator, controller = settings(args)
+    return dict(experiment="clutter-removal", pile_spec=asdict(spec), meshes=mesh_set_record(spec), rounds=args.rounds,
+                seed=args.seed, emulator=emulator.to_dict(), controller=controller, **service_models())
+
+
+def main(argv: list[str]) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
     if args.rounds < 1:
         parser.error("--rounds must be at least 1")
     spec = pile_spec_of(parser, args, arrangement=args.scene)
-    emulator = EmulatorConfig(perfect_calibration=args.ideal_cell)
-    controller = replace(ControllerConfig.load(None, [f"max_consecutive_failures={MAX_CONSECUTIVE_FAILURES}", *args.set]),
-                         sequential=args.sequential, max_attempts=0)
+    emulator, controller = settings(args)
     meshes = mesh_set_record(spec)
-    frozen, digest = freeze(experiment="clutter-removal", pile_spec=asdict(spec), meshes=meshes, rounds=args.rounds, seed=args.seed,
-                            emulator=emulator.to_dict(), controller=controller, **service_models())
+    frozen, digest = freeze(**config_parts(args, spec))
     print(f"clutter-removal: {args.rounds} rounds of {spec.describe()}, "
           f"{'sequential' if args.sequential else 'pipelined'}, config hash {digest}", flush=True)
     opening_m = jaw_opening_m(load_gripper())

@@ -12,12 +12,11 @@ REPO = Path(__file__).resolve().parents[1]
 # absolute paths to where a checkout sits on a developer's machine, and the project's shared folder
 FORBIDDEN = [
     re.compile(r"(?<![\w.])\.\./shared\b"),
-    re.compile(r"(?<![\w.])/work/"),
+    re.compile(r"(?<![\w.])/wor[k]/"),  # a class, so the pattern does not match its own text
     re.compile(r"(?<![\w.])/home/\w"),
     re.compile(r"(?<![\w.])/root/\w"),
 ]
 BINARY_SUFFIXES = {".mcap", ".png", ".jpg", ".npz", ".npy", ".so", ".pyc", ".stl", ".gz", ".zst"}
-THIS_FILE = Path(__file__).resolve().relative_to(REPO).as_posix()
 
 
 def tracked_files() -> list[Path]:
@@ -33,16 +32,18 @@ def offending_lines(text: str, patterns=FORBIDDEN) -> list[str]:
 
 
 def test_the_check_finds_what_it_is_for():
-    assert offending_lines('OBJECTS_DIR = Path("/work/shared/objects")')
-    assert offending_lines("copied from ../shared/objects")
-    assert offending_lines("see /home/alice/binpick/README.md")
+    # the examples are built from pieces, so this file names no such path itself
+    up, shared, work, home = "..", "shared", "work", "home"
+    assert offending_lines(f'OBJECTS_DIR = Path("/{work}/{shared}/objects")')
+    assert offending_lines(f"copied from {up}/{shared}/objects")
+    assert offending_lines(f"see /{home}/alice/binpick/README.md")
     assert not offending_lines("echo 19 > /proc/self/autogroup; ls /usr/share/common-licenses; sim/assets/objects")
 
 
 def test_no_tracked_file_names_a_path_outside_the_repository():
     bad = []
     for rel in tracked_files():
-        if rel.suffix.lower() in BINARY_SUFFIXES or rel.as_posix() == THIS_FILE:
+        if rel.suffix.lower() in BINARY_SUFFIXES:
             continue
         path = REPO / rel
         if not path.is_file():

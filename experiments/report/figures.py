@@ -331,7 +331,42 @@ def unknown_objects(data: dict) -> Measured:
     if "cycle_time_gain" in data:
         values["cycle time gain"] = value(data["cycle_time_gain"], "fraction")
         parts.append(f"cycle {100 * data['cycle_time_gain']:.1f}% shorter pipelined")
+    head = data["results"][0]
+    clearing, text = clearing_values(head)
+    values.update({f"{head['mode']} {k}": v for k, v in clearing.items()})
+    parts.append(f"{head['mode']}, the bin: {text.split('; ', 1)[1]}")
     return Measured(values, n, "attempts per mode", "; ".join(parts) + "; paper 95.4%")
+
+
+def _ratio_rate(value_: float, ci95: list[float], successes: int, n: int) -> dict:
+    """A ratio of parts (removed / at the start) with the experiment's own (bootstrap over rounds) interval."""
+    return {"value": value_, "unit": "rate", "ci95": list(ci95), "successes": int(successes), "n": int(n)}
+
+
+def clearing_values(r: dict) -> tuple[dict, str]:
+    """The clearing figures of ``experiments.clearing`` (both experiments' result dicts): grasp success,
+    declutter rates, spills, how the rounds ended."""
+    values = {"success": rate(r["successes"], r["attempts"]),
+              "declutter": _ratio_rate(r["declutter_rate"], r["declutter_rate_ci95"], r["parts_removed"], r["parts_at_start"]),
+              "declutter, parts that fit the jaws": _ratio_rate(r["declutter_rate_graspable"], r["declutter_rate_graspable_ci95"],
+                                                               r["parts_removed_that_fit"], r["parts_fit_the_jaws"]),
+              "spills": value(r["spills"], "parts", r["parts_at_start"]),
+              "rounds cleared": value(r["rounds_cleared"], "rounds", r["rounds"])}
+    ended = ", ".join(f"{k} {n}" for k, n in r["finish_reasons"].items()) or "-"
+    text = (f"grasp success {_pct(values['success'])} of {r['attempts']}; declutter {_pct(values['declutter'])} "
+            f"({r['parts_removed']} of {r['parts_at_start']}), of the parts that fit the jaws (<= {r['jaw_opening_mm']:.0f} mm) "
+            f"{_pct(values['declutter, parts that fit the jaws'])}; {r['rounds_cleared']} of {r['rounds']} rounds cleared; "
+            f"spills {r['spills']}; rounds ended: {ended}")
+    return values, text
+
+
+def clutter_removal(data: dict) -> Measured:
+    r = data["result"]
+    values, text = clearing_values(r)
+    values["cycle time median"] = value(r["cycle_time_s_median"], "s")
+    values["dead time median"] = value(1e3 * r["dead_time_s_median"], "ms")
+    return Measured(values, r["attempts"], "attempts", f"{text}; cycle {_g(r['cycle_time_s_median'])} s, dead time median "
+                                                        f"{_g(1e3 * r['dead_time_s_median'], 3)} ms; VGN 60.7% / 44.0% (pile)")
 
 
 def piston_rods(data: dict) -> Measured:
@@ -399,10 +434,26 @@ FIGURES: tuple[FigureSpec, ...] = (
     FigureSpec("control", "controller cycle compute over 10 minutes of real-time work (piles of 20, a fresh cell per pile; SCHED_FIFO)",
                ("binpick", "bench", "control", "--duration", "600"), ("binpick", "bench", "control", "--duration", "60"),
                bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), control, long=True),
-    FigureSpec("unknown-objects", "unknown objects, 261 attempts per mode on mixed piles of 12 (Section IV-A), in-process lockstep",
-               ("binpick", "experiment", "unknown-objects", "--attempts", "261"),
+    FigureSpec("unknown-objects", "unknown objects, 200 attempts per mode on all_mixed piles of 12 (Section IV-A), in-process lockstep",
+               ("binpick", "experiment", "unknown-objects", "--attempts", "200"),
                ("binpick", "experiment", "unknown-objects", "--attempts", "10"),
                experiment_config("experiments.unknown_objects"), unknown_objects, json_name="summary.json", long=True),
+    FigureSpec("unknown-objects-holdout", "unknown objects the project never tuned on: the held-out random meshes, piles of 12, 200 attempts, pipelined",
+               ("binpick", "experiment", "unknown-objects", "--holdout", "--attempts", "200", "--modes", "pipelined"),
+               ("binpick", "experiment", "unknown-objects", "--holdout", "--attempts", "10", "--modes", "pipelined"),
+               experiment_config("experiments.unknown_objects"), unknown_objects, json_name="summary.json", long=True),
+    FigureSpec("clutter-pile", "clutter removal, VGN's protocol: 40 rounds of 5 all_mixed parts poured as a pile",
+               ("binpick", "experiment", "clutter-removal", "--scene", "pile", "--rounds", "40"),
+               ("binpick", "experiment", "clutter-removal", "--scene", "pile", "--rounds", "2"),
+               experiment_config("experiments.clutter_removal"), clutter_removal, json_name="summary.json", long=True),
+    FigureSpec("clutter-packed", "clutter removal, VGN's protocol: 40 rounds of 5 all_mixed parts stood upright side by side (packed)",
+               ("binpick", "experiment", "clutter-removal", "--scene", "packed", "--rounds", "40"),
+               ("binpick", "experiment", "clutter-removal", "--scene", "packed", "--rounds", "2"),
+               experiment_config("experiments.clutter_removal"), clutter_removal, json_name="summary.json", long=True),
+    FigureSpec("clutter-12", "clutter removal, 10 rounds of 12 all_mixed parts poured as a pile (the bin-clearing goal's pile size)",
+               ("binpick", "experiment", "clutter-removal", "--parts", "12", "--rounds", "10"),
+               ("binpick", "experiment", "clutter-removal", "--parts", "12", "--rounds", "1"),
+               experiment_config("experiments.clutter_removal"), clutter_removal, json_name="summary.json", long=True),
     FigureSpec("piston-rods", "known parts, 50 trials, one rod in the bin per trial (Section IV-B)",
                ("binpick", "experiment", "piston-rods", "--trials", "50", "--seed", "1000"),
                ("binpick", "experiment", "piston-rods", "--trials", "3", "--seed", "1000"),

@@ -46,8 +46,10 @@ from bench._microbench import report, time_calls
 GAP_REST_M, GAP_HELD_M = 0.004, 0.0275
 
 
-def _transfer(cell, cfg: ControllerConfig):
-    """(q, qd, motions at S) of the commanded transfer from above the bin to above the feeder."""
+def commanded_transfer(cell, cfg: ControllerConfig):
+    """(q, qd, motions at S, g_B) of the transfer the known-part program commands from above the bin
+    to above the feeder (ruckig with the excitation superposed), sampled every cycle; also the
+    estimator oracle's motion (tests/estimation/oracle.py)."""
     arm = ArmModel(cell)
     X = np.eye(4)
     X[:3, :3] = np.diag([1.0, -1.0, -1.0])
@@ -94,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     part = known_part_description(cfg.known_part)
     reference = load_reference(cfg.known_part)
     threshold = load_threshold(cfg.known_part) or StopRule.threshold_for(cfg.stop_confidence)
-    q, qd, motions, g_B = _transfer(cell, cfg)
+    q, qd, motions, g_B = commanded_transfer(cell, cfg)
 
     def new_estimation():
         # the program's own construction; no switch, so every cycle of the transfer runs the rule

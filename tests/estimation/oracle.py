@@ -20,18 +20,16 @@ from functools import lru_cache
 import numpy as np
 import pinocchio as pin
 
+from bench.estimation import commanded_transfer
 from binpick.cell.cell import load_cell
 from binpick.dynamics.load_model import com, data_matrix, inertia_about_com, transform_phi
 from binpick.geometry.transforms import make_X, rot_z
 from binpick.robot import RX60, tool_motion
-from services.estimation.arm import ArmModel
 from services.estimation.config import ControllerConfig
 from services.estimation.inertial import augment_with_offset, effective_wrench_covariance
-from services.estimation.known_part.excitation_choice import make_excitation, sample_transfer
 from services.estimation.known_part.grasp_pose import known_part_description
 from services.estimation.known_part.online_estimator import EstimatorSettings, ObjectEstimate, OnlineInertialEstimator
 from services.estimation.known_part.sensor_noise import SensorNoise
-from services.estimation.motion import JointLimits
 from services.estimation.sensor_frame import SensorFrame
 
 CELL = load_cell()
@@ -46,16 +44,7 @@ QUANTUM_RAD = 2.0 * np.pi / SETTINGS.encoder_counts_per_rev
 @lru_cache(maxsize=1)
 def transfer():
     """(q, qd, motions at S) of the commanded transfer from above the bin to above the feeder."""
-    arm = ArmModel(CELL)
-    X = np.eye(4)
-    X[:3, :3] = np.diag([1.0, -1.0, -1.0])
-    X[:3, 3] = CELL.bin.floor_centre_W + [0.0, 0.0, 0.32]
-    q_a = arm.ik_gripper(X, np.array([-0.14, 0.37, 1.82, 0.0, 0.95, 3.0]))
-    X[:3, 3] = CELL.feeder.X_WF[:3, 3] + [0.0, 0.0, 0.10]
-    q_b = arm.ik_gripper(X, q_a)
-    exc = make_excitation(CONFIG.excitation_amplitude_rad, CONFIG.excitation_base_frequency_hz, CONFIG.excitation_ramp_s)
-    q, qd, qdd, _ = sample_transfer(q_a, q_b, JointLimits.of(RX60, CONFIG.limit_scale), exc, CONFIG.dt_s)
-    motions = [tool_motion(q[k], qd[k], qdd[k], RX60, X_FT=CELL.X_FS, g_B=G_B) for k in range(len(q))]
+    q, qd, motions, _ = commanded_transfer(CELL, CONFIG)
     return q, qd, motions
 
 

@@ -59,3 +59,13 @@ def recorded_requests(path: str | Path) -> list[RecordedRequest]:
                                    [replace(frames[t], seq=q) for t, q in zip(res.frame_stamps_ns, res.frame_seqs)], exclude,
                                    req.exclude_radius_m, req, res))
     return out
+
+
+def result_without_timings(msg: vision_pb2.GripperPoseResult) -> bytes:
+    """A result's bytes without what the wall clock measured (timings, the sequence number): what two
+    runs of the same request must agree on bit for bit."""
+    copy = vision_pb2.GripperPoseResult()
+    copy.CopyFrom(msg)
+    copy.ClearField("timings")
+    copy.header.seq = 0
+    return copy.SerializeToString(deterministic=True)

@@ -16,17 +16,9 @@ from services.vision.algorithm.params import service_params
 from services.vision.algorithm.pipeline import GripperPoseEstimator
 from services.vision.engine import PoseReply, PoseRequest
 from services.vision.messages import result_msg
-from services.vision.recorded import recorded_requests
+from services.vision.recorded import recorded_requests, result_without_timings
 
 RECORDED = recorded_requests(Path(__file__).resolve().parents[1] / "fixtures" / "vision_hard_frames.mcap")
-
-
-def comparable(msg: vision_pb2.GripperPoseResult) -> bytes:
-    copy = vision_pb2.GripperPoseResult()
-    copy.CopyFrom(msg)
-    copy.ClearField("timings")
-    copy.header.seq = 0
-    return copy.SerializeToString(deterministic=True)
 
 
 def test_the_fixture_holds_late_and_no_pose_requests():
@@ -44,4 +36,4 @@ def test_recorded_frames_give_the_recorded_results(i):
     result = est.compute([f.depth_mm for f in rec.frames], rec.exclude_p_W, rec.exclude_radius_m)
     request = PoseRequest(rec.request.header.stamp_ns, rec.grasp, rec.request.n_frames, rec.request.min_frame_stamp_ns,
                           rec.exclude_p_W, rec.exclude_radius_m)
-    assert comparable(result_msg(PoseReply(request, result, rec.frames))) == comparable(rec.result)
+    assert result_without_timings(result_msg(PoseReply(request, result, rec.frames))) == result_without_timings(rec.result)

@@ -5,6 +5,7 @@ emulator refused no command (all read back from the run's MCAP recording)."""
 from __future__ import annotations
 
 import json
+import subprocess
 from collections import Counter
 
 import numpy as np
@@ -16,15 +17,28 @@ from binpick.msgs.convert import pose_X
 from binpick.robot.parameters import RX60
 from services.estimation.motion import JointLimits, limit_violations
 from services.recorder.samples import iter_samples
-from tests.conftest import run_binpick
+from tests.conftest import binpick_cmd, free_port
 
 SCENARIO, SEED, PARTS = "mixed_metal", 3, 3   # three metal blanks; two stand out of the floor, one is a thin plate
 
 
-def run_demo(run_dir) -> dict:
-    run_binpick("demo", "--lockstep", "--scenario", SCENARIO, "--seed", str(SEED), "--parts", str(PARTS),
-                "--run-dir", str(run_dir), "--max-wall-s", "400", "--max-sim-s", "120", timeout=500)
-    return json.loads((run_dir / "summary.json").read_text())
+def run_demos(*run_dirs) -> list[dict]:
+    """The same seeded lockstep demo in each folder, all at once (lockstep: the machine's load
+    changes how long a run takes, not what it does)."""
+    logs = [open(d.parent / f"{d.name}.log", "w") for d in run_dirs]
+    procs = [subprocess.Popen(binpick_cmd("demo", "--lockstep", "--scenario", SCENARIO, "--seed", str(SEED), "--parts", str(PARTS),
+                                          "--run-dir", str(d), "--port", str(free_port()), "--max-wall-s", "400", "--max-sim-s", "120"),
+                              stdout=log, stderr=subprocess.STDOUT) for d, log in zip(run_dirs, logs)]
+    try:
+        codes = [p.wait(timeout=500) for p in procs]
+    finally:
+        for p, log in zip(procs, logs):
+            if p.poll() is None:
+                p.kill()
+            log.close()
+    for d, code in zip(run_dirs, codes):
+        assert code == 0, (d.parent / f"{d.name}.log").read_text()
+    return [json.loads((d / "summary.json").read_text()) for d in run_dirs]
 
 
 def recorded(run_dir, topic: keys.Topic) -> list:
@@ -44,7 +58,7 @@ def events(run_dir) -> list[tuple]:
 @pytest.mark.slow
 def test_lockstep_cell_clears_a_pile_deterministically_within_limits(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
-    summary = run_demo(a)
+    summary, _ = run_demos(a, b)
     cell = load_cell()
     truth = recorded(a, keys.TRUTH_PARTS)
     in_bin = lambda m: {p.name for p in m.parts if cell.bin.contains_xy(pose_X(p.X_WO)[:3, 3])}
@@ -72,7 +86,6 @@ def test_lockstep_cell_clears_a_pile_deterministically_within_limits(tmp_path):
     states = recorded(a, keys.ROBOT_STATE)
     assert states[-1].commands_refused == 0 and states[-1].fault.code == 0
 
-    run_demo(b)
     ea, eb = events(a), events(b)
     assert len(ea) > 10
     assert ea == eb

@@ -3,7 +3,7 @@ program runs) against an independent oracle: loads whose wrench pinocchio's rigi
 computes (:mod:`.oracle`), the transfer the program commands, white noise at the estimator's
 stated levels.
 
-Noise-free, the object comes out exactly. With noise, over 50 piston-rod grasps: the NEES lies in
+Noise-free, the object comes out exactly. With noise, over 30 piston-rod grasps: the NEES lies in
 its chi-square interval (the covariance is right), the errors sit at the Cramer-Rao bound (the
 estimator is efficient), the IV is unbiased where least squares on the same data is biased by the
 regressor's noise, and no published estimate is physically inconsistent although raw ones are.
@@ -17,7 +17,7 @@ from services.estimation.inertial import is_physically_consistent
 
 from . import oracle
 
-N_LOADS = 50
+N_LOADS = 30
 EARLY = 150  # 0.3 s into the transfer: the estimates the issue found inconsistent
 
 

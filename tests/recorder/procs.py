@@ -61,7 +61,7 @@ def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout_s: float = 20
     return proc.wait(timeout=timeout_s)
 
 
-def wait_alive(session, name: str, timeout_s: float = 15) -> bool:
+def wait_alive(session, name: str, timeout_s: float = 60) -> bool:  # a loaded machine starts a service slowly
     from binpick.transport import alive_services
 
     deadline = time.monotonic() + timeout_s

@@ -19,14 +19,27 @@ from conftest import binpick_cmd
 TRAFFIC = Path(__file__).with_name("traffic.py")
 
 
+STARTED: list[subprocess.Popen] = []  # killed after each test (tests/recorder/conftest.py), whatever it asserted
+
+
 def start_recorder(endpoint: str, path: Path, log: Path, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen(binpick_cmd("record", "-o", str(path), "--connect", endpoint, *extra),
-                            stdout=subprocess.DEVNULL, stderr=open(log, "w"))
+    STARTED.append(subprocess.Popen(binpick_cmd("record", "-o", str(path), "--connect", endpoint, *extra),
+                                    stdout=subprocess.DEVNULL, stderr=open(log, "w")))
+    return STARTED[-1]
 
 
 def start_traffic(endpoint: str, steps: int, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, str(TRAFFIC), "--connect", endpoint, "--steps", str(steps), *extra],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    STARTED.append(subprocess.Popen([sys.executable, str(TRAFFIC), "--connect", endpoint, "--steps", str(steps), *extra],
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+    return STARTED[-1]
+
+
+def kill_leftovers() -> None:
+    while STARTED:
+        proc = STARTED.pop()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
 
 
 def traffic_counts(proc: subprocess.Popen, timeout_s: float = 60) -> dict[str, int]:

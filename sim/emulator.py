@@ -156,6 +156,7 @@ class CellEmulator:
         self._resync = False
         self.fault: Fault = NO_FAULT
         self.n_received = self.n_held = self.n_refused = 0
+        self.n_faults = 0  # drive faults raised (a fault held over several refused commands counts once)
         g = self.cell.gripper
         self.pneumatic = PneumaticDrive(g.valve_delay_s, g.pressure_time_constant_s, g.grip_force_n,
                                         closed=gripper_closed)
@@ -295,6 +296,7 @@ class CellEmulator:
             self.config.drive.acceleration_margin, self.step_index,
         )
         if fault.code != FaultCode.NONE:
+            self.n_faults += self.fault.code == FaultCode.NONE
             self.fault = fault
             self.n_refused += 1
             self.v_last = np.zeros(6)
@@ -366,6 +368,7 @@ class CellEmulator:
             origin = (f"command for step {jc.step} at step {self.step_index}" if fresh
                       else "extrapolated setpoint") + (f", after {extrapolated_before} extrapolated" if extrapolated_before else "")
             fault = replace(fault, message=f"{fault.message} ({origin})")
+            self.n_faults += self.fault.code == FaultCode.NONE
             self.fault = fault
             self.n_refused += 1
             self.v_last = np.zeros(6)

@@ -180,6 +180,8 @@ def run_lockstep(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
         o = emu.step(Command(jc, inbox.take_gripper(emu.step_index)))
         pubs.step(o)
         frame.stats.count("steps")
+        if o.robot.fault.code:
+            frame.stats.set_value("drive_faults", emu.n_faults)
 
 
 class CameraStats:
@@ -243,6 +245,7 @@ def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
         frame.stats.set_value("late_ticks", stats.late_ticks)
         frame.stats.set_value("commands_applied_late", emu.n_late_applied)
         frame.stats.set_value("commands_extrapolated", emu.n_extrapolated)
+        frame.stats.set_value("drive_faults", emu.n_faults)
         camera_stats.update(emu)
         if time.monotonic() - t_report > 10.0:
             log.info("real-time factor %.3f, late ticks %d, max lag %.1f ms; %s", stats.real_time_factor,

@@ -476,6 +476,11 @@ class Launcher:
         """Every pid each service has had, oldest first."""
         return {name: list(run.pids) for name, run in self.runs.items()}
 
+    @property
+    def t0_s(self) -> float:
+        """The monotonic time that events' ``t_s`` count from."""
+        return self._t0
+
     def states(self) -> dict[str, State]:
         return {name: run.state for name, run in self.runs.items()}
 

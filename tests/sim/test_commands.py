@@ -33,6 +33,9 @@ def test_setpoint_past_a_joint_limit_is_refused_and_the_arm_holds():
     assert np.abs(outs[-1].robot.position_rad - enc0).max() < 1e-4
     o = e.step(Command(JointCommand(e.step_index, q0, reset_fault=True)))
     assert o.robot.fault.code == FaultCode.NONE
+    assert e.n_faults == 1  # one fault, however many commands it refused (the stats key's drive_faults)
+    e.step(Command(JointCommand(e.step_index, bad)))
+    assert e.n_faults == 2
 
 
 def test_jump_no_drive_could_follow_is_refused_without_teleport():
@@ -190,3 +193,4 @@ def test_a_realtime_drive_fault_says_where_the_setpoint_came_from():
     o = e.step(Command(JointCommand(e.step_index, q0 + v * dt, v)))
     assert o.robot.fault.code == FaultCode.VELOCITY_JUMP
     assert f"(command for step {e.step_index - 1} at step {e.step_index - 1})" in o.robot.fault.message
+    assert e.n_faults == 1

@@ -49,6 +49,7 @@ class Received:
     receive_wall_ns: int
     payload: bytes
     new_stream: bool = False  # the first sample of a sender that replaced another on this key (a restart)
+    sender: int | None = None  # the publisher's id from the attachment (None: no attachment; 0: not known)
 
 
 class TypedPublisher:
@@ -199,6 +200,7 @@ def decode_sample(sample: zenoh.Sample, topic: keys.Topic | None, drops: DropCou
         receive_wall_ns=time.time_ns(),
         payload=payload,
         new_stream=new_stream,
+        sender=attachment.sender if attachment else None,
     )
 
 

@@ -17,6 +17,10 @@ from services.vision.algorithm.pipeline import GripperPoseEstimator
 from services.vision.algorithm.result import VisionResult
 
 
+# requests from clients without a sender id that may wait at once (see VisionEngine.submit)
+MAX_ANONYMOUS_PENDING = 4
+
+
 @dataclass(frozen=True)
 class DepthSample:
     seq: int
@@ -32,6 +36,7 @@ class PoseRequest:
     min_frame_stamp_ns: int
     exclude_p_W: np.ndarray | None = None  # (K, 3) failed grasps: no pose near them
     exclude_radius_m: float = 0.0
+    sender: int | None = None  # who asked (the publisher's id; None: a client without one)
 
 
 @dataclass
@@ -62,10 +67,24 @@ class VisionEngine:
         self.pending = kept
         return dropped
 
-    def submit(self, request: PoseRequest) -> None:
+    def submit(self, request: PoseRequest) -> bool:
+        """Queue ``request``. A sender waits on one request at a time (the controller's VisionLink
+        keeps one outstanding): a newer one from the same sender replaces the one still pending, so
+        a client that floods requests costs one pose at a time, not a queue of them. Requests of
+        clients without a sender id (a replay, a bare Zenoh put) cannot be told apart: at most
+        ``MAX_ANONYMOUS_PENDING`` of them wait, the oldest is dropped. Returns True if one was dropped."""
         if request.n_frames <= 0:
             request.n_frames = self.n_frames
-        self.pending.append(request)
+        if request.sender:
+            kept = [r for r in self.pending if r.sender != request.sender]
+        else:
+            anonymous = [r for r in self.pending if not r.sender]
+            oldest = anonymous[0] if len(anonymous) >= MAX_ANONYMOUS_PENDING else None
+            kept = [r for r in self.pending if r is not oldest]
+        dropped = len(kept) < len(self.pending)
+        kept.append(request)
+        self.pending = kept
+        return dropped
 
     def ready(self) -> list[PoseReply]:
         """Compute every pending request whose n frames (the first n at or after its minimum stamp) are in."""

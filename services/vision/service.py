@@ -29,6 +29,9 @@ from services.vision.engine import DepthSample, PoseRequest, VisionEngine
 from services.vision.messages import correlation_image, gripper_pose_msg, result_msg
 
 log = logging.getLogger("binpick.vision")
+# messages taken from the inbox before the ready requests are computed (frames come at 30 Hz:
+# a batch this long is a flood of requests)
+MAX_BATCH = 4096
 
 
 def depth_sample(received, shape_px: tuple[int, int]) -> DepthSample:
@@ -66,31 +69,14 @@ class VisionService:
         self.last_frame_stamp_ns: int | None = None
 
     def handle(self, received) -> None:
+        self.handle_all([received])
+
+    def handle_all(self, batch: list) -> None:
+        """Take every message of ``batch`` (what queued while the last pose was computed), then
+        compute the requests that are ready once: a burst of requests waits as one per sender."""
         sample = None
-        if isinstance(received.msg, vision_pb2.GripperPoseRequest):
-            req = received.msg
-            exclude = np.array([[p.x, p.y, p.z] for p in req.exclude_p_w]) if req.exclude_p_w else None
-            self.engine.submit(PoseRequest(int(req.header.stamp_ns), GraspType.INNER if req.grasp_type == vision_pb2.INNER else GraspType.OUTER,
-                                           int(req.n_frames), int(req.min_frame_stamp_ns), exclude, req.exclude_radius_m))
-            self.stats.count("requests")
-        else:
-            try:
-                sample = depth_sample(received, self.shape_px)
-            except MalformedMessage as exc:
-                self.frame.drops.add(received.key, str(exc), exc.reason)
-                return
-            if received.new_stream or (self.last_frame_stamp_ns is not None and sample.stamp_ns < self.last_frame_stamp_ns):
-                dropped = self.engine.restart(sample.stamp_ns)
-                self.stats.count("depth_stream_restarts")
-                log.warning("the depth stream started over at %.3f s (a restarted camera): %d old requests dropped",
-                            sample.stamp_ns * 1e-9, dropped)
-                self.last_frame_stamp_ns = None
-            self.engine.add_frame(sample)
-            self.stats.count("frames")
-            if self.last_frame_stamp_ns is not None and sample.stamp_ns > self.last_frame_stamp_ns:
-                self.frame_gap.add((sample.stamp_ns - self.last_frame_stamp_ns) * 1e-6)
-            self.last_frame_stamp_ns = sample.stamp_ns
-            self.frame.last_stamp_ns = sample.stamp_ns
+        for received in batch:
+            sample = self._take(received) or sample
         cpu0_s = time.thread_time()
         replies = self.engine.ready()
         cpu_ms = 1e3 * (time.thread_time() - cpu0_s)
@@ -98,6 +84,37 @@ class VisionService:
             self.publish(reply, cpu_ms / len(replies))
         if sample is not None and self.on_frame is not None:
             self.on_frame(sample)
+
+    def _take(self, received) -> DepthSample | None:
+        """A request into the engine's queue, or a depth frame into its ring (returned)."""
+        if isinstance(received.msg, vision_pb2.GripperPoseRequest):
+            req = received.msg
+            exclude = np.array([[p.x, p.y, p.z] for p in req.exclude_p_w]) if req.exclude_p_w else None
+            replaced = self.engine.submit(PoseRequest(int(req.header.stamp_ns), GraspType.INNER if req.grasp_type == vision_pb2.INNER
+                                                      else GraspType.OUTER, int(req.n_frames), int(req.min_frame_stamp_ns), exclude,
+                                                      req.exclude_radius_m, received.sender))
+            self.stats.count("requests")
+            if replaced:
+                self.stats.count("requests_superseded")
+            return None
+        try:
+            sample = depth_sample(received, self.shape_px)
+        except MalformedMessage as exc:
+            self.frame.drops.add(received.key, str(exc), exc.reason)
+            return None
+        if received.new_stream or (self.last_frame_stamp_ns is not None and sample.stamp_ns < self.last_frame_stamp_ns):
+            dropped = self.engine.restart(sample.stamp_ns)
+            self.stats.count("depth_stream_restarts")
+            log.warning("the depth stream started over at %.3f s (a restarted camera): %d old requests dropped",
+                        sample.stamp_ns * 1e-9, dropped)
+            self.last_frame_stamp_ns = None
+        self.engine.add_frame(sample)
+        self.stats.count("frames")
+        if self.last_frame_stamp_ns is not None and sample.stamp_ns > self.last_frame_stamp_ns:
+            self.frame_gap.add((sample.stamp_ns - self.last_frame_stamp_ns) * 1e-6)
+        self.last_frame_stamp_ns = sample.stamp_ns
+        self.frame.last_stamp_ns = sample.stamp_ns
+        return sample
 
 
 def main(argv: list[str]) -> int:
@@ -150,8 +167,13 @@ def main(argv: list[str]) -> int:
         frame.ready()
         while not frame.stop.is_set():
             try:
-                received = inbox.get(timeout=0.2)
+                batch = [inbox.get(timeout=0.2)]
             except queue.Empty:
                 continue
-            service.handle(received)
+            while len(batch) < MAX_BATCH:
+                try:
+                    batch.append(inbox.get_nowait())
+                except queue.Empty:
+                    break
+            service.handle_all(batch)
     return 0

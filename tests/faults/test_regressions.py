@@ -272,3 +272,56 @@ def test_a_stop_under_load_writes_what_it_can_in_its_drain_time_and_counts_the_r
     kept = sum(k.count for k in info.keys)
     assert info.finalised and 0 < kept < 150
     assert kept + info.recorder_dropped == 200
+
+
+def _vision_service():
+    import types
+
+    from binpick.cell.cell import load_cell
+    from binpick.cell.gripper import load_gripper
+    from binpick.service.stats import Stats
+    from services.vision.engine import VisionEngine
+    from services.vision.service import VisionService
+
+    cell = load_cell()
+    replies = []
+    frame = types.SimpleNamespace(stats=Stats("vision"), drops=DropCounter(), last_stamp_ns=0)
+    service = VisionService(VisionEngine(cell, load_gripper("parallel_jaw")), frame, (cell.camera.height, cell.camera.width),
+                            lambda reply, cpu_ms: replies.append(reply))
+    return service, replies
+
+
+def _received(topic: keys.Topic, msg, sender: int | None, seq: int):
+    att = None if sender is None else codec.Attachment(seq, 0, sender).to_bytes()
+    return decode_sample(FakeSample(topic.key(CELL), codec.encode(msg), att), topic, DropCounter())
+
+
+@pytest.mark.parametrize("flood_sender", [None, 7], ids=["no-sender-id", "one-sender"])
+def test_a_flood_of_pose_requests_costs_vision_a_few_poses_and_the_controller_is_answered(flood_sender):
+    """Was: a flood of vision/request (2.85k/s); vision computed every request in turn, the
+    controller's request waited behind thousands of them."""
+    from services.vision.engine import MAX_ANONYMOUS_PENDING
+    from binpick.msgs.v1 import vision_pb2
+
+    service, replies = _vision_service()
+    h, w = service.shape_px
+    frames = []
+    for i in range(3):
+        img = RawImage(width=w, height=h, step=2 * w, encoding="16UC1", frame_id="kinect",
+                       data=np.full((h, w), 1200, dtype="<u2").tobytes())
+        codec.set_stamp_ns(img, 1_000_000_000 + 33_333_334 * i)
+        frames.append(_received(keys.KINECT_DEPTH, img, 1, i))
+    service.handle_all(frames)
+
+    def request(stamp_ns: int, sender, seq: int):
+        req = vision_pb2.GripperPoseRequest(n_frames=1, grasp_type=vision_pb2.OUTER)
+        req.header.stamp_ns = stamp_ns
+        return _received(keys.VISION_REQUEST, req, sender, seq)
+
+    flood = [request(1_100_000_000 + i, flood_sender, i) for i in range(500)]
+    controller = request(1_050_000_000, 42, 0)
+    service.handle_all(flood[:250] + [controller] + flood[250:])  # what queued while vision computed
+    answered = [r.request.stamp_ns for r in replies]
+    assert 1_050_000_000 in answered
+    assert len(replies) <= 1 + (1 if flood_sender else MAX_ANONYMOUS_PENDING)
+    assert service.stats.counters["requests"] == 501 and service.engine.pending == []

@@ -168,9 +168,11 @@ class CycleLog:
 class Cell:
     """One real-time cell as ``binpick demo`` deploys it, and the campaign's session in it."""
 
-    def __init__(self, args: argparse.Namespace, run_dir: Path, log: Callable[[str], None]):
+    def __init__(self, args: argparse.Namespace, run_dir: Path, log: Callable[[str], None],
+                 interrupted: threading.Event | None = None):
         from experiments import demo
 
+        self.interrupted = interrupted or threading.Event()
         self.cell = args.cell
         self.run_dir = run_dir
         self.endpoint = f"tcp/127.0.0.1:{demo.free_port()}"
@@ -195,14 +197,17 @@ class Cell:
         for topic in INPUTS:
             self._latest[topic.suffix] = self.session.declare_subscriber(topic.key(self.cell), zenoh.handlers.RingChannel(1))
         self.stats = StatsPoller(self.session, self.cell)
+        for topic in INPUTS + FOXGLOVE_KEYS:  # declared now: a case's bytes go out at once, none before a route exists
+            self._pubs[topic.suffix] = TypedPublisher(self.session, topic, self.cell)
+        time.sleep(0.5)
 
     def poll(self) -> None:
         self.launcher.poll()
 
     def wait(self, seconds: float, until: Callable[[], bool] | None = None) -> bool:
-        """Supervise for ``seconds`` or until ``until()``; True if ``until`` came true."""
+        """Supervise for ``seconds`` or until ``until()`` (or the campaign's Ctrl-C); True if ``until`` came true."""
         deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not self.interrupted.is_set():
             self.poll()
             if until is not None and until():
                 return True
@@ -438,7 +443,13 @@ class Case:
     run: Callable[[Cell, argparse.Namespace], Fault]
 
 
+def case_baseline(cell: Cell, args) -> Fault:
+    t0 = time.monotonic()
+    return Fault(t0, t0, note="no fault")
+
+
 CASES: tuple[Case, ...] = (
+    Case("baseline", "no fault: the cell as it runs, judged the same way (what the machine's load alone does)", case_baseline),
     Case("command_3_positions", "robot/command with 3 positions instead of 6, at the current step (was: the emulator crashed)",
          case_command_3_positions),
     Case("depth_step_1281", "a depth RawImage of 640 x 480 whose step is 1281, not 2 x width (was: vision crashed)",
@@ -488,13 +499,15 @@ def judge(case: Case, fault: Fault, cell: Cell, before: dict, after: dict, t_end
     t0 = cell.launcher.t0_s
     events = [e for e in cell.launcher.events if fault.t0 <= t0 + e.t_s <= t_end]
     crashes, expected_exit, restarted_for_stall = [], False, set()
-    for e in events:
+    for e in cell.launcher.events:
         if e.kind == "stall_restart":
             restarted_for_stall.add(e.service)
         if e.kind != "crashed":
             continue
-        if e.service in restarted_for_stall:  # the launcher stopped it for a stall: counted as one below
+        if e.service in restarted_for_stall:  # the launcher stopped it for a stall: a stall (counted below), no crash
             restarted_for_stall.discard(e.service)
+            continue
+        if not fault.t0 <= t0 + e.t_s <= t_end:
             continue
         if (fault.killed_pid is not None and e.service == fault.target and e.data.get("code") == -signal.SIGKILL
                 and not expected_exit):
@@ -583,6 +596,7 @@ class Campaign:
         self.root = root
         self.cells: list[Cell] = []
         self.stops: list[dict] = []  # how far behind each cell's recorder was when the campaign stopped it
+        self.interrupted = threading.Event()
         self.cell: Cell | None = None
         root.mkdir(parents=True, exist_ok=True)
         self._log = open(root / "bench.log", "a", buffering=1)
@@ -609,7 +623,7 @@ class Campaign:
             self.cell = None
         if self.cell is None:
             run_dir = self.root / f"cell{len(self.cells)}"
-            self.cell = Cell(self.args, run_dir, self.log)
+            self.cell = Cell(self.args, run_dir, self.log, self.interrupted)
             self.cells.append(self.cell)
             t = time.monotonic()
             self.cell.start()
@@ -726,11 +740,10 @@ def main(argv: list[str]) -> int:
     campaign = Campaign(args, root)
     rows: list[dict] = []
     t_start = time.monotonic()
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: campaign.interrupted.set())
     try:
         for case in cases:
-            if stop.is_set():
+            if campaign.interrupted.is_set():
                 break
             try:
                 row = campaign.run_case(case)

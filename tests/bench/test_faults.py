@@ -1,0 +1,99 @@
+"""``binpick bench faults``: how a case is judged from the launcher's events, the stats keys and the
+cycle events (in process), and two cheap cases end to end against a real-time cell (long)."""
+from __future__ import annotations
+
+import json
+import signal
+import types
+
+import pytest
+
+from bench import faults
+from binpick.launch.launcher import LaunchEvent
+
+
+def _cell(events, placed=(), drive_fault_events=()):
+    cycles = faults.CycleLog(placed=list(placed), drive_fault_events=list(drive_fault_events))
+    return types.SimpleNamespace(launcher=types.SimpleNamespace(t0_s=100.0, events=events), cycles=cycles)
+
+
+def _stats(**by_service):
+    return {s: dict(by_service.get(s, {})) for s in faults.SERVICES}
+
+
+def _judge(fault, events, placed=(), before=None, after=None, drive_fault_events=()):
+    case = faults.Case("x", "", lambda cell, args: fault)
+    return faults.judge(case, fault, _cell(events, placed, drive_fault_events), before or _stats(), after or _stats(),
+                        t_end=fault.t1 + 20.0, max_recovery_s=10.0, load1=0.5)
+
+
+def test_the_campaigns_own_kill_is_no_crash_but_a_second_exit_is():
+    fault = faults.Fault(t0=110.0, t1=110.0, target="sim", killed_pid=7)
+    killed = LaunchEvent(10.5, "sim", "crashed", "crashed (killed by SIGKILL)", {"code": -signal.SIGKILL})
+    row = _judge(fault, [killed], placed=[115.0])
+    assert (row["crashes"], row["recovery_s"], row["passed"]) == (0, 5.0, True)
+    again = LaunchEvent(14.0, "sim", "crashed", "crashed (exit code 1)\n    | Traceback", {"code": 1})
+    row = _judge(fault, [killed, again], placed=[115.0])
+    assert row["crashes"] == 1 and row["crash_lines"] == ["sim: crashed (exit code 1)"] and not row["passed"]
+
+
+def test_a_stall_of_the_stopped_service_is_expected_one_after_it_or_of_another_is_not():
+    fault = faults.Fault(t0=110.0, t1=112.0, target="controller", stopped=True)
+    during = LaunchEvent(10.2, "controller", "stalled", "alive but no progress for 100 ms", {})
+    after = LaunchEvent(13.0, "controller", "stalled", "alive but no progress for 100 ms", {})
+    other = LaunchEvent(11.0, "vision", "stalled", "alive but no progress for 500 ms", {})
+    row = _judge(fault, [during], placed=[116.0])
+    assert (row["stalls"], row["stalls_expected"], row["passed"]) == (0, 1, True)
+    row = _judge(fault, [during, after, other], placed=[116.0])
+    assert (row["stalls"], row["stalls_expected"], row["passed"]) == (2, 1, False)
+
+
+def test_a_restart_for_a_stall_is_a_stall_not_a_crash():
+    fault = faults.Fault(t0=110.0, t1=110.0)
+    events = [LaunchEvent(9.0, "vision", "stall_restart", "no progress for 2 s: stopping pid 3", {}),
+              LaunchEvent(11.0, "vision", "crashed", "crashed (exit code 0)", {"code": 0})]
+    row = _judge(fault, events, placed=[112.0])
+    assert (row["crashes"], row["stalls"]) == (0, 0)  # the stall began before the case: not its
+    events[0] = LaunchEvent(10.5, "vision", "stall_restart", "no progress for 2 s: stopping pid 3", {})
+    row = _judge(fault, events, placed=[112.0])
+    assert (row["crashes"], row["stalls"]) == (0, 1)
+
+
+def test_losses_faults_and_a_slow_recovery_fail_a_case():
+    fault = faults.Fault(t0=110.0, t1=110.0, sent=1)
+    before = _stats(recorder={"dropped_backlog": 3.0}, sim={"drive_faults": 1.0, "dropped_malformed": 2.0})
+    after = _stats(recorder={"dropped_backlog": 5.0, "malformed": 1.0}, sim={"drive_faults": 1.0, "dropped_malformed": 3.0})
+    row = _judge(fault, [], placed=[105.0, 112.0], before=before, after=after)
+    assert (row["messages_lost"], row["drive_faults"], row["recovery_s"]) == (2, 0, 2.0)
+    assert row["refused"] == {"sim": 1, "vision": 0, "controller": 0, "recorder": 1} and not row["passed"]
+    row = _judge(fault, [], placed=[125.0], drive_fault_events=[111.0])
+    assert (row["drive_faults"], row["recovery_s"], row["passed"]) == (1, 15.0, False)
+    assert _judge(fault, [], placed=[])["recovery_s"] is None
+
+
+def test_cases_are_chosen_by_name_or_pattern_in_the_tables_order():
+    assert [c.name for c in faults.select_cases("kill_sim,command_*")] == ["kill_sim", "command_3_positions", "command_stamp_2_64"]
+    assert len(faults.select_cases(None)) == len(faults.CASES)
+    with pytest.raises(SystemExit):
+        faults.select_cases("no_such_case")
+    assert all(c.name in faults.parser().format_help() for c in faults.CASES)
+
+
+@pytest.mark.long
+def test_two_malformed_inputs_against_a_running_cell_are_refused_and_the_cell_carries_on(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "faults.json"
+    faults.main(["--cases", "command_3_positions,depth_step_1281", "--run-root", str(tmp_path / "runs"),
+                 "--out", str(out), "--recovery-timeout-s", "120"])
+    result = json.loads(out.read_text())
+    rows = {r["case"]: r for r in result["cases"]}
+    assert set(rows) == {"command_3_positions", "depth_step_1281"}
+    assert all("error" not in r for r in rows.values()), rows
+    # what the judge says: no service crashed, the recorder lost nothing, each bad message was
+    # counted and dropped by the service it was meant for (and kept, marked malformed, in the file),
+    # and a part was placed after it (how soon depends on the machine's load)
+    assert all(r["crashes"] == 0 and r["messages_lost"] == 0 for r in rows.values()), rows
+    assert rows["command_3_positions"]["refused"]["sim"] >= 1
+    assert rows["depth_step_1281"]["refused"]["vision"] >= 1
+    assert all(r["refused"]["recorder"] >= 1 and r["recovery_s"] is not None for r in rows.values()), rows
+    assert result["recordings"] and all(r["ok"] and r["finalised"] for r in result["recordings"]), result["recordings"]

@@ -4,6 +4,7 @@ cell and the tests feed it arrays."""
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -88,13 +89,21 @@ class VisionEngine:
 
     def ready(self) -> list[PoseReply]:
         """Compute every pending request whose n frames (the first n at or after its minimum stamp) are in."""
-        replies, waiting = [], []
-        for req in self.pending:
-            fresh = [f for f in self.frames if f.stamp_ns >= req.min_frame_stamp_ns][: req.n_frames]
-            if len(fresh) < req.n_frames:
-                waiting.append(req)
-                continue
-            result = self.estimators[req.grasp].compute([f.depth_mm for f in fresh], req.exclude_p_W, req.exclude_radius_m)
-            replies.append(PoseReply(req, result, fresh))
-        self.pending = waiting
-        return replies
+        return list(self.ready_iter())
+
+    def ready_iter(self) -> Iterator[PoseReply]:
+        """:meth:`ready`, one reply at a time as each is computed (its caller can publish it at
+        once); requests of known senders (the controller) before those of clients without an id."""
+        left = sorted(self.pending, key=lambda r: not r.sender)  # stable: arrival order within each
+        waiting: list[PoseRequest] = []
+        try:
+            while left:
+                req = left.pop(0)
+                fresh = [f for f in self.frames if f.stamp_ns >= req.min_frame_stamp_ns][: req.n_frames]
+                if len(fresh) < req.n_frames:
+                    waiting.append(req)
+                    continue
+                result = self.estimators[req.grasp].compute([f.depth_mm for f in fresh], req.exclude_p_W, req.exclude_radius_m)
+                yield PoseReply(req, result, fresh)
+        finally:
+            self.pending = waiting + left  # a caller that stops early leaves the rest pending

@@ -78,10 +78,9 @@ class VisionService:
         for received in batch:
             sample = self._take(received) or sample
         cpu0_s = time.thread_time()
-        replies = self.engine.ready()
-        cpu_ms = 1e3 * (time.thread_time() - cpu0_s)
-        for reply in replies:
-            self.publish(reply, cpu_ms / len(replies))
+        for reply in self.engine.ready_iter():  # each published as soon as it is computed
+            self.publish(reply, 1e3 * (time.thread_time() - cpu0_s))
+            cpu0_s = time.thread_time()
         if sample is not None and self.on_frame is not None:
             self.on_frame(sample)
 

@@ -322,6 +322,6 @@ def test_a_flood_of_pose_requests_costs_vision_a_few_poses_and_the_controller_is
     controller = request(1_050_000_000, 42, 0)
     service.handle_all(flood[:250] + [controller] + flood[250:])  # what queued while vision computed
     answered = [r.request.stamp_ns for r in replies]
-    assert 1_050_000_000 in answered
+    assert answered[0] == 1_050_000_000  # the controller's first: it has a sender id
     assert len(replies) <= 1 + (1 if flood_sender else MAX_ANONYMOUS_PENDING)
     assert service.stats.counters["requests"] == 501 and service.engine.pending == []

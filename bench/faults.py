@@ -57,6 +57,8 @@ SERVICES = ("recorder", "controller", "vision", "sim")
 INPUTS = (keys.ROBOT_COMMAND, keys.GRIPPER_COMMAND, keys.KINECT_DEPTH, keys.KINECT_CAMERA_INFO, keys.VISION_REQUEST,
           keys.JR3_WRENCH, keys.ADIS_IMU, keys.JOINT_STATE, keys.ROBOT_STATE, keys.GRIPPER_STATE, keys.VISION_RESULT)
 FOXGLOVE_KEYS = tuple(t for t in keys.TOPICS if t.msg_type.DESCRIPTOR.full_name.startswith("foxglove.") and not t.truth)
+# a placed event stamped this far before the fault comes from a restarted emulator's clock
+NEW_CLOCK_NS = 10_000_000_000
 _EDGE_END = cycle_pb2.CycleEvent.END
 _EDGE_INSTANT = cycle_pb2.CycleEvent.INSTANT
 
@@ -117,8 +119,13 @@ class StatsPoller:
             time.sleep(0.05)
         return False
 
+    def current(self, service: str) -> dict[str, float]:
+        """The newest figures of the service's running process (for gauges such as queue_backlog)."""
+        with self._lock:
+            return dict(self._last.get(service, (0.0, {}))[1])
+
     def totals(self) -> dict[str, dict[str, float]]:
-        """Per service, every figure summed over its processes so far."""
+        """Per service, every figure summed over its processes so far (for counters)."""
         with self._lock:
             out = {}
             for service in self._services:
@@ -143,6 +150,7 @@ class CycleLog:
     """The controller's cycle events as they arrive (monotonic wall time)."""
 
     placed: list[float] = field(default_factory=list)
+    placed_stamps_ns: list[int] = field(default_factory=list)  # the events' own (sim time) stamps
     attempts: list[tuple[float, str]] = field(default_factory=list)
     drive_fault_events: list[float] = field(default_factory=list)
     run_ended: tuple[float, str] | None = None
@@ -155,14 +163,24 @@ class CycleLog:
                 self.attempts.append((now, msg.detail))
                 if msg.detail == "placed":
                     self.placed.append(now)
+                    self.placed_stamps_ns.append(int(msg.header.stamp_ns))
             elif msg.phase == "run" and msg.edge == _EDGE_INSTANT and msg.detail.startswith("drive fault"):
                 self.drive_fault_events.append(now)
             elif msg.phase == "run" and msg.edge == _EDGE_END:
                 self.run_ended = (now, msg.detail)
 
-    def first_placed_after(self, t: float) -> float | None:
+    def first_placed_after(self, t: float, stamp_ns: int | None = None) -> float | None:
+        """When the first part placed after ``t`` was reported. With ``stamp_ns`` (the emulator's sim
+        time at ``t``), a report that arrived after ``t`` but was sent before it (late, on a loaded
+        machine) does not count; a stamp far below it is a new emulator's clock, which does."""
         with self.lock:
-            return next((p for p in self.placed if p > t), None)
+            stamps = self.placed_stamps_ns if len(self.placed_stamps_ns) == len(self.placed) else [None] * len(self.placed)
+            for p, s in zip(self.placed, stamps):
+                if p <= t:
+                    continue
+                if stamp_ns is None or s is None or s > stamp_ns or s < stamp_ns - NEW_CLOCK_NS:
+                    return p
+            return None
 
 
 class Cell:
@@ -273,9 +291,9 @@ class Cell:
             self.wait(sum(grace) + 2.0, lambda: not run.process.running)
         t = time.monotonic()
         self.stats.fresh(t, services=("recorder",))
-        backlog = int(self.stats.totals()["recorder"].get("queue_backlog", 0))
+        backlog = int(self.stats.current("recorder").get("queue_backlog", 0))
         drained = self.wait(drain_timeout_s, lambda: self.stats.fresh(time.monotonic(), timeout_s=5.0, services=("recorder",))
-                            and self.stats.totals()["recorder"].get("queue_backlog", 0) == 0)
+                            and self.stats.current("recorder").get("queue_backlog", 0) == 0)
         return {"recorder_backlog_at_stop": backlog, "drained": drained, "drain_s": round(time.monotonic() - t, 1)}
 
     def stop(self) -> None:
@@ -305,6 +323,7 @@ class Fault:
     t0: float
     t1: float
     target: str | None = None
+    stamp_ns: int | None = None  # the emulator's sim time when it began (its newest robot state)
     killed_pid: int | None = None
     stopped: bool = False
     sent: int = 0
@@ -522,7 +541,7 @@ def judge(case: Case, fault: Fault, cell: Cell, before: dict, after: dict, t_end
             stalls_expected += 1
             continue
         stalls.append(f"{e.service} {e.kind}: {e.text}")
-    placed = cell.cycles.first_placed_after(fault.t0)
+    placed = cell.cycles.first_placed_after(fault.t0, fault.stamp_ns)
     recovery = None if placed is None else placed - fault.t0
     refused = {s: int(_delta(after, before, s, "dropped_malformed")) for s in ("sim", "vision", "controller")}
     refused["recorder"] = int(_delta(after, before, "recorder", "malformed"))  # kept verbatim, marked malformed
@@ -552,7 +571,7 @@ def judge(case: Case, fault: Fault, cell: Cell, before: dict, after: dict, t_end
 def check_recording(path: Path, finalised_expected: bool) -> dict:
     """``binpick info``'s figures of one file, and whether mcap's own reader (with mcap-protobuf)
     decodes every message of it (malformed channels, kept verbatim, are read but not decoded)."""
-    from mcap.reader import make_reader
+    from mcap.reader import NonSeekingReader, make_reader
     from mcap_protobuf.decoder import DecoderFactory
 
     from services.recorder import channels
@@ -569,7 +588,9 @@ def check_recording(path: Path, finalised_expected: bool) -> dict:
     decoders: dict[int, Callable] = {}
     try:
         with open(path, "rb") as f:
-            for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            # a finalised file through its summary; a killed recorder's file has none: record by record
+            reader = make_reader(f) if info.finalised else NonSeekingReader(f)
+            for schema, channel, message in reader.iter_messages(log_time_order=False):
                 if channels.is_malformed(channel.metadata):
                     malformed += 1
                     continue
@@ -641,17 +662,18 @@ class Campaign:
         cell.stats.fresh(time.monotonic())
         before = cell.stats.totals()
         load1 = os.getloadavg()[0]
+        stamp_ns = cell.now_step()[1] or None
         fault = case.run(cell, self.args)
+        fault.stamp_ns = stamp_ns
         cell.wait(self.args.recovery_timeout_s,
-                  lambda: cell.cycles.first_placed_after(fault.t0) is not None or not cell.usable)
+                  lambda: cell.cycles.first_placed_after(fault.t0, stamp_ns) is not None or not cell.usable)
         cell.wait(self.args.settle_s)  # a late crash, stall or drive fault still belongs to this case
         cell.wait(1.1)  # the emulator's stats carry its faults once a second
         t_end = time.monotonic()
         fresh = cell.stats.fresh(t_end)
         row = judge(case, fault, cell, before, cell.stats.totals(), t_end, self.args.max_recovery_s, load1)
         row["notes"] = [] if fresh else ["a service's stats did not come fresh after the case: its figures may be short"]
-        backlog = cell.stats.totals()["recorder"]
-        row["recorder_backlog"] = int(backlog.get("queue_backlog", 0))  # samples the recorder is behind by
+        row["recorder_backlog"] = int(cell.stats.current("recorder").get("queue_backlog", 0))  # samples the recorder is behind by
         row["cell"] = str(cell.run_dir)
         return row
 

@@ -71,6 +71,14 @@ def test_losses_faults_and_a_slow_recovery_fail_a_case():
     assert _judge(fault, [], placed=[])["recovery_s"] is None
 
 
+def test_a_placed_report_sent_before_the_fault_does_not_count_one_from_a_new_emulator_does():
+    log = faults.CycleLog(placed=[111.0], placed_stamps_ns=[5_000_000_000])
+    assert log.first_placed_after(110.0, stamp_ns=6_000_000_000) is None  # arrived late: sent before the fault
+    assert log.first_placed_after(110.0, stamp_ns=4_000_000_000) == 111.0
+    assert log.first_placed_after(110.0, stamp_ns=60_000_000_000) == 111.0  # a restarted emulator's clock
+    assert log.first_placed_after(112.0) is None
+
+
 def test_cases_are_chosen_by_name_or_pattern_in_the_tables_order():
     assert [c.name for c in faults.select_cases("kill_sim,command_*")] == ["kill_sim", "command_3_positions", "command_stamp_2_64"]
     assert len(faults.select_cases(None)) == len(faults.CASES)

@@ -404,14 +404,17 @@ def case_vision_request_flood(cell: Cell, args) -> Fault:
     pub = cell.publisher(keys.VISION_REQUEST)
     t0, sent = time.monotonic(), 0
     period = 1.0 / args.flood_hz
+    payload = b""
     while time.monotonic() - t0 < args.flood_s:
-        step, stamp = cell.now_step()
-        req = vision_pb2.GripperPoseRequest(n_frames=1, grasp_type=vision_pb2.OUTER)
-        req.header.step, req.header.stamp_ns = step, stamp
-        pub.put_raw(codec.encode(req), None)
+        if sent % 200 == 0:  # a fresh stamp now and then: encoding each request would cap the rate well below 3 kHz
+            step, stamp = cell.now_step()
+            req = vision_pb2.GripperPoseRequest(n_frames=1, grasp_type=vision_pb2.OUTER)
+            req.header.step, req.header.stamp_ns = step, stamp
+            payload = codec.encode(req)
+        pub.put_raw(payload, None)
         sent += 1
         target = t0 + sent * period
-        if sent % 25 == 0:
+        if sent % 500 == 0:
             cell.poll()
         delay = target - time.monotonic()
         if delay > 0:

@@ -40,6 +40,7 @@ class CellModel:
     bin: BinGeometry
     markers_W: np.ndarray | None = None
     tool: ToolOutline | None = None
+    marker_radius_m: np.ndarray | None = None  # radii of the markers' top discs (None: the camera's pose is not fitted to them)
 
     @property
     def X_CW(self) -> np.ndarray:
@@ -91,7 +92,8 @@ class CellModel:
         c, half = np.asarray(b.floor_centre_W, dtype=float), 0.5 * np.asarray(b.inner_size_m, dtype=float)
         bin_geometry = BinGeometry(c[0] - half[0], c[0] + half[0], c[1] - half[1], c[1] + half[1], float(c[2]), float(c[2] + b.wall_height_m))
         markers = np.array([m.p_W for m in desc.markers], dtype=float) if desc.markers else None
-        return cls(desc.camera, np.asarray(desc.X_WC, dtype=float), bin_geometry, markers, ToolOutline.from_cell(desc))
+        radii = np.array([m.radius_m for m in desc.markers], dtype=float) if desc.markers else None
+        return cls(desc.camera, np.asarray(desc.X_WC, dtype=float), bin_geometry, markers, ToolOutline.from_cell(desc), radii)
 
     def project_W(self, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(pixels (..., 2), depth z_C (...)) of world points p_W (..., 3)."""

@@ -28,6 +28,7 @@ class VisionParams:
     z_window_m: float = 0.004  # radius of the window whose median depth is the grasped surface
     marker_window_px: int = 3  # half size of the window a marker's depth is measured in
     marker_max_error_m: float = 0.02  # a marker measured farther than this from its expected depth is occluded
+    calibrate_extrinsics: bool = True  # fit X_WC to the markers' tops (marker_pose.py) when their radii are told
     projector_offset_x_m: float = 0.075  # Kinect IR projector position along x_C (shadow bounds)
     ransac_iterations: int = 64
     ransac_inlier_px: float = 1.5

@@ -1,6 +1,7 @@
 """Algorithm 1: a collision-free gripper pose {x, y, z, Phi} + d_a from n depth frames.
 
     average n frames (invalid samples excluded per pixel)                         frames.py
+    the camera's pose from the markers' tops (once, at the first frames showing all) marker_pose.py
     depth correction from the three markers                                       calibration.py
     height image at search resolution; closest point M_d in the bin; pixel scale s at M_d
     C = height correlated with K'_G (the gripper kernel scaled by s)              correlation.py, kernel.py
@@ -31,6 +32,7 @@ from services.vision.algorithm.correlation import SearchImageBuilder, correlate
 from services.vision.algorithm.evaluate import evaluate_hypothesis
 from services.vision.algorithm.frames import average_frames, check_frames
 from services.vision.algorithm.kernel import GraspType, KernelCache
+from services.vision.algorithm.marker_pose import CameraPoseFit, camera_pose_from_markers
 from services.vision.algorithm.params import VisionParams
 from services.vision.algorithm.peaks import PeakQueue
 from services.vision.algorithm.result import GripperPose, Hypothesis, PoseStatus, RegionFeatures, VisionResult
@@ -59,13 +61,34 @@ class GripperPoseEstimator:
     def __init__(self, cell: CellModel, gripper: GripperGeometry, params: VisionParams = VisionParams(), tool: ToolOutline | None = None):
         """tool: the outline above the jaws that must stay clear of the scene (default: the cell's
         tool if it has one, else the paper's palm rectangle)."""
-        self.cell = cell
+        self.told_cell = cell
         self.gripper = gripper
         self.params = params
-        self.context = GraspContext.build(cell, gripper, params, tool)
+        self._tool = tool
         self.kernels = KernelCache(gripper, params.grasp)
-        self.search = SearchImageBuilder(cell, params.search_factor)
-        self.roi = cell.roi_mask(params.search_factor)
+        # X_WC from the markers (marker_pose.py), fitted once, at the first frames that show all of
+        # them; until then the told extrinsics
+        self.extrinsics: CameraPoseFit | None = None
+        self._use_cell(cell)
+
+    def _use_cell(self, cell: CellModel) -> None:
+        """Everything precomputed from the camera's pose."""
+        self.cell = cell
+        self.context = GraspContext.build(cell, self.gripper, self.params, self._tool)
+        self.search = SearchImageBuilder(cell, self.params.search_factor)
+        self.roi = cell.roi_mask(self.params.search_factor)
+
+    def calibrate_extrinsics(self, avg) -> None:
+        """Fit X_WC to the markers' tops in these frames if not done yet (needs every marker seen and
+        their radii told); the pose then replaces the told one for every later computation."""
+        told = self.told_cell
+        if self.extrinsics is not None or not self.params.calibrate_extrinsics or told.markers_W is None or told.marker_radius_m is None:
+            return
+        fit, _ = camera_pose_from_markers(avg, told.camera, told.X_WC, told.markers_W, told.marker_radius_m,
+                                          min_markers=len(told.markers_W))
+        if fit is not None:
+            self.extrinsics = fit
+            self._use_cell(replace(told, X_WC=fit.X_WC))
 
     def compute(self, frames: list[np.ndarray], exclude_p_W: np.ndarray | None = None, exclude_radius_m: float = 0.0) -> VisionResult:
         """Gripper pose from n depth frames (uint16 mm or float m, 0 = invalid). Never raises on bad frames.
@@ -90,6 +113,7 @@ class GripperPoseEstimator:
         avg = average_frames(frames)
         sw.lap("average")
 
+        self.calibrate_extrinsics(avg)
         correction = estimate_depth_correction(avg, self.cell, p.marker_window_px, p.marker_max_error_m) if self.cell.markers_W is not None else DepthCorrection()
         sw.lap("calibration")
 

@@ -1,7 +1,7 @@
 """Algorithm 1: a collision-free gripper pose {x, y, z, Phi} + d_a from n depth frames.
 
     average n frames (invalid samples excluded per pixel)                         frames.py
-    the camera's pose from the markers' tops (once, at the first frames showing all) marker_pose.py
+    the camera's pose from the markers' tops                                      marker_pose.py
     depth correction from the three markers                                       calibration.py
     height image at search resolution; closest point M_d in the bin; pixel scale s at M_d
     C = height correlated with K'_G (the gripper kernel scaled by s)              correlation.py, kernel.py
@@ -66,8 +66,8 @@ class GripperPoseEstimator:
         self.params = params
         self._tool = tool
         self.kernels = KernelCache(gripper, params.grasp)
-        # X_WC from the markers (marker_pose.py), fitted once, at the first frames that show all of
-        # them; until then the told extrinsics
+        # X_WC from the markers (marker_pose.py), fitted to each request's frames; a request whose
+        # frames do not show every marker keeps the last fit (the told extrinsics before any)
         self.extrinsics: CameraPoseFit | None = None
         self._use_cell(cell)
 
@@ -78,17 +78,19 @@ class GripperPoseEstimator:
         self.search = SearchImageBuilder(cell, self.params.search_factor)
         self.roi = cell.roi_mask(self.params.search_factor)
 
-    def calibrate_extrinsics(self, avg) -> None:
-        """Fit X_WC to the markers' tops in these frames if not done yet (needs every marker seen and
-        their radii told); the pose then replaces the told one for every later computation."""
+    def calibrate_extrinsics(self, avg) -> CameraPoseFit | None:
+        """Fit X_WC to the markers' tops in these frames (needs every marker seen and their radii
+        told); the fitted pose replaces the told one for this and later computations. Returns the fit
+        the computation uses (None: the told pose)."""
         told = self.told_cell
-        if self.extrinsics is not None or not self.params.calibrate_extrinsics or told.markers_W is None or told.marker_radius_m is None:
-            return
+        if not self.params.calibrate_extrinsics or told.markers_W is None or told.marker_radius_m is None:
+            return None
         fit, _ = camera_pose_from_markers(avg, told.camera, told.X_WC, told.markers_W, told.marker_radius_m,
                                           min_markers=len(told.markers_W))
         if fit is not None:
             self.extrinsics = fit
             self._use_cell(replace(told, X_WC=fit.X_WC))
+        return self.extrinsics
 
     def compute(self, frames: list[np.ndarray], exclude_p_W: np.ndarray | None = None, exclude_radius_m: float = 0.0) -> VisionResult:
         """Gripper pose from n depth frames (uint16 mm or float m, 0 = invalid). Never raises on bad frames.
@@ -113,14 +115,14 @@ class GripperPoseEstimator:
         avg = average_frames(frames)
         sw.lap("average")
 
-        self.calibrate_extrinsics(avg)
+        extrinsics = self.calibrate_extrinsics(avg)
         correction = estimate_depth_correction(avg, self.cell, p.marker_window_px, p.marker_max_error_m) if self.cell.markers_W is not None else DepthCorrection()
         sw.lap("calibration")
 
         img = self.search.build(avg, correction)
         roi = self.roi & img.valid
         sw.lap("preprocess")
-        res = VisionResult(PoseStatus.NO_VALID_POSE, correction=correction, search_factor=p.search_factor)
+        res = VisionResult(PoseStatus.NO_VALID_POSE, correction=correction, search_factor=p.search_factor, extrinsics=extrinsics)
         if not roi.any():
             return self._finish(res, sw, PoseStatus.INVALID_FRAME, "no valid depth inside the bin")
         if float(img.height_m[roi].max()) < p.empty_height_m:

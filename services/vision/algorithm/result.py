@@ -87,3 +87,4 @@ class VisionResult:
     pixel_scale_m: float = float("nan")  # s at M_d (m / full-resolution pixel)
     correction: DepthCorrection | None = None
     n_candidates: int = 0
+    extrinsics: object | None = None  # the marker_pose.CameraPoseFit the pose was computed with (None: the told X_WC)

@@ -120,3 +120,38 @@ def test_a_hidden_marker_leaves_the_told_pose(cell):
 def test_corrected_pose_is_the_told_one_moved_in_its_own_frame(cell):
     X = corrected_X_WC(cell.X_WC, np.r_[0.001, 0.0, 0.0, 0.0, 0.0, 0.0])
     assert np.allclose(X[:3, 3] - cell.X_WC[:3, 3], cell.X_WC[:3, 0] * 0.001)
+
+
+@pytest.mark.parametrize("calibrate", [False, True])
+def test_the_pipeline_places_an_inner_grasp_through_the_fitted_pose(calibrate):
+    """A camera 2 mm and 0.2 deg off its told pose: the told extrinsics put a ring's inner grasp
+    millimetres off its centre, the pose fitted to the markers (the synthetic cell's square plates,
+    told as 20 mm discs) within a millimetre."""
+    from dataclasses import replace
+
+    from binpick.cell.gripper import load_gripper
+    from services.vision.algorithm.kernel import GraspType
+    from services.vision.algorithm.params import VisionParams
+    from services.vision.algorithm.pipeline import GripperPoseEstimator
+    from services.vision.algorithm.result import PoseStatus
+    from services.vision.synthetic import Cylinder, default_cell
+
+    from .helpers import scene_depth
+
+    told, wall_h = default_cell()
+    told = replace(told, marker_radius_m=np.full(len(told.markers_W), 0.02))
+    X_true = told.X_WC.copy()
+    X_true[:3, 3] += [0.002, -0.001, 0.001]
+    X_true[:3, :3] = rot(np.deg2rad([0.2, -0.1, 0.05])) @ X_true[:3, :3]
+    ring = Cylinder(0.04, -0.03, radius_m=0.035, height_m=0.02, inner_radius_m=0.018)
+    depth, _ = scene_depth(replace(told, X_WC=X_true), wall_h, [ring])
+    est = GripperPoseEstimator(told, load_gripper("parallel_jaw"), VisionParams(grasp=GraspType.INNER, calibrate_extrinsics=calibrate))
+    res = est.compute([depth])
+    assert res.status is PoseStatus.POSE, (res.reason, res.hypotheses)
+    err_mm = 1e3 * np.hypot(res.pose.x_m - 0.04, res.pose.y_m + 0.03)
+    if calibrate:
+        assert res.extrinsics is not None
+        assert err_mm < 1.0, err_mm
+    else:
+        assert res.extrinsics is None
+        assert err_mm > 3.0, err_mm

@@ -30,7 +30,7 @@ from services.vision.algorithm.choose import choose_pose, near_any
 from services.vision.algorithm.context import GraspContext
 from services.vision.algorithm.correlation import SearchImageBuilder, correlate
 from services.vision.algorithm.evaluate import evaluate_hypothesis
-from services.vision.algorithm.frames import average_frames, check_frames
+from services.vision.algorithm.frames import AveragedDepth, average_frames, check_frames
 from services.vision.algorithm.kernel import GraspType, KernelCache
 from services.vision.algorithm.marker_pose import CameraPoseFit, camera_pose_from_markers
 from services.vision.algorithm.params import VisionParams
@@ -78,7 +78,7 @@ class GripperPoseEstimator:
         self.search = SearchImageBuilder(cell, self.params.search_factor)
         self.roi = cell.roi_mask(self.params.search_factor)
 
-    def calibrate_extrinsics(self, avg) -> CameraPoseFit | None:
+    def calibrate_extrinsics(self, avg: AveragedDepth) -> CameraPoseFit | None:
         """Fit X_WC to the markers' tops in these frames (needs every marker seen and their radii
         told); the fitted pose replaces the told one for this and later computations. Returns the fit
         the computation uses (None: the told pose)."""

@@ -192,8 +192,21 @@ def microbench(data: dict) -> Measured:
     return Measured(values, calls, "calls per step", "median per call: " + "; ".join(parts))
 
 
+def _hard_frames(data: dict) -> tuple[dict, str]:
+    """The hard-frame fixture's pose times, when the bench ran on it too (``--source ...,hard``)."""
+    hard = data.get("sources", {}).get("hard")
+    if not hard:
+        return {}, ""
+    f = hard["figures"]
+    values = {"hard frames pose median": value(f["pose_ms"]["median"], "ms", f["pose_ms"]["n"]),
+              "hard frames pose p99": value(f["pose_ms"]["p99"], "ms", f["pose_ms"]["n"])}
+    return values, (f"; on the hard-frame fixture (late-pile and no-pose requests) pose median "
+                    f"{_g(f['pose_ms']['median'], 2)} ms, p99 {_g(f['pose_ms']['p99'], 2)} ms")
+
+
 def vision(data: dict) -> Measured:
-    f = data["figures"]
+    # the bench's JSON holds one entry per --source (older ones: the figures at the top)
+    f = data["figures"] if "figures" in data else data["sources"]["emulator"]["figures"]
     statuses = f["statuses_per_frame_set"]
     sets = sum(statuses.values())
     values = {
@@ -213,7 +226,9 @@ def vision(data: dict) -> Measured:
             f"{_g(v['bare correlation median'], 2)} ms; {_g(v['hypotheses per pose median'], 2)} hypotheses evaluated per pose, median); "
             f"with averaging and marker calibration median {_g(v['total median'], 2)} ms, p99 {_g(v['total p99'], 2)} ms; "
             f"a valid pose in {_pct(values['frame sets with a valid pose'])} of {sets} frame sets; paper 18 ms")
-    return Measured(values, f["pose_ms"]["n"], "poses (frame sets x repeats)", text)
+    hard_values, hard_text = _hard_frames(data)
+    values.update(hard_values)
+    return Measured(values, f["pose_ms"]["n"], "poses (frame sets x repeats)", text + hard_text)
 
 
 def _latency(s: dict, name: str) -> tuple[dict, str]:
@@ -409,9 +424,9 @@ FIGURES: tuple[FigureSpec, ...] = (
     FigureSpec("express", "500 Hz streams batched vs express, six per step to two subscriber processes",
                ("binpick", "bench", "express"), ("binpick", "bench", "express", "--rounds", "1", "--steps", "500"),
                bench_config(ZENOH), express),
-    FigureSpec("vision", "vision, whole pose on emulator frames of the Fig. 8 piles (one core)",
-               ("binpick", "bench", "vision", "--source", "emulator", "--seeds", "3"),
-               ("binpick", "bench", "vision", "--source", "emulator", "--seeds", "1", "--repeats", "3"),
+    FigureSpec("vision", "vision, whole pose on emulator frames of the Fig. 8 piles and on the hard-frame fixture, the service's settings (one core)",
+               ("binpick", "bench", "vision", "--source", "emulator,hard", "--seeds", "3"),
+               ("binpick", "bench", "vision", "--source", "emulator,hard", "--seeds", "1", "--repeats", "3"),
                bench_config(VISION, EMULATOR, CELL), vision),
     FigureSpec("sim", "emulator real-time factor, 20-part pile, arm moving, depth at 30 Hz",
                ("binpick", "bench", "sim", "--service-seconds", "0"),

@@ -89,6 +89,10 @@ LIVE_ACTORS = ("sim", "controller", "vision")
 
 def live_actors(session: zenoh.Session, cell: str | None, timeout_s: float = 2.0) -> list[str]:
     """``cell/name`` of the emulator, controller and vision services alive in ``cell`` (None: any cell)."""
+    # a session opens before it has connected: a query sent then reaches nobody and finds no one alive
+    deadline = time.monotonic() + timeout_s
+    while not (list(session.info.routers_zid()) or list(session.info.peers_zid())) and time.monotonic() < deadline:
+        time.sleep(0.02)
     found = set()
     for reply in session.liveliness().get(liveliness_pattern(cell), timeout=timeout_s):
         if reply.ok is not None:

@@ -17,20 +17,10 @@ import numpy as np
 from binpick.cell.cell import CellDescription, Feeder, OpenBox
 from binpick.dynamics.load_model import inertia_about_com, phi_from_body
 from binpick.geometry.camera import PinholeCamera
+from binpick.geometry.transforms import rot_vec
 from binpick.robot.parameters import RX60, ArmParameters
 from sim.config import AdisNoise, CalibrationError, JawSensorConfig, Jr3Noise
 from sim.sensors.kinect import KinectNoiseParams
-
-
-def small_rotation(rotvec_rad: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a rotation vector (Rodrigues), rad."""
-    v = np.asarray(rotvec_rad, dtype=float)
-    th = float(np.linalg.norm(v))
-    if th < 1e-15:
-        return np.eye(3)
-    k = v / th
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(th) * K + (1.0 - np.cos(th)) * K @ K
 
 
 @dataclass(frozen=True)
@@ -157,9 +147,9 @@ def perturb_cell(cell: CellDescription, err: CalibrationError, rng: np.random.Ge
                         cell, TrueArm.nominal(arm), jr3, adis, kinect, jaw)
     X_WC = cell.X_WC.copy()
     X_WC[:3, 3] += rng.normal(0.0, err.camera_position_m, 3)
-    X_WC[:3, :3] = small_rotation(rng.normal(0.0, np.deg2rad(err.camera_rotation_deg), 3)) @ X_WC[:3, :3]
+    X_WC[:3, :3] = rot_vec(rng.normal(0.0, np.deg2rad(err.camera_rotation_deg), 3)) @ X_WC[:3, :3]
     X_SI = cell.X_SI.copy()
-    X_SI[:3, :3] = X_SI[:3, :3] @ small_rotation(rng.normal(0.0, np.deg2rad(err.imu_rotation_deg), 3))
+    X_SI[:3, :3] = X_SI[:3, :3] @ rot_vec(rng.normal(0.0, np.deg2rad(err.imu_rotation_deg), 3))
     mass = g.housing_mass_kg * (1.0 + rng.normal(0.0, err.gripper_mass_rel))
     com = housing_com + rng.normal(0.0, err.gripper_com_m, 3)
     scale = 1.0 + rng.normal(0.0, err.gripper_inertia_rel, 3)
@@ -169,7 +159,7 @@ def perturb_cell(cell: CellDescription, err: CalibrationError, rng: np.random.Ge
     true_arm = _perturb_arm(arm, err, rng)
     X_WB = cell.X_WB.copy()
     X_WB[:3, 3] += _bounded(rng, err.base_position_m, 3)
-    X_WB[:3, :3] = small_rotation(np.deg2rad(_bounded(rng, err.base_rotation_deg, 3))) @ X_WB[:3, :3]
+    X_WB[:3, :3] = rot_vec(np.deg2rad(_bounded(rng, err.base_rotation_deg, 3))) @ X_WB[:3, :3]
     X_SG = cell.X_SG.copy()
     X_SG[:3, 3] += _bounded(rng, err.tool_position_m, 3)
     cam = cell.camera

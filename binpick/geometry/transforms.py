@@ -43,6 +43,17 @@ def rot_z(theta_rad: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def rot_vec(rotvec_rad: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a rotation vector (axis times angle, rad; Rodrigues' formula)."""
+    v = np.asarray(rotvec_rad, dtype=float)
+    th = float(np.linalg.norm(v))
+    if th < 1e-15:
+        return np.eye(3)
+    k = v / th
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(th) * K + (1.0 - np.cos(th)) * K @ K
+
+
 # Camera looking straight down at the world: x_C = x_W, y_C = -y_W, z_C = -z_W.
 R_WC_DOWN = np.diag([1.0, -1.0, -1.0])
 

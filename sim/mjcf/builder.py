@@ -17,7 +17,8 @@ import numpy as np
 from binpick.cell.cell import CellDescription
 from binpick.dynamics.load_model import inertia_about_com, phi_from_body
 from binpick.robot.parameters import ArmParameters, Primitive
-from sim.calibration import TrueArm, TrueCell, small_rotation
+from binpick.geometry.transforms import rot_vec
+from sim.calibration import TrueArm, TrueCell
 from sim.config import PhysicsConfig
 from sim.parts.spec import PartSpec
 
@@ -161,7 +162,7 @@ def _arm_xml(spec: CellModelSpec) -> list[str]:
     for i in range(6):
         rel = true_arm.joint_offsets_m[i]
         # the encoder's zero error: the link sits turned by it about its own axis at qpos = 0
-        zero = f' quat="{quat(small_rotation(A[i] * true_arm.joint_zero_rad[i]))}"' if true_arm.joint_zero_rad[i] else ""
+        zero = f' quat="{quat(rot_vec(A[i] * true_arm.joint_zero_rad[i]))}"' if true_arm.joint_zero_rad[i] else ""
         rng = f"{arm.lower[i]:.12g} {arm.upper[i]:.12g}"
         jname = f"j{i + 1}"
         if phys.flexible_joints:

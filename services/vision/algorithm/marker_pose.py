@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from binpick.geometry.camera import PinholeCamera
-from binpick.geometry.transforms import apply_X, inv_X
+from binpick.geometry.transforms import apply_X, inv_X, rot_vec
 from services.vision.algorithm.frames import AveragedDepth
 
 
@@ -60,19 +60,10 @@ class CameraPoseFit:
     n_markers: int
 
 
-def _rodrigues(v: np.ndarray) -> np.ndarray:
-    th = float(np.linalg.norm(v))
-    if th < 1e-15:
-        return np.eye(3)
-    k = v / th
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(th) * K + (1.0 - np.cos(th)) * K @ K
-
-
 def corrected_X_WC(X_WC_told: np.ndarray, delta: np.ndarray) -> np.ndarray:
     """The told pose moved by delta = [translation (m); rotation vector (rad)] in its own frame C."""
     X = np.eye(4)
-    X[:3, :3] = _rodrigues(np.asarray(delta[3:], float))
+    X[:3, :3] = rot_vec(delta[3:])
     X[:3, 3] = np.asarray(delta[:3], float)
     return np.asarray(X_WC_told, float) @ X
 

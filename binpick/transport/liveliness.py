@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 
 import zenoh
@@ -13,13 +14,28 @@ def declare_alive(session: zenoh.Session, service: str, cell: str = keys.DEFAULT
     return session.liveliness().declare_token(keys.liveliness_key(service, cell))
 
 
+def alive_keys(session: zenoh.Session, pattern: str, timeout_s: float = 1.0,
+               wanted: Callable[[str], bool] | None = None) -> list[str]:
+    """Liveliness keys matching ``pattern`` (and ``wanted``) visible now, sorted; waits up to
+    ``timeout_s`` for any (the session's own tokens answer at once: ``wanted`` leaves them out)."""
+    # a session opens before it has connected, and for some milliseconds after connecting its routes
+    # are not yet known: a query then reaches nobody and returns at once, empty. So ask again until
+    # someone answers or the window has passed (measured under load: up to ~40 queries, ~1 ms each).
+    deadline = time.monotonic() + timeout_s
+    found: set[str] = set()
+    while True:
+        if list(session.info.routers_zid()) or list(session.info.peers_zid()):
+            for reply in session.liveliness().get(pattern, timeout=max(0.05, deadline - time.monotonic())):
+                if reply.ok is not None and (wanted is None or wanted(str(reply.ok.key_expr))):
+                    found.add(str(reply.ok.key_expr))
+        if found or time.monotonic() >= deadline:
+            return sorted(found)
+        time.sleep(0.02)
+
+
 def alive_services(session: zenoh.Session, cell: str = keys.DEFAULT_CELL, timeout_s: float = 1.0) -> list[str]:
     """Names of the services whose liveliness token is visible now, sorted."""
-    names = set()
-    for reply in session.liveliness().get(keys.liveliness_pattern(cell), timeout=timeout_s):
-        if reply.ok is not None:
-            names.add(keys.service_of_liveliness_key(str(reply.ok.key_expr)))
-    return sorted(names)
+    return sorted({keys.service_of_liveliness_key(k) for k in alive_keys(session, keys.liveliness_pattern(cell), timeout_s)})
 
 
 class AliveWatcher:

@@ -26,7 +26,7 @@ from binpick import codec
 from binpick.keys import DEFAULT_CELL, ROOT, cell_of_key, cell_prefix, liveliness_pattern, service_of_liveliness_key, topic_for_key
 from binpick.errors import BinpickError
 from binpick.service.frame import ServiceFrame, add_common_args, settings_from_args, setup_logging
-from binpick.transport import TypedPublisher, ZenohSettings, close_session, open_session
+from binpick.transport import TypedPublisher, ZenohSettings, alive_keys, close_session, open_session
 from services.recorder.mcap_reader import McapReader
 from services.recorder.samples import KeyFilter, iter_samples_by_stamp
 
@@ -89,17 +89,9 @@ LIVE_ACTORS = ("sim", "controller", "vision")
 
 def live_actors(session: zenoh.Session, cell: str | None, timeout_s: float = 2.0) -> list[str]:
     """``cell/name`` of the emulator, controller and vision services alive in ``cell`` (None: any cell)."""
-    # a session opens before it has connected: a query sent then reaches nobody and finds no one alive
-    deadline = time.monotonic() + timeout_s
-    while not (list(session.info.routers_zid()) or list(session.info.peers_zid())) and time.monotonic() < deadline:
-        time.sleep(0.02)
-    found = set()
-    for reply in session.liveliness().get(liveliness_pattern(cell), timeout=timeout_s):
-        if reply.ok is not None:
-            key = str(reply.ok.key_expr)
-            if service_of_liveliness_key(key) in LIVE_ACTORS:
-                found.add(f"{cell_of_key(key)}/{service_of_liveliness_key(key)}")
-    return sorted(found)
+    tokens = alive_keys(session, liveliness_pattern(cell), timeout_s,
+                        wanted=lambda key: service_of_liveliness_key(key) in LIVE_ACTORS)
+    return sorted({f"{cell_of_key(key)}/{service_of_liveliness_key(key)}" for key in tokens})
 
 
 def _out_keys(reader: McapReader, filt: KeyFilter | None, cell: str | None) -> list[str]:

@@ -14,6 +14,8 @@ def _available() -> list[str]:
 
 def main(argv: list[str]) -> int:
     names = _available()
+    if argv and argv[0].replace("-", "_") in names:
+        argv = [argv[0].replace("-", "_"), *argv[1:]]  # two-host and two_host both name bench/two_host.py
     if not argv or argv[0] in ("-h", "--help"):
         print("usage: binpick bench NAME [options]   (binpick bench NAME --help for its options)\n\nbenchmarks: " + ", ".join(names))
         return 0

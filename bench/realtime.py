@@ -42,6 +42,12 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
+def sim_log_figures(path: Path) -> tuple[float | None, int | None]:
+    """The emulator's real-time factor and late ticks, from the last "done:" line of its log."""
+    done = _SIM_DONE.findall(path.read_text()) if path.exists() else []
+    return (float(done[-1][1]), int(done[-1][2])) if done else (None, None)
+
+
 def run_pile(seed: int, run_dir: Path, args: argparse.Namespace, sequential: bool) -> dict:
     argv = [sys.executable, "-m", "binpick.cli.main", "demo", "--seed", str(seed), "--scenario", args.scenario,
             "--parts", str(args.parts), "--run-dir", str(run_dir), "--max-wall-s", str(args.max_wall_s)]
@@ -54,16 +60,14 @@ def run_pile(seed: int, run_dir: Path, args: argparse.Namespace, sequential: boo
     if not summary_path.exists():
         return {"seed": seed, "error": f"binpick demo exited {code} without a summary (see {run_dir}.log)"}
     s = json.loads(summary_path.read_text())
-    sim_log = (run_dir / "sim.log").read_text() if (run_dir / "sim.log").exists() else ""
-    done = _SIM_DONE.findall(sim_log)
+    real_time_factor, late_ticks = sim_log_figures(run_dir / "sim.log")
     controller_log = (run_dir / "controller.log").read_text() if (run_dir / "controller.log").exists() else ""
     return {
         "seed": seed, "exit_code": code, "attempts": s["attempts"], "successes": s["successes"],
         "dead_times_s": s.get("dead_times_s", []), "dead_time_s_median": s["dead_time_s_median"],
         "cycle_time_s_median": s["cycle_time_s_median"], "vision_ms_median": s["vision_ms_median"],
         "parts_in_bin_at_end": s.get("parts_in_bin_at_end"), "parts_in_pile": s.get("parts_in_pile"),
-        "finished": s["finished"], "real_time_factor": float(done[-1][1]) if done else None,
-        "late_ticks": int(done[-1][2]) if done else None,
+        "finished": s["finished"], "real_time_factor": real_time_factor, "late_ticks": late_ticks,
         "drive_faults": controller_log.count("drive fault at step"),
     }
 

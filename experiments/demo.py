@@ -138,6 +138,10 @@ class DemoWatcher:
         self.sim_time_s = 0.0
         self.drive_faults = 0
         self.last_attempt_detail = ""
+        # wall-clock time of each attempt's end and of each vision reply, in order: for evaluators that
+        # time a fault from outside the cell (bench two-host: the first part placed after the link returns)
+        self.attempt_end_wall_s: list[float] = []
+        self.vision_wall_s: list[float] = []
 
     def drain(self, report) -> None:
         while True:
@@ -154,6 +158,7 @@ class DemoWatcher:
                 self.evaluator.observe_events(stamp, [(msg.phase, edge, msg.detail)])
                 if msg.phase == "attempt" and edge == "end":
                     self.last_attempt_detail = msg.detail
+                    self.attempt_end_wall_s.append(time.time())
                     report(f"  attempt {msg.attempt} at {stamp * 1e-9:7.2f} s sim time: {msg.detail}")
                 if msg.phase == "run" and edge == "instant" and msg.detail.startswith("drive fault"):
                     self.drive_faults += 1
@@ -171,10 +176,50 @@ class DemoWatcher:
                 self.evaluator.observe_joints(stamp, np.asarray(msg.velocity_radps))
             else:
                 self.vision_ms.append(msg.timings.total_ms)
+                self.vision_wall_s.append(time.time())
 
     def close(self) -> None:
         for s in self.subs:
             s.undeclare()
+
+
+def watch(watcher: DemoWatcher, stop: threading.Event, max_sim_s: float, max_wall_s: float, t0: float,
+          poll=lambda: None, failed=lambda: None) -> str | None:
+    """Drain ``watcher`` until the run ends, ``stop`` is set or a time limit passes, printing each
+    attempt; ``poll``/``failed``: the launcher's, when the cell is ours. Returns why the cell failed."""
+    last_note = 0.0
+    while not stop.is_set():
+        poll()
+        watcher.drain(lambda line: print(line, flush=True))
+        if failed():
+            return failed()
+        if watcher.finished is not None:
+            # let the evaluator see where the last part came to rest
+            settle_until = time.monotonic() + 3.0
+            while time.monotonic() < settle_until and watcher.evaluator.pending():
+                watcher.drain(lambda line: print(line, flush=True))
+                time.sleep(0.05)
+            return None
+        if watcher.sim_time_s >= max_sim_s or time.monotonic() - t0 >= max_wall_s:
+            watcher.finished = "time limit"
+            return None
+        if time.monotonic() - last_note > 15.0:
+            last_note = time.monotonic()
+            print(f"  ... {watcher.sim_time_s:.1f} s sim time, {time.monotonic() - t0:.0f} s wall", flush=True)
+        time.sleep(0.02)
+    return None
+
+
+def watched_summary(watcher: DemoWatcher | None, t0: float) -> dict:
+    """What an evaluator saw of a run: the evaluator's figures, vision time, how the run ended."""
+    return {
+        **(watcher.evaluator.summary() if watcher else {}),
+        "vision_ms_median": float(np.median(watcher.vision_ms)) if watcher and watcher.vision_ms else float("nan"),
+        "finished": watcher.finished if watcher and watcher.finished else "interrupted",
+        "drive_faults": watcher.drive_faults if watcher else 0,
+        "sim_time_s": watcher.sim_time_s if watcher else 0.0,
+        "wall_time_s": time.monotonic() - t0,
+    }
 
 
 def summary_table(summary: dict) -> str:
@@ -258,27 +303,9 @@ def main(argv: list[str]) -> int:
         session = open_session(ZenohSettings(connect=(endpoint,)) if keystore is None
                                else client_settings(keystore, "evaluator", (endpoint,)))
         watcher = DemoWatcher(session, args.cell)
-        last_note = 0.0
-        while not stop.is_set():
-            launcher.poll()
-            watcher.drain(lambda line: print(line, flush=True))
-            if launcher.failed:
-                print(f"binpick demo: the cell failed: {launcher.failed}", file=sys.stderr)
-                break
-            if watcher.finished is not None:
-                # let the evaluator see where the last part came to rest
-                settle_until = time.monotonic() + 3.0
-                while time.monotonic() < settle_until and watcher.evaluator.pending():
-                    watcher.drain(lambda line: print(line, flush=True))
-                    time.sleep(0.05)
-                break
-            if watcher.sim_time_s >= args.max_sim_s or time.monotonic() - t0 >= args.max_wall_s:
-                watcher.finished = "time limit"
-                break
-            if time.monotonic() - last_note > 15.0:
-                last_note = time.monotonic()
-                print(f"  ... {watcher.sim_time_s:.1f} s sim time, {time.monotonic() - t0:.0f} s wall", flush=True)
-            time.sleep(0.02)
+        failed = watch(watcher, stop, args.max_sim_s, args.max_wall_s, t0, poll=launcher.poll, failed=lambda: launcher.failed)
+        if failed:
+            print(f"binpick demo: the cell failed: {failed}", file=sys.stderr)
     except LaunchError as exc:
         print(f"binpick demo: {exc}", file=sys.stderr)
         launcher.stop()
@@ -290,14 +317,8 @@ def main(argv: list[str]) -> int:
         if session is not None:
             close_session(session)
         launcher.stop()
-    s = watcher.evaluator.summary() if watcher else {}
     summary = {
-        **s,
-        "vision_ms_median": float(np.median(watcher.vision_ms)) if watcher and watcher.vision_ms else float("nan"),
-        "finished": watcher.finished if watcher and watcher.finished else "interrupted",
-        "drive_faults": watcher.drive_faults if watcher else 0,
-        "sim_time_s": watcher.sim_time_s if watcher else 0.0,
-        "wall_time_s": time.monotonic() - t0,
+        **watched_summary(watcher, t0),
         "mode": "lockstep" if args.lockstep else "realtime",
         "sequential": args.sequential,
         "scenario": args.scenario, "parts": args.parts, "seed": args.seed,

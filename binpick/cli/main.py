@@ -17,6 +17,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 # name: (module, one-line help). Modules are imported only when their command runs.
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("experiments.demo", "the main job: run the whole cell on loopback and clear a pile"),
+    "watch": ("experiments.watch", "judge a running cell's attempts from the emulator's truth, as the demo does"),
     "router": ("binpick.cli.router", "run a Zenoh router-mode session for the cell's peers"),
     "certs": ("binpick.security.cli", "make the cell's keystore: a CA and one certificate per service (mutual TLS)"),
     "launch": ("binpick.launch.cli", "start the services of a deployment file and keep them alive"),

@@ -16,7 +16,7 @@ from pathlib import Path
 import zenoh
 
 from binpick import codec, keys
-from binpick.service.frame import setup_logging
+from binpick.service.frame import apply_niceness, apply_realtime_priority, setup_logging
 from binpick.service.stats import Stats
 from binpick.transport import QueryServer, close_session, declare_alive, open_session, router_settings
 from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT, ZenohSettings
@@ -41,9 +41,15 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--cell", default=keys.DEFAULT_CELL, help="cell whose alive/ and stats/ keys this router declares (default: %(default)s)")
     parser.add_argument("--name", default="router",
                         help="name of its liveliness token and stats key; each host's router its own (default: %(default)s)")
+    parser.add_argument("--rt-priority", type=int, metavar="N",
+                        help="SCHED_FIFO priority (1-99): in a real-time cell every command and sensor sample "
+                             "crosses the router, so it must not wait behind the services it relays for")
+    parser.add_argument("--nice", type=int, metavar="N", help="niceness, of the process and its autogroup (e.g. -20)")
     parser.add_argument("--log-level", default="INFO")
     args = parser.parse_args(argv)
     setup_logging("router", args.log_level)
+    apply_niceness(args.nice)
+    apply_realtime_priority(args.rt_priority)  # before Zenoh's threads start: they inherit it
     audit = None
     if args.keystore is not None:
         from binpick.security.session import router_settings as secure_router_settings

@@ -13,48 +13,25 @@ from pathlib import Path
 
 import pytest
 
+from bench._netns import VISION_IP, NamespaceError, TwoHosts, unique_tag
 from binpick.security.certs import init_keystore
 from tests.conftest import REPO, binpick_cmd
 
 HERE = Path(__file__).resolve().parent
-SUBNET = f"10.77.{os.getpid() % 250 + 1}"
-VISION_IP, REALTIME_IP = f"{SUBNET}.1", f"{SUBNET}.2"
-
-
-def _ip(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["ip", *args], capture_output=True, text=True, timeout=10)
 
 
 @pytest.fixture
 def two_hosts():
-    """Namespaces ``vision`` and ``realtime`` with a veth pair between them; yields a runner per host."""
-    tag = f"bp{os.getpid() % 100000}"
-    hosts = {"vision": f"{tag}-vision", "realtime": f"{tag}-rt"}
-    links = (f"{tag}v", f"{tag}r")
-    made = []
+    """Namespaces ``vision`` and ``realtime`` with a veth pair between them."""
+    hosts = TwoHosts(unique_tag("bt"))
     try:
-        for ns in hosts.values():
-            r = _ip("netns", "add", ns)
-            if r.returncode != 0:
-                pytest.skip(f"cannot make a network namespace (needs root or CAP_SYS_ADMIN): {r.stderr.strip()}")
-            made.append(ns)
-        steps = [
-            ("link", "add", links[0], "type", "veth", "peer", "name", links[1]),
-            ("link", "set", links[0], "netns", hosts["vision"]),
-            ("link", "set", links[1], "netns", hosts["realtime"]),
-            ("-n", hosts["vision"], "addr", "add", f"{VISION_IP}/24", "dev", links[0]),
-            ("-n", hosts["realtime"], "addr", "add", f"{REALTIME_IP}/24", "dev", links[1]),
-            ("-n", hosts["vision"], "link", "set", links[0], "up"), ("-n", hosts["realtime"], "link", "set", links[1], "up"),
-            ("-n", hosts["vision"], "link", "set", "lo", "up"), ("-n", hosts["realtime"], "link", "set", "lo", "up"),
-        ]
-        for step in steps:
-            r = _ip(*step)
-            if r.returncode != 0:
-                pytest.skip(f"cannot join the namespaces with a veth pair (needs CAP_NET_ADMIN): ip {' '.join(step)}: {r.stderr.strip()}")
-        yield hosts
+        hosts.make()
+    except NamespaceError as exc:
+        pytest.skip(str(exc))
+    try:
+        yield {"vision": hosts.vision, "realtime": hosts.realtime}
     finally:
-        for ns in made:
-            _ip("netns", "del", ns)
+        hosts.remove()
 
 
 def _in(ns: str, argv: list[str], **kwargs) -> subprocess.Popen:

@@ -25,7 +25,7 @@ from binpick.launch.launcher import Launcher, new_run_dir
 from binpick.msgs.convert import pose_X, vec3
 from binpick.msgs.v1 import cycle_pb2
 from binpick.transport import TypedSubscriber, ZenohSettings, close_session, open_session
-from binpick.security.session import client_settings, secure_deployment
+from binpick.security.session import client_settings, secure_deployment, with_direct_link
 from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT
 from experiments.evaluator import GraspEvaluator
 from binpick.viz.run_plots import write_plots
@@ -281,6 +281,10 @@ def main(argv: list[str]) -> int:
     keystore = Path(run_dir) / "keystore" if args.secure else None
     spec = deployment(args, endpoint) if keystore is None else \
         secure_deployment(deployment(args, endpoint), keystore, audit=args.lockstep)
+    if keystore is not None:
+        # the drives and the controller link straight to each other (mutual TLS, each session
+        # enforcing the cell's rules): through the router process every command waited for it
+        spec = with_direct_link(spec, f"tls/127.0.0.1:{free_port()}")
     endpoint = spec["router"]["endpoint"]
     tool_args = "" if keystore is None else f" --keystore {keystore}"
     # ---

@@ -33,7 +33,7 @@ from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT
 RESTART_MODES = ("on-crash", "always", "never")
 _TOP_KEYS = {"cell", "router", "zenoh", "restart_policy", "shutdown", "services", "description", "security"}
 _SERVICE_KEYS = {"name", "argv", "env", "cwd", "zenoh", "zenoh_args", "restart", "startup_timeout_s", "liveliness", "critical", "description",
-                 "identity"}
+                 "identity", "direct"}
 _SECURITY_KEYS = {"keystore", "create", "router_hosts", "acl_mode", "audit"}
 _ZENOH_KEYS = {"config", "mode", "connect", "listen"}
 
@@ -256,7 +256,9 @@ def _security(raw: Any, base: Path, where: str) -> SecuritySpec:
 
 
 def _secured(spec: ServiceSpec, raw: dict, security: SecuritySpec, where: str) -> ServiceSpec:
-    """A service of a secure cell: a TLS client of the router with its identity (default: its name), no listener."""
+    """A service of a secure cell: a TLS client of the router with its identity (default: its name), no
+    listener; or, with ``direct`` (``{"listen": [...]}`` / ``{"connect": [...]}``), a peer that also
+    links straight to another service over mutual TLS and enforces the cell's rules on that link."""
     if spec.zenoh is None:
         return spec
     from binpick.security.identities import IDENTITIES
@@ -268,7 +270,16 @@ def _secured(spec: ServiceSpec, raw: dict, security: SecuritySpec, where: str) -
     for endpoint in spec.zenoh.connect:
         if not endpoint.startswith("tls/"):
             raise DeploymentError(f"{where}: a secure cell connects over tls/ only, not {endpoint!r}")
-    zenoh = replace(spec.zenoh, mode="client", config=None, listen=(), keystore=security.keystore, identity=identity)
+    direct = raw.get("direct", {})
+    if not isinstance(direct, dict) or set(direct) - {"listen", "connect"}:
+        raise DeploymentError(f"{where}: 'direct' must be an object with 'listen' and/or 'connect' endpoint lists")
+    listen, peers = tuple(direct.get("listen", ())), tuple(direct.get("connect", ()))
+    for endpoint in listen + peers:
+        if not endpoint.startswith("tls/"):
+            raise DeploymentError(f"{where}: a direct link of a secure cell is tls/ only, not {endpoint!r}")
+    # a direct link (the real-time pair): a peer that enforces the cell's rules itself; else a client
+    zenoh = replace(spec.zenoh, mode="peer" if listen or peers else "client", config=None, listen=listen,
+                    connect=spec.zenoh.connect + peers, keystore=security.keystore, identity=identity)
     return replace(spec, zenoh=zenoh)
 
 

@@ -152,6 +152,12 @@ def issue(store: Keystore, identity: str, hosts: tuple[str, ...] = (), days: int
     return store.cert(identity)
 
 
+# identities that accept links: the router, and the emulator (or drive bridge), which listens for the
+# controller's direct real-time link (binpick.security.session.peer_settings); their certificates
+# name the addresses they are reached at
+LISTENERS = ("router", "sim")
+
+
 def init_keystore(root: Path | str, cell: str = "cell0", router_hosts: tuple[str, ...] = DEFAULT_ROUTER_HOSTS,
                   force: bool = False) -> Keystore:
     """A CA and every identity of :data:`IDENTITIES` in ``root``; refuses to overwrite a CA unless ``force``."""
@@ -161,7 +167,7 @@ def init_keystore(root: Path | str, cell: str = "cell0", router_hosts: tuple[str
                           "--force replaces it and every certificate")
     make_ca(store, cell)
     for identity in IDENTITIES:
-        issue(store, identity, hosts=tuple(router_hosts) if identity == "router" else ())
+        issue(store, identity, hosts=tuple(router_hosts) if identity in LISTENERS else ())
     return store
 
 

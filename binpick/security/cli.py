@@ -16,7 +16,7 @@ import json
 from pathlib import Path
 
 from binpick.security.acl import MODES, access_control
-from binpick.security.certs import DEFAULT_ROUTER_HOSTS, Keystore, describe, init_keystore, issue
+from binpick.security.certs import DEFAULT_ROUTER_HOSTS, LISTENERS, Keystore, describe, init_keystore, issue
 from binpick.security.identities import IDENTITIES
 
 
@@ -58,7 +58,7 @@ def main(argv: list[str]) -> int:
         print("\n".join(describe(store)))
     elif args.command == "issue":
         store = Keystore(args.dir)
-        hosts = tuple(args.router_host or (DEFAULT_ROUTER_HOSTS if args.name == "router" else ()))
+        hosts = tuple(args.router_host or (DEFAULT_ROUTER_HOSTS if args.name in LISTENERS else ()))
         issue(store, args.name, hosts)
         print("\n".join(line for line in describe(store) if line.startswith(f"{args.name}:")))
     elif args.command == "show":

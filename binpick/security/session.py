@@ -57,6 +57,25 @@ def client_settings(keystore: Path | str, identity: str, connect: tuple[str, ...
     return ZenohSettings(mode="client", connect=check_tls(connect, f"identity {identity}"), listen=(), extra=extra)
 
 
+def peer_settings(keystore: Path | str, identity: str, connect: tuple[str, ...], listen: tuple[str, ...] = (),
+                  mode: str = "cell") -> ZenohSettings:
+    """A session with a direct mutual-TLS link besides its router: the real-time pair (the drives
+    and the controller) talk straight to each other, so a command never waits for a router process
+    on a 2-core machine. The session enforces the cell's access control itself (the same rules as
+    the router, by certificate name), so a link to it is no way around them; it listens only on
+    ``listen`` (its certificate must name that address) and links only to ``connect``."""
+    store = Keystore(Path(keystore))
+    extra: dict = {
+        "transport/link/tls": tls_section(store, identity),
+        "transport/link/protocols": ["tls"],
+        "access_control": access_control(mode),
+        "scouting/gossip/enabled": False,
+        "listen/endpoints": list(listen),  # a peer's default would listen on every interface
+    }
+    return ZenohSettings(mode="peer", connect=check_tls(connect, f"identity {identity}"),
+                         listen=check_tls(listen, f"identity {identity} listen") if listen else (), extra=extra)
+
+
 def router_settings(keystore: Path | str, listen: tuple[str, ...], connect: tuple[str, ...] = (), mode: str = "cell") -> ZenohSettings:
     """The cell's router: listens on ``listen`` (tls/ only), links to the routers at ``connect``
     (another host's), and enforces the cell's access control (``mode``: ``cell`` or ``replay``)."""
@@ -85,6 +104,20 @@ def secure_deployment(spec: dict, keystore: Path | str, audit: bool = True) -> d
     router["endpoint"] = endpoint
     router.pop("config", None)
     return {**spec, "router": router, "security": {"keystore": str(keystore), "audit": audit}}
+
+
+def with_direct_link(spec: dict, endpoint: str, drives: str = "sim", controller: str = "controller") -> dict:
+    """A secure deployment dict whose real-time pair links straight to each other: the drives listen
+    on ``endpoint`` (tls/, an address their certificate names), the controller connects to it."""
+    check_tls((endpoint,), "direct link")
+    services = []
+    for service in spec["services"]:
+        if service["name"] == drives:
+            service = {**service, "direct": {"listen": [endpoint]}}
+        elif service["name"] == controller:
+            service = {**service, "direct": {"connect": [endpoint]}}
+        services.append(service)
+    return {**spec, "services": services}
 
 
 def router_config(keystore: Path | str, listen: tuple[str, ...], connect: tuple[str, ...] = (), mode: str = "cell") -> dict:

@@ -183,14 +183,16 @@ def settings_from_args(args: argparse.Namespace, discover: bool = False) -> Zeno
 
 def _secure_settings(args: argparse.Namespace) -> ZenohSettings:
     from binpick.errors import ConfigError
-    from binpick.security.session import client_settings
+    from binpick.security.session import client_settings, peer_settings
 
     if args.identity is None:
         raise ConfigError("--keystore needs --identity NAME (whose certificate to connect with)")
-    if args.zenoh_mode not in (None, "client") or args.listen or args.zenoh_config is not None:
-        raise ConfigError("with --keystore a session is a TLS client of its router: no --zenoh-mode peer/router, "
-                          "--listen or --zenoh-config")
+    if args.zenoh_mode == "router" or args.zenoh_config is not None:
+        raise ConfigError("with --keystore a session is a TLS client of its router, or a peer with a direct link "
+                          "(--zenoh-mode peer): no --zenoh-mode router or --zenoh-config")
     connect = tuple(args.connect) if args.connect else (DEFAULT_SECURE_ENDPOINT,)
+    if args.zenoh_mode == "peer" or args.listen:
+        return peer_settings(args.keystore, args.identity, connect, tuple(args.listen or ()))
     return client_settings(args.keystore, args.identity, connect)
 
 

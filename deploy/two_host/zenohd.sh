@@ -2,11 +2,11 @@
 # The two-host layout with zenohd as each host's router (the same mutual TLS and access control as
 # binpick router, from `binpick certs router-config`), on two network namespaces: builds zenohd
 # 1.10.2 (the version of the eclipse-zenoh package) with cargo on first use, about 7 minutes on
-# 2 cores, caches it in deploy/.zenohd/, then runs `binpick bench two-host --zenohd` with the
+# 2 cores, caches it in .zenohd/ at the top of the repository, then runs `binpick bench two-host --zenohd` with the
 # options given (e.g. --cases two-host --seeds 0-2). Needs root for the namespaces.
 set -eu
 here="$(cd "$(dirname "$0")" && pwd)"
-root="${BINPICK_ZENOHD_ROOT:-$here/../.zenohd}"
+root="${BINPICK_ZENOHD_ROOT:-$here/../../.zenohd}"
 zenohd="$root/bin/zenohd"
 if [ ! -x "$zenohd" ]; then
     if ! command -v cargo >/dev/null 2>&1; then

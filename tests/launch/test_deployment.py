@@ -21,6 +21,10 @@ def test_the_shipped_deployments_are_found():
     assert names == {"cell.json", "two_host/vision_host.json", "two_host/realtime_host.json"}
 
 
+# the drives listen for the controller's direct link (binpick.security.session.with_direct_link)
+DIRECT = {"sim": (("tls/127.0.0.1:7448",), ()), "controller": ((), ("tls/127.0.0.1:7448",))}
+
+
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.name)
 def test_shipped_deployment_loads_and_its_binpick_commands_exist(path):
     deployment = load_deployment(path)
@@ -34,6 +38,10 @@ def test_shipped_deployment_loads_and_its_binpick_commands_exist(path):
             assert spec.liveliness is not None and spec.zenoh is not None
             if deployment.security is None:
                 assert spec.zenoh.config is not None and spec.zenoh.config.is_file()
+            elif spec.name in DIRECT:  # the real-time pair: a peer with the one direct link, and the router
+                assert spec.zenoh.config is None and spec.zenoh.mode == "peer" and spec.zenoh.identity == spec.name
+                assert (spec.zenoh.listen, spec.zenoh.connect[1:]) == DIRECT[spec.name]
+                continue
             else:  # a TLS client with its own identity, no config file (which could make it listen)
                 assert spec.zenoh.config is None and spec.zenoh.listen == () and spec.zenoh.mode == "client"
                 assert spec.zenoh.identity == spec.name
@@ -167,3 +175,35 @@ def test_a_secure_deployment_makes_every_binpick_service_a_tls_client_with_its_i
     with pytest.raises(DeploymentError, match="no identity 'probe'"):
         parse_deployment({"router": {"endpoint": "tls/127.0.0.1:7001"}, "security": {"keystore": "ks"},
                           "services": [{"name": "probe", "argv": ["binpick", "status"]}]})
+
+
+def test_a_direct_link_is_tls_only_and_makes_the_service_a_peer_that_enforces_the_rules(tmp_path):
+    from binpick.errors import ConfigError
+    from binpick.security.session import with_direct_link
+
+    base = {"cell": "cell0", "router": {"endpoint": "tls/127.0.0.1:7447"}, "security": {"keystore": str(tmp_path / "ks")},
+            "services": [{"name": "sim", "argv": ["binpick", "sim"]}, {"name": "controller", "argv": ["binpick", "controller"]},
+                         {"name": "vision", "argv": ["binpick", "vision"]}]}
+    d = parse_deployment(with_direct_link(base, "tls/127.0.0.1:7448"))
+    assert d.service("sim").zenoh.mode == "peer" and d.service("sim").zenoh.listen == ("tls/127.0.0.1:7448",)
+    assert d.service("controller").zenoh.connect == ("tls/127.0.0.1:7447", "tls/127.0.0.1:7448")
+    assert d.service("vision").zenoh.mode == "client" and d.service("vision").zenoh.listen == ()
+    plain = {**base, "services": [{"name": "sim", "argv": ["binpick", "sim"], "direct": {"listen": ["tcp/127.0.0.1:7448"]}}]}
+    with pytest.raises(DeploymentError, match="tls/ only"):
+        parse_deployment(plain)
+    with pytest.raises(ConfigError, match="not a tls/ endpoint"):
+        with_direct_link(base, "tcp/127.0.0.1:7448")
+
+
+def test_a_peer_of_the_direct_link_listens_only_there_and_carries_the_cells_rules(tmp_path):
+    from binpick.security.acl import access_control
+    from binpick.security.certs import init_keystore
+    from binpick.security.session import peer_settings
+
+    store = init_keystore(tmp_path / "ks")
+    drives = peer_settings(store.root, "sim", ("tls/127.0.0.1:7447",), ("tls/127.0.0.1:7448",))
+    controller = peer_settings(store.root, "controller", ("tls/127.0.0.1:7447", "tls/127.0.0.1:7448"))
+    assert drives.mode == controller.mode == "peer"
+    assert drives.extra["listen/endpoints"] == ["tls/127.0.0.1:7448"] and controller.extra["listen/endpoints"] == []
+    assert drives.extra["access_control"] == controller.extra["access_control"] == access_control("cell")
+    assert drives.extra["transport/link/tls"]["enable_mtls"] is True

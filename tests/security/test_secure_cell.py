@@ -5,9 +5,11 @@ A session without a certificate and one with another CA's certificate cannot eve
 viewer's identity connects and puts forged robot and gripper commands, a forged drive fault and
 a forged wrench, 500 times a second. Every put is refused by the router (and counted there), the
 joints stay within one encoder count of an undisturbed run of the same seed at every step, the
-gripper does the same, and the cycle events are the undisturbed run's. No service listens on
-any socket, so nothing can reach a service's session except through the router. ``binpick
-status`` and ``binpick get`` work with the viewer's identity (and get no ground truth)."""
+gripper does the same, and the cycle events are the undisturbed run's. The cell runs as deployed:
+the drives and the controller linked straight to each other over mutual TLS. The emulator is the
+only service that listens, on that link's one endpoint, and its session enforces the same rules: the
+strangers cannot connect there either, and the viewer's puts made there are refused as well.
+``binpick status`` and ``binpick get`` work with the viewer's identity (and get no ground truth)."""
 from __future__ import annotations
 
 import math
@@ -23,7 +25,7 @@ from binpick.launch.deployment import parse_deployment
 from binpick.launch.launcher import Launcher
 from binpick.msgs.v1 import robot_pb2, sensors_pb2
 from binpick.security.certs import init_keystore
-from binpick.security.session import client_settings
+from binpick.security.session import client_settings, with_direct_link
 from binpick.transport import TypedSubscriber, close_session, open_session
 from binpick.transport.session import ZenohSettings
 from sim.config import EncoderConfig
@@ -81,8 +83,9 @@ class Watch:
             s.undeclare()
 
 
-def attack(session, watch: Watch, stop: threading.Event, sent: dict) -> None:
-    """Forged commands for the step the drives wait on, a forged fault and a forged wrench, every 2 ms."""
+def attack(sessions, watch: Watch, stop: threading.Event, sent: dict) -> None:
+    """Forged commands for the step the drives wait on, a forged fault and a forged wrench, every 2 ms,
+    from each of ``sessions``."""
     while not stop.is_set():
         step = max(watch.last_step, 0)
         q = watch.joints.get(step, [0.0] * 6)
@@ -97,8 +100,9 @@ def attack(session, watch: Watch, stop: threading.Event, sent: dict) -> None:
         wrench.header.step = step
         wrench.force_n.z = -500.0
         for topic, msg in ((keys.ROBOT_COMMAND, cmd), (keys.GRIPPER_COMMAND, grip), (keys.ROBOT_STATE, state), (keys.JR3_WRENCH, wrench)):
-            session.put(topic.key(CELL), codec.encode(msg))
-            sent[topic.suffix] = sent.get(topic.suffix, 0) + 1
+            for session in sessions:
+                session.put(topic.key(CELL), codec.encode(msg))
+                sent[topic.suffix] = sent.get(topic.suffix, 0) + 1
         time.sleep(0.002)
 
 
@@ -125,8 +129,11 @@ def listening_sockets(pid: int) -> list[str]:
 
 def run_cell(run_dir: Path, keystore: Path, hostile: bool, secure: bool = True) -> tuple[Watch, dict]:
     endpoint = f"{'tls' if secure else 'tcp'}/127.0.0.1:{free_port()}"
+    direct = f"tls/127.0.0.1:{free_port()}"
     spec = cell_spec(endpoint, keystore)
-    if not secure:  # the old layout: plain TCP, no identities, no rules
+    if secure:
+        spec = with_direct_link(spec, direct)
+    else:  # the old layout: plain TCP, no identities, no rules
         del spec["security"]
     settings = (lambda name: client_settings(keystore, name, (endpoint,))) if secure else \
         (lambda name: ZenohSettings(connect=(endpoint,)))
@@ -143,13 +150,17 @@ def run_cell(run_dir: Path, keystore: Path, hostile: bool, secure: bool = True) 
         if hostile and not secure:
             viewer = open_session(settings("viewer"))
             sessions.append(viewer)
-            thread = threading.Thread(target=attack, args=(viewer, watch, stop, report["sent"]), daemon=True)
+            thread = threading.Thread(target=attack, args=((viewer,), watch, stop, report["sent"]), daemon=True)
         elif hostile:
             report["listening"] = {name: listening_sockets(pids[-1]) for name, pids in launcher.pids().items() if name != "router"}
+            report["direct_port"] = int(direct.rsplit(":", 1)[1])
             report["refused_sessions"] = strangers(endpoint, run_dir / "other_ca")
+            report["refused_sessions_direct"] = strangers(direct, run_dir / "other_ca_direct")
             viewer = open_session(client_settings(keystore, "viewer", (endpoint,)))
-            sessions.append(viewer)
-            thread = threading.Thread(target=attack, args=(viewer, watch, stop, report["sent"]), daemon=True)
+            # the same viewer, straight on the drives' own session
+            viewer_direct = open_session(client_settings(keystore, "viewer", (direct,)))
+            sessions += [viewer, viewer_direct]
+            thread = threading.Thread(target=attack, args=((viewer, viewer_direct), watch, stop, report["sent"]), daemon=True)
         deadline = time.monotonic() + 300
         while watch.last_step < STEPS and time.monotonic() < deadline and launcher.failed is None:
             launcher.poll()
@@ -201,7 +212,11 @@ def test_strangers_and_the_viewer_cannot_move_the_arm_of_a_running_secure_cell(t
 
     assert report["refused_sessions"] == ["plain tcp", "tls without a certificate", "another CA's controller"]
     assert all(report["sent"].get(t.suffix, 0) > 100 for t in (keys.ROBOT_COMMAND, keys.GRIPPER_COMMAND, keys.ROBOT_STATE, keys.JR3_WRENCH)), report["sent"]
-    assert report["listening"] and all(not found for found in report["listening"].values()), report["listening"]
+    assert report["refused_sessions_direct"] == ["plain tcp", "tls without a certificate", "another CA's controller"]
+    # the emulator listens on the direct link's endpoint only; no other service listens at all
+    port_hex = f"{report['direct_port']:04X}"
+    assert [s.rsplit(":", 1)[1] for s in report["listening"]["sim"]] == [port_hex], report["listening"]
+    assert all(not found for name, found in report["listening"].items() if name != "sim"), report["listening"]
 
     steps = range(STEPS + 1)
     worst = max(max(abs(a - b) for a, b in zip(calm.joints[s], hostile.joints[s])) for s in steps)

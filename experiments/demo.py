@@ -264,20 +264,18 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--foxglove", type=int, nargs="?", const=8765, metavar="PORT",
                         help="serve the cell live to Foxglove on ws://127.0.0.1:PORT (default port 8765; binpick foxglove)")
     link = parser.add_mutually_exclusive_group()
-    link.add_argument("--secure", dest="secure", action="store_true", default=None,
-                      help="a keystore in the run folder, mutual TLS and access control (the default with --lockstep)")
+    link.add_argument("--secure", dest="secure", action="store_true", default=True,
+                      help="a keystore in the run folder, mutual TLS and access control, the drives and the "
+                           "controller linked straight to each other (the default)")
     link.add_argument("--insecure", dest="secure", action="store_false",
-                      help="plain TCP on loopback, no identities (the default in real time: on 2 cores the secure "
-                           "router's extra process and TLS made the drives fault, see README, Security)")
+                      help="plain TCP on loopback, no identities, every service a peer (the old layout)")
     args = parser.parse_args(argv)
-    if args.secure is None:
-        args.secure = args.lockstep
 
     endpoint = f"tcp/127.0.0.1:{router_port(args.port)}"
     run_dir = args.run_dir or new_run_dir()
     # --- security (binpick/security): the cell's own CA in the run folder, every link mutual TLS.
-    # The router counts refusals in lockstep; in real time the count (0.1-0.35 of a core, bench
-    # secure_link) is left off, the rules are enforced all the same.
+    # The router counts refusals in lockstep; in real time the count (0.06 of a core at 2500 msg/s,
+    # bench secure_link) is left off, the rules are enforced all the same.
     keystore = Path(run_dir) / "keystore" if args.secure else None
     spec = deployment(args, endpoint) if keystore is None else \
         secure_deployment(deployment(args, endpoint), keystore, audit=args.lockstep)

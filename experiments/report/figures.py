@@ -436,7 +436,7 @@ FIGURES: tuple[FigureSpec, ...] = (
                ("binpick", "bench", "sim", "--service-seconds", "40"),
                ("binpick", "bench", "sim", "--seconds", "1", "--service-seconds", "10"),
                bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), sim_service),
-    FigureSpec("realtime", "the cell in real time (`binpick demo` per pile), all_mixed piles of 12, pipelined and sequential on the same piles, SCHED_FIFO",
+    FigureSpec("realtime", "the cell in real time (`binpick demo` per pile, the secure layout: mutual TLS, access control, the drives and the controller linked straight), all_mixed piles of 12, pipelined and sequential on the same piles, SCHED_FIFO",
                ("binpick", "bench", "realtime", "--seeds", "0-4", "--with-sequential"),
                ("binpick", "bench", "realtime", "--seeds", "0", "--with-sequential"),
                bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), realtime, long=True),

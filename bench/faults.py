@@ -355,26 +355,24 @@ def case_depth_step_1281(cell: Cell, args) -> Fault:
     return Fault(t0, time.monotonic(), sent=1)
 
 
-def case_foxglove_random_bytes(cell: Cell, args) -> Fault:
-    rng = _rng(args, "foxglove_random_bytes")
+def _random_bytes_on(cell: Cell, args, case: str, topics) -> Fault:
+    """``args.repeats`` rounds of 1-399 random bytes on each of ``topics``, 10 ms apart (seeded by case)."""
+    rng = _rng(args, case)
     t0, sent = time.monotonic(), 0
     for _ in range(args.repeats):
-        for topic in FOXGLOVE_KEYS:
+        for topic in topics:
             cell.inject(topic, rng.bytes(int(rng.integers(1, 400))))
             sent += 1
         time.sleep(0.01)
     return Fault(t0, time.monotonic(), sent=sent)
+
+
+def case_foxglove_random_bytes(cell: Cell, args) -> Fault:
+    return _random_bytes_on(cell, args, "foxglove_random_bytes", FOXGLOVE_KEYS)
 
 
 def case_random_bytes_every_input(cell: Cell, args) -> Fault:
-    rng = _rng(args, "random_bytes_every_input")
-    t0, sent = time.monotonic(), 0
-    for _ in range(args.repeats):
-        for topic in INPUTS:
-            cell.inject(topic, rng.bytes(int(rng.integers(1, 400))))
-            sent += 1
-        time.sleep(0.01)
-    return Fault(t0, time.monotonic(), sent=sent)
+    return _random_bytes_on(cell, args, "random_bytes_every_input", INPUTS)
 
 
 def case_truncated_payloads(cell: Cell, args) -> Fault:

@@ -48,27 +48,27 @@ def test_shipped_deployment_loads_and_its_binpick_commands_exist(path):
             assert spec.zenoh.connect == (deployment.router.endpoint,)
 
 
-def test_cell_json_is_the_single_host_cell():
+def test_cell_json_is_the_single_host_cell(tmp_path):
     deployment = load_deployment(REPO / "deploy" / "cell.json")
     assert deployment.router.embedded and deployment.router.endpoint == "tls/127.0.0.1:7447"
     assert deployment.security.keystore == REPO / "deploy" / "keystore"
     assert [s.name for s in deployment.services] == ["recorder", "sim", "vision", "controller"]
     assert deployment.router_service().argv[:2] == ("binpick", "router")
-    command = deployment.service("recorder").command("cell0", Path("/tmp/run"), deployment.deploy_dir)
+    command = deployment.service("recorder").command("cell0", tmp_path, deployment.deploy_dir)
     assert command[:3] == [sys.executable, "-m", "binpick.cli.main"]
-    assert command[3:10] == ["record", "-k", "binpick/cell0/**", "-o", "/tmp/run/cell.mcap", "--name", "recorder"]
+    assert command[3:10] == ["record", "-k", "binpick/cell0/**", "-o", f"{tmp_path}/cell.mcap", "--name", "recorder"]
     assert command[10:] == ["--cell", "cell0", "--zenoh-mode", "client", "--connect", "tls/127.0.0.1:7447",
                             "--keystore", str(REPO / "deploy" / "keystore"), "--identity", "recorder"]
 
 
-def test_two_host_files_start_their_secure_router_first_and_join_it():
+def test_two_host_files_start_their_secure_router_first_and_join_it(tmp_path):
     for name in ("vision_host.json", "realtime_host.json"):
         deployment = load_deployment(REPO / "deploy" / "two_host" / name)
         assert not deployment.router.embedded and deployment.router.endpoint.startswith("tls/")
         assert deployment.security is not None and not deployment.security.create  # one CA, copied to both hosts
         first = deployment.services[0]
         assert first.argv[:2] == ("binpick", "router") and first.liveliness is None and first.zenoh is None
-        command = first.command("cell0", Path("/tmp/run"), deployment.deploy_dir)
+        command = first.command("cell0", tmp_path, deployment.deploy_dir)
         assert Path(command[command.index("--keystore") + 1]).resolve() == deployment.security.keystore
         assert all(e.startswith("tls/") for i, e in enumerate(command) if command[i - 1] in ("--listen", "--connect"))
 
@@ -88,24 +88,26 @@ def _minimal(**service) -> dict:
     return {"cell": "c1", "services": [{"name": "p", "argv": ["binpick", "status"], **service}]}
 
 
-def test_defaults_for_a_binpick_command_and_for_a_plain_command():
+def test_defaults_for_a_binpick_command_and_for_a_plain_command(tmp_path):
     d = parse_deployment({"cell": "c1", "router": {"endpoint": "tcp/127.0.0.1:7001"},
                           "services": [{"name": "a", "argv": ["binpick", "status"]}, {"name": "b", "argv": ["sleep", "1"]}]})
     a, b = d.services
     assert (a.liveliness, a.restart, a.critical, a.zenoh.mode, a.zenoh.connect) == ("a", "on-crash", True, "peer", ("tcp/127.0.0.1:7001",))
     assert (b.liveliness, b.zenoh) == (None, None)
-    assert b.command("c1", Path("/r"), Path("/d")) == ["sleep", "1"]
+    run, deploy = tmp_path / "run", tmp_path / "deploy"
+    assert b.command("c1", run, deploy) == ["sleep", "1"]
     c = parse_deployment({"services": [{"name": "c", "argv": ["my-service"], "zenoh_args": True}]}).services[0]
-    assert c.liveliness == "c" and c.command("c1", Path("/r"), Path("/d"))[:3] == ["my-service", "--cell", "c1"]
+    assert c.liveliness == "c" and c.command("c1", run, deploy)[:3] == ["my-service", "--cell", "c1"]
 
 
-def test_service_zenoh_overrides_fields_and_placeholders_are_filled():
+def test_service_zenoh_overrides_fields_and_placeholders_are_filled(tmp_path):
     d = parse_deployment(_minimal(zenoh={"mode": "client"}, env={"OUT": "{run_dir}/x-{cell}"},
                                   argv=["binpick", "get", "{deploy_dir}/k"]))
     (spec,) = d.services
     assert spec.zenoh.mode == "client" and spec.zenoh.connect == ("tcp/127.0.0.1:7447",)
-    assert spec.environment("c1", Path("/r"), Path("/d")) == {"OUT": "/r/x-c1"}
-    assert spec.command("c1", Path("/r"), Path("/d"))[3:5] == ["get", "/d/k"]
+    run, deploy = tmp_path / "run", tmp_path / "deploy"
+    assert spec.environment("c1", run, deploy) == {"OUT": f"{run}/x-c1"}
+    assert spec.command("c1", run, deploy)[3:5] == ["get", f"{deploy}/k"]
 
 
 def test_with_router_endpoint_moves_the_connects_that_pointed_at_the_router():
@@ -166,7 +168,7 @@ def test_a_secure_deployment_makes_every_binpick_service_a_tls_client_with_its_i
                                        {"name": "watch", "argv": ["binpick", "status"], "identity": "viewer"},
                                        {"name": "plain", "argv": ["sleep", "1"]}]})
     sim, watch, plain = d.services
-    assert sim.command("c", Path("/r"), Path("/d"))[-8:] == [
+    assert sim.command("c", tmp_path / "run", tmp_path / "deploy")[-8:] == [
         "--zenoh-mode", "client", "--connect", "tls/127.0.0.1:7001", "--keystore", str(tmp_path / "ks"), "--identity", "sim"]
     assert (watch.zenoh.identity, watch.zenoh.listen, plain.zenoh) == ("viewer", (), None)
     assert d.router_service().argv[-6:] == ("--listen", "tls/127.0.0.1:7001", "--cell", "cell0", "--acl-mode", "cell")

@@ -76,12 +76,6 @@ class TwoHosts:
         for ns in (self.vision, self.realtime):
             _ip("netns", "del", ns)  # takes the veth pair with it
 
-    def __enter__(self) -> "TwoHosts":
-        return self.make()
-
-    def __exit__(self, *exc) -> None:
-        self.remove()
-
 
 def unique_tag(prefix: str = "bp") -> str:
     """Short enough for interface names (15 characters with the one-letter suffix)."""

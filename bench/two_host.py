@@ -6,7 +6,7 @@ addresses the files name), each host's ``binpick router`` enforcing the cell's a
 two linked over mutual TLS. ``binpick watch`` judges each pile from the emulator's truth on the
 real-time host. Cases, each over the same piles (``--seeds``):
 
-  single    the same cell on one host (``binpick demo``, real time, plain TCP): the reference figure
+  single    the same cell on one host (``binpick demo``, real time, one router): the reference figure
   two-host  the two-host layout, nothing done to the link
   cut       the link cut for ``--cut-s`` (both veth ends down) after the pile's second attempt, then
             restored; ``recovered_s``: from the restore to the first part placed after it
@@ -189,8 +189,7 @@ def run_two_host_pile(hosts: TwoHosts, case: str, seed: int, run_dir: Path, args
         replies_after = [t for t in s["vision_reply_wall_s"] if t > up]
         run["recovered_s"] = placed_after[0] - up if placed_after else None
         run["vision_back_s"] = replies_after[0] - up if replies_after else None
-        during = [ok for t, ok in zip(s["attempt_end_wall_s"], s["attempt_outcomes"]) if cut["down_wall_s"] <= t <= up]
-        run["attempts_ended_during_cut"] = len(during)
+        run["attempts_ended_during_cut"] = sum(1 for t in s["attempt_end_wall_s"] if cut["down_wall_s"] <= t <= up)
     return run
 
 

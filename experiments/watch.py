@@ -19,17 +19,8 @@ from binpick import keys
 from binpick.errors import BinpickError
 from binpick.security.session import client_settings
 from binpick.transport import ZenohSettings, alive_services, close_session, open_session
-from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT
+from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT, wait_connected
 from experiments.demo import DemoWatcher, summary_table, watch, watched_summary
-
-
-def _connected(session, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if list(session.info.routers_zid()) or list(session.info.peers_zid()):
-            return True
-        time.sleep(0.05)
-    return False
 
 
 def main(argv: list[str]) -> int:
@@ -50,7 +41,7 @@ def main(argv: list[str]) -> int:
     except BinpickError as exc:
         print(f"binpick watch: {exc}", file=sys.stderr)
         return 1
-    if not _connected(session, timeout_s=5.0):
+    if not wait_connected(session, timeout_s=5.0):
         close_session(session)
         print(f"binpick watch: no router answers at {args.connect} (is the cell running? binpick status shows who is alive)",
               file=sys.stderr)

@@ -267,16 +267,13 @@ def _secured(spec: ServiceSpec, raw: dict, security: SecuritySpec, where: str) -
     if identity not in IDENTITIES:
         raise DeploymentError(f"{where}: no identity {identity!r} in a cell keystore (known: {', '.join(IDENTITIES)}); "
                               "name one with 'identity'")
-    for endpoint in spec.zenoh.connect:
-        if not endpoint.startswith("tls/"):
-            raise DeploymentError(f"{where}: a secure cell connects over tls/ only, not {endpoint!r}")
     direct = raw.get("direct", {})
     if not isinstance(direct, dict) or set(direct) - {"listen", "connect"}:
         raise DeploymentError(f"{where}: 'direct' must be an object with 'listen' and/or 'connect' endpoint lists")
     listen, peers = tuple(direct.get("listen", ())), tuple(direct.get("connect", ()))
-    for endpoint in listen + peers:
+    for endpoint in spec.zenoh.connect + listen + peers:
         if not endpoint.startswith("tls/"):
-            raise DeploymentError(f"{where}: a direct link of a secure cell is tls/ only, not {endpoint!r}")
+            raise DeploymentError(f"{where}: a secure cell links over tls/ only, not {endpoint!r}")
     # a direct link (the real-time pair): a peer that enforces the cell's rules itself; else a client
     zenoh = replace(spec.zenoh, mode="peer" if listen or peers else "client", config=None, listen=listen,
                     connect=spec.zenoh.connect + peers, keystore=security.keystore, identity=identity)

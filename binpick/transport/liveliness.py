@@ -8,6 +8,7 @@ from collections.abc import Callable
 import zenoh
 
 from binpick import keys
+from binpick.transport.session import wait_connected
 
 
 def declare_alive(session: zenoh.Session, service: str, cell: str = keys.DEFAULT_CELL) -> zenoh.LivelinessToken:
@@ -23,11 +24,12 @@ def alive_keys(session: zenoh.Session, pattern: str, timeout_s: float = 1.0,
     # someone answers or the window has passed (measured under load: up to ~40 queries, ~1 ms each).
     deadline = time.monotonic() + timeout_s
     found: set[str] = set()
+    if not wait_connected(session, timeout_s):
+        return []
     while True:
-        if list(session.info.routers_zid()) or list(session.info.peers_zid()):
-            for reply in session.liveliness().get(pattern, timeout=max(0.05, deadline - time.monotonic())):
-                if reply.ok is not None and (wanted is None or wanted(str(reply.ok.key_expr))):
-                    found.add(str(reply.ok.key_expr))
+        for reply in session.liveliness().get(pattern, timeout=max(0.05, deadline - time.monotonic())):
+            if reply.ok is not None and (wanted is None or wanted(str(reply.ok.key_expr))):
+                found.add(str(reply.ok.key_expr))
         if found or time.monotonic() >= deadline:
             return sorted(found)
         time.sleep(0.02)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -74,6 +75,16 @@ def open_session(settings: ZenohSettings | None = None) -> zenoh.Session:
         raise
     except Exception as exc:
         raise ConfigError(f"cannot open a zenoh {settings.mode} session ({settings.connect or settings.listen}): {exc}") from exc
+
+
+def wait_connected(session: zenoh.Session, timeout_s: float) -> bool:
+    """Until the session has linked to a router or a peer (it opens before it has); False on timeout."""
+    deadline = time.monotonic() + timeout_s
+    while not (list(session.info.routers_zid()) or list(session.info.peers_zid())):
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.02)
+    return True
 
 
 def run_bounded(action: Callable[[], None], timeout_s: float, name: str) -> bool:

@@ -22,6 +22,12 @@ class ControllerConfig:
     # seeds 0..): of 5 contacts grasped so, 3 placed, 2 thin metal blanks read empty
     contact_grasp_min_depth_m: float = 0.008
     contact_backoff_m: float = 0.002        # rise after such a contact before closing
+    # thin parts (vision's to_support poses): the jaws aim this far below the floor beside the part,
+    # the contact watch stops them on it, they rise support_backoff_m and close if they still reach
+    # support_grasp_min_depth_m below the part's top
+    support_press_m: float = 0.006
+    support_backoff_m: float = 0.001
+    support_grasp_min_depth_m: float = 0.003
     tare_cycles: int = 25                   # wrench averaged at rest before the approach
     min_part_mass_kg: float = 0.004         # a grasp holding less than this failed
     jaw_empty_margin_m: float = 0.0005      # jaws closer than gap_min + this hold nothing (outer grasp; closed on nothing they read 3.94 mm, a 4 mm L-bracket leg 4.1-4.9 mm)

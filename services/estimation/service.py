@@ -59,8 +59,9 @@ def vision_pose_from_msg(msg: vision_pb2.GripperPoseResult) -> VisionPose:
         approach_depth_m=msg.approach_depth_m,
         hypotheses=[VisionHypothesis(pose_X(h.X_WG) if h.HasField("X_WG") else None, h.approach_depth_m, h.score,
                                      not h.reject_reason and h.HasField("X_WG"),
-                                     vec3(h.p_w) if h.HasField("p_w") else None, h.reject_reason)
+                                     vec3(h.p_w) if h.HasField("p_w") else None, h.reject_reason, h.to_support)
                     for h in msg.hypotheses if h.HasField("X_WG") or h.HasField("p_w")],
+        to_support=msg.to_support,
         reason=msg.reason,
         compute_ms=msg.timings.total_ms,
     )

@@ -26,6 +26,7 @@ class VisionHypothesis:
     valid: bool
     p_W: np.ndarray | None = None    # the surface point of the correlation maximum (rejected ones too)
     reason: str = ""                 # why it was rejected ("" when valid)
+    to_support: bool = False         # the jaws go down until they touch the bin floor (a thin part)
 
 
 @dataclass
@@ -38,6 +39,7 @@ class VisionPose:
     X_WG: np.ndarray | None = None   # gripper pose at the top surface, approach along -z_W
     approach_depth_m: float = 0.0
     hypotheses: list[VisionHypothesis] = field(default_factory=list)
+    to_support: bool = False         # the chosen pose's jaws go down until they touch the bin floor
     reason: str = ""
     compute_ms: float = 0.0
 

@@ -32,12 +32,14 @@ def result_msg(reply: PoseReply, include_timings: bool = True) -> vision_pb2.Gri
         set_pose(msg.X_WG, res.pose.X_WG)
         msg.phi_rad = res.pose.phi_rad
         msg.approach_depth_m = res.pose.d_a_m
+        msg.to_support = res.pose.to_support
     for h in res.hypotheses:
         hyp = msg.hypotheses.add(u_px=h.pixel[0], v_px=h.pixel[1], score=h.score_m,
                                  phi_rad=0.0 if np.isnan(h.phi_rad) else h.phi_rad,
                                  approach_depth_m=0.0 if np.isnan(h.d_a_m) else h.d_a_m, reject_reason=h.reason)
         if not h.reason and h.pose is not None:
             set_pose(hyp.X_WG, h.pose.X_WG)
+            hyp.to_support = h.pose.to_support
         if h.p_W is not None:
             hyp.p_w.x, hyp.p_w.y, hyp.p_w.z = (float(x) for x in h.p_W)
     if res.features is not None:

@@ -1,6 +1,7 @@
 """An approach that stops on contact: with the jaws already deep enough around the part, the
 controller backs off the contact and grasps there; shallower, or with the option off, the attempt
-fails as a collision and the arm retracts."""
+fails as a collision and the arm retracts. A pose whose jaws go down to the floor beside a thin
+part (``to_support``) expects the contact: it aims past the floor and grasps just above it."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -68,12 +69,39 @@ def test_a_contact_deep_around_the_part_is_grasped_there():
 
 def test_a_shallow_contact_is_a_collision():
     _, cell, events = run(CONFIG, touch_depth_m=0.005)
-    assert details(events, "approach", "end")[0] == "contact"
+    assert details(events, "approach", "end")[0] == "contact 5 mm below the top: too shallow to grasp"
     assert details(events, "attempt", "end")[0] == "failed: collision"
     assert cell.close_z_m == [] and cell.placed == 0
 
 
 def test_with_the_option_off_every_contact_is_a_collision():
     _, cell, events = run(replace(CONFIG, contact_grasp_min_depth_m=0.0), touch_depth_m=0.015)
+    assert details(events, "attempt", "end")[0] == "failed: collision"
+    assert cell.close_z_m == []
+
+
+class FloorCell(TouchingCell):
+    """Vision's poses send the jaws down to the floor beside a thin part, d_a = its 6 mm thickness."""
+
+    def vision(self, request_stamp_ns: int):
+        reply = super().vision(request_stamp_ns)
+        return replace(reply, approach_depth_m=0.006, to_support=True) if reply.status == "pose" else reply
+
+
+def test_jaws_sent_down_to_the_floor_grasp_just_above_it():
+    ctl, cell, _, evs = run_cell(CONFIG, [PART], make_cell=lambda arm, parts: FloorCell(arm, parts, 0.006))
+    events = [e for _, e in evs]
+    assert details(events, "attempt", "start")[0].endswith("jaws down to the floor")
+    assert details(events, "approach", "end")[0].startswith("contact: grasping")
+    assert cell.placed == 1
+    # closed support_backoff_m above the floor (6 mm below the top), though the part is thinner than
+    # contact_grasp_min_depth_m: the contact was where the pose said the floor is
+    depth_m = TOP_Z_M - cell.close_z_m[0]
+    assert abs(depth_m - (0.006 - CONFIG.support_backoff_m)) < 0.001
+
+
+def test_a_floor_grasp_that_lands_too_high_is_a_collision():
+    _, cell, _, evs = run_cell(CONFIG, [PART], make_cell=lambda arm, parts: FloorCell(arm, parts, 0.002))
+    events = [e for _, e in evs]
     assert details(events, "attempt", "end")[0] == "failed: collision"
     assert cell.close_z_m == []

@@ -74,7 +74,8 @@ def test_contact_level_is_the_depth_of_the_outermost_part_points(gripper):
 
 def test_shallow_grasp_below_the_contact_level_is_rejected(cell_and_walls, gripper):
     """A 14 mm box on the free floor: its jaws reach 14 mm below the contact at its top edge; an
-    overlap demand of 8 mm passes it, one of 16 mm rejects it for that reason."""
+    overlap demand of 8 mm passes it, one of 16 mm rejects it for that reason, unless the jaws may go
+    down to the floor (the thin-part grasp: then that is what the pose says)."""
     cell, wall_h = cell_and_walls
     est = GripperPoseEstimator(cell, gripper, VisionParams(min_contact_overlap_m=0.008))
     on_floor = Box(0.0, 0.0, 0.3, 0.06, 0.025, 0.014)
@@ -82,10 +83,13 @@ def test_shallow_grasp_below_the_contact_level_is_rejected(cell_and_walls, gripp
     res = est.compute([depth])
     assert res.status is PoseStatus.POSE
     assert res.pose.d_a_m - res.pose.contact_level_m >= 0.008
-    strict = GripperPoseEstimator(cell, gripper, VisionParams(min_contact_overlap_m=0.016))
+    assert not res.pose.to_support
+    strict = GripperPoseEstimator(cell, gripper, VisionParams(min_contact_overlap_m=0.016, support_grasp=False))
     res2 = strict.compute([depth])
     assert res2.status is PoseStatus.NO_VALID_POSE
     assert any("below the contact level" in h.reason for h in res2.hypotheses)
+    to_floor = GripperPoseEstimator(cell, gripper, VisionParams(min_contact_overlap_m=0.016)).compute([depth])
+    assert to_floor.status is PoseStatus.POSE and to_floor.pose.to_support
 
 
 def test_close_neighbour_is_kept_clear_by_the_clearance_margin(cell_and_walls, gripper):

@@ -316,8 +316,8 @@ def test_garbage_frames_never_raise(estimator, kind, seed):
     res = estimator.compute(frames)
     assert isinstance(res.status, PoseStatus)
     assert not any("internal error" in h.reason for h in res.hypotheses)
-    if res.status is PoseStatus.POSE:
-        assert res.pose.d_a_m > 0.012
+    if res.status is PoseStatus.POSE:  # epsilon_p, or the thin-part minimum for jaws sent down to the floor
+        assert res.pose.d_a_m >= (estimator.params.support_min_depth_m if res.pose.to_support else 0.012)
     assert estimator.compute(None).status is PoseStatus.INVALID_FRAME
 
 
@@ -344,12 +344,13 @@ def test_excluded_points_and_alternatives(cell_and_walls, gripper):
     assert res3.status is PoseStatus.NO_VALID_POSE
 
 
-def test_thin_and_too_wide_parts_are_rejected_early(estimator, cell_and_walls):
+def test_thin_and_too_wide_parts_are_rejected_early(cell_and_walls, gripper):
+    """The paper's rules (no grasp down to the floor: tests/vision/test_thin_parts.py has that)."""
     cell, wall_h = cell_and_walls
     thin = Box(-0.08, 0.0, 0.3, 0.06, 0.025, 0.009)  # 9 mm < epsilon_p = 12 mm: no jaw can get deep enough
     plate = Box(0.07, 0.0, 0.0, 0.12, 0.10, 0.03)  # wider than the open jaws in every direction
     depth, _ = scene_depth(cell, wall_h, [thin, plate])
-    res = estimator.compute([depth])
+    res = GripperPoseEstimator(cell, gripper, VisionParams(support_grasp=False)).compute([depth])
     assert res.status is PoseStatus.NO_VALID_POSE
     p_thin = cell.project_W(np.array([-0.08, 0.0, 0.009]))[0]
     near_thin = [h for h in res.hypotheses if np.hypot(*(np.array(h.pixel) - p_thin)) < 12]

@@ -25,23 +25,23 @@ _sym_db = _symbol_database.Default()
 from binpick.msgs.v1 import common_pb2 as binpick_dot_msgs_dot_v1_dot_common__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1c\x62inpick/msgs/v1/vision.proto\x12\nbinpick.v1\x1a\x1c\x62inpick/msgs/v1/common.proto\"\xd5\x01\n\x12GripperPoseRequest\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12)\n\ngrasp_type\x18\x02 \x01(\x0e\x32\x15.binpick.v1.GraspType\x12\x10\n\x08n_frames\x18\x03 \x01(\r\x12(\n\x0b\x65xclude_p_w\x18\x04 \x03(\x0b\x32\x13.binpick.v1.Vector3\x12\x18\n\x10\x65xclude_radius_m\x18\x05 \x01(\x01\x12\x1a\n\x12min_frame_stamp_ns\x18\x06 \x01(\x04\"\xc6\x01\n\x15GripperPoseHypothesis\x12\x0c\n\x04u_px\x18\x01 \x01(\x01\x12\x0c\n\x04v_px\x18\x02 \x01(\x01\x12\r\n\x05score\x18\x03 \x01(\x01\x12\x0f\n\x07phi_rad\x18\x04 \x01(\x01\x12\x18\n\x10\x61pproach_depth_m\x18\x05 \x01(\x01\x12\x15\n\rreject_reason\x18\x06 \x01(\t\x12\x1e\n\x04X_WG\x18\x07 \x01(\x0b\x32\x10.binpick.v1.Pose\x12 \n\x03p_w\x18\x08 \x01(\x0b\x32\x13.binpick.v1.Vector3\"P\n\rVisionTimings\x12\x16\n\x0e\x63orrelation_ms\x18\x01 \x01(\x01\x12\x15\n\revaluation_ms\x18\x02 \x01(\x01\x12\x10\n\x08total_ms\x18\x03 \x01(\x01\"\xc2\x04\n\x11GripperPoseResult\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12\x34\n\x06status\x18\x02 \x01(\x0e\x32$.binpick.v1.GripperPoseResult.Status\x12\x0e\n\x06reason\x18\x03 \x01(\t\x12)\n\ngrasp_type\x18\x04 \x01(\x0e\x32\x15.binpick.v1.GraspType\x12\x1e\n\x04X_WG\x18\x05 \x01(\x0b\x32\x10.binpick.v1.Pose\x12\x0f\n\x07phi_rad\x18\x06 \x01(\x01\x12\x18\n\x10\x61pproach_depth_m\x18\x07 \x01(\x01\x12\x35\n\nhypotheses\x18\x08 \x03(\x0b\x32!.binpick.v1.GripperPoseHypothesis\x12\x12\n\nframe_seqs\x18\t \x03(\x04\x12\x17\n\x0f\x66rame_stamps_ns\x18\n \x03(\x04\x12\x1c\n\x14region_direction_rad\x18\x0b \x01(\x01\x12\x1d\n\x15region_extent_major_m\x18\x0c \x01(\x01\x12\x1d\n\x15region_extent_minor_m\x18\r \x01(\x01\x12*\n\x07timings\x18\x0e \x01(\x0b\x32\x19.binpick.v1.VisionTimings\x12\x18\n\x10request_stamp_ns\x18\x0f \x01(\x04\"G\n\x06Status\x12\x08\n\x04POSE\x10\x00\x12\x11\n\rNO_VALID_POSE\x10\x01\x12\r\n\tBIN_EMPTY\x10\x02\x12\x11\n\rINVALID_FRAME\x10\x03*!\n\tGraspType\x12\t\n\x05OUTER\x10\x00\x12\t\n\x05INNER\x10\x01\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1c\x62inpick/msgs/v1/vision.proto\x12\nbinpick.v1\x1a\x1c\x62inpick/msgs/v1/common.proto\"\xd5\x01\n\x12GripperPoseRequest\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12)\n\ngrasp_type\x18\x02 \x01(\x0e\x32\x15.binpick.v1.GraspType\x12\x10\n\x08n_frames\x18\x03 \x01(\r\x12(\n\x0b\x65xclude_p_w\x18\x04 \x03(\x0b\x32\x13.binpick.v1.Vector3\x12\x18\n\x10\x65xclude_radius_m\x18\x05 \x01(\x01\x12\x1a\n\x12min_frame_stamp_ns\x18\x06 \x01(\x04\"\xda\x01\n\x15GripperPoseHypothesis\x12\x0c\n\x04u_px\x18\x01 \x01(\x01\x12\x0c\n\x04v_px\x18\x02 \x01(\x01\x12\r\n\x05score\x18\x03 \x01(\x01\x12\x0f\n\x07phi_rad\x18\x04 \x01(\x01\x12\x18\n\x10\x61pproach_depth_m\x18\x05 \x01(\x01\x12\x15\n\rreject_reason\x18\x06 \x01(\t\x12\x1e\n\x04X_WG\x18\x07 \x01(\x0b\x32\x10.binpick.v1.Pose\x12 \n\x03p_w\x18\x08 \x01(\x0b\x32\x13.binpick.v1.Vector3\x12\x12\n\nto_support\x18\t \x01(\x08\"P\n\rVisionTimings\x12\x16\n\x0e\x63orrelation_ms\x18\x01 \x01(\x01\x12\x15\n\revaluation_ms\x18\x02 \x01(\x01\x12\x10\n\x08total_ms\x18\x03 \x01(\x01\"\xd6\x04\n\x11GripperPoseResult\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12\x34\n\x06status\x18\x02 \x01(\x0e\x32$.binpick.v1.GripperPoseResult.Status\x12\x0e\n\x06reason\x18\x03 \x01(\t\x12)\n\ngrasp_type\x18\x04 \x01(\x0e\x32\x15.binpick.v1.GraspType\x12\x1e\n\x04X_WG\x18\x05 \x01(\x0b\x32\x10.binpick.v1.Pose\x12\x0f\n\x07phi_rad\x18\x06 \x01(\x01\x12\x18\n\x10\x61pproach_depth_m\x18\x07 \x01(\x01\x12\x35\n\nhypotheses\x18\x08 \x03(\x0b\x32!.binpick.v1.GripperPoseHypothesis\x12\x12\n\nframe_seqs\x18\t \x03(\x04\x12\x17\n\x0f\x66rame_stamps_ns\x18\n \x03(\x04\x12\x1c\n\x14region_direction_rad\x18\x0b \x01(\x01\x12\x1d\n\x15region_extent_major_m\x18\x0c \x01(\x01\x12\x1d\n\x15region_extent_minor_m\x18\r \x01(\x01\x12*\n\x07timings\x18\x0e \x01(\x0b\x32\x19.binpick.v1.VisionTimings\x12\x18\n\x10request_stamp_ns\x18\x0f \x01(\x04\x12\x12\n\nto_support\x18\x10 \x01(\x08\"G\n\x06Status\x12\x08\n\x04POSE\x10\x00\x12\x11\n\rNO_VALID_POSE\x10\x01\x12\r\n\tBIN_EMPTY\x10\x02\x12\x11\n\rINVALID_FRAME\x10\x03*!\n\tGraspType\x12\t\n\x05OUTER\x10\x00\x12\t\n\x05INNER\x10\x01\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'binpick.msgs.v1.vision_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
-  _globals['_GRASPTYPE']._serialized_start=1154
-  _globals['_GRASPTYPE']._serialized_end=1187
+  _globals['_GRASPTYPE']._serialized_start=1194
+  _globals['_GRASPTYPE']._serialized_end=1227
   _globals['_GRIPPERPOSEREQUEST']._serialized_start=75
   _globals['_GRIPPERPOSEREQUEST']._serialized_end=288
   _globals['_GRIPPERPOSEHYPOTHESIS']._serialized_start=291
-  _globals['_GRIPPERPOSEHYPOTHESIS']._serialized_end=489
-  _globals['_VISIONTIMINGS']._serialized_start=491
-  _globals['_VISIONTIMINGS']._serialized_end=571
-  _globals['_GRIPPERPOSERESULT']._serialized_start=574
-  _globals['_GRIPPERPOSERESULT']._serialized_end=1152
-  _globals['_GRIPPERPOSERESULT_STATUS']._serialized_start=1081
-  _globals['_GRIPPERPOSERESULT_STATUS']._serialized_end=1152
+  _globals['_GRIPPERPOSEHYPOTHESIS']._serialized_end=509
+  _globals['_VISIONTIMINGS']._serialized_start=511
+  _globals['_VISIONTIMINGS']._serialized_end=591
+  _globals['_GRIPPERPOSERESULT']._serialized_start=594
+  _globals['_GRIPPERPOSERESULT']._serialized_end=1192
+  _globals['_GRIPPERPOSERESULT_STATUS']._serialized_start=1121
+  _globals['_GRIPPERPOSERESULT_STATUS']._serialized_end=1192
 # @@protoc_insertion_point(module_scope)

@@ -32,7 +32,7 @@ class GripperPoseRequest(_message.Message):
     def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., grasp_type: _Optional[_Union[GraspType, str]] = ..., n_frames: _Optional[int] = ..., exclude_p_w: _Optional[_Iterable[_Union[_common_pb2.Vector3, _Mapping]]] = ..., exclude_radius_m: _Optional[float] = ..., min_frame_stamp_ns: _Optional[int] = ...) -> None: ...
 
 class GripperPoseHypothesis(_message.Message):
-    __slots__ = ("u_px", "v_px", "score", "phi_rad", "approach_depth_m", "reject_reason", "X_WG", "p_w")
+    __slots__ = ("u_px", "v_px", "score", "phi_rad", "approach_depth_m", "reject_reason", "X_WG", "p_w", "to_support")
     U_PX_FIELD_NUMBER: _ClassVar[int]
     V_PX_FIELD_NUMBER: _ClassVar[int]
     SCORE_FIELD_NUMBER: _ClassVar[int]
@@ -41,6 +41,7 @@ class GripperPoseHypothesis(_message.Message):
     REJECT_REASON_FIELD_NUMBER: _ClassVar[int]
     X_WG_FIELD_NUMBER: _ClassVar[int]
     P_W_FIELD_NUMBER: _ClassVar[int]
+    TO_SUPPORT_FIELD_NUMBER: _ClassVar[int]
     u_px: float
     v_px: float
     score: float
@@ -49,7 +50,8 @@ class GripperPoseHypothesis(_message.Message):
     reject_reason: str
     X_WG: _common_pb2.Pose
     p_w: _common_pb2.Vector3
-    def __init__(self, u_px: _Optional[float] = ..., v_px: _Optional[float] = ..., score: _Optional[float] = ..., phi_rad: _Optional[float] = ..., approach_depth_m: _Optional[float] = ..., reject_reason: _Optional[str] = ..., X_WG: _Optional[_Union[_common_pb2.Pose, _Mapping]] = ..., p_w: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ...) -> None: ...
+    to_support: bool
+    def __init__(self, u_px: _Optional[float] = ..., v_px: _Optional[float] = ..., score: _Optional[float] = ..., phi_rad: _Optional[float] = ..., approach_depth_m: _Optional[float] = ..., reject_reason: _Optional[str] = ..., X_WG: _Optional[_Union[_common_pb2.Pose, _Mapping]] = ..., p_w: _Optional[_Union[_common_pb2.Vector3, _Mapping]] = ..., to_support: _Optional[bool] = ...) -> None: ...
 
 class VisionTimings(_message.Message):
     __slots__ = ("correlation_ms", "evaluation_ms", "total_ms")
@@ -62,7 +64,7 @@ class VisionTimings(_message.Message):
     def __init__(self, correlation_ms: _Optional[float] = ..., evaluation_ms: _Optional[float] = ..., total_ms: _Optional[float] = ...) -> None: ...
 
 class GripperPoseResult(_message.Message):
-    __slots__ = ("header", "status", "reason", "grasp_type", "X_WG", "phi_rad", "approach_depth_m", "hypotheses", "frame_seqs", "frame_stamps_ns", "region_direction_rad", "region_extent_major_m", "region_extent_minor_m", "timings", "request_stamp_ns")
+    __slots__ = ("header", "status", "reason", "grasp_type", "X_WG", "phi_rad", "approach_depth_m", "hypotheses", "frame_seqs", "frame_stamps_ns", "region_direction_rad", "region_extent_major_m", "region_extent_minor_m", "timings", "request_stamp_ns", "to_support")
     class Status(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
         __slots__ = ()
         POSE: _ClassVar[GripperPoseResult.Status]
@@ -88,6 +90,7 @@ class GripperPoseResult(_message.Message):
     REGION_EXTENT_MINOR_M_FIELD_NUMBER: _ClassVar[int]
     TIMINGS_FIELD_NUMBER: _ClassVar[int]
     REQUEST_STAMP_NS_FIELD_NUMBER: _ClassVar[int]
+    TO_SUPPORT_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     status: GripperPoseResult.Status
     reason: str
@@ -103,4 +106,5 @@ class GripperPoseResult(_message.Message):
     region_extent_minor_m: float
     timings: VisionTimings
     request_stamp_ns: int
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., status: _Optional[_Union[GripperPoseResult.Status, str]] = ..., reason: _Optional[str] = ..., grasp_type: _Optional[_Union[GraspType, str]] = ..., X_WG: _Optional[_Union[_common_pb2.Pose, _Mapping]] = ..., phi_rad: _Optional[float] = ..., approach_depth_m: _Optional[float] = ..., hypotheses: _Optional[_Iterable[_Union[GripperPoseHypothesis, _Mapping]]] = ..., frame_seqs: _Optional[_Iterable[int]] = ..., frame_stamps_ns: _Optional[_Iterable[int]] = ..., region_direction_rad: _Optional[float] = ..., region_extent_major_m: _Optional[float] = ..., region_extent_minor_m: _Optional[float] = ..., timings: _Optional[_Union[VisionTimings, _Mapping]] = ..., request_stamp_ns: _Optional[int] = ...) -> None: ...
+    to_support: bool
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., status: _Optional[_Union[GripperPoseResult.Status, str]] = ..., reason: _Optional[str] = ..., grasp_type: _Optional[_Union[GraspType, str]] = ..., X_WG: _Optional[_Union[_common_pb2.Pose, _Mapping]] = ..., phi_rad: _Optional[float] = ..., approach_depth_m: _Optional[float] = ..., hypotheses: _Optional[_Iterable[_Union[GripperPoseHypothesis, _Mapping]]] = ..., frame_seqs: _Optional[_Iterable[int]] = ..., frame_stamps_ns: _Optional[_Iterable[int]] = ..., region_direction_rad: _Optional[float] = ..., region_extent_major_m: _Optional[float] = ..., region_extent_minor_m: _Optional[float] = ..., timings: _Optional[_Union[VisionTimings, _Mapping]] = ..., request_stamp_ns: _Optional[int] = ..., to_support: _Optional[bool] = ...) -> None: ...

@@ -262,7 +262,7 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
             reply, failures_in_row, stop = yield from wait_for_pose(ctl, GRASP, failures_in_row, lambda: failed_at)
             if stop:
                 return stop
-            candidates = [X_WG for X_WG, _ in alternatives(reply)]
+            candidates = [c.X_WG for c in alternatives(reply)]
             failed_at = []
         X_WG = candidates.pop(0)
         attempts += 1

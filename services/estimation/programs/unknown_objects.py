@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Generator
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -111,18 +112,30 @@ def wait_for_pose(ctl: Controller, grasp_type: str, no_pose_in_row: int,
         ctl.request_vision(grasp_type, exclude_p_W(), cfg.retry_clearance_m, frames_after_ns=reply.newest_frame_stamp_ns + 1)
 
 
-def alternatives(reply: VisionPose) -> list[tuple[np.ndarray, float]]:
-    """(X_WG, approach depth) of the chosen pose, then of the other valid poses of the same frames."""
-    return [(reply.X_WG, reply.approach_depth_m)] + [
-        (h.X_WG, h.approach_depth_m) for h in reply.hypotheses
+class GraspCandidate(NamedTuple):
+    """A pose vision offered: the gripper at the top surface, how far the jaw tips may go below it,
+    and whether they go down until they touch the bin floor (a thin part)."""
+
+    X_WG: np.ndarray
+    approach_depth_m: float
+    to_support: bool = False
+
+
+def alternatives(reply: VisionPose) -> list[GraspCandidate]:
+    """The chosen pose, then the other valid poses of the same frames."""
+    return [GraspCandidate(reply.X_WG, reply.approach_depth_m, reply.to_support)] + [
+        GraspCandidate(h.X_WG, h.approach_depth_m, h.to_support) for h in reply.hypotheses
         if h.valid and np.linalg.norm(h.X_WG[:2, 3] - reply.X_WG[:2, 3]) > 1e-6
     ]
 
 
-def grasp_depth_m(ctl: Controller, approach_depth_m: float) -> float:
+def grasp_depth_m(ctl: Controller, approach_depth_m: float, to_support: bool = False) -> float:
+    """How far below the top surface the approach aims: short of d_a by the margin, or, for jaws
+    that go down to the floor, ``support_press_m`` past it (the contact watch stops them on it)."""
     cfg = ctl.config
     g = ctl.arm.cell.gripper.geometry
-    return float(min(approach_depth_m - cfg.grasp_depth_margin_m, cfg.max_grasp_depth_m, g.finger_length_m - 0.005))
+    target = approach_depth_m + cfg.support_press_m if to_support else approach_depth_m - cfg.grasp_depth_margin_m
+    return float(min(target, cfg.max_grasp_depth_m, g.finger_length_m - 0.005))
 
 
 def measure_wrench(ctl: Controller, cycles: int, settle: bool = True) -> Generator[None, None, tuple[np.ndarray, np.ndarray, float]]:
@@ -322,59 +335,79 @@ def lift_over_walls(ctl: Controller, c_S_m: np.ndarray) -> Generator[None, None,
     return (yield from move_linear(ctl, X))
 
 
-def depart_pose(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) -> np.ndarray:
+def depart_pose(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, to_support: bool = False) -> np.ndarray:
     """Where the depart ends: the pre-grasp pose, or higher, so that the part, however far below the
     jaws it reaches (at most to the bin floor), clears the bin's walls: a lift of at least the wall
     height plus ``wall_clearance_m`` above the grasp."""
     X = X_WG_top.copy()
-    z_grasp = X_WG_top[2, 3] - grasp_depth_m(ctl, approach_depth_m)
+    z_grasp = along_approach(X_WG_top, grasp_depth_m(ctl, approach_depth_m, to_support))[2, 3]
     X[2, 3] = max(X_WG_top[2, 3] + ctl.config.approach_clearance_m, z_grasp + ctl.arm.cell.bin.wall_height_m + ctl.config.wall_clearance_m)
     return X
 
 
-def pick_poses(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def approach_note(X_WG: np.ndarray, to_support: bool) -> str:
+    """How the jaws come down, for the attempt's event: tilted from the vertical, down to the floor."""
+    tilt_deg = float(np.rad2deg(np.arccos(np.clip(-X_WG[2, 2], -1.0, 1.0))))
+    return (f", tilted {tilt_deg:.0f} deg" if tilt_deg >= 1.0 else "") + (", jaws down to the floor" if to_support else "")
+
+
+def along_approach(X_WG: np.ndarray, distance_m: float) -> np.ndarray:
+    """X_WG moved ``distance_m`` along its approach axis z_G (negative: back along it). Vision's poses
+    approach straight down, or tilted away from a wall (tilted.py)."""
+    X = X_WG.copy()
+    X[:3, 3] += distance_m * X_WG[:3, 2]
+    return X
+
+
+def pick_poses(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, to_support: bool = False
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(X_pre, X_grasp, q_pre) of a pick: pre-grasp and grasp poses, and the joints at the pre-grasp;
     raises RobotKinematicsError when the pre-grasp, grasp or depart pose cannot be reached."""
-    X_pre = X_WG_top.copy()
-    X_pre[2, 3] += ctl.config.approach_clearance_m
-    X_grasp = X_WG_top.copy()
-    X_grasp[2, 3] -= grasp_depth_m(ctl, approach_depth_m)
+    X_pre = along_approach(X_WG_top, -ctl.config.approach_clearance_m)
+    X_grasp = along_approach(X_WG_top, grasp_depth_m(ctl, approach_depth_m, to_support))
     q_pre = ctl.arm.ik_gripper(X_pre, ctl.setpoint.position_rad)
     ctl.arm.ik_gripper(X_grasp, q_pre)
-    ctl.arm.ik_gripper(depart_pose(ctl, X_WG_top, approach_depth_m), q_pre)
+    ctl.arm.ik_gripper(depart_pose(ctl, X_WG_top, approach_depth_m, to_support), q_pre)
     return X_pre, X_grasp, q_pre
 
 
-def unreachable(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float) -> str:
+def unreachable(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, to_support: bool = False) -> str:
     """Why the pick's pre-grasp or grasp pose cannot be reached ("" if both can): checked before an
     attempt starts, so a pose the arm refuses costs no attempt and no motion."""
     try:
-        pick_poses(ctl, X_WG_top, approach_depth_m)
+        pick_poses(ctl, X_WG_top, approach_depth_m, to_support)
     except RobotKinematicsError as exc:
         return str(exc)
     return ""
 
 
-def contact_grasp_depth_m(ctl: Controller, X_WG_top: np.ndarray) -> float | None:
+def contact_grasp_depth_m(ctl: Controller, X_WG_top: np.ndarray, to_support: bool = False) -> float | None:
     """Grasp depth below the top surface (m) after an approach stopped on contact, or None when the
     jaws would then reach less than ``contact_grasp_min_depth_m`` down (0: never grasp after a
     contact). The depth is where the contact was felt, less ``contact_backoff_m``, so the jaw no
-    longer presses on what it touched when it closes (the arm stops a few mm further down)."""
+    longer presses on what it touched when it closes (the arm stops a few mm further down). Jaws
+    sent down to the floor beside a thin part (``to_support``) expect the contact: they back off
+    ``support_backoff_m`` and need only ``support_grasp_min_depth_m``."""
     cfg = ctl.config
-    if cfg.contact_grasp_min_depth_m <= 0.0 or ctl.contact_X_WG is None:
+    if ctl.contact_X_WG is None:
         return None
-    reached_m = float(X_WG_top[2, 3] - ctl.contact_X_WG[2, 3])
-    depth_m = reached_m - cfg.contact_backoff_m
-    return depth_m if depth_m >= cfg.contact_grasp_min_depth_m else None
+    backoff_m, min_depth_m = (cfg.support_backoff_m, cfg.support_grasp_min_depth_m) if to_support else \
+        (cfg.contact_backoff_m, cfg.contact_grasp_min_depth_m)
+    if min_depth_m <= 0.0:
+        return None
+    depth_m = float((ctl.contact_X_WG[:3, 3] - X_WG_top[:3, 3]) @ X_WG_top[:3, 2]) - backoff_m
+    return depth_m if depth_m >= min_depth_m else None
 
 
-def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_type: str = "outer") -> Generator[None, None, tuple[str, float, np.ndarray, Tare | None]]:
-    """Approach along the optical axis, grasp, depart, and verify; returns (outcome, measured mass kg,
+def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_type: str = "outer", to_support: bool = False
+         ) -> Generator[None, None, tuple[str, float, np.ndarray, Tare | None]]:
+    """Approach along the pose's axis z_G, grasp, depart, and verify; returns (outcome, measured mass kg,
     the part's centre of mass across the gripper axis in S (m), see :func:`com_offset_S`, and the
-    gripper alone measured at the pre-grasp (:class:`Tare`; None when the pose was unreachable))."""
+    gripper alone measured at the pre-grasp (:class:`Tare`; None when the pose was unreachable)).
+    ``to_support``: the jaws go down until they touch the floor beside a thin part, and close there."""
     cfg = ctl.config
     try:
-        X_pre, X_grasp, q_pre = pick_poses(ctl, X_WG_top, approach_depth_m)
+        X_pre, X_grasp, q_pre = pick_poses(ctl, X_WG_top, approach_depth_m, to_support)
     except RobotKinematicsError as exc:
         ctl.event("approach", "instant", f"unreachable: {exc}")
         return "unreachable", 0.0, np.zeros(3), None
@@ -383,17 +416,16 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
     f_tare, tau_tare, m_tare = yield from measure_wrench(ctl, cfg.tare_cycles)
     tare = Tare(f_tare, tau_tare, m_tare)
     outcome = yield from move_linear(ctl, X_grasp, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare)
-    depth_m = contact_grasp_depth_m(ctl, X_WG_top) if outcome == "contact" and grasp_type == "outer" else None
+    depth_m = contact_grasp_depth_m(ctl, X_WG_top, to_support) if outcome == "contact" and grasp_type == "outer" else None
     if outcome == "contact" and depth_m is None:
-        ctl.event("approach", "end", outcome)
+        reached_m = float((ctl.contact_X_WG[:3, 3] - X_WG_top[:3, 3]) @ X_WG_top[:3, 2]) if ctl.contact_X_WG is not None else float("nan")
+        ctl.event("approach", "end", f"contact {1000 * reached_m:.0f} mm below the top: too shallow to grasp")
         yield from move_linear(ctl, X_pre)
         return "collision", 0.0, np.zeros(3), tare
     if outcome == "contact":
         # the jaws already reach around the part: back off the contact and close there
         ctl.event("approach", "end", f"contact: grasping {1000 * depth_m:.0f} mm below the top")
-        X_back = X_WG_top.copy()
-        X_back[2, 3] -= depth_m
-        yield from move_linear(ctl, X_back)
+        yield from move_linear(ctl, along_approach(X_WG_top, depth_m))
     else:
         ctl.event("approach", "end", outcome)
     ctl.event("grasp", "start")
@@ -406,7 +438,7 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
         return "empty", 0.0, np.zeros(3), tare
     ctl.event("grasp", "end", "closed")
     ctl.event("depart", "start")
-    yield from move_linear(ctl, depart_pose(ctl, X_WG_top, approach_depth_m))
+    yield from move_linear(ctl, depart_pose(ctl, X_WG_top, approach_depth_m, to_support))
     f_held, tau_held, m_held = yield from measure_wrench(ctl, cfg.tare_cycles)
     mass_kg = m_held - m_tare
     c_S = com_offset_S(f_held - f_tare, tau_held - tau_tare)
@@ -485,8 +517,8 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             pushed_W = []
             candidates = alternatives(reply)
             failed_at = []
-        X_WG, d_a = candidates.pop(0)
-        why = unreachable(ctl, X_WG, d_a)
+        X_WG, d_a, to_support = candidates.pop(0)
+        why = unreachable(ctl, X_WG, d_a, to_support)
         if why:
             # refused before any motion: no grasp was tried, so no attempt; the spot is remembered so
             # the next frame does not offer it again, and a run of refusals still ends the run
@@ -502,8 +534,9 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
                 ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
             continue
         attempts += 1
-        ctl.event("attempt", "start", f"attempt {attempts} at x={X_WG[0, 3]:.3f} y={X_WG[1, 3]:.3f} z={X_WG[2, 3]:.3f} m")
-        outcome, mass_kg, c_S, tare = yield from pick(ctl, X_WG, d_a, grasp_type)
+        ctl.event("attempt", "start", f"attempt {attempts} at x={X_WG[0, 3]:.3f} y={X_WG[1, 3]:.3f} z={X_WG[2, 3]:.3f} m"
+                                      + approach_note(X_WG, to_support))
+        outcome, mass_kg, c_S, tare = yield from pick(ctl, X_WG, d_a, grasp_type, to_support)
         if outcome == "held":  # for the view: the part's frame at the centre of mass the wrist measured, axes of S
             ctl.estimate_held_part(inv_X(ctl.arm.cell.X_SG) @ make_X(np.eye(3), c_S))
         if outcome != "held":
@@ -512,7 +545,7 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
             failed_at.append(X_WG[:3, 3].copy())
             memory.fail(X_WG[:3, 3])
             # next-best hypothesis of the same frame if it lies clear of every failed one
-            candidates = [c for c in candidates if min(np.linalg.norm(c[0][:2, 3] - p[:2]) for p in failed_at) > cfg.retry_clearance_m]
+            candidates = [c for c in candidates if min(np.linalg.norm(c.X_WG[:2, 3] - p[:2]) for p in failed_at) > cfg.retry_clearance_m]
             if failures_in_row >= cfg.max_consecutive_failures:
                 return f"stopped after {failures_in_row} failed attempts in a row"
             if cfg.max_attempts and attempts >= cfg.max_attempts:

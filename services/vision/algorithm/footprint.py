@@ -45,6 +45,10 @@ class JawEvaluation:
     contact_radii_m: tuple[float, ...]
     reason: str
     contact_level_m: float = 0.0  # depth below z_top of the jaws' first contact with the part (m)
+    stop_height_m: float = float("nan")  # height above the bin floor of what stops the jaws' descent (m)
+    # height above the floor that all but the highest 5% of each footprint's pixels stay under, the
+    # larger of the jaws' (m): the level the jaws land on when a few pixels stand out (sensor noise)
+    clear_height_m: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -57,18 +61,20 @@ class JawScene:
     contact_X_m: np.ndarray  # the points the jaws close on (part) or open against (hole wall)
     contact_Y_m: np.ndarray
     contact_depth_m: np.ndarray | None = None  # their depth (m); None: contact level 0
+    height_m: np.ndarray | None = None  # all pixels' height above the bin floor (m); None: not known
 
     @classmethod
     def from_patch(cls, patch: LocalPatch, contact_mask: np.ndarray) -> "JawScene":
         return cls(patch.X_m.ravel(), patch.Y_m.ravel(), patch.depth_m.ravel(), patch.X_m[contact_mask], patch.Y_m[contact_mask],
-                   patch.depth_m[contact_mask])
+                   patch.depth_m[contact_mask], patch.height_m.ravel())
 
     def near(self, centre_m: tuple[float, float], radius_m: float) -> "JawScene":
         """The scene's points within radius_m (x-y) of centre_m only (the contact points all kept)."""
         dx = self.X_m - np.float32(centre_m[0])
         dy = self.Y_m - np.float32(centre_m[1])
         keep = dx * dx + dy * dy <= np.float32(radius_m) ** 2
-        return JawScene(self.X_m[keep], self.Y_m[keep], self.depth_m[keep], self.contact_X_m, self.contact_Y_m, self.contact_depth_m)
+        return JawScene(self.X_m[keep], self.Y_m[keep], self.depth_m[keep], self.contact_X_m, self.contact_Y_m, self.contact_depth_m,
+                        None if self.height_m is None else self.height_m[keep])
 
 
 def jaw_scene(patch: LocalPatch, camera, contact: np.ndarray, centre_m: tuple[float, float], r_reach_m: float, z_near_m: float,
@@ -85,7 +91,7 @@ def jaw_scene(patch: LocalPatch, camera, contact: np.ndarray, centre_m: tuple[fl
     r_reg = float(np.sqrt(np.max((cX - np.float32(centre_m[0])) ** 2 + (cY - np.float32(centre_m[1])) ** 2)))
     R = r_reg + r_reach_m
     sl = box_slices(patch, camera, centre_m, R, z_near_m, z_far_m)
-    scene = JawScene(patch.X_m[sl].ravel(), patch.Y_m[sl].ravel(), patch.depth_m[sl].ravel(), cX, cY, cD)
+    scene = JawScene(patch.X_m[sl].ravel(), patch.Y_m[sl].ravel(), patch.depth_m[sl].ravel(), cX, cY, cD, patch.height_m[sl].ravel())
     return scene.near(centre_m, R)
 
 
@@ -202,11 +208,20 @@ def evaluate_jaws(
     reach = np.float32(np.hypot(r_open_out + grow, gripper.jaw_width_m / 2.0 + grow))
     near = (dx * dx + dy * dy) <= reach * reach
     dx, dy, depth = dx[near], dy[near], scene.depth_m[near]
+    height = None if scene.height_m is None else scene.height_m[near]
     half_w = np.float32(gripper.jaw_width_m / 2.0 + grow)
-    d_jaw = np.inf
+    d_jaw, stop_height, clear_height = np.inf, np.nan, -np.inf
     for (lo, hi), (rho, abs_tau) in zip(spans, _jaw_frames(dx, dy, phi_C_rad, gripper.jaw_angles_deg)):
         fp = (abs_tau <= half_w) & (rho >= np.float32(lo)) & (rho <= np.float32(hi))
         if not fp.any():
             return JawEvaluation(centre, 0.0, tuple(radii), "jaw footprint has no pixels")
-        d_jaw = min(d_jaw, float(depth[fp].min()) - z_top_m)
-    return JawEvaluation(centre, float(d_jaw), tuple(radii), "", float(contact_level))
+        k = int(np.argmin(np.where(fp, depth, np.inf)))
+        if float(depth[k]) - z_top_m < d_jaw:
+            d_jaw = float(depth[k]) - z_top_m
+            stop_height = np.nan if height is None else float(height[k])
+        if height is not None:
+            h_fp = height[fp]
+            q = min(int(0.95 * h_fp.size), h_fp.size - 1)
+            clear_height = max(clear_height, float(np.partition(h_fp, q)[q]))
+    return JawEvaluation(centre, float(d_jaw), tuple(radii), "", float(contact_level), float(stop_height),
+                         float(clear_height) if height is not None else np.nan)

@@ -62,6 +62,22 @@ def _component_at(binary: np.ndarray, r: int, c: int, search_px: int = 3) -> np.
     return labels == lab
 
 
+def _nearest_allowed(allowed: np.ndarray, r: int, c: int, radius_px: int) -> tuple[int, int] | None:
+    """The allowed pixel nearest to (r, c) within radius_px (ties: the first in row order), or None."""
+    if radius_px <= 0:
+        return None
+    h, w = allowed.shape
+    r0, c0 = max(r - radius_px, 0), max(c - radius_px, 0)
+    rr, cc = np.nonzero(allowed[r0 : r + radius_px + 1, c0 : c + radius_px + 1])
+    if not len(rr):
+        return None
+    d2 = (rr + r0 - r) ** 2 + (cc + c0 - c) ** 2
+    k = int(np.argmin(d2))
+    if d2[k] > radius_px * radius_px:
+        return None
+    return int(rr[k] + r0), int(cc[k] + c0)
+
+
 def _skeleton_points(crop: np.ndarray) -> tuple[np.ndarray, float]:
     """Skeleton pixel coordinates (x, y) in the crop; thick regions are thinned at half resolution
     (the skeleton only has to pick the axis; the angle is refined on the full-resolution region)."""
@@ -112,11 +128,16 @@ def estimate_orientation(
     min_elongation: float = 0.75,
     region_depth_m: float = 0.015,
     allowed: np.ndarray | None = None,
+    above_floor: np.ndarray | None = None,
+    seed_search_px: int = 0,
 ) -> OrientationEstimate | None:
     """Orientation at patch pixel (r, c) from the window of radius radius_px; None if no region.
 
-    allowed (patch-shaped bool, outer grasps): the only pixels a part region may hold (the bin's
-    inside: a wall's top next to a part as high is not part of it)."""
+    allowed (patch-shaped bool, outer grasps): the pixels the analysis sees (the bin's inside: a
+    wall's top next to a part as high is not part of it). above_floor (patch-shaped bool, outer
+    grasps): the only ones a part region may hold (the floor around a thin part is not part of it;
+    it still sets the threshold's low level). seed_search_px: when no such pixel lies within 2 px of
+    (r, c), the region starts at the nearest one within this many pixels (0: none)."""
     h, w = patch.shape
     r0, r1 = max(r - radius_px, 0), min(r + radius_px + 1, h)
     c0, c1 = max(c - radius_px, 0), min(c + radius_px + 1, w)
@@ -127,10 +148,17 @@ def estimate_orientation(
     if val.sum() < 10:
         return None
     rc, cc = r - r0, c - c0
+    part = val if above_floor is None or grasp is not GraspType.OUTER else val & above_floor[r0:r1, c0:c1]
     if grasp is GraspType.OUTER:
-        cw = val[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3]
+        cw = part[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3]
         if not cw.any():
-            return None
+            # the maximum of C lies where no part may be (the floor in a ring's hole, a gap between
+            # parts): the region starts at the nearest pixel that may hold one
+            near = _nearest_allowed(part, rc, cc, seed_search_px)
+            if near is None:
+                return None
+            rc, cc = near
+            cw = part[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3]
         # the upper surface when the window straddles a step (the peak of C can sit on the edge
         # between a part and a lower neighbour): the grasp is on the higher one
         top = quantile(hgt[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3][cw], 0.8)
@@ -143,7 +171,7 @@ def estimate_orientation(
         # a lower neighbour touching the part is not part of it: the region reaches at most
         # region_depth_m below the top (the paper's threshold is halfway, which merges them)
         thr = max(thr, top - region_depth_m)
-    solid = val & (hgt >= thr)
+    solid = part & (hgt >= thr)
     binary = solid if grasp is GraspType.OUTER else ~solid
     region = _component_at(binary, rc, cc)
     if region is None:

@@ -12,7 +12,11 @@ class VisionParams:
     grasp: GraspType = GraspType.OUTER
     search_factor: int = 4  # correlation and maxima search at 1/search_factor resolution
     min_score_m: float = 0.0015  # smallest kernel height contrast a hypothesis may have
-    empty_height_m: float = 0.008  # bin is empty when nothing in it is higher than this above the floor
+    # the bin is empty when less than empty_area_m2 of it stands higher than empty_height_m above the
+    # floor: low enough for a 4 mm plate, an area that the floor's noise (p99 2.5 mm at search
+    # resolution) does not fill. Was 8 mm, any one pixel: thin blanks were left in "empty" bins
+    empty_height_m: float = 0.0035
+    empty_area_m2: float = 3e-4
     suppress_radius_m: float = 0.015  # local area suppressed around an evaluated hypothesis
     max_hypotheses: int = 25  # evaluated at most per pose request
     max_valid_poses: int = 1  # > 1: keep evaluating for alternatives (retries without a new image)
@@ -47,6 +51,27 @@ class VisionParams:
     # 90.4 -> 92.3 % success, successes per pile 2.56 -> 3.25 and 1.83 -> 2.59
     angle_search_deg: float = 60.0
     angle_step_deg: float = 15.0
+    turn_blocked_jaws: bool = False
+    # thin parts: when the jaws' footprints are clear down to the bin floor (what stops them stands at
+    # most support_height_tol_m above it) but d_a <= epsilon_p or the overlap falls short, the jaws go
+    # down to the floor (the controller descends onto it with its contact watch) and close on the
+    # part's whole edge; it must reach support_min_depth_m, and the contact level lie that far above
+    # the floor. False: the paper's epsilon_p for every part
+    support_grasp: bool = True
+    support_height_tol_m: float = 0.005
+    support_min_depth_m: float = 0.0035
+    # part regions never hold points this close to the bin floor (0: they may): a part thinner than
+    # region_depth_m would otherwise merge with the floor around it
+    region_floor_margin_m: float = 0.0025
+    # outer grasps: a maximum of C where no part may be (the floor in a ring's hole) starts its region
+    # at the nearest pixel that may hold one, up to this far away (0: no region there)
+    region_seed_search_m: float = 0.022
+    # outer grasps by a wall (tilted.py): when the vertical approach fails on something in the way and
+    # the part lies within tilt_wall_zone_m of a wall, the jaws come down tilted by these angles
+    # towards it, the tool leaning away; () = the paper's vertical approach only
+    tilt_angles_deg: tuple[float, ...] = (20.0, 35.0)
+    tilt_wall_zone_m: float = 0.07
+    tilt_column_step_m: float = 0.01  # unseen space below each point sampled every this much depth (m)
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)
 

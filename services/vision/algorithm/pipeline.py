@@ -17,7 +17,7 @@ Timings are measured with perf_counter and kept apart from every decision.
 from __future__ import annotations
 
 import time
-
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
@@ -29,7 +29,7 @@ from services.vision.algorithm.cell_model import CellModel
 from services.vision.algorithm.choose import choose_pose, near_any
 from services.vision.algorithm.context import GraspContext
 from services.vision.algorithm.correlation import SearchImageBuilder, correlate
-from services.vision.algorithm.evaluate import evaluate_hypothesis
+from services.vision.algorithm.evaluate import Evaluation, evaluate_hypothesis
 from services.vision.algorithm.frames import AveragedDepth, average_frames, check_frames
 from services.vision.algorithm.kernel import GraspType, KernelCache
 from services.vision.algorithm.marker_pose import CameraPoseFit, camera_pose_from_markers
@@ -125,9 +125,10 @@ class GripperPoseEstimator:
         res = VisionResult(PoseStatus.NO_VALID_POSE, correction=correction, search_factor=p.search_factor, extrinsics=extrinsics)
         if not roi.any():
             return self._finish(res, sw, PoseStatus.INVALID_FRAME, "no valid depth inside the bin")
-        if float(img.height_m[roi].max()) < p.empty_height_m:
-            return self._finish(res, sw, PoseStatus.BIN_EMPTY, "nothing in the bin higher than the empty threshold")
         m_d = float(img.depth_m[roi].min())
+        floor_px_m2 = (cam.pixel_scale_m(float(np.median(img.depth_m[roi]))) * p.search_factor) ** 2
+        if int(np.count_nonzero(img.height_m[roi] > p.empty_height_m)) * floor_px_m2 < p.empty_area_m2:
+            return self._finish(res, sw, PoseStatus.BIN_EMPTY, "nothing in the bin higher than the empty threshold")
         res.closest_depth_m, res.pixel_scale_m = m_d, cam.pixel_scale_m(m_d)
         pitch, kernel = self.kernels.get(res.pixel_scale_m * p.search_factor)
         sw.lap("preprocess")
@@ -144,6 +145,7 @@ class GripperPoseEstimator:
         excl_xy = np.zeros((0, 2)) if exclude_p_W is None else np.asarray(exclude_p_W, dtype=float).reshape(-1, 3)[:, :2]
         too_wide: list[frozenset[tuple[int, int]]] = []  # pixels of parts found too wide for the jaws
         valid: list[tuple[GripperPose, RegionFeatures | None]] = []
+        tilt_later: list[tuple[int, Callable[[], Evaluation | None]]] = []  # (hypothesis index, its tilted evaluation)
         for k in range(p.max_hypotheses):
             try:
                 r, c, score = next(queue)
@@ -154,13 +156,25 @@ class GripperPoseEstimator:
             depth0 = float(img.depth_m[int(round(r)), int(round(c))]) or m_d
             # where the maximum lies: with the hypothesis, valid or not (a controller pushes there)
             point_W = apply_X(self.cell.X_WC, cam.unproject(np.array([u, v]), depth0))
-            hyp, feats = self._evaluate(avg, correction, u, v, score, depth0, m_d, k, point_W, excl_xy, exclude_radius_m, too_wide)
+            hyp, feats, tilted = self._evaluate(avg, correction, u, v, score, depth0, m_d, k, point_W, excl_xy, exclude_radius_m, too_wide)
             res.hypotheses.append(replace(hyp, p_W=point_W))
             sw.lap("evaluation")
+            if tilted is not None:
+                tilt_later.append((len(res.hypotheses) - 1, tilted))
             if hyp.pose is not None:
                 valid.append((hyp.pose, feats))
                 if len(valid) >= p.max_valid_poses:
                     break
+        # no vertical pose passes: the approach tilted away from a wall, best hypothesis first
+        for i, tilted in tilt_later if not valid else ():
+            ev = tilted()
+            sw.lap("tilted")
+            if ev is None or near_any(np.array([ev.pose.x_m, ev.pose.y_m]), excl_xy, exclude_radius_m):
+                continue
+            res.hypotheses[i] = replace(ev.hypothesis, p_W=res.hypotheses[i].p_W)
+            valid.append((ev.pose, ev.features))
+            if len(valid) >= p.max_valid_poses:
+                break
 
         chosen = choose_pose(valid, p.grasp, p.quality_cap_m)
         if chosen is not None:
@@ -170,30 +184,41 @@ class GripperPoseEstimator:
 
     def _evaluate(self, avg, correction: DepthCorrection, u: float, v: float, score: float, depth0: float, m_d: float, k: int,
                   point_W: np.ndarray, excl_xy: np.ndarray, exclude_radius_m: float, too_wide: list[frozenset[tuple[int, int]]]
-                  ) -> tuple[Hypothesis, RegionFeatures | None]:
+                  ) -> tuple[Hypothesis, RegionFeatures | None, Callable[[], Evaluation | None] | None]:
         """One hypothesis: skipped near a failed grasp or on a part already found too wide, else
-        evaluated (evaluate.py); a pose near a failed grasp is refused too."""
+        evaluated (evaluate.py); a pose near a failed grasp is refused too. The third element: the
+        tilted approach's evaluation of it, for later (None: not a candidate)."""
         nan = float("nan")
         if len(excl_xy) and near_any(point_W[:2], excl_xy, exclude_radius_m):
-            return Hypothesis((u, v), score, nan, nan, "excluded: near a failed grasp"), None
+            return Hypothesis((u, v), score, nan, nan, "excluded: near a failed grasp"), None, None
         if any((int(round(v)), int(round(u))) in region for region in too_wide):
-            return Hypothesis((u, v), score, nan, nan, "on a part already found wider than the open jaws"), None
+            return Hypothesis((u, v), score, nan, nan, "on a part already found wider than the open jaws"), None, None
         try:
             ev = evaluate_hypothesis(self.context, avg, correction, u, v, score, depth0, m_d, k)
         except Exception as exc:  # a bug must not take the cell down: the hypothesis says what happened
-            return Hypothesis((u, v), score, nan, nan, f"internal error: {exc!r}"), None
+            return Hypothesis((u, v), score, nan, nan, f"internal error: {exc!r}"), None, None
         if ev.too_wide_px is not None:
             too_wide.append(ev.too_wide_px)
         hyp = ev.hypothesis
         if hyp.pose is not None and near_any(np.array([hyp.pose.x_m, hyp.pose.y_m]), excl_xy, exclude_radius_m):
-            return Hypothesis(hyp.pixel, hyp.score_m, hyp.phi_rad, hyp.d_a_m, "excluded: near a failed grasp"), None
-        return hyp, ev.features
+            return Hypothesis(hyp.pixel, hyp.score_m, hyp.phi_rad, hyp.d_a_m, "excluded: near a failed grasp"), None, None
+        return hyp, ev.features, _guarded(ev.tilted, u, v, score) if ev.tilted is not None else None
 
     @staticmethod
     def _finish(res: VisionResult, sw: _Stopwatch, status: PoseStatus, reason: str) -> VisionResult:
         res.status, res.reason = status, reason
         res.timings_s = sw.timings()
         return res
+
+
+def _guarded(tilted: Callable[[], Evaluation | None], u: float, v: float, score: float) -> Callable[[], Evaluation | None]:
+    """``tilted`` that never raises: a bug in it leaves the hypothesis as the vertical test left it."""
+    def run() -> Evaluation | None:
+        try:
+            return tilted()
+        except Exception:
+            return None
+    return run
 
 
 def compute_gripper_pose(

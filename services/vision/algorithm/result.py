@@ -35,6 +35,8 @@ class GripperPose:
     depth_m: float  # corrected depth of the grasped surface
     grasp: str
     contact_level_m: float = 0.0  # outer grasps: depth below the top where the jaws first touch the part
+    to_support: bool = False  # the jaws go down until they touch the bin floor beside a thin part
+    tilt_deg: float = 0.0  # the approach's angle from the vertical (0: the paper's, along the optical axis)
 
     @property
     def overlap_m(self) -> float:

@@ -28,6 +28,7 @@ class ControllerConfig:
     support_press_m: float = 0.006
     support_backoff_m: float = 0.001
     support_grasp_min_depth_m: float = 0.003
+    support_speed_scale: float = 0.5        # share of linear_speed_mps for such approaches, and tilted ones
     tare_cycles: int = 25                   # wrench averaged at rest before the approach
     min_part_mass_kg: float = 0.004         # a grasp holding less than this failed
     jaw_empty_margin_m: float = 0.0005      # jaws closer than gap_min + this hold nothing (outer grasp; closed on nothing they read 3.94 mm, a 4 mm L-bracket leg 4.1-4.9 mm)

@@ -415,7 +415,12 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
     yield from move_joints(ctl, q_pre)
     f_tare, tau_tare, m_tare = yield from measure_wrench(ctl, cfg.tare_cycles)
     tare = Tare(f_tare, tau_tare, m_tare)
-    outcome = yield from move_linear(ctl, X_grasp, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare)
+    # jaws sent down onto the floor, or coming in tilted over a stretched arm: a contact is expected
+    # low in the bin, where the vertical approach's hard brake exceeds joint 2's limits; slower, and
+    # braking as the push does
+    gentle = to_support or X_WG_top[2, 2] > -0.999
+    outcome = yield from move_linear(ctl, X_grasp, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare,
+                                     speed_scale=cfg.support_speed_scale if gentle else 1.0, brake_jerk_scale=1.0 if gentle else 4.0)
     depth_m = contact_grasp_depth_m(ctl, X_WG_top, to_support) if outcome == "contact" and grasp_type == "outer" else None
     if outcome == "contact" and depth_m is None:
         reached_m = float((ctl.contact_X_WG[:3, 3] - X_WG_top[:3, 3]) @ X_WG_top[:3, 2]) if ctl.contact_X_WG is not None else float("nan")

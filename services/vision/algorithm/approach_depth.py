@@ -39,13 +39,14 @@ def bound_reason(d_a_bound_m: float) -> str:
 
 
 
-def support_depth(jaws: JawEvaluation, d_max_m: float, min_depth_m: float, height_tol_m: float) -> float | None:
+def support_depth(jaws: JawEvaluation, d_max_m: float, min_depth_m: float, height_tol_m: float, spike_m: float) -> float | None:
     """d_a (m) of a grasp whose jaws go down to the bin floor (thin parts), or None: the footprints
-    are clear down to it but for a few pixels (sensor noise; the level all but 5% of them stay under
-    is at most height_tol_m above the floor), and both that descent and the jaws' reach below the
-    contact level are at least min_depth_m. d_a is the descent to that level (the top's height above
-    the floor, less the level)."""
-    if not jaws.clear_height_m <= height_tol_m:  # NaN: heights not known
+    are clear down to it but for a few pixels of sensor noise (the level all but 5% of them stay
+    under is at most height_tol_m above the floor, the highest at most spike_m more), and both that
+    descent and the jaws' reach below the contact level are at least min_depth_m. d_a is the descent
+    to that level (the top's height above the floor, less the level)."""
+    # a few pixels may stand out by the sensor's noise, not by a part's or a wall's height
+    if not (jaws.clear_height_m <= height_tol_m and jaws.stop_height_m <= height_tol_m + spike_m):  # NaN: heights not known
         return None
     top_height_m = jaws.stop_height_m + jaws.d_jaw_m
     d_a = min(top_height_m - max(jaws.clear_height_m, 0.0), d_max_m)

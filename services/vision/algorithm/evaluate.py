@@ -193,13 +193,13 @@ def orient_and_fit(ctx: GraspContext, patch: LocalPatch, rc: int, cc: int, radiu
         fit, reason, phi_W, d_a = fit_angle(ctx, scene, patch, centre, z_top, phi, pad, z_near_m)
         if i == 0:
             first_reason, first_phi, first_da = reason, phi_W, d_a
-            if fit is None and not est.ambiguous and not (reason.startswith("jaw tips reach") or "collision" in reason
-                                                          or (p.turn_blocked_jaws and reason.startswith("approach depth"))):
+            if fit is None and not est.ambiguous and not (reason.startswith("jaw tips reach") or "collision" in reason):
                 # only jaws that could go down but not deep enough, or a tool that hits a
                 # neighbour, are turned: across its own axis the region is at its narrowest
-                # (wider there: turned jaws would close on a part merged with a neighbour), and a
-                # jaw landing on something right beside the part is a neighbour too close to
-                # tell apart (the tighter regions are next)
+                # (wider there: turned jaws would close on a part merged with a neighbour; turning
+                # jaws that land on something as high placed 44 parts of 7 piles against 39, but
+                # closed on such merged pairs), and a jaw landing on something right beside the
+                # part is a neighbour too close to tell apart (the tighter regions are next)
                 break
         if fit is None:
             continue
@@ -227,7 +227,7 @@ def fit_angle(ctx: GraspContext, scene: JawScene, patch: LocalPatch, centre: tup
         return None, jaws.reason, phi_W, NAN
     d_a, reason = approach_depth(jaws, ctx.d_max_m, g.epsilon_p_m, p.min_contact_overlap_m, ctx.outer)
     # too shallow for the paper's epsilon_p, but the jaws can go down to the floor around a thin part
-    d_support = support_depth(jaws, ctx.d_max_m, p.support_min_depth_m, p.support_height_tol_m) if reason and ctx.outer and p.support_grasp else None
+    d_support = support_depth(jaws, ctx.d_max_m, p.support_min_depth_m, p.support_height_tol_m, p.support_spike_m) if reason and ctx.outer and p.support_grasp else None
     if d_support is not None:
         d_a, reason = d_support, ""
     if reason:

@@ -51,7 +51,6 @@ class VisionParams:
     # 90.4 -> 92.3 % success, successes per pile 2.56 -> 3.25 and 1.83 -> 2.59
     angle_search_deg: float = 60.0
     angle_step_deg: float = 15.0
-    turn_blocked_jaws: bool = False
     # thin parts: when the jaws' footprints are clear down to the bin floor (what stops them stands at
     # most support_height_tol_m above it) but d_a <= epsilon_p or the overlap falls short, the jaws go
     # down to the floor (the controller descends onto it with its contact watch) and close on the
@@ -59,6 +58,9 @@ class VisionParams:
     # the floor. False: the paper's epsilon_p for every part
     support_grasp: bool = True
     support_height_tol_m: float = 0.005
+    # ... and no footprint pixel more than this above that (an edge of a wall or a part in 5% of a
+    # footprint is not noise: end-of-pile frames had "floor" grasps whose jaws would land on a wall)
+    support_spike_m: float = 0.003
     support_min_depth_m: float = 0.0035
     # part regions never hold points this close to the bin floor (0: they may): a part thinner than
     # region_depth_m would otherwise merge with the floor around it

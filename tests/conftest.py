@@ -8,8 +8,14 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 REPO = Path(__file__).resolve().parents[1]
+# Every property test draws from a fixed seed (the same examples on every run and machine);
+# HYPOTHESIS_PROFILE=explore draws fresh ones (and keeps the failures found in .hypothesis/).
+settings.register_profile("fixed", derandomize=True, database=None)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "fixed"))
 os.environ.setdefault("MUJOCO_GL", "egl")
 # The client tools look for a running cell under runs/latest: never a developer's demo from a test.
 os.environ["BINPICK_RUNS_DIR"] = str(Path(os.environ.get("TMPDIR", "/tmp")) / f"binpick-test-runs-{os.getpid()}")

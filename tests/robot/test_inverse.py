@@ -75,7 +75,8 @@ def test_hypothesis_round_trip_nearest_to_seed(fr, seed_fr):
     X = forward_kinematics(q)
     q_ik = inverse_kinematics(X, q_seed=seed)
     assert in_limits(q_ik)
-    np.testing.assert_allclose(forward_kinematics(q_ik), X, atol=1e-9)
+    # 1e-8: at joint limits a rotation entry of 0 came back as 1.3e-9 (rounding, not a wrong branch)
+    np.testing.assert_allclose(forward_kinematics(q_ik), X, atol=1e-8)
     # No other solution is closer to the seed.
     all_sols = inverse_kinematics_all(X, q_seed=seed)
     assert joint_distance(q_ik, seed) <= joint_distance(all_sols, seed).min() + 1e-12

@@ -469,6 +469,11 @@ FIGURES: tuple[FigureSpec, ...] = (
                ("binpick", "experiment", "clutter-removal", "--parts", "12", "--rounds", "10"),
                ("binpick", "experiment", "clutter-removal", "--parts", "12", "--rounds", "1"),
                experiment_config("experiments.clutter_removal"), clutter_removal, json_name="summary.json", long=True),
+    *(FigureSpec(f"clutter-12-{short}", f"clutter removal, 10 rounds of 12 {pile} parts poured as a pile (the bin-clearing goal's pile types)",
+                 ("binpick", "experiment", "clutter-removal", "--pile-type", pile, "--parts", "12", "--rounds", "10"),
+                 ("binpick", "experiment", "clutter-removal", "--pile-type", pile, "--parts", "12", "--rounds", "1"),
+                 experiment_config("experiments.clutter_removal"), clutter_removal, json_name="summary.json", long=True)
+      for short, pile in (("metal", "mixed_metal"), ("toys", "toys"), ("rods", "identical_metal"))),
     FigureSpec("piston-rods", "known parts, 50 trials, one rod in the bin per trial (Section IV-B)",
                ("binpick", "experiment", "piston-rods", "--trials", "50", "--seed", "1000"),
                ("binpick", "experiment", "piston-rods", "--trials", "3", "--seed", "1000"),

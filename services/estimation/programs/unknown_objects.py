@@ -359,6 +359,11 @@ def along_approach(X_WG: np.ndarray, distance_m: float) -> np.ndarray:
     return X
 
 
+def depth_along_approach(X_WG_top: np.ndarray, X_WG: np.ndarray) -> float:
+    """How far X_WG lies below X_WG_top along the latter's approach axis z_G (m)."""
+    return float((X_WG[:3, 3] - X_WG_top[:3, 3]) @ X_WG_top[:3, 2])
+
+
 def pick_poses(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, to_support: bool = False
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(X_pre, X_grasp, q_pre) of a pick: pre-grasp and grasp poses, and the joints at the pre-grasp;
@@ -395,7 +400,7 @@ def contact_grasp_depth_m(ctl: Controller, X_WG_top: np.ndarray, to_support: boo
         (cfg.contact_backoff_m, cfg.contact_grasp_min_depth_m)
     if min_depth_m <= 0.0:
         return None
-    depth_m = float((ctl.contact_X_WG[:3, 3] - X_WG_top[:3, 3]) @ X_WG_top[:3, 2]) - backoff_m
+    depth_m = depth_along_approach(X_WG_top, ctl.contact_X_WG) - backoff_m
     return depth_m if depth_m >= min_depth_m else None
 
 
@@ -423,7 +428,7 @@ def pick(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, grasp_t
                                      speed_scale=cfg.support_speed_scale if gentle else 1.0, brake_jerk_scale=1.0 if gentle else 4.0)
     depth_m = contact_grasp_depth_m(ctl, X_WG_top, to_support) if outcome == "contact" and grasp_type == "outer" else None
     if outcome == "contact" and depth_m is None:
-        reached_m = float((ctl.contact_X_WG[:3, 3] - X_WG_top[:3, 3]) @ X_WG_top[:3, 2]) if ctl.contact_X_WG is not None else float("nan")
+        reached_m = depth_along_approach(X_WG_top, ctl.contact_X_WG) if ctl.contact_X_WG is not None else float("nan")
         ctl.event("approach", "end", f"contact {1000 * reached_m:.0f} mm below the top: too shallow to grasp")
         yield from move_linear(ctl, X_pre)
         return "collision", 0.0, np.zeros(3), tare

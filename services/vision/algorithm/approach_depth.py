@@ -37,8 +37,6 @@ def bound_reason(d_a_bound_m: float) -> str:
     return f"approach depth <= {d_a_bound_m * 1000:.1f} mm <= epsilon_p (bound)"
 
 
-
-
 def support_depth(jaws: JawEvaluation, d_max_m: float, min_depth_m: float, height_tol_m: float, spike_m: float) -> float | None:
     """d_a (m) of a grasp whose jaws go down to the bin floor (thin parts), or None: the footprints
     are clear down to it but for a few pixels of sensor noise (the level all but 5% of them stay

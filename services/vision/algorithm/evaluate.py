@@ -111,15 +111,21 @@ def evaluate_hypothesis(ctx: GraspContext, avg: AveragedDepth, correction: Depth
         tilted = None
         if ctx.outer and p.tilt_angles_deg and est is not None and _blocked(reason):
             def tilted() -> Evaluation | None:
-                fit_t, _ = tilt_hypothesis(ctx, avg, correction, patch, est, u, v, depth0_m, z_near)
+                fit_t = tilt_hypothesis(ctx, avg, correction, patch, est, u, v, depth0_m, z_near)
                 return None if fit_t is None else _tilted_evaluation(ctx, u, v, score, fit_t, patch, est)
         return Evaluation(Hypothesis((u, v), score, phi_W, d_a, reason), too_wide_px=too_wide, tilted=tilted)
     p_C = np.array([fit.centre_m[0], fit.centre_m[1], z_top])
     X_WG, phi_W = pose_from_phi_C(ctx.cell.X_WC, p_C, fit.phi_tool_C_rad, ctx.period_rad)
-    uv = cam.project(p_C)
-    pose = GripperPose(X_WG, float(X_WG[0, 3]), float(X_WG[1, 3]), float(X_WG[2, 3]), phi_W, float(fit.d_a_m), (float(uv[0]), float(uv[1])),
-                       float(z_top), p.grasp.value, float(fit.contact_level_m), fit.to_support)
+    pose = _gripper_pose(ctx, X_WG, phi_W, p_C, fit.d_a_m, fit.contact_level_m, fit.to_support)
     return Evaluation(Hypothesis((u, v), score, phi_W, float(fit.d_a_m), "", pose), region_features(patch, est, p.grasp, ctx.cell.X_WC))
+
+
+def _gripper_pose(ctx: GraspContext, X_WG: np.ndarray, phi_W: float, p_C: np.ndarray, d_a_m: float, contact_level_m: float,
+                  to_support: bool = False, tilt_deg: float = 0.0) -> GripperPose:
+    """The pose of a grasp that passed, its origin at p_C (the grasped surface, camera frame)."""
+    uv = ctx.cell.camera.project(p_C)
+    return GripperPose(X_WG, float(X_WG[0, 3]), float(X_WG[1, 3]), float(X_WG[2, 3]), phi_W, float(d_a_m), (float(uv[0]), float(uv[1])),
+                       float(p_C[2]), ctx.params.grasp.value, float(contact_level_m), to_support, tilt_deg)
 
 
 def _blocked(reason: str) -> bool:
@@ -128,17 +134,17 @@ def _blocked(reason: str) -> bool:
 
 
 def tilt_hypothesis(ctx: GraspContext, avg: AveragedDepth, correction: DepthCorrection, patch: LocalPatch, est: OrientationEstimate,
-                    u: float, v: float, depth0_m: float, z_near_m: float) -> tuple[TiltedFit | None, str]:
+                    u: float, v: float, depth0_m: float, z_near_m: float) -> TiltedFit | None:
     """A tilted grasp (tilted.py) of the part region ``est`` found at the hypothesis, on a patch
-    large enough for the tilted tool; (None, reason) when there is none."""
+    large enough for the tilted tool; None when there is none."""
     cam, p = ctx.cell.camera, ctx.params
     z_top, centre = grasp_surface(patch, est, p.grasp, cam, p.z_window_m, depth0_m)
     if z_top is None:
-        return None, "no valid surface at the hypothesis"
+        return None
     rows, cols, inside = patch_box(cam, u, v, depth0_m, tilted_reach_m(ctx) + p.centre_slack_m, z_near_m,
                                    depth0_m + ctx.gripper.finger_length_m)
-    if not inside:
-        return None, "tilted: tool footprint leaves the image"
+    if not inside:  # the tool's reach leaves the image
+        return None
     big = extract_patch(avg, ctx.cell, correction, rows, cols, ctx.fb_px_m, ctx.projector_side)
     region = np.zeros(big.shape, dtype=bool)
     rr, cc = np.nonzero(est.region)
@@ -150,14 +156,11 @@ def tilt_hypothesis(ctx: GraspContext, avg: AveragedDepth, correction: DepthCorr
 
 def _tilted_evaluation(ctx: GraspContext, u: float, v: float, score: float, tilted: TiltedFit, patch: LocalPatch,
                        est: OrientationEstimate) -> Evaluation:
-    cam, p = ctx.cell.camera, ctx.params
     X_WG = ctx.cell.X_WC @ tilted.X_CG
     phi_W = wrap_angle(float(np.arctan2(X_WG[1, 0], X_WG[0, 0])), ctx.period_rad)
-    p_C = tilted.X_CG[:3, 3]
-    uv = cam.project(p_C)
-    pose = GripperPose(X_WG, float(X_WG[0, 3]), float(X_WG[1, 3]), float(X_WG[2, 3]), phi_W, tilted.d_a_m, (float(uv[0]), float(uv[1])),
-                       float(p_C[2]), p.grasp.value, tilted.contact_level_m, False, float(np.rad2deg(tilted.tilt_rad)))
-    return Evaluation(Hypothesis((u, v), score, phi_W, tilted.d_a_m, "", pose), region_features(patch, est, p.grasp, ctx.cell.X_WC))
+    pose = _gripper_pose(ctx, X_WG, phi_W, tilted.X_CG[:3, 3], tilted.d_a_m, tilted.contact_level_m,
+                         tilt_deg=float(np.rad2deg(tilted.tilt_rad)))
+    return Evaluation(Hypothesis((u, v), score, phi_W, tilted.d_a_m, "", pose), region_features(patch, est, ctx.params.grasp, ctx.cell.X_WC))
 
 
 def _floor_grasp_possible(ctx: GraspContext, patch: LocalPatch, bound_m: float) -> bool:

@@ -66,7 +66,6 @@ def _nearest_allowed(allowed: np.ndarray, r: int, c: int, radius_px: int) -> tup
     """The allowed pixel nearest to (r, c) within radius_px (ties: the first in row order), or None."""
     if radius_px <= 0:
         return None
-    h, w = allowed.shape
     r0, c0 = max(r - radius_px, 0), max(c - radius_px, 0)
     rr, cc = np.nonzero(allowed[r0 : r + radius_px + 1, c0 : c + radius_px + 1])
     if not len(rr):

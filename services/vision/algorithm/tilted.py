@@ -29,6 +29,7 @@ from services.vision.algorithm.context import GraspContext
 from services.vision.algorithm.footprint import JawScene, evaluate_jaws
 from services.vision.algorithm.patch import LocalPatch
 from services.vision.algorithm.tool_collision import collision_reason, tool_descent
+from services.vision.algorithm.transform import grasp_frame_C
 
 
 @dataclass(frozen=True)
@@ -91,17 +92,17 @@ def tilted_reach_m(ctx: GraspContext) -> float:
 
 
 def fit_tilted(ctx: GraspContext, patch: LocalPatch, region: np.ndarray, centre_C: tuple[float, float], z_top_C: float,
-               phi_skeleton_C: float) -> tuple[TiltedFit | None, str]:
+               phi_skeleton_C: float) -> TiltedFit | None:
     """The first tilted grasp that passes for the part region ``region`` (patch-shaped) whose top lies
-    at (centre_C, z_top_C), or (None, why the last one tried failed; "" if none was tried: no wall
-    near). ``patch`` must hold everything within :func:`tilted_reach_m` of the centre."""
+    at (centre_C, z_top_C), or None (none passes, or no wall is near). ``patch`` must hold everything
+    within :func:`tilted_reach_m` of the centre."""
     cell, p = ctx.cell, ctx.params
     R_WC = cell.X_WC[:3, :3]
     p0_C = np.array([centre_C[0], centre_C[1], z_top_C])
     p0_W = apply_X(cell.X_WC, p0_C)
     normals_W = walls_near(cell.bin, p0_W, p.tilt_wall_zone_m)
     if not normals_W:
-        return None, ""
+        return None
     # the scene within reach of any tilted tool, as solid columns; the jaws close on the part's
     # visible points (a column below its edge leans out of the jaws' reach only where it is seen)
     reach = tilted_reach_m(ctx)
@@ -113,7 +114,6 @@ def fit_tilted(ctx: GraspContext, patch: LocalPatch, region: np.ndarray, centre_
     part_C = np.stack([patch.X_m[part], patch.Y_m[part], patch.depth_m[part]], axis=1).astype(np.float32)
     skeleton_W = R_WC @ np.array([np.cos(phi_skeleton_C), np.sin(phi_skeleton_C), 0.0])
     pad = 0.75 * z_top_C / cell.camera.fx
-    why = ""
     for n_W in normals_W:
         along_W = np.array([-n_W[1], n_W[0], 0.0])
         closings_W = _distinct([along_W, skeleton_W])
@@ -125,10 +125,10 @@ def fit_tilted(ctx: GraspContext, patch: LocalPatch, region: np.ndarray, centre_
                 R_CT = tilted_frame(a_C, R_WC.T @ _canonical(c_W))
                 if R_CT is None:
                     continue
-                fit, why = _fit_in_frame(ctx, R_CT, p0_C, scene_C, part_C, pad)
+                fit = _fit_in_frame(ctx, R_CT, p0_C, scene_C, part_C, pad, float(t))
                 if fit is not None:
-                    return TiltedFit(fit[0], fit[1], fit[2], float(t)), ""
-    return None, why
+                    return fit
+    return None
 
 
 def _canonical(c_W: np.ndarray) -> np.ndarray:
@@ -148,9 +148,10 @@ def _distinct(directions_W: list[np.ndarray], min_deg: float = 15.0) -> list[np.
 
 
 def _fit_in_frame(ctx: GraspContext, R_CT: np.ndarray, p0_C: np.ndarray, scene_C: tuple[np.ndarray, np.ndarray, np.ndarray],
-                  part_C: np.ndarray, pad_m: float) -> tuple[tuple[np.ndarray, float, float] | None, str]:
-    """Jaws, d_a and tool in the tilted frame R_CT (origin p0_C): ((X_CG, d_a, contact level) or None,
-    reason). scene_C: the scene's points (x, y, z arrays, C); part_C (K, 3): the part's visible points."""
+                  part_C: np.ndarray, pad_m: float, tilt_rad: float) -> TiltedFit | None:
+    """Jaws, d_a and tool in the tilted frame R_CT (origin p0_C), tilt_rad from the vertical; None when
+    they do not pass. scene_C: the scene's points (x, y, z arrays, C); part_C (K, 3): the part's
+    visible points."""
     p, g = ctx.params, ctx.gripper
     R = R_CT.astype(np.float32)
     p0 = p0_C.astype(np.float32)
@@ -169,18 +170,15 @@ def _fit_in_frame(ctx: GraspContext, R_CT: np.ndarray, p0_C: np.ndarray, scene_C
     scene = JawScene(qx[keep] + np.float32(centre[0]), qy[keep] + np.float32(centre[1]), qz, qc[:, 0], qc[:, 1], qc[:, 2])
     jaws = evaluate_jaws(scene, centre, z_top, 0.0, g, p.grasp, ctx.contact_margin_m, pad_m, ctx.clearance_m)
     if jaws.reason:
-        return None, "tilted: " + jaws.reason
+        return None
     d_a, reason = approach_depth(jaws, ctx.d_max_m, g.epsilon_p_m, p.min_contact_overlap_m, True)
     if reason:
-        return None, "tilted: " + reason
+        return None
     descent, turn, hit = tool_descent(scene.X_m, scene.Y_m, scene.depth_m, ctx.tool, jaws.centre_m, 0.0, ctx.tool_turns_rad, z_top,
                                       d_a, pad_m + ctx.clearance_m)
-    reason = collision_reason(descent, hit, jaws.contact_level_m, g.epsilon_p_m, p.min_contact_overlap_m, True)
-    if reason:
-        return None, "tilted: " + reason
-    c, s = np.cos(turn), np.sin(turn)
-    R_CG = R_CT @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    if collision_reason(descent, hit, jaws.contact_level_m, g.epsilon_p_m, p.min_contact_overlap_m, True):
+        return None
     X_CG = np.eye(4)
-    X_CG[:3, :3] = R_CG
+    X_CG[:3, :3] = R_CT @ grasp_frame_C(turn)  # the tool's turn about z_T
     X_CG[:3, 3] = p0_C + R_CT @ np.array([jaws.centre_m[0], jaws.centre_m[1], z_top])
-    return (X_CG, float(descent), float(jaws.contact_level_m)), ""
+    return TiltedFit(X_CG, float(descent), float(jaws.contact_level_m), tilt_rad)

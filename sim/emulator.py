@@ -29,6 +29,7 @@ from sim.config import EmulatorConfig
 from sim.depth import DepthCamera, DepthWorker, frame_step
 from sim.depth_process import DepthProcess
 from sim.errors import SimError
+from sim.feeder_shuttle import FeederShuttle
 from sim.mjcf.builder import CellModelSpec, build_mjcf
 from sim.outputs import DepthFrame, GripperSample, RobotStateSample, StepOutput, Truth
 from sim.parts.spec import PartSpec
@@ -76,6 +77,9 @@ class CellEmulator:
         depth_block: in "async"/"process" mode, wait for the renderer instead of dropping a frame when
             it is 4 frames behind (no frame is lost; stepping slows down instead).
         initial_gap_m: initial inner jaw gap (m), e.g. a part's width for a test grasp.
+        feeder_dwell_s: the feeder's shuttle takes a part that has rested on it this long
+            (:mod:`sim.feeder_shuttle`; for runs that place part after part); None: the feeder keeps
+            what is placed on it.
     """
 
     def __init__(
@@ -90,6 +94,7 @@ class CellEmulator:
         initial_gap_m: float | None = None,
         depth_sink=None,
         depth_block: bool = False,
+        feeder_dwell_s: float | None = None,
     ):
         self.config = config
         self.cell = cell if cell is not None else load_cell()
@@ -181,6 +186,8 @@ class CellEmulator:
                                         block_when_full=depth_block, params=self.truth_cell.kinect)
         elif depth not in ("sync", "async", "process", "off"):
             raise SimError(f"depth must be 'sync', 'async', 'process' or 'off', not {depth!r}")
+        self.shuttle = (None if feeder_dwell_s is None else
+                        FeederShuttle(m, (self.truth_cell.cell or self.cell).feeder, self.part_body, self.jaw_body, feeder_dwell_s, self.cycle_s))
         self.physics_s = 0.0
         self._part_body_ids = np.array(list(self.part_body.values()), dtype=int)
         self._phi_g_key: bytes | None = None
@@ -399,6 +406,8 @@ class CellEmulator:
         t0 = time.perf_counter()
         m, d = self.model, self.data
         self._accept_joint_command(command)
+        if self.shuttle is not None:
+            self.shuttle.step(d, self.step_index, self.stamp_ns)
         if command is not None and command.gripper is not None:
             self.pneumatic.command(command.gripper.close, d.time)
         # Noslip (no creep of a held part) costs half the step in a full bin: only while holding.
@@ -535,7 +544,7 @@ class CellEmulator:
         p_W_com = dict(zip(self.part_body, d.xipos[self._part_body_ids].copy()))
         return Truth(X_WO, dict(self.part_kind), held, X_GO, phi, phi_g, X_WG, X_WS, wrench,
                      a_S, g_S, w_S, alpha_S, q_link, self.jr3.bias_wrench + self.jr3.drift_wrench + self.jr3.thermal_wrench,
-                     p_W_com)
+                     p_W_com, {} if self.shuttle is None else self.shuttle.taken)
 
     @property
     def depth_camera(self):

@@ -57,6 +57,7 @@ class Truth:
     q_link_rad: np.ndarray  # link-side joint angles (motor + structural deflection)
     jr3_offset: np.ndarray  # the JR3's bias + drift in this sample (6,)
     p_W_com: dict = field(default_factory=dict)  # part name -> centre of mass in W (O may lie off the part)
+    feeder_taken: dict = field(default_factory=dict)  # part name -> X_WO when the feeder's shuttle took it
 
 
 @dataclass(frozen=True)

@@ -24,9 +24,10 @@ DEFAULT_PARTS = {"identical_metal": 12, "mixed_metal": 15, "toys": 15, "all_mixe
 def build(name: str, seed: int, config: EmulatorConfig | None = None, n_parts: int | None = None,
           objects_dir: str | Path | None = None, depth: str = "sync",
           q_init_rad: np.ndarray | None = None, depth_sink=None, objects_scale: float = 1.0,
-          blob_set: str = "tuning", arrangement: str = "pile") -> CellEmulator:
+          blob_set: str = "tuning", arrangement: str = "pile", feeder_dwell_s: float | None = None) -> CellEmulator:
     """An emulator for scenario ``name`` with ``seed`` (the config's seed is replaced by it);
-    ``objects_scale``, ``blob_set`` and ``arrangement`` as :func:`sim.piles.make_pile` takes them."""
+    ``objects_scale``, ``blob_set`` and ``arrangement`` as :func:`sim.piles.make_pile` takes them,
+    ``feeder_dwell_s`` as :class:`CellEmulator` does."""
     config = replace(config if config is not None else EmulatorConfig(), seed=seed)
     parts = ()
     if name != "empty":
@@ -34,4 +35,4 @@ def build(name: str, seed: int, config: EmulatorConfig | None = None, n_parts: i
                          objects_scale=objects_scale, blob_set=blob_set, arrangement=arrangement)
         parts = pile.parts
     q = np.array(Q_PARK_RAD) if q_init_rad is None else q_init_rad
-    return CellEmulator(config, parts=parts, q_init_rad=q, depth=depth, depth_sink=depth_sink)
+    return CellEmulator(config, parts=parts, q_init_rad=q, depth=depth, depth_sink=depth_sink, feeder_dwell_s=feeder_dwell_s)

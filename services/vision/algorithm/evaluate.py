@@ -187,6 +187,10 @@ def orient_and_fit(ctx: GraspContext, patch: LocalPatch, rc: int, cc: int, radiu
     if z_top is None:
         return None, "no valid surface at the hypothesis", NAN, NAN, est, None
     contact = (est.region if ctx.outer else est.solid) & patch.valid
+    if not ctx.outer and np.isfinite(p.inner_wall_level_max_m):
+        # a wall lower than this passes under jaw tips that stop at the grip depth (a part seen
+        # through the hole, the lower of two parts beside a gap): the jaws cannot open against it
+        contact &= patch.depth_m <= z_top + p.inner_wall_level_max_m
     pad = 0.75 * z_top / cam.fx  # about half a pixel's diagonal at the grasp depth (m)
     scene = jaw_scene(patch, cam, contact, centre, ctx.r_reach_m, z_near_m, z_top + ctx.d_max_m)
     best, best_q = None, -np.inf
@@ -224,7 +228,8 @@ def fit_angle(ctx: GraspContext, scene: JawScene, patch: LocalPatch, centre: tup
     """Jaws, d_a, overlap and tool for one closing angle phi (rad, in C): (fit or None, reason,
     Phi_W, d_a)."""
     p, g = ctx.params, ctx.gripper
-    jaws = evaluate_jaws(scene, centre, z_top, phi, g, p.grasp, ctx.contact_margin_m, pad, ctx.clearance_m)
+    jaws = evaluate_jaws(scene, centre, z_top, phi, g, p.grasp, ctx.contact_margin_m, pad, ctx.clearance_m,
+                         closed_hole=p.inner_closed_hole and not ctx.outer)
     phi_W = closing_angle_W(ctx.cell.X_WC, phi, ctx.period_rad)
     if jaws.reason:
         return None, jaws.reason, phi_W, NAN

@@ -167,6 +167,7 @@ def evaluate_jaws(
     pad_m: float = 0.0,
     clearance_m: float = 0.0,
     contact_band_m: float = 0.002,
+    closed_hole: bool = False,
 ) -> JawEvaluation:
     """Jaw contacts, self-centring, footprints and d_jaw for a grasp at centre_m with closing angle phi.
 
@@ -174,6 +175,8 @@ def evaluate_jaws(
     can reach into a footprint by up to half a pixel without any of its pixel centres inside).
     clearance_m widens it further on the same sides (positioning error of the arm); margin_m is the
     gap kept between a jaw and the part it closes on (outer) or the wall it opens against (inner).
+    closed_hole (inner, two opposed jaws): the hole must have a wall within the open jaws' reach at
+    right angles to the closing direction on both sides too.
     """
     t = gripper.jaw_thickness_m
     centre = (float(centre_m[0]), float(centre_m[1]))
@@ -182,6 +185,10 @@ def evaluate_jaws(
         radii = [0.0 if np.isnan(r) else r for r in radii]
     elif any(np.isnan(r) for r in radii):
         return JawEvaluation(centre, 0.0, tuple(radii), "no hole wall along a jaw")
+    elif closed_hole and _opposed_pair(gripper):
+        across, _ = _contacts(scene, centre, phi_C_rad + 0.5 * np.pi, gripper, grasp, contact_band_m)
+        if any(np.isnan(r) or r > gripper.gap_max_m / 2.0 + t for r in across):
+            return JawEvaluation(centre, 0.0, tuple(radii), "hole open across the jaws")
     if _opposed_pair(gripper):
         delta = 0.5 * (radii[0] - radii[1])
         centre = (centre[0] + delta * np.cos(phi_C_rad), centre[1] + delta * np.sin(phi_C_rad))

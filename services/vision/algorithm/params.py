@@ -74,6 +74,13 @@ class VisionParams:
     tilt_angles_deg: tuple[float, ...] = (20.0, 35.0)
     tilt_wall_zone_m: float = 0.07
     tilt_column_step_m: float = 0.01  # unseen space below each point sampled every this much depth (m)
+    # inner grasps: the jaws open only against walls whose top lies at most this far below the
+    # grasped surface (a lower one, e.g. a part seen through the hole or the lower of two parts
+    # beside a gap, passes under jaw tips that stop at the grip depth); inf: any wall the region holds
+    inner_wall_level_max_m: float = 0.008
+    # inner grasps: a hole closed across the jaws too (a wall within the open jaws' reach on both
+    # sides at right angles to the closing direction): a bore, not a slot between two parts
+    inner_closed_hole: bool = True
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)
 

@@ -47,3 +47,24 @@ def test_poses_on_every_fig8_pile_type(pile):
         assert cell.bin.contains_xy(pose.X_WG[:3, 3])
         assert pose.d_a_m > gripper.epsilon_p_m
         np.testing.assert_allclose(pose.X_WG[:3, 2], [0.0, 0.0, -1.0], atol=0.02)  # approach along the optical axis
+
+
+@pytest.mark.parametrize("seed", [0, 7])
+@pytest.mark.parametrize("grasp", [GraspType.OUTER, GraspType.INNER])
+def test_an_empty_bin_of_the_perturbed_emulator_is_seen_empty(seed, grasp):
+    """The bin placed a millimetre off and the Kinect's flying pixels at the walls' edges put a ring
+    of high pixels along the ROI's border; seeds 0 and 7 read "no hypothesis" instead of empty."""
+    cell = load_cell()
+    emu = scenarios.build("empty", seed, EmulatorConfig(seed=seed), depth="off")
+    camera = emu.new_depth_camera()  # the Kinect as emulated: true intrinsics, correlated noise, edge artefacts
+    engine = VisionEngine(cell, load_gripper())
+    try:
+        engine.submit(PoseRequest(0, grasp, 3, 0))
+        for i in range(3):
+            frame = camera.frame(emu.data, i, 17 * i, 33_333_334 * i)
+            engine.add_frame(DepthSample(i, frame.stamp_ns, frame.depth_mm))
+        (reply,) = engine.ready()
+    finally:
+        camera.close()
+        emu.close()
+    assert reply.result.status is PoseStatus.BIN_EMPTY, reply.result.reason

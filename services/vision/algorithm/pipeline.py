@@ -77,6 +77,12 @@ class GripperPoseEstimator:
         self.context = GraspContext.build(cell, self.gripper, self.params, self._tool)
         self.search = SearchImageBuilder(cell, self.params.search_factor)
         self.roi = cell.roi_mask(self.params.search_factor)
+        # the bin-empty test leaves out the ROI's outermost ring of search pixels: the walls' edges
+        # (flying pixels, the bin placed a millimetre off) stand out there in an empty bin
+        self.empty_roi = self.roi.copy()
+        self.empty_roi[1:-1, 1:-1] &= self.roi[:-2, 1:-1] & self.roi[2:, 1:-1] & self.roi[1:-1, :-2] & self.roi[1:-1, 2:]
+        self.empty_roi[[0, -1], :] = False
+        self.empty_roi[:, [0, -1]] = False
 
     def calibrate_extrinsics(self, avg: AveragedDepth) -> CameraPoseFit | None:
         """Fit X_WC to the markers' tops in these frames (needs every marker seen and their radii
@@ -127,7 +133,7 @@ class GripperPoseEstimator:
             return self._finish(res, sw, PoseStatus.INVALID_FRAME, "no valid depth inside the bin")
         m_d = float(img.depth_m[roi].min())
         floor_px_m2 = (cam.pixel_scale_m(float(np.median(img.depth_m[roi]))) * p.search_factor) ** 2
-        if int(np.count_nonzero(img.height_m[roi] > p.empty_height_m)) * floor_px_m2 < p.empty_area_m2:
+        if int(np.count_nonzero(img.height_m[self.empty_roi & img.valid] > p.empty_height_m)) * floor_px_m2 < p.empty_area_m2:
             return self._finish(res, sw, PoseStatus.BIN_EMPTY, "nothing in the bin higher than the empty threshold")
         res.closest_depth_m, res.pixel_scale_m = m_d, cam.pixel_scale_m(m_d)
         pitch, kernel = self.kernels.get(res.pixel_scale_m * p.search_factor)

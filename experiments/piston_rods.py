@@ -1,31 +1,35 @@
-"""``binpick experiment piston-rods``: the paper's Sec. IV-B in the emulator.
+"""``binpick experiment piston-rods``: the paper's Sec. IV-B in the emulator, from full bins.
 
-Each trial: a fresh emulator (seeded calibration errors, flexible joints, sensor noise and bias on)
-with one piston rod lying flat in the bin at a seeded random pose (position, yaw, manufacturing mass
-spread); the controller's known-part program grasps it through vision (inner grasp in the big bore),
-estimates the grasp pose during the transfer, switches to the place trajectory and places the rod on
-the feeder's pins. Judged from ground truth here only (never by the service): the angle error about
-the approach axis at the switch (modulo the rod's symmetry), mass and centre-of-mass errors, the time
-from grasp to switch, transfer times, and whether the rod came to rest seated on the feeder.
+Each bin: a fresh emulator (seeded calibration errors, flexible joints, sensor noise and bias on)
+with a pile of ``--rods`` piston rods poured into the bin (the paper's Fig. 8(a); manufacturing mass
+spread per rod). The controller's known-part program picks rod after rod until the bin is empty or
+it finds nothing it can grasp: vision's inner grasp in a bore, the grasp pose estimated from the
+inertial parameters during the transfer, the switch to the place trajectory, the rod onto the
+feeder's pins; the feeder's shuttle carries a rod away once it has rested there for a second
+(:mod:`sim.feeder_shuttle`), so the next one finds the pins free. Bins run until ``--picks`` rods
+have been lifted out (every bin that is started is finished).
 
-Both grasp-pose methods are judged on the same estimate at the switch: the paper's principal-axes
-hypothesis (Eq. 5-6, the best-scored survivor: ``angle_error_deg_mean_principal_axes``) and the
-centre of mass + jaw gap pose (``angle_error_deg_mean_com_gap``); ``angle_error_deg_mean`` is the
-one the placement used (``placement_method``, read from the chosen hypothesis). Every published
-inertial estimate is checked on its pseudo-inertia: ``physically_inconsistent_used`` counts those
-that are not a rigid body (the estimator projects, so 0), ``raw_estimates_inconsistent`` the raw IV
-estimates that were not, ``estimates_projected`` the projections. The JSON is rewritten after each
-trial (``complete``: false until the last).
+A **pick** is a rod lifted out of the bin (the transfer started). Judged per pick from ground truth
+here only (never by the service): seated (the rod's pose when the shuttle took it within 2 mm and
+2 deg of the true feeder pose, up to the rod's symmetry), the angle error about the approach axis at
+the switch (both grasp-pose methods on the same estimate: the paper's principal-axes hypothesis,
+Eq. 5-6, ``angle_error_deg_mean_principal_axes``, and the centre of mass + jaw gap pose,
+``angle_error_deg_mean_com_gap``; ``angle_error_deg_mean`` is the one the placement used), mass and
+centre-of-mass errors, the time from grasp to switch, and the transfer: from its start to the arrival
+at the pre-place pose (or, for a rod that goes to the reject place, to the end of the last estimation
+step), against the time-optimal motion (ruckig, the same limits) between the same two joint
+positions, planned offline; ``transfer_increase_pct_all`` averages over all picks, rejected and
+re-estimated ones included. Every published inertial estimate is checked on its pseudo-inertia:
+``physically_inconsistent_used`` counts those that are not a rigid body (the estimator projects, so
+0), ``raw_estimates_inconsistent`` the raw IV estimates that were not. Attempts that lifted nothing
+(an empty grasp, a collision) are counted per bin, with where each bin ended and the rods it left.
+The JSON is rewritten after each bin (``complete``: false until the last).
 
-Transfer time without excitation: the time-optimal (ruckig, same limits) motion from the transfer's
-start to the same pre-place pose, planned offline; with excitation and no switch: the superposed
-transfer's planned duration; actual: transfer start to arrival at the pre-place pose.
-
-``--make-reference`` runs dedicated estimation runs instead (the same program with the stop rule off:
-the transfer plus an estimation step, then the reject place) and writes
-config/parts/piston_rod_reference.json: f_Q from CAD, Sigma_fQ the mean feature covariance the
+``--make-reference`` runs dedicated estimation runs instead, one rod alone in the bin per run (the
+same program with the stop rule off: the transfer plus an estimation step, then the reject place) and
+writes config/parts/piston_rod_reference.json: f_Q from CAD, Sigma_fQ the mean feature covariance the
 estimator reaches 1.2 s into the transfer, the threshold the 90 % quantile of the runs' smallest
-J_KL before 1.4 s (see :func:`make_reference`). Pass the same ``--set`` overrides as the trials.
+J_KL before 1.4 s (see :func:`make_reference`). Pass the same ``--set`` overrides as the bins.
 """
 from __future__ import annotations
 
@@ -35,6 +39,7 @@ import json
 import os
 import sys
 import time
+from collections import Counter
 from dataclasses import replace
 from pathlib import Path
 
@@ -58,13 +63,17 @@ from services.estimation.inertial import StopRule
 from services.estimation.motion import JointLimits, JointMotion
 from services.estimation.programs.known_parts import known_parts
 from services.vision.engine import VisionEngine
+from sim import scenarios
 from sim.config import EmulatorConfig
 from sim.emulator import CellEmulator
 from sim.parts import catalogue
 from sim.scenes import Q_PARK_RAD, pose_change
 
 PART = "piston_rod"
-EMULATOR_CONFIG = EmulatorConfig(depth=False)  # the trials render no depth: one rod, its pose from the scene
+# the emulator renders no depth itself: the in-process cell renders the frames vision waits for
+EMULATOR_CONFIG = EmulatorConfig(depth=False)
+FEEDER_DWELL_S = 1.0      # the shuttle takes a rod that has rested on the feeder this long
+MAX_SIM_S_PER_ROD = 60.0  # a bin's sim-time limit, per rod poured in
 
 
 class RecordingController:
@@ -165,82 +174,153 @@ def consistency_counts(estimates: list) -> dict:
     }
 
 
-def run_trial(seed: int, config: ControllerConfig, emu_config: EmulatorConfig, max_sim_s: float = 40.0) -> dict:
-    config = replace(config, max_attempts=1)  # one rod per trial
-    cell = load_cell()
-    emu = CellEmulator(replace(emu_config, seed=seed), parts=(rod_in_bin(seed, cell),), q_init_rad=np.array(Q_PARK_RAD), depth="off")
-    arm = ArmModel(cell)
-    rec = RecordingController(Controller(arm, config, known_parts, lockstep=True))
-    engine = VisionEngine(cell, cell.gripper.geometry, n_frames=config.vision_frames, seed=seed)
-    truth_at: dict[str, object] = {}
-    steps: dict[str, int] = {}
+class PickLog:
+    """The controller's outputs and the emulator's truth of one bin, cut into attempts: per attempt
+    the events' first stamps, commanded positions and truth, the inertial estimates published, the
+    grasp pose of the switch and the rod held when the transfer started. Wraps the controller (its
+    ``on_frame``) and observes the steps (``on_step``, the in-process cell's hook)."""
 
-    def on_step(out, events):
+    def __init__(self, ctl: Controller):
+        self._ctl = ctl
+        self.attempts: list[dict] = []
+
+    def __getattr__(self, name):
+        return getattr(self._ctl, name)
+
+    def on_frame(self, frame):
+        out = self._ctl.on_frame(frame)
+        for e in out.events:
+            if (e.phase, e.edge) == ("attempt", "start"):
+                self.attempts.append({"steps": {}, "commanded": {}, "truth": {}, "inertial": [], "grasp_pose": None, "end": None,
+                                      "estimation_steps": 0})
+            if not self.attempts:
+                continue
+            cur = self.attempts[-1]
+            key = f"{e.phase}:{e.edge}"
+            cur["commanded"].setdefault(key, out.position_rad.copy())
+            if (e.phase, e.edge) == ("attempt", "end"):
+                cur["end"] = e.detail
+            if e.phase == "switch":
+                cur["switch_detail"] = e.detail
+            if (e.phase, e.edge) == ("estimation_step", "start"):
+                cur["estimation_steps"] += 1
+        if self.attempts:
+            cur = self.attempts[-1]
+            if out.inertial is not None:
+                cur["inertial"].append((frame.stamp_ns, out.inertial))
+            if out.grasp_pose is not None:
+                cur["grasp_pose"] = out.grasp_pose
+        return out
+
+    def on_step(self, out, events) -> None:
+        if not self.attempts:
+            return
+        cur = self.attempts[-1]
         for e in events:
             key = f"{e.phase}:{e.edge}"
-            if key not in steps:
-                steps[key] = out.stamp_ns
-                truth_at[key] = out.truth
-            if e.phase == "switch":
-                truth_at["switch_detail"] = e.detail
+            if key not in cur["steps"]:
+                cur["steps"][key] = out.stamp_ns
+                cur["truth"][key] = out.truth
+                if key == "transfer:start":
+                    cur["rod"] = out.truth.grasped
 
-    sim = InProcessCell(emu, rec, engine, on_step=on_step, drain_s=1.0)
-    t0 = time.perf_counter()
-    log = sim.run(max_sim_s)
-    wall = time.perf_counter() - t0
-    final = emu.last_output.truth
-    sim.close()
-    result: dict = {"seed": seed, "finish": log.finish_reason, "wall_s": wall, "sim_s": log.steps * 0.002,
-                    "commands_refused": log.commands_refused,
-                    "attempts": [e.detail for _, e in log.events if e.phase == "attempt" and e.edge == "end"]}
-    ok, dp, da = seated(final.X_WO["rod"], cell.feeder.X_WF)
-    result.update(seated=ok, seat_position_error_mm=dp * 1e3, seat_angle_error_deg=da)
-    result["skld"] = [[(s - rec.inertial[0][0]) * 1e-9, float(i.skld)] for s, _, i in rec.inertial] if rec.inertial else []
-    result["switched"] = "switch:instant" in steps
-    result["threshold"] = load_threshold(PART) or StopRule.threshold_for(config.stop_confidence)
-    if result["switched"]:
-        t_sw = truth_at["switch:instant"]
-        _, gp = rec.grasp_pose
+
+def pick_record(attempt: dict, arm: ArmModel, config: ControllerConfig, X_WF_true: np.ndarray, taken: dict) -> dict:
+    """One pick (an attempt whose transfer started) judged from ground truth."""
+    steps, truth, commanded = attempt["steps"], attempt["truth"], attempt["commanded"]
+    rod = attempt.get("rod") or ""
+    r: dict = {"rod": rod, "outcome": attempt["end"] or "unfinished", "switched": "switch:instant" in steps}
+    if rod in taken:
+        ok, dp, da = seated(taken[rod], X_WF_true)
+        r.update(seated=ok, seat_position_error_mm=dp * 1e3, seat_angle_error_deg=da, taken_by_feeder=True)
+    else:
+        r.update(seated=False, taken_by_feeder=False)
+    inertial = [i for _, i in attempt["inertial"]]
+    if inertial:
+        t0 = attempt["inertial"][0][0]
+        r["skld"] = [[(st - t0) * 1e-9, float(i.skld)] for st, i in attempt["inertial"]]
+    if r["switched"] and attempt["grasp_pose"] is not None and truth["switch:instant"].X_GO is not None:
+        t_sw = truth["switch:instant"]
+        gp = attempt["grasp_pose"]
         X_GO = gp.hypotheses[gp.chosen].X_GO
-        switch_estimate = [i for _, _, i in rec.inertial][-1]
-        phi = switch_estimate.phi
-        result["switch_estimate_projected"] = bool(switch_estimate.projected)
-        # the estimate of the switch cycle is the last one published
-        result["yaw_error_deg"] = yaw_error_deg(X_GO, t_sw.X_GO)
-        result.update(grasp_pose_methods(gp, t_sw.X_GO))
-        result["position_error_mm"] = float(np.linalg.norm(X_GO[:3, 3] - t_sw.X_GO[:3, 3]) * 1e3)
-        result["position_error_G_mm"] = ((X_GO[:3, 3] - t_sw.X_GO[:3, 3]) * 1e3).tolist()
-        result["tilt_true_deg"] = float(np.degrees(np.arccos(min(1.0, abs(t_sw.X_GO[2, 2])))))
+        phi = inertial[-1].phi  # the estimate of the switch cycle is the last one published
+        r["switch_estimate_projected"] = bool(inertial[-1].projected)
+        r["yaw_error_deg"] = yaw_error_deg(X_GO, t_sw.X_GO)
+        r.update(grasp_pose_methods(gp, t_sw.X_GO))
+        r["position_error_mm"] = float(np.linalg.norm(X_GO[:3, 3] - t_sw.X_GO[:3, 3]) * 1e3)
+        r["tilt_true_deg"] = float(np.degrees(np.arccos(min(1.0, abs(t_sw.X_GO[2, 2])))))
         m_true = float(t_sw.phi_S[0])
-        result["mass_error_rel"] = float((phi[0] - m_true) / m_true)
-        result["com_error_mm"] = float(np.linalg.norm(phi[1:4] / phi[0] - t_sw.phi_S[1:4] / m_true) * 1e3)
-        result["grasp_to_switch_s"] = (steps["switch:instant"] - steps["grasp:end"]) * 1e-9
-        result["transfer_start_to_switch_s"] = (steps["switch:instant"] - steps["transfer:start"]) * 1e-9
-        result["switch_detail"] = truth_at["switch_detail"]
-        result["hypotheses"] = [(h.label, h.score, h.reject_reason) for h in gp.hypotheses]
-    result.update(consistency_counts([i for _, _, i in rec.inertial]))
-    result["controller_counters"] = dict(rec.counters)
-    if "transfer:end" in steps and "transfer:start" in steps:
-        result["transfer_s"] = (steps["transfer:end"] - steps["transfer:start"]) * 1e-9
-        q_a = rec.commanded["transfer:start"]
-        q_b = rec.commanded["transfer:end"]
+        r["mass_error_rel"] = float((phi[0] - m_true) / m_true)
+        r["com_error_mm"] = float(np.linalg.norm(phi[1:4] / phi[0] - t_sw.phi_S[1:4] / m_true) * 1e3)
+        r["grasp_to_switch_s"] = (steps["switch:instant"] - steps["grasp:end"]) * 1e-9
+        r["transfer_start_to_switch_s"] = (steps["switch:instant"] - steps["transfer:start"]) * 1e-9
+        r["switch_detail"] = attempt.get("switch_detail", "")
+        r["hypotheses"] = [(h.label, h.score, h.reject_reason) for h in gp.hypotheses]
+    r["estimation_steps"] = attempt["estimation_steps"]
+    r.update(consistency_counts(inertial))
+    if "transfer:end" in steps:
+        r["transfer_s"] = (steps["transfer:end"] - steps["transfer:start"]) * 1e-9
+        q_a, q_b = commanded["transfer:start"], commanded["transfer:end"]
         limits = JointLimits.of(arm.params, config.limit_scale)
         jm = JointMotion(q_a, limits, config.dt_s)
-        result["transfer_plain_s"] = jm.plan_duration_s(q_a, q_b)
+        r["transfer_plain_s"] = jm.plan_duration_s(q_a, q_b)
         exc = make_excitation(config.excitation_amplitude_rad, config.excitation_base_frequency_hz, config.excitation_ramp_s)
         jm.set_limits(limits.reduced(*exc.peaks()))
-        result["transfer_excited_planned_s"] = jm.plan_duration_s(q_a, q_b)
-    return result
+        r["transfer_excited_planned_s"] = jm.plan_duration_s(q_a, q_b)
+    return r
+
+
+def in_box(p_W: np.ndarray, box) -> bool:
+    half = 0.5 * np.asarray(box.inner_size_m, float)
+    d = np.asarray(p_W[:2], float) - np.asarray(box.floor_centre_W[:2], float)
+    return bool(abs(d[0]) <= half[0] and abs(d[1]) <= half[1])
+
+
+def run_bin(seed: int, rods: int, config: ControllerConfig, emu_config: EmulatorConfig) -> dict:
+    """Pour ``rods`` rods into the bin (seed ``seed``), run the known-part program until it ends, and
+    judge every pick and where every rod went."""
+    emu = scenarios.build("identical_metal", seed, replace(emu_config, seed=seed), n_parts=rods, depth="off",
+                          feeder_dwell_s=FEEDER_DWELL_S)
+    return run_known_parts(emu, config, seed)
+
+
+def run_known_parts(emu: CellEmulator, config: ControllerConfig, seed: int) -> dict:
+    """The known-part program on ``emu`` (built with a feeder shuttle) in lockstep until it ends or
+    the sim-time limit (``MAX_SIM_S_PER_ROD`` per part); every pick judged from ground truth."""
+    cell = load_cell()
+    arm = ArmModel(cell)
+    log = PickLog(Controller(arm, config, known_parts, lockstep=True))
+    engine = VisionEngine(cell, cell.gripper.geometry, n_frames=config.vision_frames, seed=seed)
+    # the drain outlasts the shuttle's dwell: the last rod placed is taken (and judged) too
+    sim = InProcessCell(emu, log, engine, on_step=log.on_step, drain_s=FEEDER_DWELL_S + 1.0)
+    t0 = time.perf_counter()
+    run = sim.run(MAX_SIM_S_PER_ROD * len(emu.parts))
+    wall = time.perf_counter() - t0
+    final = emu.last_output.truth
+    X_WF_true = emu.truth_cell.cell.feeder.X_WF
+    sim.close()
+    picks = [pick_record(a, arm, config, X_WF_true, final.feeder_taken) for a in log.attempts if "transfer:start" in a["steps"]]
+    lifted_nothing = [a["end"] or "unfinished" for a in log.attempts if "transfer:start" not in a["steps"]]
+    left = [n for n, X in final.X_WO.items() if n not in final.feeder_taken and in_box(X[:3, 3], cell.bin)]
+    rods = len(emu.parts)
+    return {"seed": seed, "rods": rods, "finish": run.finish_reason, "wall_s": wall, "sim_s": run.steps * emu.cycle_s,
+            "commands_refused": run.commands_refused, "attempts": len(log.attempts), "picks": picks,
+            "attempts_lifting_nothing": dict(Counter(o.split(" (")[0] for o in lifted_nothing)),
+            "taken_by_feeder": len(final.feeder_taken), "rods_left_in_bin": len(left),
+            "rods_elsewhere": rods - len(left) - len(final.feeder_taken),
+            "threshold": load_threshold(PART) or StopRule.threshold_for(config.stop_confidence),
+            "controller_counters": dict(log.counters)}
 
 
 def config_parts(args: argparse.Namespace) -> dict:
     """What the run's figures depend on, as ``freeze`` hashes it (``binpick report`` hashes the same, without a run):
-    the settings, the part's reference features, and the trial count and first seed."""
+    the settings, the part's reference features, the bins asked for and the first seed."""
     ref = reference_path(PART)
     return dict(controller=ControllerConfig.load(None, args.set), emulator=emulator_config(args).to_dict(),
                 reference_sha256=hashlib.sha256(ref.read_bytes()).hexdigest() if ref.exists() else None,
-                scene="one piston rod flat in the bin at a seeded random pose", trials=args.trials, seed=args.seed,
-                **service_models())
+                scene=f"full bins: {args.rods} piston rods poured into the bin, picked until it is empty; the feeder's shuttle "
+                      f"takes a rod after {FEEDER_DWELL_S} s at rest", rods=args.rods, picks=args.picks, max_bins=args.max_bins,
+                seed=args.seed, **service_models())
 
 
 def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: EmulatorConfig, argv: list[str],
@@ -309,34 +389,39 @@ def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: E
     return 0
 
 
-def plots(results: list[dict], out: Path) -> list[str]:
+def plots(picks: list[dict], out: Path) -> list[str]:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     files = []
-    trial = next((r for r in results if r.get("switched") and r["skld"]), None)
-    if trial is not None:
-        t, j = np.array(trial["skld"]).T
+    pick = next((r for r in picks if r.get("switched") and r.get("skld")), None)
+    if pick is not None:
+        t, j = np.array(pick["skld"]).T
         fig, ax = plt.subplots(figsize=(6, 3.5))
         ax.semilogy(t, np.where(np.isfinite(j), j, np.nan))
-        ax.axhline(trial["threshold"], color="r", ls="--", label=f"threshold {trial['threshold']:.1f}")
+        ax.axhline(pick["threshold"], color="r", ls="--", label=f"threshold {pick['threshold']:.1f}")
         ax.set_xlabel("time since the transfer start (s)")
         ax.set_ylabel("SKLD J_KL")
-        ax.set_title(f"trial seed {trial['seed']}: switch at {trial['transfer_start_to_switch_s']:.3f} s")
+        ax.set_title(f"bin seed {pick['bin_seed']}, {pick['rod']}: switch at {pick['transfer_start_to_switch_s']:.3f} s")
         ax.legend()
         fig.tight_layout()
         fig.savefig(out / "skld_trial.png", dpi=110)
         plt.close(fig)
         files.append(str(out / "skld_trial.png"))
-    errs = [r["yaw_error_deg"] for r in results if "yaw_error_deg" in r]
-    if errs:
+    errs = {m: [r[k] for r in picks if k in r] for m, k in (("centre of mass + jaw gap", "yaw_error_com_gap_deg"),
+                                                           ("principal axes (Eq. 5-6)", "yaw_error_principal_axes_deg"))}
+    if any(errs.values()):
         fig, ax = plt.subplots(figsize=(6, 3.5))
-        ax.hist(errs, bins=20)
-        ax.set_xlabel("angle error about the approach axis (deg)")
-        ax.set_ylabel("trials")
-        ax.set_title(f"{len(errs)} trials, mean |error| {np.mean(np.abs(errs)):.2f} deg")
+        bins = np.linspace(-4, 4, 33)
+        for name, e in errs.items():
+            if e:
+                ax.hist(np.clip(e, -4, 4), bins=bins, alpha=0.6, label=f"{name}: mean |error| {np.mean(np.abs(e)):.2f} deg")
+        ax.set_xlabel("angle error about the approach axis (deg, clipped at +-4)")
+        ax.set_ylabel("picks")
+        ax.set_title(f"{len(picks)} picks from full bins")
+        ax.legend(fontsize=8)
         fig.tight_layout()
         fig.savefig(out / "angle_error_hist.png", dpi=110)
         plt.close(fig)
@@ -344,71 +429,83 @@ def plots(results: list[dict], out: Path) -> list[str]:
     return files
 
 
-def summarise(results: list[dict]) -> dict:
-    sw = [r for r in results if r.get("switched")]
+def all_picks(bins: list[dict]) -> list[dict]:
+    return [dict(p, bin_seed=b["seed"], threshold=b["threshold"]) for b in bins for p in b["picks"]]
+
+
+def summarise(bins: list[dict]) -> dict:
+    picks = all_picks(bins)
+    sw = [r for r in picks if r.get("switched")]
 
     def stat(key, f=lambda x: x):
-        v = np.array([f(r[key]) for r in results if key in r], float)
+        v = np.array([f(r[key]) for r in picks if key in r], float)
         return {"mean": float(v.mean()), "median": float(np.median(v)), "max": float(v.max()), "n": int(v.size)} if v.size else None
 
-    # transfer times of the trials that switched (a rejected part's transfer ends at the reject place)
-    timed = [r for r in sw if "transfer_plain_s" in r]
-    plain = np.array([r["transfer_plain_s"] for r in timed])
-    actual = np.array([r["transfer_s"] for r in timed])
-    excited = np.array([r["transfer_excited_planned_s"] for r in timed])
-    outcomes: dict[str, int] = {}
-    for r in results:
-        for a in r["attempts"] or ["no attempt"]:
-            outcomes[a] = outcomes.get(a, 0) + 1
     def mean_abs(key, scale=1.0):
-        v = [abs(r[key]) * scale for r in results if key in r]
+        v = [abs(r[key]) * scale for r in picks if key in r]
         return float(np.mean(v)) if v else None
 
+    timed = [r for r in picks if "transfer_plain_s" in r]
+    plain = np.array([r["transfer_plain_s"] for r in timed])
+    actual = np.array([r["transfer_s"] for r in timed])
+    timed_sw = [r for r in timed if r.get("switched")]
+    plain_sw = np.array([r["transfer_plain_s"] for r in timed_sw])
+    excited_sw = np.array([r["transfer_excited_planned_s"] for r in timed_sw])
+    outcomes = Counter(r["outcome"] for r in picks)
+    nothing = Counter()
+    for b in bins:
+        nothing.update(b["attempts_lifting_nothing"])
     methods = sorted({r["placement_method"] for r in sw if "placement_method" in r})
+    n_rods = sum(b["rods"] for b in bins)
     return {
-        "trials": len(results),
+        "bins": len(bins),
+        "rods_in_bins": n_rods,
+        "attempts": int(sum(b["attempts"] for b in bins)),
+        "picks": len(picks),
         "switched": len(sw),
-        "rejected": int(sum(a.startswith("rejected") for r in results for a in r["attempts"])),
-        # the angle about the approach axis at the switch, both methods from the same estimate
+        "seated": int(sum(r["seated"] for r in picks)),
+        "rejected": int(sum(r["outcome"].startswith("rejected") for r in picks)),
+        "re_estimated": int(sum(r["estimation_steps"] > 0 for r in picks)),
         "placement_method": methods[0] if len(methods) == 1 else methods,
         "angle_error_deg_mean": mean_abs("yaw_error_deg"),
         "angle_error_deg_mean_com_gap": mean_abs("yaw_error_com_gap_deg"),
         "angle_error_deg_mean_principal_axes": mean_abs("yaw_error_principal_axes_deg"),
-        "angle_error_deg_max_com_gap": max((abs(r["yaw_error_com_gap_deg"]) for r in results if "yaw_error_com_gap_deg" in r), default=None),
-        "angle_error_deg_max_principal_axes": max((abs(r["yaw_error_principal_axes_deg"]) for r in results if "yaw_error_principal_axes_deg" in r), default=None),
+        "angle_error_deg_max_com_gap": max((abs(r["yaw_error_com_gap_deg"]) for r in picks if "yaw_error_com_gap_deg" in r), default=None),
+        "angle_error_deg_max_principal_axes": max((abs(r["yaw_error_principal_axes_deg"]) for r in picks if "yaw_error_principal_axes_deg" in r), default=None),
         "mass_error_pct_mean": mean_abs("mass_error_rel", 100.0),
         "com_error_mm_mean": mean_abs("com_error_mm"),
-        "estimates_published": int(sum(r["estimates_published"] for r in results)),
-        "estimates_projected": int(sum(r["estimates_projected"] for r in results)),
-        "raw_estimates_inconsistent": int(sum(r["raw_estimates_inconsistent"] for r in results)),
-        "physically_inconsistent_used": int(sum(r["physically_inconsistent_used"] for r in results)),
+        # every pick's transfer against the time-optimal one between the same joint positions
+        "transfer_increase_pct_all": float(100 * (actual.mean() / plain.mean() - 1)) if plain.size else None,
+        "transfer_s_actual_mean": float(actual.mean()) if actual.size else None,
+        "transfer_s_time_optimal_mean": float(plain.mean()) if plain.size else None,
+        "transfer_increase_pct_without_switch": float(100 * (excited_sw.mean() / plain_sw.mean() - 1)) if plain_sw.size else None,
+        "estimates_published": int(sum(r["estimates_published"] for r in picks)),
+        "estimates_projected": int(sum(r["estimates_projected"] for r in picks)),
+        "raw_estimates_inconsistent": int(sum(r["raw_estimates_inconsistent"] for r in picks)),
+        "physically_inconsistent_used": int(sum(r["physically_inconsistent_used"] for r in picks)),
         "switch_estimates_projected": int(sum(bool(r.get("switch_estimate_projected")) for r in sw)),
-        "seated": int(sum(r["seated"] for r in results)),
         "abs_angle_error_deg": stat("yaw_error_deg", abs),
-        "abs_angle_error_principal_axes_deg": stat("yaw_error_principal_axes_deg", abs),
-        "abs_angle_error_com_gap_deg": stat("yaw_error_com_gap_deg", abs),
         "abs_mass_error_rel": stat("mass_error_rel", abs),
         "com_error_mm": stat("com_error_mm"),
         "grasp_position_error_mm": stat("position_error_mm"),
         "grasp_to_switch_s": stat("grasp_to_switch_s"),
         "transfer_start_to_switch_s": stat("transfer_start_to_switch_s"),
-        "transfer_s_actual": {"mean": float(actual.mean()), "median": float(np.median(actual)), "n": int(actual.size)} if actual.size else None,
-        "outcomes": outcomes,
-        "transfer_s_without_excitation": float(plain.mean()) if plain.size else None,
-        "transfer_s_with_excitation_no_switch": float(excited.mean()) if excited.size else None,
-        "transfer_increase_actual": float(actual.mean() / plain.mean() - 1) if plain.size else None,
-        "transfer_increase_without_switch": float(excited.mean() / plain.mean() - 1) if plain.size else None,
-        "finish_reasons": sorted({r["finish"] for r in results}),
-        "commands_refused": int(sum(r["commands_refused"] for r in results)),
+        "pick_outcomes": dict(outcomes),
+        "attempts_lifting_nothing": dict(nothing),
+        "rods_taken_by_feeder": int(sum(b["taken_by_feeder"] for b in bins)),
+        "rods_left_in_bins": int(sum(b["rods_left_in_bin"] for b in bins)),
+        "rods_elsewhere": int(sum(b["rods_elsewhere"] for b in bins)),
+        "bins_emptied": int(sum(b["rods_left_in_bin"] == 0 for b in bins)),
+        "finish_reasons": dict(Counter(b["finish"].split(" (")[0] for b in bins)),
+        "commands_refused": int(sum(b["commands_refused"] for b in bins)),
     }
 
 
-def write_report(out: Path, digest: str, argv: list[str], frozen: dict, results: list[dict], files: list[str],
+def write_report(out: Path, digest: str, argv: list[str], frozen: dict, bins: list[dict], files: list[str],
                  complete: bool, emulator_perturbed: bool) -> None:
     report = {"config_hash": digest, "command": "binpick experiment piston-rods " + " ".join(argv), "complete": complete,
-              "emulator_perturbed": emulator_perturbed,
-              "trials_done": len(results), "summary": summarise(results), "frozen_config": frozen, "trials": results,
-              "plots": files}
+              "emulator_perturbed": emulator_perturbed, "bins_done": len(bins), "summary": summarise(bins),
+              "frozen_config": frozen, "bins": bins, "plots": files}
     with open(out / "piston_rods.json", "w", encoding="utf-8") as f:
         json.dump(report, f, indent=1, default=float)
 
@@ -416,19 +513,60 @@ def write_report(out: Path, digest: str, argv: list[str], frozen: dict, results:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="binpick experiment piston-rods", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--trials", type=int, default=50)
-    parser.add_argument("--seed", type=int, default=1000, help="seed of the first trial (trial k uses seed + k)")
+    parser.add_argument("--picks", type=int, default=100, help="run bins until this many rods were lifted out (default: %(default)s)")
+    parser.add_argument("--rods", type=int, default=12, help="rods poured into each bin (default: %(default)s)")
+    parser.add_argument("--max-bins", type=int, default=40, help="stop after this many bins even if --picks is not reached (default: %(default)s)")
+    parser.add_argument("--seed", type=int, default=1000, help="seed of the first bin (bin k uses seed + k; default: %(default)s)")
+    parser.add_argument("--jobs", type=int, default=1, help="bins run at once in worker processes (default: %(default)s; results do not depend on it)")
     parser.add_argument("--out", default="out/piston_rods", help="folder for the JSON and PNG files")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="controller setting override")
     parser.add_argument("--make-reference", type=int, metavar="RUNS", default=0,
-                        help="instead: RUNS dedicated estimation runs -> config/parts/piston_rod_reference.json")
+                        help="instead: RUNS dedicated estimation runs (one rod alone each) -> config/parts/piston_rod_reference.json")
     parser.add_argument("--ideal-cell", action="store_true", help="the emulator without its calibration-sized errors (truth = the cell file)")
     return parser
 
 
 def emulator_config(args: argparse.Namespace) -> EmulatorConfig:
-    """The trials render no depth (one rod, its pose from the scene); --ideal-cell: no perturbation."""
+    """No depth rendered by the emulator itself (the in-process cell renders vision's frames);
+    --ideal-cell: no perturbation."""
     return replace(EMULATOR_CONFIG, perfect_calibration=bool(getattr(args, "ideal_cell", False)))
+
+
+def _run_bin_job(job: tuple) -> dict:
+    return run_bin(*job)
+
+
+def bin_line(b: dict, picks_so_far: int) -> str:
+    seated_n = sum(p["seated"] for p in b["picks"])
+    errs = [abs(p["yaw_error_deg"]) for p in b["picks"] if "yaw_error_deg" in p]
+    return (f"bin seed {b['seed']}: {len(b['picks'])} picks of {b['attempts']} attempts, {seated_n} seated, "
+            f"{b['rods_left_in_bin']} of {b['rods']} rods left; mean |angle error| {np.mean(errs) if errs else float('nan'):.2f} deg; "
+            f"{b['finish']}; sim {b['sim_s']:.0f} s, wall {b['wall_s']:.0f} s  [{picks_so_far} picks]")
+
+
+def print_summary(s: dict, digest: str, perturbed: bool, out: Path, files: list[str]) -> None:
+    n = s["picks"]
+    print(f"\npiston rods from full bins: {s['bins']} bins of rods, {s['attempts']} attempts, {n} picks, "
+          f"configuration hash {digest}{'' if perturbed else ', ideal cell'}")
+    print(f"  seated {s['seated']}/{n}, switched {s['switched']}, rejected {s['rejected']}, re-estimated {s['re_estimated']}; "
+          f"pick outcomes {s['pick_outcomes']}")
+    print(f"  attempts that lifted nothing {s['attempts_lifting_nothing']}; rods left in the bins {s['rods_left_in_bins']}, "
+          f"elsewhere {s['rods_elsewhere']}, bins emptied {s['bins_emptied']}/{s['bins']}; bins ended {s['finish_reasons']}")
+    if s["angle_error_deg_mean"] is not None:
+        print(f"  angle_error_deg_mean {s['angle_error_deg_mean']:.2f} deg (the placement's method: {s['placement_method']}; paper 2.7 deg)")
+        for name, key in (("centre of mass + jaw gap", "com_gap"), ("principal axes (Eq. 5-6)", "principal_axes")):
+            if s[f"angle_error_deg_mean_{key}"] is not None:
+                print(f"    {name}: angle_error_deg_mean_{key} {s[f'angle_error_deg_mean_{key}']:.2f} deg (max {s[f'angle_error_deg_max_{key}']:.2f})")
+        print(f"  mass_error_pct_mean {s['mass_error_pct_mean']:.2f} %, com_error_mm_mean {s['com_error_mm_mean']:.2f} mm; "
+              f"transfer start to switch {s['transfer_start_to_switch_s']['mean']:.3f} s")
+    if s["transfer_increase_pct_all"] is not None:
+        print(f"  transfer_increase_pct_all {s['transfer_increase_pct_all']:+.1f} % ({s['transfer_s_actual_mean']:.3f} s against the "
+              f"time-optimal {s['transfer_s_time_optimal_mean']:.3f} s, every pick); with the excitation and no switch "
+              f"{s['transfer_increase_pct_without_switch']:+.1f} % (paper about +20 %)")
+    print(f"  inertial estimates published {s['estimates_published']}, raw ones physically inconsistent {s['raw_estimates_inconsistent']}, "
+          f"projected {s['estimates_projected']} (at the switch {s['switch_estimates_projected']}); "
+          f"physically_inconsistent_used {s['physically_inconsistent_used']}")
+    print(f"  wrote {out / 'piston_rods.json'}" + (f" and {', '.join(files)}" if files else ""))
 
 
 def main(argv: list[str]) -> int:
@@ -440,40 +578,33 @@ def main(argv: list[str]) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     frozen, digest = freeze(**config_parts(args))
-    results = []
-    for k in range(args.trials):
-        r = run_trial(args.seed + k, config, emu_config)
-        results.append(r)
-        print(f"trial {k + 1}/{args.trials} seed {r['seed']}: {r['attempts']} seated={r['seated']} "
-              f"yaw err {r.get('yaw_error_deg', float('nan')):+.2f} deg, mass err {100 * r.get('mass_error_rel', float('nan')):+.2f} %, "
-              f"switch {r.get('transfer_start_to_switch_s', float('nan')):.3f} s after the transfer start, "
-              f"transfer {r.get('transfer_s', float('nan')):.3f} s (plain {r.get('transfer_plain_s', float('nan')):.3f} s), "
-              f"wall {r['wall_s']:.1f} s", flush=True)
-        # after every trial, so a run stopped early leaves the trials it finished, marked partial
-        write_report(out, digest, argv, frozen, results, [], complete=k + 1 == args.trials, emulator_perturbed=emu_config.perturbed)
-    summary = summarise(results)
-    files = plots(results, out)
-    write_report(out, digest, argv, frozen, results, files, complete=True, emulator_perturbed=emu_config.perturbed)
-    s = summary
-    print(f"\npiston rods, {s['trials']} trials, configuration hash {digest}{'' if emu_config.perturbed else ', ideal cell'}")
-    print(f"  switched {s['switched']}, seated in the feeder (ground truth) {s['seated']}/{s['trials']}; outcomes {s['outcomes']}")
-    if s["abs_angle_error_deg"]:
-        print(f"  mean |angle error| about the approach axis {s['abs_angle_error_deg']['mean']:.2f} deg (max {s['abs_angle_error_deg']['max']:.2f}), "
-              f"the placement's method ({s['placement_method']}); paper 2.7 deg")
-        for name, key in (("centre of mass + jaw gap", "com_gap"), ("principal axes (Eq. 5-6)", "principal_axes")):
-            if s[f"angle_error_deg_mean_{key}"] is not None:
-                print(f"    {name}: angle_error_deg_mean_{key} {s[f'angle_error_deg_mean_{key}']:.2f} deg (max {s[f'angle_error_deg_max_{key}']:.2f})")
-        print(f"  mean |mass error| {s['mass_error_pct_mean']:.2f} %, mean centre-of-mass error {s['com_error_mm_mean']:.2f} mm")
-        print(f"  grasp to switch {s['grasp_to_switch_s']['mean']:.3f} s (transfer start to switch {s['transfer_start_to_switch_s']['mean']:.3f} s)")
-    print(f"  rejected {s['rejected']}; inertial estimates published {s['estimates_published']}, raw ones physically inconsistent "
-          f"{s['raw_estimates_inconsistent']}, projected {s['estimates_projected']} (at the switch {s['switch_estimates_projected']}), "
-          f"physically_inconsistent_used {s['physically_inconsistent_used']}")
-    if s["transfer_s_without_excitation"]:
-        print(f"  transfer time: without excitation {s['transfer_s_without_excitation']:.3f} s, with excitation and no switch "
-              f"{s['transfer_s_with_excitation_no_switch']:.3f} s ({100 * s['transfer_increase_without_switch']:+.1f} %), "
-              f"actual with the switch {s['transfer_s_actual']['mean']:.3f} s ({100 * s['transfer_increase_actual']:+.1f} %); paper about +20 % "
-              f"(trials that switched)")
-    print(f"  wrote {out / 'piston_rods.json'} and {', '.join(files)}")
+    bins: list[dict] = []
+    picks = 0
+    pool = None
+    if args.jobs > 1:
+        import multiprocessing
+
+        pool = multiprocessing.get_context("spawn").Pool(args.jobs)
+    try:
+        while picks < args.picks and len(bins) < args.max_bins:
+            # a batch of bins at once; which bins run depends on the picks alone, not on --jobs' timing
+            batch = min(args.jobs, args.max_bins - len(bins))
+            jobs = [(args.seed + len(bins) + k, args.rods, config, emu_config) for k in range(batch)]
+            done = pool.map(_run_bin_job, jobs) if pool is not None else [run_bin(*jobs[0])]
+            for b in done:
+                if picks >= args.picks:
+                    break  # a bin of the batch the count no longer needs is left out, as a serial run would not have run it
+                bins.append(b)
+                picks += len(b["picks"])
+                print(bin_line(b, picks), flush=True)
+            # after every batch, so a run stopped early leaves the bins it finished, marked partial
+            write_report(out, digest, argv, frozen, bins, [], complete=False, emulator_perturbed=emu_config.perturbed)
+    finally:
+        if pool is not None:
+            pool.close()
+    files = plots(all_picks(bins), out)
+    write_report(out, digest, argv, frozen, bins, files, complete=True, emulator_perturbed=emu_config.perturbed)
+    print_summary(summarise(bins), digest, emu_config.perturbed, out, files)
     return 0
 
 

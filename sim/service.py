@@ -280,6 +280,9 @@ def main(argv: list[str]) -> int:
                     help="realtime: catch up a lag up to this long with ticks back to back; after a longer stall "
                          "sim time slips instead (default: %(default)s)")
     ap.add_argument("--duration", type=float, default=None, help="stop after this many sim seconds")
+    ap.add_argument("--feeder-dwell", type=float, default=1.0, metavar="S",
+                    help="the feeder's shuttle takes a part that has rested on the feeder this long, so the next one "
+                         "finds the pins free; 0: the feeder keeps what is placed (default: %(default)s)")
     ap.add_argument("--wait-for", default="controller",
                     help="lockstep: comma-separated services to wait for before step 0, or 'none' (default: %(default)s)")
     a = ap.parse_args(argv)
@@ -294,7 +297,7 @@ def main(argv: list[str]) -> int:
         depth_mode = "sync" if a.mode == "lockstep" else ("process" if a.depth_render == "process" else "async")
         pubs_box: dict = {}
         emu = build(a.scenario, a.seed, cfg, n_parts=a.parts, objects_dir=a.objects, objects_scale=a.scale,
-                    depth=depth_mode if cfg.depth else "off",
+                    depth=depth_mode if cfg.depth else "off", feeder_dwell_s=a.feeder_dwell if a.feeder_dwell > 0 else None,
                     depth_sink=(lambda f: pubs_box["p"].depth_frame(f)) if depth_mode != "sync" else None)
         pubs = Publishers(frame, emu.cell.camera, emu.steps_per_s, emu.config.depth_rate_hz)
         pubs_box["p"] = pubs

@@ -9,7 +9,9 @@ and the settings files and objects the benchmark builds, so a hash check needs n
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import io
 from dataclasses import dataclass
 from typing import Callable
 
@@ -151,7 +153,14 @@ def experiment_config(module: str) -> Callable[[list[str]], dict]:
         import importlib
 
         m = importlib.import_module(module)
-        return m.config_parts(m.build_parser().parse_args(argv[3:]))
+        try:
+            with contextlib.redirect_stderr(io.StringIO()):
+                args = m.build_parser().parse_args(argv[3:])
+        except SystemExit:
+            # a command the experiment no longer takes (a figure measured before its options
+            # changed): its hash can be no current one, so the figure reads stale
+            return {"command_no_longer_parses": list(argv)}
+        return m.config_parts(args)
 
     return config
 
@@ -386,31 +395,36 @@ def clutter_removal(data: dict) -> Measured:
 
 def piston_rods(data: dict) -> Measured:
     s = data["summary"]
-    n = s["trials"]
-
-    def mean(key: str) -> float | None:
-        return s[key]["mean"] if s.get(key) else None
-
-    values = {"|angle error| mean": value(mean("abs_angle_error_deg"), "deg", n),
-              "|angle error| max": value(s["abs_angle_error_deg"]["max"] if s.get("abs_angle_error_deg") else None, "deg", n),
-              "|mass error| mean": value(mean("abs_mass_error_rel"), "fraction", n),
-              "centre of mass error mean": value(mean("com_error_mm"), "mm", n),
-              "switched": rate(s["switched"], n), "seated": rate(s["seated"], n),
-              "transfer increase with the switch": value(s.get("transfer_increase_actual"), "fraction"),
-              "transfer increase without a switch": value(s.get("transfer_increase_without_switch"), "fraction"),
-              "transfer start to switch mean": value(mean("transfer_start_to_switch_s"), "s")}
+    n = s["picks"]
+    st = s.get("abs_angle_error_deg")
+    values = {"|angle error| mean": value(s.get("angle_error_deg_mean"), "deg", st["n"] if st else 0),
+              "|angle error| mean, centre of mass + jaw gap": value(s.get("angle_error_deg_mean_com_gap"), "deg"),
+              "|angle error| mean, principal axes": value(s.get("angle_error_deg_mean_principal_axes"), "deg"),
+              "|angle error| max": value(st["max"] if st else None, "deg"),
+              "|mass error| mean": value(None if s.get("mass_error_pct_mean") is None else s["mass_error_pct_mean"] / 100, "fraction"),
+              "centre of mass error mean": value(s.get("com_error_mm_mean"), "mm"),
+              "seated": rate(s["seated"], n), "switched": rate(s["switched"], n),
+              "rejected": value(s["rejected"], "picks"),
+              "picks per attempt": rate(n, s["attempts"]),
+              "transfer increase, every pick": value(None if s.get("transfer_increase_pct_all") is None else s["transfer_increase_pct_all"] / 100, "fraction"),
+              "transfer increase without a switch": value(None if s.get("transfer_increase_pct_without_switch") is None
+                                                          else s["transfer_increase_pct_without_switch"] / 100, "fraction"),
+              "rods left in the bins": value(s["rods_left_in_bins"], "rods", s["rods_in_bins"]),
+              "physically inconsistent estimates used": value(s["physically_inconsistent_used"], "estimates")}
     v = {k: x["value"] for k, x in values.items()}
 
     def pc(x: float | None) -> str:
         return "-" if x is None else f"{100 * x:+.1f}%"
 
-    text = (f"mean |angle error| about the approach axis {_g(v['|angle error| mean'], 2)} deg (max {_g(v['|angle error| max'], 2)}; "
-            f"paper 2.7; target 1.0); mass error {_g(None if v['|mass error| mean'] is None else 100 * v['|mass error| mean'], 2)}%, "
-            f"centre of mass {_g(v['centre of mass error mean'], 2)} mm; switched {_pct(values['switched'])}, seated in the feeder "
-            f"{_pct(values['seated'])} ({s['seated']}/{n}); transfer {pc(v['transfer increase with the switch'])} with the excitation "
-            f"and the switch (target < 10%; without a switch {pc(v['transfer increase without a switch'])}, paper ~20%); transfer "
-            f"start to switch {_g(v['transfer start to switch mean'], 2)} s")
-    return Measured(values, n, "trials", text)
+    text = (f"{n} picks from {s['bins']} bins of {s['rods_in_bins'] // max(s['bins'], 1)} rods ({n} of {s['attempts']} attempts lifted a rod; "
+            f"{s['rods_left_in_bins']} of {s['rods_in_bins']} rods left in the bins); seated {_pct(values['seated'])} ({s['seated']}/{n}; "
+            f"goal 97%); mean |angle error| about the approach axis {_g(v['|angle error| mean'], 2)} deg ({s['placement_method']}; "
+            f"principal axes {_g(v['|angle error| mean, principal axes'], 2)}; goal 0.5, paper 2.7); mass error "
+            f"{_g(None if v['|mass error| mean'] is None else 100 * v['|mass error| mean'], 2)}% (goal 0.25), centre of mass "
+            f"{_g(v['centre of mass error mean'], 2)} mm (goal 0.5); transfer {pc(v['transfer increase, every pick'])} over every pick "
+            f"(goal <= 10%; excited without a switch {pc(v['transfer increase without a switch'])}); rejected {s['rejected']}; "
+            f"physically inconsistent estimates used {s['physically_inconsistent_used']}")
+    return Measured(values, n, "picks", text)
 
 
 # -- the registry: one entry per README figure, in the README's order -------------------------
@@ -474,9 +488,9 @@ FIGURES: tuple[FigureSpec, ...] = (
                  ("binpick", "experiment", "clutter-removal", "--pile-type", pile, "--parts", "12", "--rounds", "1"),
                  experiment_config("experiments.clutter_removal"), clutter_removal, json_name="summary.json", long=True)
       for short, pile in (("metal", "mixed_metal"), ("toys", "toys"), ("rods", "identical_metal"))),
-    FigureSpec("piston-rods", "known parts, 50 trials, one rod in the bin per trial (Section IV-B)",
-               ("binpick", "experiment", "piston-rods", "--trials", "50", "--seed", "1000"),
-               ("binpick", "experiment", "piston-rods", "--trials", "3", "--seed", "1000"),
+    FigureSpec("piston-rods", "known parts from full bins of 12 piston rods, picked until empty, >= 100 picks (Section IV-B)",
+               ("binpick", "experiment", "piston-rods", "--picks", "100", "--jobs", "2", "--seed", "1000"),
+               ("binpick", "experiment", "piston-rods", "--picks", "2", "--rods", "3", "--seed", "1000"),
                experiment_config("experiments.piston_rods"), piston_rods, json_name="piston_rods.json", long=True),
 )
 

@@ -46,21 +46,32 @@ def test_consistency_counts_check_the_published_phi_not_the_flag():
                       "physically_inconsistent_used": 1}
 
 
-def test_summary_reports_the_fields_of_both_methods():
-    base = {"attempts": ["placed"], "seated": True, "finish": "attempts used up", "commands_refused": 0, "switched": True,
-            "placement_method": "com_gap", "estimates_published": 10, "estimates_projected": 2,
-            "raw_estimates_inconsistent": 2, "physically_inconsistent_used": 0}
+def test_summary_pools_the_picks_of_every_bin_and_counts_every_transfer():
+    base = {"outcome": "placed", "seated": True, "switched": True, "estimation_steps": 0, "placement_method": "com_gap",
+            "estimates_published": 10, "estimates_projected": 2, "raw_estimates_inconsistent": 2, "physically_inconsistent_used": 0,
+            "transfer_s": 1.1, "transfer_plain_s": 1.0, "transfer_excited_planned_s": 1.2}
     a = dict(base, yaw_error_deg=0.5, yaw_error_com_gap_deg=0.5, yaw_error_principal_axes_deg=-2.0, mass_error_rel=0.002,
              com_error_mm=0.4, switch_estimate_projected=True)
     b = dict(base, yaw_error_deg=-1.0, yaw_error_com_gap_deg=-1.0, yaw_error_principal_axes_deg=3.0, mass_error_rel=-0.004,
              com_error_mm=0.6)
-    c = dict(base, attempts=["rejected: grasp pose not estimated"], seated=False, switched=False)
-    s = summarise([a, b, c])
+    # rejected after an estimation step: its whole transfer counts against the time-optimal one
+    c = dict(base, outcome="rejected: grasp pose not estimated", seated=False, switched=False, estimation_steps=1, transfer_s=2.5)
+    bin_ = {"seed": 1, "rods": 12, "attempts": 5, "picks": [a, b], "attempts_lifting_nothing": {"failed: empty": 2},
+            "taken_by_feeder": 2, "rods_left_in_bin": 9, "rods_elsewhere": 1, "finish": "no graspable part (x)", "commands_refused": 0,
+            "threshold": 13.0}
+    bin2 = dict(bin_, seed=2, attempts=2, picks=[c], attempts_lifting_nothing={"failed: empty": 1}, rods_left_in_bin=0,
+                taken_by_feeder=0, rods_elsewhere=12, finish="bin empty")
+    s = summarise([bin_, bin2])
+    assert s["picks"] == 3 and s["bins"] == 2 and s["attempts"] == 7 and s["rods_in_bins"] == 24
     assert s["placement_method"] == "com_gap"
-    assert s["rejected"] == 1 and s["seated"] == 2
+    assert s["rejected"] == 1 and s["re_estimated"] == 1 and s["seated"] == 2 and s["bins_emptied"] == 1
+    assert s["attempts_lifting_nothing"] == {"failed: empty": 3}
+    assert s["finish_reasons"] == {"no graspable part": 1, "bin empty": 1}
     np.testing.assert_allclose(s["angle_error_deg_mean"], 0.75)
     np.testing.assert_allclose(s["angle_error_deg_mean_com_gap"], 0.75)
     np.testing.assert_allclose(s["angle_error_deg_mean_principal_axes"], 2.5)
     np.testing.assert_allclose(s["mass_error_pct_mean"], 0.3)
     np.testing.assert_allclose(s["com_error_mm_mean"], 0.5)
+    np.testing.assert_allclose(s["transfer_increase_pct_all"], 100 * ((1.1 + 1.1 + 2.5) / 3 - 1.0))
+    np.testing.assert_allclose(s["transfer_increase_pct_without_switch"], 20.0)
     assert s["physically_inconsistent_used"] == 0 and s["estimates_projected"] == 6 and s["switch_estimates_projected"] == 1

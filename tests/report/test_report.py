@@ -83,7 +83,8 @@ def test_an_experiment_figure_hash_covers_its_sizes_and_settings():
     uo, pr = BY_NAME["unknown-objects"], BY_NAME["piston-rods"]
     assert config_hash(uo, uo.quick_argv) != config_hash(uo, uo.argv)  # the attempt count
     assert config_hash(uo, [*uo.argv, "--set", "sequential=true"]) != config_hash(uo, uo.argv)  # a controller setting
-    assert config_hash(pr, pr.quick_argv) != config_hash(pr, pr.argv)  # the trial count
+    assert config_hash(pr, pr.quick_argv) != config_hash(pr, pr.argv)  # the pick and rod counts
+    assert config_hash(pr, [*pr.argv, "--jobs", "1"]) == config_hash(pr, pr.argv)  # results do not depend on it
     assert config_hash(pr, [*pr.argv[:-1], "2000"]) != config_hash(pr, pr.argv)  # the first seed
     assert config_hash(pr, [*pr.argv, "--out", "/tmp/x"]) == config_hash(pr, pr.argv)
 

@@ -28,7 +28,9 @@ from services.estimation.known_part.reference import load_reference, load_thresh
 from services.estimation.known_part.transfer_estimation import TransferEstimation
 from services.estimation.motion import SinusoidalExcitation
 from services.estimation.primitives import grip, measure_force, move_joints, move_linear, wait_s
-from services.estimation.programs.unknown_objects import GRAVITY_MPS2, alternatives, dropoff_pose, wait_for_pose
+from services.estimation.programs.rearrange import push
+from services.estimation.programs.unknown_objects import (GRAVITY_MPS2, NO_GRASPABLE_PART, alternatives, dropoff_pose,
+                                                          push_plan, wait_for_pose)
 
 GRASP = "inner"
 MAX_REGRASPS = 2  # turns of the jaws towards the part's centre of mass before the depart
@@ -254,14 +256,33 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
     yield from grip(ctl, "close")
     yield from move_joints(ctl, q_drop)
     ctl.request_vision(GRASP)
+    # failures_in_row counts attempts and replies without a pose since the last pose: a fresh pose
+    # starts it again (in a pile of rods the pile shifts with every failed attempt, and retrying
+    # placed more rods than ending the run after four failed attempts in a row, or than keeping
+    # failed spots out of later frames: 9 picks in 59 attempts on bins 1000-1001 against 2 in 9, or
+    # 2 in 21 with a spot kept out after two failures)
     attempts = failures_in_row = 0
     candidates: list = []
-    failed_at: list[np.ndarray] = []
+    failed_at: list[np.ndarray] = []  # failed grasps of the current frame set
+    pushed_W: list[np.ndarray] = []  # the spots pushed since vision's last pose
     while True:
         if not candidates:
             reply, failures_in_row, stop = yield from wait_for_pose(ctl, GRASP, failures_in_row, lambda: failed_at)
+            if stop.startswith(NO_GRASPABLE_PART) and len(pushed_W) < cfg.max_rearrangements_in_row:
+                # rods leaning on each other show no bore from above: push through where vision
+                # looked (as the unknown-object cycle does), then ask again
+                plan = push_plan(ctl, reply, pushed_W)
+                if plan is not None:
+                    pushed_W.append(plan.target_W)
+                    yield from push(ctl, plan, q_drop, cfg.approach_clearance_m, cfg.push_force_n, cfg.push_speed_scale,
+                                    cfg.push_backoff_m)
+                    failures_in_row = 0
+                    failed_at = []
+                    ctl.request_vision(GRASP)
+                    continue
             if stop:
-                return stop
+                return stop + (f" after {len(pushed_W)} pushes" if pushed_W else "")
+            pushed_W = []
             candidates = [c.X_WG for c in alternatives(reply)]
             failed_at = []
         X_WG = candidates.pop(0)
@@ -284,7 +305,11 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
         candidates = []
         result = yield from transfer_and_place(ctl, est, exc, transfer_limits, q_drop, mass_kg, com_yaw)
         ctl.event("attempt", "end", result)
-        failures_in_row = 0 if result == "placed" else failures_in_row + 1
+        if ctl.vision.pending_stamp_ns is None:
+            # the arm stayed in the camera's view until the switch (or the run is sequential): ask
+            # now, away from the bin
+            ctl.request_vision(GRASP)
+        failures_in_row = 0 if result.startswith("placed") else failures_in_row + 1
         if cfg.max_attempts and attempts >= cfg.max_attempts:
             return "attempts used up"
 
@@ -303,13 +328,20 @@ class _Estimation:
         self.switch_cycle = None
         self.last_note = ""
 
-    def __call__(self) -> bool:
+    def request_vision_when_clear(self) -> bool:
+        """The next vision request, once the arm is out of the camera's view (an abort hook that
+        never aborts: the place and reject motions run it too)."""
         ctl = self.ctl
-        cfg = ctl.config
-        if not self.vision_requested and not cfg.sequential and not ctl.view.arm_occludes_bin(ctl.setpoint.position_rad):
+        if not self.vision_requested and not ctl.config.sequential and not ctl.view.arm_occludes_bin(ctl.setpoint.position_rad):
             self.vision_requested = True
             ctl.event("vision_request", "instant", "arm out of view")
             ctl.request_vision(GRASP)
+        return False
+
+    def __call__(self) -> bool:
+        ctl = self.ctl
+        cfg = ctl.config
+        self.request_vision_when_clear()
         r = self.estimation.cycle(ctl.frame)
         k = self.estimation.cycle_index
         if r.inertial is not None:
@@ -384,13 +416,13 @@ def transfer_and_place(ctl: Controller, est: TransferEstimation, exc: Sinusoidal
     if outcome != "aborted":
         ctl.event("transfer", "end", "not converged: to the reject place")
         ctl.event("reject", "start")
-        yield from move_joints(ctl, q_drop)
+        yield from move_joints(ctl, q_drop, abort=estimation.request_vision_when_clear)
         yield from grip(ctl, "close")  # an inner grasp releases by closing
         ctl.event("reject", "end")
         return "rejected: grasp pose not estimated"
     # The switch: this cycle already commands the time-optimal place trajectory.
     ctl.event("place_motion", "start", f"switch at estimation cycle {estimation.switch_cycle}")
-    yield from move_joints(ctl, estimation.q_preplace)
+    yield from move_joints(ctl, estimation.q_preplace, abort=estimation.request_vision_when_clear)
     ctl.event("transfer", "end", "at the pre-place pose")
     ctl.event("place", "start")
     # The part swings in the shallow inner grasp after the fast place motion: let it settle.

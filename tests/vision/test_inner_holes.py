@@ -51,3 +51,50 @@ def test_a_part_seen_through_the_bore_is_no_wall(cell_and_walls, gripper):
     # too narrow for the closed jaws, or pulls the centre off the bore's
     res_any = GripperPoseEstimator(cell, gripper, replace(INNER, inner_wall_level_max_m=float("inf"))).compute([depth])
     assert res_any.pose is None or np.hypot(res_any.pose.x_m - 0.03, res_any.pose.y_m - 0.02) > 0.004
+
+
+def test_no_inner_grasp_in_the_bore_of_a_tilted_rod():
+    """identical_metal pile seed 2 (12 rods poured into the emulator's bin): with the rim test off,
+    two of its three poses lie in the bores of rods tilted 15 and 25 deg (a rod held so hangs
+    tilted in the jaws: its grasp pose was not estimated, or it reached the feeder askew); with it
+    (12 mm over a 46 mm bore: about 15 deg) the 25 deg one is gone. Judged from the emulator's truth."""
+    from binpick.cell.cell import load_cell
+    from binpick.cell.parts import load_part
+    from services.vision.engine import VisionEngine
+    from sim import scenarios
+    from sim.config import EmulatorConfig
+
+    cell, cad = load_cell(), load_part("piston_rod")
+    emu = scenarios.build("identical_metal", 2, EmulatorConfig(depth=False, seed=2), n_parts=12, depth="off")
+    camera = emu.new_depth_camera()
+    frames = []
+    try:
+        for i in range(3):
+            for _ in range(17):
+                emu.step(None)
+            frames.append(camera.frame(emu.data, i, emu.step_index, emu.stamp_ns).depth_mm)
+        truth = emu.last_output.truth
+    finally:
+        camera.close()
+        emu.close()
+    bores = [(X[:3, :3] @ b.centre_O + X[:3, 3], np.degrees(np.arccos(min(1.0, abs((X[:3, :3] @ b.axis_O)[2])))))
+             for X in truth.X_WO.values() for b in cad.bores]
+
+    def tilts_of_bores_grasped(params):
+        est = VisionEngine(cell, cell.gripper.geometry, seed=2).estimators[GraspType.INNER]
+        est.params = params
+        est._use_cell(est.told_cell)
+        res = est.compute(frames)
+        out = []
+        for h in (h for h in res.hypotheses if h.valid):
+            d, tilt = min((np.linalg.norm(h.pose.X_WG[:2, 3] - c[:2]), t) for c, t in bores)
+            if d < 0.008:
+                out.append(tilt)
+        return out
+
+    from services.vision.algorithm.params import service_params
+
+    production = service_params(GraspType.INNER, 2)
+    assert max(tilts_of_bores_grasped(replace(production, inner_rim_spread_max_m=float("inf")))) > 20.0
+    kept = tilts_of_bores_grasped(production)
+    assert all(t < 17.0 for t in kept), kept

@@ -229,7 +229,7 @@ def fit_angle(ctx: GraspContext, scene: JawScene, patch: LocalPatch, centre: tup
     Phi_W, d_a)."""
     p, g = ctx.params, ctx.gripper
     jaws = evaluate_jaws(scene, centre, z_top, phi, g, p.grasp, ctx.contact_margin_m, pad, ctx.clearance_m,
-                         closed_hole=p.inner_closed_hole and not ctx.outer)
+                         closed_hole=p.inner_closed_hole and not ctx.outer, rim_spread_max_m=p.inner_rim_spread_max_m)
     phi_W = closing_angle_W(ctx.cell.X_WC, phi, ctx.period_rad)
     if jaws.reason:
         return None, jaws.reason, phi_W, NAN

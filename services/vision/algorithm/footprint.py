@@ -168,6 +168,7 @@ def evaluate_jaws(
     clearance_m: float = 0.0,
     contact_band_m: float = 0.002,
     closed_hole: bool = False,
+    rim_spread_max_m: float = np.inf,
 ) -> JawEvaluation:
     """Jaw contacts, self-centring, footprints and d_jaw for a grasp at centre_m with closing angle phi.
 
@@ -176,7 +177,8 @@ def evaluate_jaws(
     clearance_m widens it further on the same sides (positioning error of the arm); margin_m is the
     gap kept between a jaw and the part it closes on (outer) or the wall it opens against (inner).
     closed_hole (inner, two opposed jaws): the hole must have a wall within the open jaws' reach at
-    right angles to the closing direction on both sides too.
+    right angles to the closing direction on both sides too, and the four walls' tops may differ in
+    depth by at most rim_spread_max_m (a hole in a part lying flat, not one tilted towards the camera).
     """
     t = gripper.jaw_thickness_m
     centre = (float(centre_m[0]), float(centre_m[1]))
@@ -186,9 +188,12 @@ def evaluate_jaws(
     elif any(np.isnan(r) for r in radii):
         return JawEvaluation(centre, 0.0, tuple(radii), "no hole wall along a jaw")
     elif closed_hole and _opposed_pair(gripper):
-        across, _ = _contacts(scene, centre, phi_C_rad + 0.5 * np.pi, gripper, grasp, contact_band_m)
+        across, across_depths = _contacts(scene, centre, phi_C_rad + 0.5 * np.pi, gripper, grasp, contact_band_m)
         if any(np.isnan(r) or r > gripper.gap_max_m / 2.0 + t for r in across):
             return JawEvaluation(centre, 0.0, tuple(radii), "hole open across the jaws")
+        rim = [d for d in contact_depths + across_depths if not np.isnan(d)]
+        if rim and max(rim) - min(rim) > rim_spread_max_m:
+            return JawEvaluation(centre, 0.0, tuple(radii), f"hole's rim not level ({(max(rim) - min(rim)) * 1000:.0f} mm)")
     if _opposed_pair(gripper):
         delta = 0.5 * (radii[0] - radii[1])
         centre = (centre[0] + delta * np.cos(phi_C_rad), centre[1] + delta * np.sin(phi_C_rad))

@@ -81,6 +81,10 @@ class VisionParams:
     # inner grasps: a hole closed across the jaws too (a wall within the open jaws' reach on both
     # sides at right angles to the closing direction): a bore, not a slot between two parts
     inner_closed_hole: bool = True
+    # ... and the walls' tops at those four sides within this depth of each other: a part lying flat
+    # (a rod grasped in the bore of a tilted rod hangs tilted in the jaws: its grasp pose is not
+    # estimated, or it reaches the feeder askew); inf: any tilt
+    inner_rim_spread_max_m: float = 0.012
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)
 

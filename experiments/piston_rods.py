@@ -49,7 +49,6 @@ import numpy as np
 
 from binpick.cell.cell import load_cell
 from binpick.cell.parts import load_part
-from binpick.geometry.transforms import inv_X
 from experiments.frozen import freeze, service_models
 from experiments.inproc_cell import InProcessCell
 from services.estimation.arm import ArmModel
@@ -580,28 +579,27 @@ def main(argv: list[str]) -> int:
     frozen, digest = freeze(**config_parts(args))
     bins: list[dict] = []
     picks = 0
+    jobs = [(args.seed + k, args.rods, config, emu_config) for k in range(args.max_bins)]
     pool = None
     if args.jobs > 1:
         import multiprocessing
 
         pool = multiprocessing.get_context("spawn").Pool(args.jobs)
     try:
-        while picks < args.picks and len(bins) < args.max_bins:
-            # a batch of bins at once; which bins run depends on the picks alone, not on --jobs' timing
-            batch = min(args.jobs, args.max_bins - len(bins))
-            jobs = [(args.seed + len(bins) + k, args.rods, config, emu_config) for k in range(batch)]
-            done = pool.map(_run_bin_job, jobs) if pool is not None else [run_bin(*jobs[0])]
-            for b in done:
-                if picks >= args.picks:
-                    break  # a bin of the batch the count no longer needs is left out, as a serial run would not have run it
-                bins.append(b)
-                picks += len(b["picks"])
-                print(bin_line(b, picks), flush=True)
-            # after every batch, so a run stopped early leaves the bins it finished, marked partial
+        # bins in seed order, taken until the picks are in: which bins count depends on the picks
+        # alone (a worker's bin beyond them is dropped), not on --jobs or on which finished first
+        results = pool.imap(_run_bin_job, jobs) if pool is not None else map(_run_bin_job, jobs)
+        for b in results:
+            bins.append(b)
+            picks += len(b["picks"])
+            print(bin_line(b, picks), flush=True)
+            # after every bin, so a run stopped early leaves the bins it finished, marked partial
             write_report(out, digest, argv, frozen, bins, [], complete=False, emulator_perturbed=emu_config.perturbed)
+            if picks >= args.picks:
+                break
     finally:
         if pool is not None:
-            pool.close()
+            pool.terminate()
     files = plots(all_picks(bins), out)
     write_report(out, digest, argv, frozen, bins, files, complete=True, emulator_perturbed=emu_config.perturbed)
     print_summary(summarise(bins), digest, emu_config.perturbed, out, files)

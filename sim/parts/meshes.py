@@ -55,12 +55,13 @@ def hull_obj(vertices: np.ndarray) -> bytes:
     hull = ConvexHull(vertices)
     centre = vertices[hull.vertices].mean(axis=0)
     lines = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in vertices[hull.vertices]]
-    index = {int(v): k + 1 for k, v in enumerate(hull.vertices)}
-    for tri in hull.simplices:
-        a, b, c = (vertices[i] for i in tri)
-        if np.dot(np.cross(b - a, c - a), a - centre) < 0:
-            tri = tri[[0, 2, 1]]
-        lines.append("f " + " ".join(str(index[int(i)]) for i in tri))
+    index = np.zeros(len(vertices), dtype=np.int64)
+    index[hull.vertices] = np.arange(1, len(hull.vertices) + 1)  # OBJ numbers the hull's vertices from 1
+    tris = hull.simplices.copy()
+    a, b, c = vertices[tris[:, 0]], vertices[tris[:, 1]], vertices[tris[:, 2]]
+    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), a - centre) < 0  # all faces at once
+    tris[inward] = tris[inward][:, [0, 2, 1]]
+    lines += [f"f {i} {j} {k}" for i, j, k in index[tris].tolist()]
     return ("\n".join(lines) + "\n").encode()
 
 

@@ -78,6 +78,12 @@ class Watch:
     def last_step(self) -> int:
         return max(self.joints, default=-1)
 
+    @property
+    def seen_through(self) -> int:
+        """The last step both the joints and the gripper have been seen for (the emulator publishes
+        them one after the other: the joints of a step may come in before its gripper state)."""
+        return min(self.last_step, max(self.gripper, default=-1))
+
     def close(self) -> None:
         for s in self.subs:
             s.undeclare()
@@ -162,7 +168,7 @@ def run_cell(run_dir: Path, keystore: Path, hostile: bool, secure: bool = True) 
             sessions += [viewer, viewer_direct]
             thread = threading.Thread(target=attack, args=((viewer, viewer_direct), watch, stop, report["sent"]), daemon=True)
         deadline = time.monotonic() + 300
-        while watch.last_step < STEPS and time.monotonic() < deadline and launcher.failed is None:
+        while watch.seen_through < STEPS and time.monotonic() < deadline and launcher.failed is None:
             launcher.poll()
             if thread is not None and not thread.is_alive() and watch.last_step >= 0:
                 thread.start()
@@ -172,7 +178,7 @@ def run_cell(run_dir: Path, keystore: Path, hostile: bool, secure: bool = True) 
                 report["get_truth"] = run_binpick("get", "--connect", endpoint, "--keystore", str(keystore),
                                                   f"binpick/{CELL}/sim/truth/parts", check=False)
             time.sleep(0.02)
-        assert launcher.failed is None and watch.last_step >= STEPS, (launcher.failed, watch.last_step)
+        assert launcher.failed is None and watch.seen_through >= STEPS, (launcher.failed, watch.last_step, watch.seen_through)
         stop.set()
         if thread is not None and thread.is_alive():
             thread.join(2)

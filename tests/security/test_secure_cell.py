@@ -16,6 +16,7 @@ import math
 import os
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -191,6 +192,16 @@ def run_cell(run_dir: Path, keystore: Path, hostile: bool, secure: bool = True) 
     return watch, report
 
 
+def run_cells_at_once(tmp_path: Path, keystore: Path, secure: bool) -> list[tuple[Watch, dict]]:
+    """The undisturbed run and the attacked one side by side, each a cell of its own (own router,
+    ports and run folder; lockstep: the other cell's load changes how long a run takes, not what it
+    does): (calm, hostile), each (watch, report)."""
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        runs = [pool.submit(run_cell, tmp_path / name, keystore, hostile=name == "hostile", secure=secure)
+                for name in ("calm", "hostile")]
+        return [r.result() for r in runs]
+
+
 def strangers(endpoint: str, other_root: Path) -> list[str]:
     """Sessions that must not connect at all: no certificate (plain TCP, and TLS without a
     client certificate), and a certificate of another CA."""
@@ -213,8 +224,7 @@ def strangers(endpoint: str, other_root: Path) -> list[str]:
 @pytest.mark.slow
 def test_strangers_and_the_viewer_cannot_move_the_arm_of_a_running_secure_cell(tmp_path):
     keystore = init_keystore(tmp_path / "keystore").root
-    calm, _ = run_cell(tmp_path / "calm", keystore, hostile=False)
-    hostile, report = run_cell(tmp_path / "hostile", keystore, hostile=True)
+    (calm, _), (hostile, report) = run_cells_at_once(tmp_path, keystore, secure=True)
 
     assert report["refused_sessions"] == ["plain tcp", "tls without a certificate", "another CA's controller"]
     assert all(report["sent"].get(t.suffix, 0) > 100 for t in (keys.ROBOT_COMMAND, keys.GRIPPER_COMMAND, keys.ROBOT_STATE, keys.JR3_WRENCH)), report["sent"]
@@ -248,8 +258,7 @@ def test_the_same_attack_moves_the_arm_of_a_cell_without_security(tmp_path):
     """What the test above guards against: the same forged traffic on the old layout (plain TCP,
     no rules) drives the arm off the undisturbed run's path and moves the gripper."""
     keystore = tmp_path / "unused"
-    calm, _ = run_cell(tmp_path / "calm", keystore, hostile=False, secure=False)
-    hostile, report = run_cell(tmp_path / "hostile", keystore, hostile=True, secure=False)
+    (calm, _), (hostile, report) = run_cells_at_once(tmp_path, keystore, secure=False)
     steps = range(STEPS + 1)
     worst = max(max(abs(a - b) for a, b in zip(calm.joints[s], hostile.joints[s])) for s in steps)
     moved_gripper = sum(hostile.gripper.get(s) != calm.gripper.get(s) for s in steps)

@@ -59,7 +59,22 @@ class ZenohSettings:
             config.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
         for path, value in self.extra.items():
             config.insert_json5(path, json.dumps(value))
+        if _waits_for_nothing(config):
+            # A router's open sleeps scouting/delay (500 ms unless set) after connecting to its
+            # connect endpoints, for those links and multicast-scouted ones to settle. A router with
+            # neither, the cell's own, has nothing to wait for: it opens at once.
+            config.insert_json5("scouting/delay", "0")
         return config
+
+
+def _waits_for_nothing(config: zenoh.Config) -> bool:
+    """A router with no connect endpoint, multicast scouting off and no scouting/delay of its own."""
+    read = lambda path: json.loads(config.get_json(path))  # noqa: E731
+    endpoints = read("connect/endpoints")
+    if isinstance(endpoints, dict):  # per-mode lists: {"router": [...], "peer": [...]}
+        endpoints = [e for v in endpoints.values() for e in (v or [])]
+    return (read("mode") == "router" and not endpoints and read("scouting/multicast/enabled") is False
+            and read("scouting/delay") is None)
 
 
 def router_settings(endpoint: str = DEFAULT_ROUTER_ENDPOINT) -> ZenohSettings:

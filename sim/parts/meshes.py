@@ -5,6 +5,7 @@ mass spread uniformly over the hulls)."""
 from __future__ import annotations
 
 import os
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -39,13 +40,22 @@ def read_mesh_file(path: Path) -> bytes:
 
 
 def obj_vertices(data: bytes) -> np.ndarray:
-    """(N, 3) vertices of an OBJ file's text; a file with no vertex, or a NaN or infinite one, is refused."""
+    """(N, 3) vertices of an OBJ file's text; a file with no vertex, or a NaN or infinite one, is refused.
+
+    Read-only: the text of a part is parsed once and its vertices shared (a pile asks for them again
+    for every part, layer and settling pass)."""
+    return _obj_vertices(bytes(data))
+
+
+@lru_cache(maxsize=1024)
+def _obj_vertices(data: bytes) -> np.ndarray:
     rows = [ln.split()[1:4] for ln in data.decode("utf-8", "replace").splitlines() if ln.startswith("v ")]
     if not rows:
         raise SceneError("OBJ file has no vertices")
     v = np.array(rows, dtype=float)
     if not np.all(np.isfinite(v)):
         raise SceneError(f"OBJ file has {int((~np.isfinite(v)).any(axis=1).sum())} vertices that are not finite numbers")
+    v.flags.writeable = False
     return v
 
 

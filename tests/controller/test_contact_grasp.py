@@ -29,7 +29,7 @@ class TouchingCell(KinematicCell):
 
     def frame(self) -> SensorFrame:
         f = super().frame()
-        tcp = self.arm.X_WG(self.q)[:3, 3]
+        tcp = self.X_WG(self.q)[:3, 3]
         for p in self.parts:
             if p is not self.held and np.hypot(*(p["p_W"][:2] - tcp[:2])) < 0.01 and tcp[2] < p["p_W"][2] - self.touch_depth_m:
                 f.force_S_n = f.force_S_n + np.array([0.0, 0.0, CONTACT_FORCE_N])
@@ -37,7 +37,7 @@ class TouchingCell(KinematicCell):
 
     def apply(self, out) -> None:
         if out.gripper == "close":
-            self.close_z_m.append(float(self.arm.X_WG(out.position_rad)[2, 3]))
+            self.close_z_m.append(float(self.X_WG(out.position_rad)[2, 3]))
         super().apply(out)
 
 

@@ -34,9 +34,25 @@ class KinematicCell:
         self.gripper_mass = gripper_mass_kg
         self.placed = 0
         self.step = 0
+        self._fk_key, self._X_WF = None, None
+
+    def X_WF(self, q: np.ndarray) -> np.ndarray:
+        """The arm model's flange pose at motor angles q, kept for the last joints and payload asked
+        for: the stand-in (and its subclasses) need the pose of the same joints several times a step,
+        and the deflected arm's pose is most of a step's cost."""
+        key = (np.asarray(q, dtype=float).tobytes(), self.arm.phi_tool_F.tobytes(), self.arm.compensate_deflection)
+        if key != self._fk_key:
+            self._fk_key, self._X_WF = key, self.arm.X_WF(q)
+        return self._X_WF
+
+    def X_WS(self, q: np.ndarray) -> np.ndarray:
+        return self.X_WF(q) @ self.arm.cell.X_FS  # as ArmModel.X_WS
+
+    def X_WG(self, q: np.ndarray) -> np.ndarray:
+        return self.X_WF(q) @ self.arm.X_FG  # as ArmModel.X_WG
 
     def frame(self) -> SensorFrame:
-        R_WS = self.arm.X_WS(self.q)[:3, :3]
+        R_WS = self.X_WS(self.q)[:3, :3]
         m = self.gripper_mass + (self.held["mass"] if self.held else 0.0)
         f_S = -m * R_WS.T @ G_W  # at (quasi) rest the sensor holds the load up
         g = self.arm.cell.gripper.geometry
@@ -53,12 +69,12 @@ class KinematicCell:
         self.q = out.position_rad.copy()
         g = self.arm.cell.gripper.geometry
         if out.gripper == "close":
-            tcp = self.arm.X_WG(self.q)[:3, 3]
+            tcp = self.X_WG(self.q)[:3, 3]
             near = [p for p in self.parts if np.linalg.norm(p["p_W"][:2] - tcp[:2]) < 0.01 and tcp[2] < p["p_W"][2]]
             self.held = near[0] if near else None
             self.target_width = 0.03 if self.held else g.gap_min_m
         elif out.gripper == "open":
-            tcp = self.arm.X_WG(self.q)[:3, 3]
+            tcp = self.X_WG(self.q)[:3, 3]
             if self.held is not None and self.arm.cell.dropoff.contains_xy(tcp):
                 self.parts.remove(self.held)
                 self.placed += 1

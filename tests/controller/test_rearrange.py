@@ -79,9 +79,9 @@ class CrowdedCell(KinematicCell):
                           reason="no hypothesis passed")
 
     def apply(self, out) -> None:
-        before = self.arm.X_WG(self.q)[:3, 3]
+        before = self.X_WG(self.q)[:3, 3]
         super().apply(out)
-        tcp = self.arm.X_WG(self.q)[:3, 3]
+        tcp = self.X_WG(self.q)[:3, 3]
         g = self.arm.cell.gripper.geometry
         if self.held is None and self.target_width <= g.gap_min_m:
             for p in self.parts:

@@ -34,7 +34,7 @@ class StickyCell(KinematicCell):
             self.q = out.position_rad.copy()
             return
         if self.held is not None:
-            self.lowest_tcp_z_m = min(self.lowest_tcp_z_m, float(self.arm.X_WG(out.position_rad)[2, 3]))
+            self.lowest_tcp_z_m = min(self.lowest_tcp_z_m, float(self.X_WG(out.position_rad)[2, 3]))
         super().apply(out)
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import importlib
 import logging
 import queue
 import threading
@@ -32,14 +33,22 @@ from services.estimation.config import ControllerConfig
 from services.estimation.controller import Controller
 from services.estimation.frame_assembler import FrameAssembler
 from services.estimation.sensor_frame import SensorFrame
-from services.estimation.programs.known_parts import known_parts
-from services.estimation.programs.unknown_objects import unknown_objects
 from services.estimation.setpoint import ControlOutput
 from services.estimation.vision_link import VisionHypothesis, VisionPose
 
 log = logging.getLogger("binpick.controller")
 
-PROGRAMS = {"unknown-objects": unknown_objects, "known-parts": known_parts}
+# program name -> (module, function), imported when chosen: the known-part program's estimators pull
+# in filterpy and with it scipy.stats, a second of start-up the unknown-objects program does not need
+PROGRAMS = {"unknown-objects": ("services.estimation.programs.unknown_objects", "unknown_objects"),
+            "known-parts": ("services.estimation.programs.known_parts", "known_parts")}
+
+
+def program(name: str):
+    module, function = PROGRAMS[name]
+    return getattr(importlib.import_module(module), function)
+
+
 _STATUS = {
     vision_pb2.GripperPoseResult.POSE: "pose",
     vision_pb2.GripperPoseResult.NO_VALID_POSE: "no valid pose",
@@ -357,7 +366,7 @@ def main(argv: list[str]) -> int:
     lockstep = args.run_mode == "lockstep"
     arm = ArmModel(load_cell())
     with ServiceFrame.from_args("controller", args, ready_on_enter=False) as frame:
-        controller = Controller(arm, config, PROGRAMS[args.program], lockstep=lockstep)
+        controller = Controller(arm, config, program(args.program), lockstep=lockstep)
         cycle_log = DurationLog() if args.cycle_log else None
         service = ControllerService(frame, controller, lockstep, exit_when_done=args.exit_when_done, cycle_log=cycle_log)
         frame.ready()

@@ -1,7 +1,8 @@
 """The whole cell end to end, as `binpick demo --lockstep` runs it: launcher, recorder, controller,
-vision and emulator as separate processes on loopback. It clears a small pile; two runs with the
-same seed give identical cycle events; every commanded motion stays within the arm's limits and the
-emulator refused no command (all read back from the run's MCAP recording)."""
+vision and emulator as separate processes on loopback. It picks what the camera can grasp (one
+blank in the default check, a small pile in the long one); two runs with the same seed give
+identical cycle events; every commanded motion stays within the arm's limits and the emulator
+refused no command (all read back from the run's MCAP recording)."""
 from __future__ import annotations
 
 import json
@@ -14,19 +15,22 @@ import pytest
 from binpick import keys
 from binpick.cell.cell import load_cell
 from binpick.msgs.convert import pose_X
+from binpick.msgs.v1 import cycle_pb2
 from binpick.robot.parameters import RX60
 from services.estimation.motion import JointLimits, limit_violations
 from services.recorder.samples import iter_samples
 from tests.conftest import binpick_cmd, free_port
 
-SCENARIO, SEED, PARTS = "mixed_metal", 3, 3   # three metal blanks; two stand out of the floor, one is a thin plate
+SCENARIO, SEED = "mixed_metal", 3
+PILE = 3      # three metal blanks; two stand out of the floor, one is a thin plate
+ONE_PART = 1  # a pile of one: a blank standing out of the floor, picked in one attempt
 
 
-def run_demos(*run_dirs) -> list[dict]:
+def run_demos(parts: int, *run_dirs) -> list[dict]:
     """The same seeded lockstep demo in each folder, all at once (lockstep: the machine's load
     changes how long a run takes, not what it does)."""
     logs = [open(d.parent / f"{d.name}.log", "w") for d in run_dirs]
-    procs = [subprocess.Popen(binpick_cmd("demo", "--lockstep", "--scenario", SCENARIO, "--seed", str(SEED), "--parts", str(PARTS),
+    procs = [subprocess.Popen(binpick_cmd("demo", "--lockstep", "--scenario", SCENARIO, "--seed", str(SEED), "--parts", str(parts),
                                           "--run-dir", str(d), "--port", str(free_port()), "--max-wall-s", "400", "--max-sim-s", "120"),
                               stdout=log, stderr=subprocess.STDOUT) for d, log in zip(run_dirs, logs)]
     try:
@@ -55,10 +59,9 @@ def events(run_dir) -> list[tuple]:
     return [(m.header.stamp_ns, m.cycle, m.attempt, m.phase, m.edge, m.detail, m.dead_time_s) for m in recorded(run_dir, keys.CYCLE_EVENTS)]
 
 
-@pytest.mark.slow
-def test_lockstep_cell_clears_a_pile_deterministically_within_limits(tmp_path):
-    a, b = tmp_path / "a", tmp_path / "b"
-    summary, _ = run_demos(a, b)
+def check_runs(a, b, summary: dict, min_placed: int) -> None:
+    """Run ``a`` cleared its pile as far as the camera can tell, within the arm's limits, and run
+    ``b`` of the same seed gave the same cycle events."""
     cell = load_cell()
     truth = recorded(a, keys.TRUTH_PARTS)
     in_bin = lambda m: {p.name for p in m.parts if cell.bin.contains_xy(pose_X(p.X_WO)[:3, 3])}
@@ -68,7 +71,7 @@ def test_lockstep_cell_clears_a_pile_deterministically_within_limits(tmp_path):
     # Cleared as far as the camera can tell: every attempt placed a part, and what is left (if
     # anything) lies flat on the floor, its centre within 8 mm of it (a plate thinner than the
     # gripper's minimum approach depth, which vision rightly refuses).
-    assert summary["attempts"] == summary["successes"] == len(placed) >= 2, summary
+    assert summary["attempts"] == summary["successes"] == len(placed) >= min_placed, summary
     # per kind, from the truth: each placed part counted under its own kind
     kinds = {p.name: p.kind for p in truth[0].parts}
     assert summary["by_kind"] == {k: {"attempts": n, "successes": n}
@@ -89,3 +92,29 @@ def test_lockstep_cell_clears_a_pile_deterministically_within_limits(tmp_path):
     ea, eb = events(a), events(b)
     assert len(ea) > 10
     assert ea == eb
+
+
+@pytest.mark.slow
+def test_lockstep_cell_picks_a_part_deterministically_within_limits(tmp_path):
+    # the whole cell on a pile of one: the first vision wait, the attempt, the vision request
+    # pipelined during the transfer (its "bin empty" reply ready when the release ends)
+    a, b = tmp_path / "a", tmp_path / "b"
+    summary, _ = run_demos(ONE_PART, a, b)
+    check_runs(a, b, summary, min_placed=ONE_PART)
+    assert summary["finished"] == "bin empty", summary
+    ea = events(a)
+    END = cycle_pb2.CycleEvent.END
+    transfer = [e[0] for e in ea if e[3] == "transfer"]
+    asked = [e[0] for e in ea if e[3] == "vision_request"]
+    assert len(transfer) == 2 and len(asked) == 1 and transfer[0] < asked[0] < transfer[1], ea  # asked while carrying
+    release_end = [e[0] for e in ea if e[3] == "release" and e[4] == END]
+    last_wait = [e for e in ea if e[3] == "wait_vision" and e[4] == END][-1]
+    assert last_wait[5] == "bin empty" and last_wait[0] == release_end[-1], ea  # the reply was in when the release ended
+
+
+@pytest.mark.slow
+@pytest.mark.long  # 95-145 s: two runs of the 3-part pile at once; the one-part test above is the default suite's
+def test_lockstep_cell_clears_a_pile_deterministically_within_limits(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    summary, _ = run_demos(PILE, a, b)
+    check_runs(a, b, summary, min_placed=2)

@@ -32,7 +32,6 @@ def _on_floor(part, x_m: float, y_m: float, yaw_rad: float, thickness_m: float, 
 
 
 @pytest.mark.slow
-@pytest.mark.long  # 15 s: with the long end-to-end checks in .ci/run, so scripts/test.sh stays under 10 minutes
 def test_flat_blanks_on_the_floor_are_picked():
     cell = load_cell()
     floor = cell.bin.floor_centre_W

@@ -5,6 +5,7 @@ mass spread uniformly over the hulls)."""
 from __future__ import annotations
 
 import os
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -39,13 +40,22 @@ def read_mesh_file(path: Path) -> bytes:
 
 
 def obj_vertices(data: bytes) -> np.ndarray:
-    """(N, 3) vertices of an OBJ file's text; a file with no vertex, or a NaN or infinite one, is refused."""
+    """(N, 3) vertices of an OBJ file's text; a file with no vertex, or a NaN or infinite one, is refused.
+
+    Read-only: the text of a part is parsed once and its vertices shared (a pile asks for them again
+    for every part, layer and settling pass)."""
+    return _obj_vertices(bytes(data))
+
+
+@lru_cache(maxsize=1024)
+def _obj_vertices(data: bytes) -> np.ndarray:
     rows = [ln.split()[1:4] for ln in data.decode("utf-8", "replace").splitlines() if ln.startswith("v ")]
     if not rows:
         raise SceneError("OBJ file has no vertices")
     v = np.array(rows, dtype=float)
     if not np.all(np.isfinite(v)):
         raise SceneError(f"OBJ file has {int((~np.isfinite(v)).any(axis=1).sum())} vertices that are not finite numbers")
+    v.flags.writeable = False
     return v
 
 
@@ -55,12 +65,13 @@ def hull_obj(vertices: np.ndarray) -> bytes:
     hull = ConvexHull(vertices)
     centre = vertices[hull.vertices].mean(axis=0)
     lines = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in vertices[hull.vertices]]
-    index = {int(v): k + 1 for k, v in enumerate(hull.vertices)}
-    for tri in hull.simplices:
-        a, b, c = (vertices[i] for i in tri)
-        if np.dot(np.cross(b - a, c - a), a - centre) < 0:
-            tri = tri[[0, 2, 1]]
-        lines.append("f " + " ".join(str(index[int(i)]) for i in tri))
+    index = np.zeros(len(vertices), dtype=np.int64)
+    index[hull.vertices] = np.arange(1, len(hull.vertices) + 1)  # OBJ numbers the hull's vertices from 1
+    tris = hull.simplices.copy()
+    a, b, c = vertices[tris[:, 0]], vertices[tris[:, 1]], vertices[tris[:, 2]]
+    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), a - centre) < 0  # all faces at once
+    tris[inward] = tris[inward][:, [0, 2, 1]]
+    lines += [f"f {i} {j} {k}" for i, j, k in index[tris].tolist()]
     return ("\n".join(lines) + "\n").encode()
 
 

@@ -16,6 +16,7 @@ import math
 import os
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -77,6 +78,12 @@ class Watch:
     @property
     def last_step(self) -> int:
         return max(self.joints, default=-1)
+
+    @property
+    def seen_through(self) -> int:
+        """The last step both the joints and the gripper have been seen for (the emulator publishes
+        them one after the other: the joints of a step may come in before its gripper state)."""
+        return min(self.last_step, max(self.gripper, default=-1))
 
     def close(self) -> None:
         for s in self.subs:
@@ -162,7 +169,7 @@ def run_cell(run_dir: Path, keystore: Path, hostile: bool, secure: bool = True) 
             sessions += [viewer, viewer_direct]
             thread = threading.Thread(target=attack, args=((viewer, viewer_direct), watch, stop, report["sent"]), daemon=True)
         deadline = time.monotonic() + 300
-        while watch.last_step < STEPS and time.monotonic() < deadline and launcher.failed is None:
+        while watch.seen_through < STEPS and time.monotonic() < deadline and launcher.failed is None:
             launcher.poll()
             if thread is not None and not thread.is_alive() and watch.last_step >= 0:
                 thread.start()
@@ -172,7 +179,7 @@ def run_cell(run_dir: Path, keystore: Path, hostile: bool, secure: bool = True) 
                 report["get_truth"] = run_binpick("get", "--connect", endpoint, "--keystore", str(keystore),
                                                   f"binpick/{CELL}/sim/truth/parts", check=False)
             time.sleep(0.02)
-        assert launcher.failed is None and watch.last_step >= STEPS, (launcher.failed, watch.last_step)
+        assert launcher.failed is None and watch.seen_through >= STEPS, (launcher.failed, watch.last_step, watch.seen_through)
         stop.set()
         if thread is not None and thread.is_alive():
             thread.join(2)
@@ -183,6 +190,16 @@ def run_cell(run_dir: Path, keystore: Path, hostile: bool, secure: bool = True) 
             close_session(s)
         launcher.stop()
     return watch, report
+
+
+def run_cells_at_once(tmp_path: Path, keystore: Path, secure: bool) -> list[tuple[Watch, dict]]:
+    """The undisturbed run and the attacked one side by side, each a cell of its own (own router,
+    ports and run folder; lockstep: the other cell's load changes how long a run takes, not what it
+    does): (calm, hostile), each (watch, report)."""
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        runs = [pool.submit(run_cell, tmp_path / name, keystore, hostile=name == "hostile", secure=secure)
+                for name in ("calm", "hostile")]
+        return [r.result() for r in runs]
 
 
 def strangers(endpoint: str, other_root: Path) -> list[str]:
@@ -207,8 +224,7 @@ def strangers(endpoint: str, other_root: Path) -> list[str]:
 @pytest.mark.slow
 def test_strangers_and_the_viewer_cannot_move_the_arm_of_a_running_secure_cell(tmp_path):
     keystore = init_keystore(tmp_path / "keystore").root
-    calm, _ = run_cell(tmp_path / "calm", keystore, hostile=False)
-    hostile, report = run_cell(tmp_path / "hostile", keystore, hostile=True)
+    (calm, _), (hostile, report) = run_cells_at_once(tmp_path, keystore, secure=True)
 
     assert report["refused_sessions"] == ["plain tcp", "tls without a certificate", "another CA's controller"]
     assert all(report["sent"].get(t.suffix, 0) > 100 for t in (keys.ROBOT_COMMAND, keys.GRIPPER_COMMAND, keys.ROBOT_STATE, keys.JR3_WRENCH)), report["sent"]
@@ -242,8 +258,7 @@ def test_the_same_attack_moves_the_arm_of_a_cell_without_security(tmp_path):
     """What the test above guards against: the same forged traffic on the old layout (plain TCP,
     no rules) drives the arm off the undisturbed run's path and moves the gripper."""
     keystore = tmp_path / "unused"
-    calm, _ = run_cell(tmp_path / "calm", keystore, hostile=False, secure=False)
-    hostile, report = run_cell(tmp_path / "hostile", keystore, hostile=True, secure=False)
+    (calm, _), (hostile, report) = run_cells_at_once(tmp_path, keystore, secure=False)
     steps = range(STEPS + 1)
     worst = max(max(abs(a - b) for a, b in zip(calm.joints[s], hostile.joints[s])) for s in steps)
     moved_gripper = sum(hostile.gripper.get(s) != calm.gripper.get(s) for s in steps)

@@ -24,6 +24,7 @@ def test_a_client_gets_tf_and_the_scene_sent_before_it_came(peer_settings):
     cell = load_cell()
     pub_session, bridge_session = open_session(peer_settings), open_session(peer_settings)
     stop = threading.Event()
+    publisher = None
     try:
         scene_pub = TypedPublisher(pub_session, keys.SCENE, keys.DEFAULT_CELL)
         latest = LatestValue(pub_session, scene_pub)
@@ -40,7 +41,8 @@ def test_a_client_gets_tf_and_the_scene_sent_before_it_came(peer_settings):
                 step += 1
                 time.sleep(0.02)
 
-        threading.Thread(target=publish_tf, daemon=True).start()
+        publisher = threading.Thread(target=publish_tf, daemon=True)
+        publisher.start()
         tf_key, scene_key = keys.TRANSFORMS.key(), keys.SCENE.key()
         info, got = collect(f"ws://127.0.0.1:{bridge.port}", {tf_key: 3, scene_key: 1}, timeout_s=30)
         assert not {"clientPublish", "parameters", "parametersSubscribe", "services"} & set(info.get("capabilities", []))
@@ -57,6 +59,8 @@ def test_a_client_gets_tf_and_the_scene_sent_before_it_came(peer_settings):
         assert keys.TRUTH_PARTS not in bridged_topics()
     finally:
         stop.set()
+        if publisher is not None:
+            publisher.join(timeout=5)  # before its session closes under a put in flight (ZError: session closed)
         bridge.close()
         latest.undeclare()
         close_session(pub_session)

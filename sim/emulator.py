@@ -187,7 +187,8 @@ class CellEmulator:
         elif depth not in ("sync", "async", "process", "off"):
             raise SimError(f"depth must be 'sync', 'async', 'process' or 'off', not {depth!r}")
         self.shuttle = (None if feeder_dwell_s is None else
-                        FeederShuttle(m, (self.truth_cell.cell or self.cell).feeder, self.part_body, self.jaw_body, feeder_dwell_s, self.cycle_s))
+                        FeederShuttle(m, (self.truth_cell.cell or self.cell).feeder, self.part_body, lambda: set(self._jaw_contacts()),
+                                      feeder_dwell_s, self.cycle_s))
         self.physics_s = 0.0
         self._part_body_ids = np.array(list(self.part_body.values()), dtype=int)
         self._phi_g_key: bytes | None = None
@@ -407,7 +408,7 @@ class CellEmulator:
         m, d = self.model, self.data
         self._accept_joint_command(command)
         if self.shuttle is not None:
-            self.shuttle.step(d, self.step_index, self.stamp_ns)
+            self.shuttle.step(d, self.step_index)
         if command is not None and command.gripper is not None:
             self.pneumatic.command(command.gripper.close, d.time)
         # Noslip (no creep of a held part) costs half the step in a full bin: only while holding.
@@ -461,7 +462,8 @@ class CellEmulator:
                 return True
         return False
 
-    def _grasped_part(self) -> str:
+    def _jaw_contacts(self) -> dict[int, set[int]]:
+        """Part body -> the jaw bodies it touches now."""
         d = self.data
         touch: dict[int, set] = {}
         for i in range(d.ncon):
@@ -470,8 +472,11 @@ class CellEmulator:
             b2 = self.model.geom_bodyid[c.geom[1]]
             for jb, pb in ((b1, b2), (b2, b1)):
                 if jb in self.jaw_body and pb in self.body_part:
-                    touch.setdefault(pb, set()).add(jb)
-        held = sorted(self.body_part[b] for b, js in touch.items() if len(js) == 2)
+                    touch.setdefault(int(pb), set()).add(int(jb))
+        return touch
+
+    def _grasped_part(self) -> str:
+        held = sorted(self.body_part[b] for b, js in self._jaw_contacts().items() if len(js) == 2)
         return held[0] if held else ""
 
     def _gripper_sample(self) -> GripperSample:

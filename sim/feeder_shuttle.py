@@ -10,7 +10,7 @@ and held there every step, so it touches nothing again.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -27,32 +27,25 @@ PARK_W = np.array([20.0, 20.0, 5.0])  # far outside every camera's view; one slo
 PARK_SPACING_M = 1.0
 
 
-@dataclass(frozen=True)
-class FeederDelivery:
-    """A part the shuttle took: its name, when, and its pose X_WO then (ground truth)."""
-
-    name: str
-    stamp_ns: int
-    X_WO: np.ndarray
-
-
 class FeederShuttle:
-    """Watches the parts over the feeder every ``check_every`` steps and takes those at rest."""
+    """Watches the parts over the feeder every ``check_every`` steps and takes those at rest.
+    ``touching_jaws()``: the bodies in contact with a jaw now (the emulator's contact list).
+    ``taken``: part name -> its pose X_WO when the shuttle took it; a new dict on each take, so a
+    truth sample that holds the previous one keeps what it saw."""
 
-    def __init__(self, model: mujoco.MjModel, feeder: Feeder, part_body: dict[str, int], jaw_bodies: set[int],
+    def __init__(self, model: mujoco.MjModel, feeder: Feeder, part_body: dict[str, int], touching_jaws: Callable[[], set[int]],
                  dwell_s: float, cycle_s: float, check_every: int = 25):
         self.model = model
         self.X_FW = inv_X(feeder.X_WF)
         self.half_size_F = 0.5 * np.asarray(feeder.base_size_m, float)
         self.base_centre_F = np.asarray(feeder.base_centre_F, float)
         self.part_body = dict(part_body)
-        self.jaw_bodies = set(jaw_bodies)
+        self.touching_jaws = touching_jaws
         self.dwell_steps = max(1, int(round(dwell_s / cycle_s)))
         self.check_every = check_every
         self._joint = {n: int(model.body_jntadr[b]) for n, b in part_body.items()}
         self._resting_since: dict[str, int] = {}
-        self.deliveries: list[FeederDelivery] = []
-        self._taken: set[str] = set()
+        self.taken: dict[str, np.ndarray] = {}
         self._parked: list[tuple[int, int, np.ndarray]] = []  # (qpos address, dof address, pose)
 
     def _over_feeder(self, p_W: np.ndarray) -> bool:
@@ -61,18 +54,7 @@ class FeederShuttle:
         return bool(abs(p_F[0]) <= h[0] + FOOTPRINT_MARGIN_M and abs(p_F[1]) <= h[1] + FOOTPRINT_MARGIN_M
                     and -h[2] <= p_F[2] <= h[2] + ABOVE_BASE_M)
 
-    def _touching_jaws(self, data: mujoco.MjData) -> set[int]:
-        gb = self.model.geom_bodyid
-        out = set()
-        for i in range(data.ncon):
-            b1, b2 = gb[data.contact[i].geom[0]], gb[data.contact[i].geom[1]]
-            if b1 in self.jaw_bodies:
-                out.add(int(b2))
-            elif b2 in self.jaw_bodies:
-                out.add(int(b1))
-        return out
-
-    def step(self, data: mujoco.MjData, step_index: int, stamp_ns: int) -> None:
+    def step(self, data: mujoco.MjData, step_index: int) -> None:
         for qadr, dof, pose in self._parked:
             data.qpos[qadr:qadr + 7] = pose
             data.qvel[dof:dof + 6] = 0.0
@@ -80,37 +62,31 @@ class FeederShuttle:
             return
         held = None
         for name, body in self.part_body.items():
-            if name in self._taken or not self._over_feeder(data.xipos[body]):
+            if name in self.taken or not self._over_feeder(data.xipos[body]):
                 self._resting_since.pop(name, None)
                 continue
             dof = int(self.model.jnt_dofadr[self._joint[name]])
             v, w = data.qvel[dof:dof + 3], data.qvel[dof + 3:dof + 6]
             if held is None:
-                held = self._touching_jaws(data)
+                held = self.touching_jaws()
             if float(np.linalg.norm(v)) > REST_SPEED_MPS or float(np.linalg.norm(w)) > REST_TURN_RADPS or body in held:
                 self._resting_since.pop(name, None)
                 continue
             since = self._resting_since.setdefault(name, step_index)
             if step_index - since >= self.dwell_steps:
-                self._take(data, name, stamp_ns)
+                self._take(data, name)
 
-    def _take(self, data: mujoco.MjData, name: str, stamp_ns: int) -> None:
+    def _take(self, data: mujoco.MjData, name: str) -> None:
         m = self.model
         body = self.part_body[name]
         X_WO = np.eye(4)
         X_WO[:3, :3] = data.xmat[body].reshape(3, 3)
         X_WO[:3, 3] = data.xpos[body]
-        self.deliveries.append(FeederDelivery(name, stamp_ns, X_WO))
-        self._taken.add(name)
+        self.taken = {**self.taken, name: X_WO}
         self._resting_since.pop(name, None)
         for g in range(m.body_geomadr[body], m.body_geomadr[body] + m.body_geomnum[body]):
             m.geom_contype[g] = 0
             m.geom_conaffinity[g] = 0
         j = self._joint[name]
-        pose = np.r_[PARK_W + np.array([PARK_SPACING_M * len(self._taken), 0.0, 0.0]), 1.0, 0.0, 0.0, 0.0]
+        pose = np.r_[PARK_W + np.array([PARK_SPACING_M * len(self.taken), 0.0, 0.0]), 1.0, 0.0, 0.0, 0.0]
         self._parked.append((int(m.jnt_qposadr[j]), int(m.jnt_dofadr[j]), pose))
-
-    @property
-    def taken(self) -> dict[str, np.ndarray]:
-        """Part name -> its pose X_WO when the shuttle took it."""
-        return {d.name: d.X_WO for d in self.deliveries}

@@ -269,12 +269,6 @@ def pick_record(attempt: dict, arm: ArmModel, config: ControllerConfig, X_WF_tru
     return r
 
 
-def in_box(p_W: np.ndarray, box) -> bool:
-    half = 0.5 * np.asarray(box.inner_size_m, float)
-    d = np.asarray(p_W[:2], float) - np.asarray(box.floor_centre_W[:2], float)
-    return bool(abs(d[0]) <= half[0] and abs(d[1]) <= half[1])
-
-
 def run_bin(seed: int, rods: int, config: ControllerConfig, emu_config: EmulatorConfig) -> dict:
     """Pour ``rods`` rods into the bin (seed ``seed``), run the known-part program until it ends, and
     judge every pick and where every rod went."""
@@ -300,7 +294,7 @@ def run_known_parts(emu: CellEmulator, config: ControllerConfig, seed: int) -> d
     sim.close()
     picks = [pick_record(a, arm, config, X_WF_true, final.feeder_taken) for a in log.attempts if "transfer:start" in a["steps"]]
     lifted_nothing = [a["end"] or "unfinished" for a in log.attempts if "transfer:start" not in a["steps"]]
-    left = [n for n, X in final.X_WO.items() if n not in final.feeder_taken and in_box(X[:3, 3], cell.bin)]
+    left = [n for n, X in final.X_WO.items() if n not in final.feeder_taken and cell.bin.contains_xy(X[:3, 3])]
     rods = len(emu.parts)
     return {"seed": seed, "rods": rods, "finish": run.finish_reason, "wall_s": wall, "sim_s": run.steps * emu.cycle_s,
             "commands_refused": run.commands_refused, "attempts": len(log.attempts), "picks": picks,

@@ -28,9 +28,8 @@ from services.estimation.known_part.reference import load_reference, load_thresh
 from services.estimation.known_part.transfer_estimation import TransferEstimation
 from services.estimation.motion import SinusoidalExcitation
 from services.estimation.primitives import grip, measure_force, move_joints, move_linear, wait_s
-from services.estimation.programs.rearrange import push
-from services.estimation.programs.unknown_objects import (GRAVITY_MPS2, NO_GRASPABLE_PART, alternatives, dropoff_pose,
-                                                          push_plan, wait_for_pose)
+from services.estimation.programs.unknown_objects import (GRAVITY_MPS2, alternatives, dropoff_pose, push_when_stuck,
+                                                          wait_for_pose)
 
 GRASP = "inner"
 MAX_REGRASPS = 2  # turns of the jaws towards the part's centre of mass before the depart
@@ -268,18 +267,13 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
     while True:
         if not candidates:
             reply, failures_in_row, stop = yield from wait_for_pose(ctl, GRASP, failures_in_row, lambda: failed_at)
-            if stop.startswith(NO_GRASPABLE_PART) and len(pushed_W) < cfg.max_rearrangements_in_row:
-                # rods leaning on each other show no bore from above: push through where vision
-                # looked (as the unknown-object cycle does), then ask again
-                plan = push_plan(ctl, reply, pushed_W)
-                if plan is not None:
-                    pushed_W.append(plan.target_W)
-                    yield from push(ctl, plan, q_drop, cfg.approach_clearance_m, cfg.push_force_n, cfg.push_speed_scale,
-                                    cfg.push_backoff_m)
-                    failures_in_row = 0
-                    failed_at = []
-                    ctl.request_vision(GRASP)
-                    continue
+            # rods leaning on each other show no bore from above: push through where vision
+            # looked (as the unknown-object cycle does), then ask again
+            if (yield from push_when_stuck(ctl, stop, reply, pushed_W, q_drop)):
+                failures_in_row = 0
+                failed_at = []
+                ctl.request_vision(GRASP)
+                continue
             if stop:
                 return stop + (f" after {len(pushed_W)} pushes" if pushed_W else "")
             pushed_W = []

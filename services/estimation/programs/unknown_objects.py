@@ -89,6 +89,22 @@ def push_plan(ctl: Controller, reply: VisionPose, pushed_W: list[np.ndarray]) ->
                      avoid_W=pushed_W if cfg.push_elsewhere else ())
 
 
+def push_when_stuck(ctl: Controller, stop: str, reply: VisionPose, pushed_W: list[np.ndarray],
+                    q_drop: np.ndarray) -> Generator[None, None, bool]:
+    """When the run would end for want of a graspable part and pushes in a row remain
+    (``max_rearrangements_in_row``), push through the reply's candidates (another part than those
+    of ``pushed_W``, which it extends) and return True: the caller asks vision again."""
+    cfg = ctl.config
+    if not stop.startswith(NO_GRASPABLE_PART) or len(pushed_W) >= cfg.max_rearrangements_in_row:
+        return False
+    plan = push_plan(ctl, reply, pushed_W)
+    if plan is None:
+        return False
+    pushed_W.append(plan.target_W)
+    yield from push(ctl, plan, q_drop, cfg.approach_clearance_m, cfg.push_force_n, cfg.push_speed_scale, cfg.push_backoff_m)
+    return True
+
+
 def wait_for_pose(ctl: Controller, grasp_type: str, no_pose_in_row: int,
                   exclude_p_W: Callable[[], list[np.ndarray]],
                   first: VisionPose | None = None) -> Generator[None, None, tuple[VisionPose | None, int, str]]:
@@ -513,15 +529,10 @@ def unknown_objects(ctl: Controller) -> Generator[None, None, str]:
         if not candidates:
             reply, no_pose_in_row, stop = yield from wait_for_pose(ctl, grasp_type, no_pose_in_row, memory.excluded, first=early)
             early = None
-            if stop.startswith(NO_GRASPABLE_PART) and len(pushed_W) < cfg.max_rearrangements_in_row:
-                plan = push_plan(ctl, reply, pushed_W)
-                if plan is not None:
-                    pushed_W.append(plan.target_W)
-                    yield from push(ctl, plan, q_drop, cfg.approach_clearance_m, cfg.push_force_n, cfg.push_speed_scale,
-                                    cfg.push_backoff_m)
-                    no_pose_in_row = 0
-                    ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
-                    continue
+            if (yield from push_when_stuck(ctl, stop, reply, pushed_W, q_drop)):
+                no_pose_in_row = 0
+                ctl.request_vision(grasp_type, memory.excluded(), cfg.retry_clearance_m)
+                continue
             if stop:
                 return stop + (f" after {len(pushed_W)} pushes" if pushed_W else "")
             pushed_W = []

@@ -19,12 +19,11 @@ from sim.depth import DepthCamera
 SEEDS = (1, 2, 3, 4)
 
 
-def first_pose(pile: str, seed: int, cell, gripper):
-    emu = scenarios.build(pile, seed, EmulatorConfig(seed=seed), n_parts=8, depth="off")
-    camera = DepthCamera(emu.model, cell.camera, seed * 7919 + 11, cell.camera_zfar_m)
+def vision_on_three_frames(emu, camera, cell, gripper, grasp: GraspType = GraspType.OUTER):
+    """Vision's reply to one request on the camera's first three frames of ``emu`` (both closed)."""
     engine = VisionEngine(cell, gripper)
     try:
-        engine.submit(PoseRequest(0, GraspType.OUTER, 3, 0))
+        engine.submit(PoseRequest(0, grasp, 3, 0))
         for i in range(3):
             frame = camera.frame(emu.data, i, 17 * i, 33_333_334 * i)
             engine.add_frame(DepthSample(i, frame.stamp_ns, frame.depth_mm))
@@ -33,6 +32,11 @@ def first_pose(pile: str, seed: int, cell, gripper):
         camera.close()
         emu.close()
     return reply.result
+
+
+def first_pose(pile: str, seed: int, cell, gripper):
+    emu = scenarios.build(pile, seed, EmulatorConfig(seed=seed), n_parts=8, depth="off")
+    return vision_on_three_frames(emu, DepthCamera(emu.model, cell.camera, seed * 7919 + 11, cell.camera_zfar_m), cell, gripper)
 
 
 @pytest.mark.parametrize("pile", ["identical_metal", "mixed_metal", "toys", "all_mixed"])
@@ -54,17 +58,7 @@ def test_poses_on_every_fig8_pile_type(pile):
 def test_an_empty_bin_of_the_perturbed_emulator_is_seen_empty(seed, grasp):
     """The bin placed a millimetre off and the Kinect's flying pixels at the walls' edges put a ring
     of high pixels along the ROI's border; seeds 0 and 7 read "no hypothesis" instead of empty."""
-    cell = load_cell()
     emu = scenarios.build("empty", seed, EmulatorConfig(seed=seed), depth="off")
     camera = emu.new_depth_camera()  # the Kinect as emulated: true intrinsics, correlated noise, edge artefacts
-    engine = VisionEngine(cell, load_gripper())
-    try:
-        engine.submit(PoseRequest(0, grasp, 3, 0))
-        for i in range(3):
-            frame = camera.frame(emu.data, i, 17 * i, 33_333_334 * i)
-            engine.add_frame(DepthSample(i, frame.stamp_ns, frame.depth_mm))
-        (reply,) = engine.ready()
-    finally:
-        camera.close()
-        emu.close()
-    assert reply.result.status is PoseStatus.BIN_EMPTY, reply.result.reason
+    result = vision_on_three_frames(emu, camera, load_cell(), load_gripper(), grasp)
+    assert result.status is PoseStatus.BIN_EMPTY, result.reason

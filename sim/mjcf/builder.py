@@ -231,8 +231,9 @@ def _world_xml(spec: CellModelSpec) -> list[str]:
     out += _feeder_xml(cell)
     cam = cell.camera
     R_W_mj = truth.X_WC[:3, :3] @ R_MJCAM_C
-    # principalpixel is the offset from the image centre; cx = (W-1)/2 is the centre in index units.
-    pp = [cam.cx - (cam.width - 1) / 2.0, cam.cy - (cam.height - 1) / 2.0]
+    # principalpixel is the image centre's offset from the principal point, (W-1)/2 - cx in index
+    # units (measured: a point on the optical axis renders at column (W-1)/2 - principalpixel[0]).
+    pp = [(cam.width - 1) / 2.0 - cam.cx, (cam.height - 1) / 2.0 - cam.cy]
     out.append(
         f'<camera name="kinect" pos="{f(truth.X_WC[:3, 3])}" quat="{quat(R_W_mj)}" '
         f'resolution="{cam.width} {cam.height}" sensorsize="{cam.width * 1e-5:.12g} {cam.height * 1e-5:.12g}" '

@@ -153,3 +153,25 @@ def test_a_dead_render_process_is_a_clear_error():
         for _ in range(40):  # the next frame's submit raises
             e.step(Command(None, None))
     e.close()
+
+
+def test_a_perturbed_camera_renders_what_its_truth_intrinsics_say():
+    """The emulator's truth camera (principal point moved up to 2 px; seed 4 moves it by 1.9 and 1.8) describes its own images: each
+    marker's disc is centred where the truth intrinsics project it, not where the nominal ones do."""
+    e = CellEmulator(EmulatorConfig(seed=4), q_init_rad=np.array(Q_PARK_RAD))
+    try:
+        told, true = e.cell.camera, e.truth_cell.camera
+        assert abs(true.cx - told.cx) > 0.5 and abs(true.cy - told.cy) > 0.5  # a seed that moves it
+        z = e._depth.render_true_m(e.data)
+        X_CW = inv_X(e.truth_cell.X_WC)
+        for m in e.truth_cell.cell.markers:
+            p_C = apply_X(X_CW, m.p_W)
+            u, v = true.project(p_C)
+            top = np.abs(z - p_C[2]) < 1e-3
+            row = np.nonzero(top[int(round(v)), :])[0]
+            col = np.nonzero(top[:, int(round(u))])[0]
+            row, col = row[np.abs(row - u) < 30], col[np.abs(col - v) < 30]
+            assert abs(0.5 * (row.min() + row.max()) - u) <= 0.6
+            assert abs(0.5 * (col.min() + col.max()) - v) <= 0.6
+    finally:
+        e.close()

@@ -54,10 +54,11 @@ def test_a_part_seen_through_the_bore_is_no_wall(cell_and_walls, gripper):
 
 
 def test_no_inner_grasp_in_the_bore_of_a_tilted_rod():
-    """identical_metal pile seed 2 (12 rods poured into the emulator's bin): with the rim test off,
-    two of its three poses lie in the bores of rods tilted 15 and 25 deg (a rod held so hangs
+    """identical_metal pile seed 5 (12 rods poured into the emulator's bin): with the rim test off,
+    two of its three poses lie in the bores of rods tilted 23 and 17 deg (a rod held so hangs
     tilted in the jaws: its grasp pose was not estimated, or it reached the feeder askew); with it
-    (12 mm over a 46 mm bore: about 15 deg) the 25 deg one is gone. Judged from the emulator's truth."""
+    (12 mm over a 46 mm bore: about 15 deg) only the 8.5 deg one is left. Judged from the
+    emulator's truth."""
     from binpick.cell.cell import load_cell
     from binpick.cell.parts import load_part
     from services.vision.engine import VisionEngine
@@ -65,7 +66,7 @@ def test_no_inner_grasp_in_the_bore_of_a_tilted_rod():
     from sim.config import EmulatorConfig
 
     cell, cad = load_cell(), load_part("piston_rod")
-    emu = scenarios.build("identical_metal", 2, EmulatorConfig(depth=False, seed=2), n_parts=12, depth="off")
+    emu = scenarios.build("identical_metal", 5, EmulatorConfig(depth=False, seed=5), n_parts=12, depth="off")
     camera = emu.new_depth_camera()
     frames = []
     try:
@@ -81,7 +82,7 @@ def test_no_inner_grasp_in_the_bore_of_a_tilted_rod():
              for X in truth.X_WO.values() for b in cad.bores]
 
     def tilts_of_bores_grasped(params):
-        est = VisionEngine(cell, cell.gripper.geometry, seed=2).estimators[GraspType.INNER]
+        est = VisionEngine(cell, cell.gripper.geometry, seed=5).estimators[GraspType.INNER]
         est.params = params
         est._use_cell(est.told_cell)
         res = est.compute(frames)

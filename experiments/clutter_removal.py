@@ -78,7 +78,7 @@ def config_parts(args: argparse.Namespace, spec: PileSpec | None = None) -> dict
     spec = spec if spec is not None else pile_spec_of(build_parser(), args, arrangement=args.scene)
     emulator, controller = settings(args)
     return dict(experiment="clutter-removal", pile_spec=asdict(spec), meshes=mesh_set_record(spec), rounds=args.rounds,
-                seed=args.seed, emulator=emulator.to_dict(), controller=controller, **service_models())
+                seed=args.seed, emulator=emulator.to_dict(), controller=controller, **service_models(inner_grasps=False))
 
 
 def main(argv: list[str]) -> int:

@@ -29,16 +29,24 @@ def _jsonable(value):
     return value
 
 
-def service_models() -> dict:
+def service_models(inner_grasps: bool = True) -> dict:
     """What the services build beside their settings files and shapes the figures too: the
     controller's arm model (kinematics, stiffness, whether it compensates the sag) and the vision
-    parameters (Algorithm 1's margins, searches and thresholds), as the experiments build them."""
+    parameters (Algorithm 1's margins, searches and thresholds), as the experiments build them.
+
+    inner_grasps=False: the experiment's program asks vision for outer grasps only, so the
+    parameters only inner grasps read (``INNER_ONLY_FIELDS``) are left out: a change to them
+    leaves its figures current (tests/experiments/test_frozen.py checks that outer grasps never
+    read them)."""
     from binpick.cell.cell import load_cell
     from services.estimation.arm import ArmModel
-    from services.vision.algorithm.params import service_params
+    from services.vision.algorithm.params import INNER_ONLY_FIELDS, service_params
 
     arm = ArmModel(load_cell())
-    return {"arm": {"params": arm.params, "compensate_deflection": arm.compensate_deflection}, "vision": service_params()}
+    vision = service_params()
+    if not inner_grasps:
+        vision = {k: v for k, v in dataclasses.asdict(vision).items() if k not in INNER_ONLY_FIELDS}
+    return {"arm": {"params": arm.params, "compensate_deflection": arm.compensate_deflection}, "vision": vision}
 
 
 def code_version() -> str:

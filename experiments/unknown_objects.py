@@ -291,7 +291,7 @@ def config_parts(args: argparse.Namespace, spec: PileSpec | None = None) -> dict
     return dict(experiment="unknown-objects", pile=spec.pile, parts=spec.parts, seed=args.seed, pile_spec=asdict(spec),
                 meshes=mesh_set_record(spec), attempts=args.attempts,
                 emulator=EmulatorConfig(perfect_calibration=bool(getattr(args, "ideal_cell", False))).to_dict(),
-                controller=ControllerConfig.load(None, args.set), **service_models())
+                controller=ControllerConfig.load(None, args.set), **service_models(inner_grasps=False))
 
 
 def main(argv: list[str]) -> int:

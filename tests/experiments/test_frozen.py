@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
+
 import experiments.frozen as frozen
 from experiments.frozen import freeze, service_models
 from services.vision.algorithm.kernel import GraspType
@@ -21,6 +23,49 @@ def test_the_hash_moves_with_the_arm_model_and_the_vision_parameters(monkeypatch
     wider = dict(base, vision=dataclasses.replace(base["vision"], centre_slack_m=base["vision"].centre_slack_m + 0.01))
     digests = {freeze(experiment="x", **m)[1] for m in (stiffer, rigid, wider)}
     assert digest not in digests and len(digests) == 3
+
+
+def test_an_inner_grasp_parameter_moves_only_the_hashes_of_experiments_that_ask_for_inner_grasps(monkeypatch):
+    import services.vision.algorithm.params as params
+
+    def digests():
+        return freeze(**service_models())[1], freeze(**service_models(inner_grasps=False))[1]
+
+    both, outer_only = digests()
+    monkeypatch.setattr(params, "service_params", lambda grasp=GraspType.OUTER, seed=0: dataclasses.replace(
+        VisionParams(grasp=grasp, seed=seed, max_valid_poses=params.SERVICE_VALID_POSES), inner_rim_spread_max_m=0.02))
+    moved_both, moved_outer_only = digests()
+    assert moved_both != both and moved_outer_only == outer_only
+    monkeypatch.setattr(params, "service_params", lambda grasp=GraspType.OUTER, seed=0: dataclasses.replace(
+        VisionParams(grasp=grasp, seed=seed, max_valid_poses=params.SERVICE_VALID_POSES), centre_slack_m=0.05))
+    assert digests()[1] != outer_only
+
+
+def test_outer_grasps_never_read_the_inner_grasp_parameters():
+    """What lets the outer-only experiments leave INNER_ONLY_FIELDS out of their hash: every one of
+    them set to another value leaves an outer estimate the same, hypothesis for hypothesis."""
+    from services.vision.algorithm.params import INNER_ONLY_FIELDS, service_params
+    from services.vision.algorithm.pipeline import GripperPoseEstimator
+    from binpick.cell.gripper import load_gripper
+    from services.vision.synthetic import Box, Cylinder, default_cell
+    from tests.vision.helpers import kinect_frames, scene_depth
+
+    cell, wall_h = default_cell()
+    parts = [Box(0.0, -0.04, 0.0, 0.16, 0.04, 0.02), Box(0.05, 0.06, 0.0, 0.05, 0.03, 0.03),
+             Cylinder(-0.07, 0.05, 0.02, 0.04, inner_radius_m=0.01)]
+    frames = kinect_frames(cell, scene_depth(cell, wall_h, parts)[0], seed=3)
+    production = service_params()
+    assert INNER_ONLY_FIELDS
+    # each at a value that would change an inner grasp's every decision (walls and rims 0.1 mm)
+    other = {f: (not getattr(production, f)) if isinstance(getattr(production, f), bool) else 1e-4 for f in INNER_ONLY_FIELDS}
+
+    def estimate(params):
+        res = GripperPoseEstimator(cell, load_gripper("parallel_jaw"), params).compute(frames)
+        return [(h.valid, h.reason, None if h.pose is None else np.round(h.pose.X_WG, 9).tolist()) for h in res.hypotheses]
+
+    told = estimate(production)
+    assert any(v for v, _, _ in told)  # a scene with outer poses to compare
+    assert estimate(dataclasses.replace(production, **other)) == told
 
 
 def test_enums_are_frozen_by_value():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 from services.vision.algorithm.kernel import GraspType
@@ -88,6 +89,10 @@ class VisionParams:
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)
 
+
+# Read only when vision evaluates an inner grasp (an experiment whose program asks for outer grasps
+# only leaves them out of its configuration hash).
+INNER_ONLY_FIELDS = tuple(f.name for f in dataclasses.fields(VisionParams) if f.name.startswith("inner_"))
 
 # The vision service keeps this many valid poses per frame set: a failed grasp retries with the next
 # one without waiting for a new image.

@@ -1,6 +1,7 @@
 """Inner grasps in a pile: a bore, not a gap between parts. The jaws open only against walls they
 can reach at the grip depth (a part seen through a bore is no wall), and the hole must be closed
-across the jaws too (a slot between two parts is open there: the jaws would open fully)."""
+across the jaws too (a slot between two parts is open there: the jaws would open fully), round, and
+the part's face around it level (a bore, not a gap between rods, in a rod lying flat)."""
 from dataclasses import replace
 
 import numpy as np
@@ -53,20 +54,19 @@ def test_a_part_seen_through_the_bore_is_no_wall(cell_and_walls, gripper):
     assert res_any.pose is None or np.hypot(res_any.pose.x_m - 0.03, res_any.pose.y_m - 0.02) > 0.004
 
 
-def test_no_inner_grasp_in_the_bore_of_a_tilted_rod():
-    """identical_metal pile seed 5 (12 rods poured into the emulator's bin): with the rim test off,
-    two of its three poses lie in the bores of rods tilted 23 and 17 deg (a rod held so hangs
-    tilted in the jaws: its grasp pose was not estimated, or it reached the feeder askew); with it
-    (12 mm over a 46 mm bore: about 15 deg) only the 8.5 deg one is left. Judged from the
-    emulator's truth."""
+def _emulator_pile_grasps(seed: int, overrides_list: list[dict]) -> list[list[float | None]]:
+    """identical_metal pile ``seed`` (12 rods poured into the emulator's bin), vision's valid inner
+    poses on its first three frames for each set of parameter overrides: the tilt (deg) of the
+    bore each lies in, None for one in no bore (within 8 mm). Judged from the emulator's truth."""
     from binpick.cell.cell import load_cell
     from binpick.cell.parts import load_part
+    from services.vision.algorithm.params import service_params
     from services.vision.engine import VisionEngine
     from sim import scenarios
     from sim.config import EmulatorConfig
 
     cell, cad = load_cell(), load_part("piston_rod")
-    emu = scenarios.build("identical_metal", 5, EmulatorConfig(depth=False, seed=5), n_parts=12, depth="off")
+    emu = scenarios.build("identical_metal", seed, EmulatorConfig(depth=False, seed=seed), n_parts=12, depth="off")
     camera = emu.new_depth_camera()
     frames = []
     try:
@@ -80,22 +80,54 @@ def test_no_inner_grasp_in_the_bore_of_a_tilted_rod():
         emu.close()
     bores = [(X[:3, :3] @ b.centre_O + X[:3, 3], np.degrees(np.arccos(min(1.0, abs((X[:3, :3] @ b.axis_O)[2])))))
              for X in truth.X_WO.values() for b in cad.bores]
-
-    def tilts_of_bores_grasped(params):
-        est = VisionEngine(cell, cell.gripper.geometry, seed=5).estimators[GraspType.INNER]
-        est.params = params
+    out = []
+    for overrides in overrides_list:
+        est = VisionEngine(cell, cell.gripper.geometry, seed=seed).estimators[GraspType.INNER]
+        est.params = replace(service_params(GraspType.INNER, seed), **overrides)
         est._use_cell(est.told_cell)
-        res = est.compute(frames)
-        out = []
-        for h in (h for h in res.hypotheses if h.valid):
+        grasps = []
+        for h in (h for h in est.compute(frames).hypotheses if h.valid):
             d, tilt = min((np.linalg.norm(h.pose.X_WG[:2, 3] - c[:2]), t) for c, t in bores)
-            if d < 0.008:
-                out.append(tilt)
-        return out
+            grasps.append(tilt if d < 0.008 else None)
+        out.append(grasps)
+    return out
 
-    from services.vision.algorithm.params import service_params
 
-    production = service_params(GraspType.INNER, 2)
-    assert max(tilts_of_bores_grasped(replace(production, inner_rim_spread_max_m=float("inf")))) > 20.0
-    kept = tilts_of_bores_grasped(production)
-    assert all(t < 17.0 for t in kept), kept
+# the three checks of a hole's shape, off
+ANY_HOLE = dict(inner_rim_spread_max_m=float("inf"), inner_roundness_max_m=float("inf"), inner_surface_tilt_max_deg=float("inf"))
+
+
+def test_no_inner_grasp_in_the_bore_of_a_tilted_rod():
+    """A rod held by the bore of a rod lying tilted hangs tilted in the jaws: its grasp pose is not
+    estimated, or it reaches the feeder askew. Pile seed 3 without the hole checks: bores tilted 43
+    and 19 deg; seed 5: 23 and 17 deg beside an 8.5 deg one. With them only the 8.5 deg one is left."""
+    for seed in (3, 5):
+        any_hole, production = _emulator_pile_grasps(seed, [ANY_HOLE, {}])
+        assert max(t for t in any_hole if t is not None) > 19.0, (seed, any_hole)
+        assert all(t is not None and t <= 10.0 for t in production), (seed, production)
+        assert len(production) == (seed == 5)
+
+
+def test_no_inner_grasp_in_a_gap_between_rods():
+    """Pile seed 6 without the hole checks: beside a bore tilted 26 deg, a pose 39 mm from any bore,
+    in a gap closed by rods around it (the jaws would land on a rod beside the gap); it is not
+    round, nor is the face around it one part's level face: with the checks, no pose."""
+    any_hole, production = _emulator_pile_grasps(6, [ANY_HOLE, {}])
+    assert None in any_hole and production == []
+
+
+def test_hole_surface_tilt_of_a_tilted_plane_with_a_neighbour_in_the_ring():
+    """The plane through a ring of a face tilted 12 deg about the camera's x axis, a quarter of the
+    ring covered by a neighbour 30 mm higher, and 2 mm of noise: 12 deg within half a degree."""
+    from services.vision.algorithm.footprint import JawScene
+    from services.vision.algorithm.hole_tilt import hole_surface_tilt_deg
+
+    rng = np.random.default_rng(0)
+    X, Y = np.meshgrid(np.arange(-0.05, 0.05, 0.0017), np.arange(-0.05, 0.05, 0.0017))
+    X, Y = X.ravel().astype(np.float32), Y.ravel().astype(np.float32)
+    depth = 1.0 + np.tan(np.radians(12.0)) * Y + rng.normal(0.0, 0.002, X.size)
+    depth[(X > 0) & (Y > 0)] -= 0.03  # a neighbour lying on top of a quarter of the face
+    scene = JawScene(X, Y, depth.astype(np.float32), X[:0], Y[:0])
+    tilt = hole_surface_tilt_deg(scene, (0.0, 0.0), 1.0, 0.02, np.diag([1.0, -1.0, -1.0]), 0.003, 0.012, 0.025)
+    assert abs(tilt - 12.0) < 0.5
+    assert np.isnan(hole_surface_tilt_deg(scene, (0.0, 0.0), 1.0, 0.2, np.eye(3), 0.003, 0.012, 0.025))

@@ -26,6 +26,7 @@ from services.vision.algorithm.context import GraspContext
 from services.vision.algorithm.features import region_features
 from services.vision.algorithm.footprint import JawScene, evaluate_jaws, jaw_scene
 from services.vision.algorithm.frames import AveragedDepth
+from services.vision.algorithm.hole_tilt import hole_surface_tilt_deg
 from services.vision.algorithm.orientation import OrientationEstimate, estimate_orientation
 from services.vision.algorithm.patch import LocalPatch, extract_patch, nearest_depth_m, patch_box, patch_sees
 from services.vision.algorithm.result import GripperPose, Hypothesis, RegionFeatures
@@ -229,10 +230,16 @@ def fit_angle(ctx: GraspContext, scene: JawScene, patch: LocalPatch, centre: tup
     Phi_W, d_a)."""
     p, g = ctx.params, ctx.gripper
     jaws = evaluate_jaws(scene, centre, z_top, phi, g, p.grasp, ctx.contact_margin_m, pad, ctx.clearance_m,
-                         closed_hole=p.inner_closed_hole and not ctx.outer, rim_spread_max_m=p.inner_rim_spread_max_m)
+                         closed_hole=p.inner_closed_hole and not ctx.outer, rim_spread_max_m=p.inner_rim_spread_max_m,
+                         roundness_max_m=p.inner_roundness_max_m)
     phi_W = closing_angle_W(ctx.cell.X_WC, phi, ctx.period_rad)
     if jaws.reason:
         return None, jaws.reason, phi_W, NAN
+    if not ctx.outer and p.inner_closed_hole and np.isfinite(p.inner_surface_tilt_max_deg):
+        tilt_deg = hole_surface_tilt_deg(scene, jaws.centre_m, z_top, float(np.mean(jaws.contact_radii_m)), ctx.cell.X_WC[:3, :3],
+                                         *p.inner_tilt_ring_m, p.inner_tilt_depth_window_m)
+        if not tilt_deg <= p.inner_surface_tilt_max_deg:
+            return None, f"part around the hole tilted ({tilt_deg:.0f} deg)", phi_W, NAN
     d_a, reason = approach_depth(jaws, ctx.d_max_m, g.epsilon_p_m, p.min_contact_overlap_m, ctx.outer)
     # too shallow for the paper's epsilon_p, but the jaws can go down to the floor around a thin part
     d_support = support_depth(jaws, ctx.d_max_m, p.support_min_depth_m, p.support_height_tol_m, p.support_spike_m) if reason and ctx.outer and p.support_grasp else None

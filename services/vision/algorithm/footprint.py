@@ -169,6 +169,7 @@ def evaluate_jaws(
     contact_band_m: float = 0.002,
     closed_hole: bool = False,
     rim_spread_max_m: float = np.inf,
+    roundness_max_m: float = np.inf,
 ) -> JawEvaluation:
     """Jaw contacts, self-centring, footprints and d_jaw for a grasp at centre_m with closing angle phi.
 
@@ -178,7 +179,10 @@ def evaluate_jaws(
     gap kept between a jaw and the part it closes on (outer) or the wall it opens against (inner).
     closed_hole (inner, two opposed jaws): the hole must have a wall within the open jaws' reach at
     right angles to the closing direction on both sides too, and the four walls' tops may differ in
-    depth by at most rim_spread_max_m (a hole in a part lying flat, not one tilted towards the camera).
+    depth by at most rim_spread_max_m (a hole in a part lying flat, not one tilted towards the camera),
+    and its widths along and across the closing direction differ by at most roundness_max_m (a round
+    hole seen end-on: a bore tilted away from the camera's axis looks narrower along its tilt, and a
+    gap between parts is seldom as wide one way as the other).
     """
     t = gripper.jaw_thickness_m
     centre = (float(centre_m[0]), float(centre_m[1]))
@@ -194,6 +198,9 @@ def evaluate_jaws(
         rim = [d for d in contact_depths + across_depths if not np.isnan(d)]
         if rim and max(rim) - min(rim) > rim_spread_max_m:
             return JawEvaluation(centre, 0.0, tuple(radii), f"hole's rim not level ({(max(rim) - min(rim)) * 1000:.0f} mm)")
+        out_of_round = abs(sum(radii) - sum(across))
+        if out_of_round > roundness_max_m:
+            return JawEvaluation(centre, 0.0, tuple(radii), f"hole not round ({out_of_round * 1000:.0f} mm wider one way)")
     if _opposed_pair(gripper):
         delta = 0.5 * (radii[0] - radii[1])
         centre = (centre[0] + delta * np.cos(phi_C_rad), centre[1] + delta * np.sin(phi_C_rad))

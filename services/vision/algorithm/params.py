@@ -86,6 +86,17 @@ class VisionParams:
     # (a rod grasped in the bore of a tilted rod hangs tilted in the jaws: its grasp pose is not
     # estimated, or it reaches the feeder askew); inf: any tilt
     inner_rim_spread_max_m: float = 0.012
+    # ... and as wide along the closing direction as across it within this (a bore seen end-on; the
+    # bore of a rod tilted by 15-40 deg looks 6-10 mm narrower along its tilt, gaps between rods
+    # 10-25 mm wider one way); inf: any shape
+    inner_roundness_max_m: float = 0.006
+    # ... and the part's face around the hole (a ring from 3 to 12 mm outside its wall, within 25 mm
+    # of the grasped surface's depth) level within this: a rod held by the bore of a rod lying
+    # tilted hangs tilted in the jaws (seated 1 of 8 such picks, 13 of 16 held within 10 deg of level);
+    # inf: any tilt
+    inner_surface_tilt_max_deg: float = 10.0
+    inner_tilt_ring_m: tuple[float, float] = (0.003, 0.012)
+    inner_tilt_depth_window_m: float = 0.025
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis
     seed: int = 0  # RANSAC seed (combined with the hypothesis index)
 

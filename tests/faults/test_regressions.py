@@ -146,7 +146,10 @@ def test_the_controller_answers_a_restarted_emulator(zenoh_router, peer_session,
         assert wait_until(lambda: commands.queue.qsize() > 100, 5.0), "the controller never answered the first emulator"
         close_session(first)  # killed: its session goes, a new one comes with steps from 0
         emu.close()
-        commands.drain()
+        # on a loaded machine the controller may still be answering the first emulator's backlog
+        deadline = time.monotonic() + 20.0
+        while commands.drain() and time.monotonic() < deadline:
+            time.sleep(0.5)
         second = open_session(peer_settings)
         try:
             emu = _realtime_emulator()

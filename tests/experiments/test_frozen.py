@@ -33,7 +33,7 @@ def test_an_inner_grasp_parameter_moves_only_the_hashes_of_experiments_that_ask_
 
     both, outer_only = digests()
     monkeypatch.setattr(params, "service_params", lambda grasp=GraspType.OUTER, seed=0: dataclasses.replace(
-        VisionParams(grasp=grasp, seed=seed, max_valid_poses=params.SERVICE_VALID_POSES), inner_rim_spread_max_m=0.02))
+        VisionParams(grasp=grasp, seed=seed, max_valid_poses=params.SERVICE_VALID_POSES), inner_roundness_max_m=0.02))
     moved_both, moved_outer_only = digests()
     assert moved_both != both and moved_outer_only == outer_only
     monkeypatch.setattr(params, "service_params", lambda grasp=GraspType.OUTER, seed=0: dataclasses.replace(

@@ -181,10 +181,11 @@ def orient_and_fit(ctx: GraspContext, patch: LocalPatch, rc: int, cc: int, radiu
     cam, p = ctx.cell.camera, ctx.params
     est = estimate_orientation(patch, rc, cc, radius_px, p.grasp, rng, cam.fx, cam.fy, p.ransac_iterations, p.ransac_inlier_px,
                                region_depth_m=region_depth_m, allowed=in_bin, above_floor=above_floor,
-                               seed_search_px=int(round(p.region_seed_search_m / (depth0_m / cam.fx))))
+                               seed_search_px=int(round(p.region_seed_search_m / (depth0_m / cam.fx))),
+                               inner_walls_around=p.inner_rim_px > 0)
     if est is None:
         return None, "no region at the hypothesis", NAN, NAN, None, None
-    z_top, centre = grasp_surface(patch, est, p.grasp, cam, p.z_window_m, depth0_m)
+    z_top, centre = grasp_surface(patch, est, p.grasp, cam, p.z_window_m, depth0_m, 0 if ctx.outer else p.inner_rim_px)
     if z_top is None:
         return None, "no valid surface at the hypothesis", NAN, NAN, est, None
     contact = (est.region if ctx.outer else est.solid) & patch.valid
@@ -230,8 +231,7 @@ def fit_angle(ctx: GraspContext, scene: JawScene, patch: LocalPatch, centre: tup
     Phi_W, d_a)."""
     p, g = ctx.params, ctx.gripper
     jaws = evaluate_jaws(scene, centre, z_top, phi, g, p.grasp, ctx.contact_margin_m, pad, ctx.clearance_m,
-                         closed_hole=p.inner_closed_hole and not ctx.outer, rim_spread_max_m=p.inner_rim_spread_max_m,
-                         roundness_max_m=p.inner_roundness_max_m)
+                         closed_hole=p.inner_closed_hole and not ctx.outer, roundness_max_m=p.inner_roundness_max_m)
     phi_W = closing_angle_W(ctx.cell.X_WC, phi, ctx.period_rad)
     if jaws.reason:
         return None, jaws.reason, phi_W, NAN

@@ -156,6 +156,24 @@ def _contacts(scene: JawScene, centre, phi: float, gripper: GripperGeometry, gra
     return radii, depths
 
 
+def _out_of_round(scene: JawScene, centre: tuple[float, float], phi: float, gripper: GripperGeometry, grasp: GraspType,
+                  band_m: float, rounds: int = 3) -> float:
+    """How much wider the hole is one way than the other (m), along phi and across it, measured
+    through its middle: the centre moved to the middle of both chords in turn (a chord through a
+    point 15 mm off a 46 mm bore's centre is 11 mm short of its diameter); inf when a wall is missing."""
+    x, y = centre
+    for _ in range(rounds):
+        widths = []
+        for a in (phi, phi + 0.5 * np.pi):
+            r, _ = _contacts(scene, (x, y), a, gripper, grasp, band_m)
+            if any(np.isnan(v) for v in r):
+                return np.inf
+            shift = 0.5 * (r[0] - r[1])
+            x, y = x + shift * np.cos(a), y + shift * np.sin(a)
+            widths.append(r[0] + r[1])
+    return abs(widths[0] - widths[1])
+
+
 def evaluate_jaws(
     scene: JawScene,
     centre_m: tuple[float, float],
@@ -168,7 +186,6 @@ def evaluate_jaws(
     clearance_m: float = 0.0,
     contact_band_m: float = 0.002,
     closed_hole: bool = False,
-    rim_spread_max_m: float = np.inf,
     roundness_max_m: float = np.inf,
 ) -> JawEvaluation:
     """Jaw contacts, self-centring, footprints and d_jaw for a grasp at centre_m with closing angle phi.
@@ -178,9 +195,8 @@ def evaluate_jaws(
     clearance_m widens it further on the same sides (positioning error of the arm); margin_m is the
     gap kept between a jaw and the part it closes on (outer) or the wall it opens against (inner).
     closed_hole (inner, two opposed jaws): the hole must have a wall within the open jaws' reach at
-    right angles to the closing direction on both sides too, and the four walls' tops may differ in
-    depth by at most rim_spread_max_m (a hole in a part lying flat, not one tilted towards the camera),
-    and its widths along and across the closing direction differ by at most roundness_max_m (a round
+    right angles to the closing direction on both sides too, and its widths along and across the
+    closing direction, through its middle, may differ by at most roundness_max_m (a round
     hole seen end-on: a bore tilted away from the camera's axis looks narrower along its tilt, and a
     gap between parts is seldom as wide one way as the other).
     """
@@ -192,13 +208,10 @@ def evaluate_jaws(
     elif any(np.isnan(r) for r in radii):
         return JawEvaluation(centre, 0.0, tuple(radii), "no hole wall along a jaw")
     elif closed_hole and _opposed_pair(gripper):
-        across, across_depths = _contacts(scene, centre, phi_C_rad + 0.5 * np.pi, gripper, grasp, contact_band_m)
+        across, _ = _contacts(scene, centre, phi_C_rad + 0.5 * np.pi, gripper, grasp, contact_band_m)
         if any(np.isnan(r) or r > gripper.gap_max_m / 2.0 + t for r in across):
             return JawEvaluation(centre, 0.0, tuple(radii), "hole open across the jaws")
-        rim = [d for d in contact_depths + across_depths if not np.isnan(d)]
-        if rim and max(rim) - min(rim) > rim_spread_max_m:
-            return JawEvaluation(centre, 0.0, tuple(radii), f"hole's rim not level ({(max(rim) - min(rim)) * 1000:.0f} mm)")
-        out_of_round = abs(sum(radii) - sum(across))
+        out_of_round = _out_of_round(scene, centre, phi_C_rad, gripper, grasp, contact_band_m)
         if out_of_round > roundness_max_m:
             return JawEvaluation(centre, 0.0, tuple(radii), f"hole not round ({out_of_round * 1000:.0f} mm wider one way)")
     if _opposed_pair(gripper):

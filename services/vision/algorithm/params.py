@@ -75,6 +75,12 @@ class VisionParams:
     tilt_angles_deg: tuple[float, ...] = (20.0, 35.0)
     tilt_wall_zone_m: float = 0.07
     tilt_column_step_m: float = 0.01  # unseen space below each point sampled every this much depth (m)
+    # inner grasps, > 0: the hole's walls are those around it: the region's threshold halfway up to
+    # the walls met first on rays out from the hypothesis, the grasped surface their depth within
+    # this many pixels of the hole (0: the window's highest surface and all of its walls, the
+    # paper's; a higher neighbour beside a rod lying on the floor then puts the threshold above the
+    # rod, whose bore merges with the floor, or its walls out of the jaws' reach)
+    inner_rim_px: int = 4
     # inner grasps: the jaws open only against walls whose top lies at most this far below the
     # grasped surface (a lower one, e.g. a part seen through the hole or the lower of two parts
     # beside a gap, passes under jaw tips that stop at the grip depth); inf: any wall the region holds
@@ -82,18 +88,16 @@ class VisionParams:
     # inner grasps: a hole closed across the jaws too (a wall within the open jaws' reach on both
     # sides at right angles to the closing direction): a bore, not a slot between two parts
     inner_closed_hole: bool = True
-    # ... and the walls' tops at those four sides within this depth of each other: a part lying flat
-    # (a rod grasped in the bore of a tilted rod hangs tilted in the jaws: its grasp pose is not
-    # estimated, or it reaches the feeder askew); inf: any tilt
-    inner_rim_spread_max_m: float = 0.012
-    # ... and as wide along the closing direction as across it within this (a bore seen end-on; the
-    # bore of a rod tilted by 15-40 deg looks 6-10 mm narrower along its tilt, gaps between rods
-    # 10-25 mm wider one way); inf: any shape
+    # ... and as wide along the closing direction as across it within this, measured through its
+    # middle (a bore seen end-on; a bore tilted 20-40 deg looks narrower along its tilt, gaps
+    # between rods are seldom as wide one way as the other); inf: any shape
     inner_roundness_max_m: float = 0.006
     # ... and the part's face around the hole (a ring from 3 to 12 mm outside its wall, within 25 mm
     # of the grasped surface's depth) level within this: a rod held by the bore of a rod lying
-    # tilted hangs tilted in the jaws (seated 1 of 8 such picks, 13 of 16 held within 10 deg of level);
-    # inf: any tilt
+    # tilted hangs tilted in the jaws (seated 1 of 8 such picks, 13 of 16 held within 10 deg of
+    # level). It replaced a test of the four contacts' depths (12 mm), which the flying pixels at the
+    # rim's edge made noisy: on the first frames of 42 piles 20 poses on flat bores with the face
+    # test, 17 with both, and no more on tilted ones. inf: any tilt
     inner_surface_tilt_max_deg: float = 10.0
     inner_tilt_ring_m: tuple[float, float] = (0.003, 0.012)
     inner_tilt_depth_window_m: float = 0.025

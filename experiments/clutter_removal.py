@@ -19,7 +19,7 @@ from pathlib import Path
 
 from binpick.cell.gripper import load_gripper
 from experiments.clearing import jaw_opening_m
-from experiments.frozen import code_version, freeze, service_models
+from experiments.frozen import code_version, freeze, service_models, unknown_object_controller
 from experiments.unknown_objects import (CLEARING_KEYS, PileSpec, Tally, add_pile_arguments, clearing_lines, mesh_set_record,
                                          pile_spec_of, run_pile)
 from services.estimation.config import ControllerConfig
@@ -78,7 +78,8 @@ def config_parts(args: argparse.Namespace, spec: PileSpec | None = None) -> dict
     spec = spec if spec is not None else pile_spec_of(build_parser(), args, arrangement=args.scene)
     emulator, controller = settings(args)
     return dict(experiment="clutter-removal", pile_spec=asdict(spec), meshes=mesh_set_record(spec), rounds=args.rounds,
-                seed=args.seed, emulator=emulator.to_dict(), controller=controller, **service_models(inner_grasps=False))
+                seed=args.seed, emulator=emulator.to_dict(), controller=unknown_object_controller(controller),
+                **service_models(inner_grasps=False))
 
 
 def main(argv: list[str]) -> int:

@@ -49,6 +49,13 @@ def service_models(inner_grasps: bool = True) -> dict:
     return {"arm": {"params": arm.params, "compensate_deflection": arm.compensate_deflection}, "vision": vision}
 
 
+def unknown_object_controller(config) -> dict:
+    """A controller configuration as the unknown-object experiments freeze it: without the fields
+    named ``known_part_*``, which only the known-part program reads (a change to them leaves the
+    unknown-object figures current)."""
+    return {k: v for k, v in dataclasses.asdict(config).items() if not k.startswith("known_part_")}
+
+
 def code_version() -> str:
     try:
         rev = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5).stdout.strip()

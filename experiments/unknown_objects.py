@@ -26,7 +26,7 @@ from binpick.cell.gripper import load_gripper
 from experiments.clearing import RoundClearing, finish_category, jaw_opening_m, part_widths_m, pool_rounds
 from experiments.evaluator import GraspEvaluator, wilson_interval
 from binpick.viz.run_plots import write_plots
-from experiments.frozen import code_version, freeze, service_models
+from experiments.frozen import code_version, freeze, service_models, unknown_object_controller
 from experiments.inproc_cell import InProcessCell, RunLog
 from experiments.progress import Progress
 from services.estimation.arm import ArmModel
@@ -291,7 +291,7 @@ def config_parts(args: argparse.Namespace, spec: PileSpec | None = None) -> dict
     return dict(experiment="unknown-objects", pile=spec.pile, parts=spec.parts, seed=args.seed, pile_spec=asdict(spec),
                 meshes=mesh_set_record(spec), attempts=args.attempts,
                 emulator=EmulatorConfig(perfect_calibration=bool(getattr(args, "ideal_cell", False))).to_dict(),
-                controller=ControllerConfig.load(None, args.set), **service_models(inner_grasps=False))
+                controller=unknown_object_controller(ControllerConfig.load(None, args.set)), **service_models(inner_grasps=False))
 
 
 def main(argv: list[str]) -> int:

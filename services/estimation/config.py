@@ -80,6 +80,13 @@ class ControllerConfig:
     sequential: bool = False                # baseline: vision only after the place motion, robot waits
     # Known parts, inner grasps (programs/known_parts.py); unused by the unknown-object program.
     known_part: str = "piston_rod"          # CAD file config/parts/<name>.json and <name>_reference.json
+    # Rods lie on each other in a pile: most replies have no bore lying flat. Push up to this many
+    # times in a row (the unknown-object cycle: max_rearrangements_in_row), the rods whose face around
+    # the bore vision found tilted first (knocked flat), each sweep at least this long (turned towards
+    # the bin's centre when a wall leaves less). Fields named known_part_* are read by this program
+    # only: the unknown-object experiments leave them out of their configuration hash.
+    known_part_rearrangements_in_row: int = 6
+    known_part_push_min_length_m: float = 0.04
     inner_grasp_depth_m: float = 0.012      # jaw tips below the hole's top edge (the feeder's 6 mm pins fit below them in the 20 mm bore)
     depart_above_walls_m: float = 0.15      # inner grasp: depart until the TCP is this far above the bin's walls
     regrasp_angle_deg: float = 20.0         # grasp again aligned with the part when its COM lies further off x_G (90: never)

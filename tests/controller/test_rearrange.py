@@ -51,6 +51,20 @@ def test_a_part_by_a_wall_is_pushed_towards_the_centre_and_the_sweep_stays_insid
     assert flat.start_W[2] >= C[2] + 0.008 - 1e-12
 
 
+def test_a_push_with_no_room_that_way_turns_towards_the_centre_when_asked():
+    """A part 6 cm from a wall with its neighbour on the centre's side: the spread pushes it towards
+    the wall, where the sweep has 2.5 cm before the margin. With min_length_m the sweep turns
+    towards the centre instead and is as long as asked for; without it, the plan is as it was."""
+    half = 0.5 * BIN.inner_size_m
+    target = C + [half[0] - 0.06, 0.0, 0.05]
+    other = C + [half[0] - 0.10, 0.0, 0.04]
+    short = plan_push(np.array([target, other]), np.array([0.02, 0.01]), BIN, REACH_M)
+    assert short.direction_W[0] > 0.99 and short.length_m < 0.04
+    turned = plan_push(np.array([target, other]), np.array([0.02, 0.01]), BIN, REACH_M, min_length_m=0.04)
+    assert turned.direction_W[0] < -0.99 and np.isclose(turned.length_m, 0.07)
+    assert np.allclose(turned.target_W, short.target_W)
+
+
 def test_no_candidate_in_the_bin_gives_no_push():
     assert plan_push(np.array([C + [1.0, 0.0, 0.0]]), np.array([0.1]), BIN, REACH_M) is None
 

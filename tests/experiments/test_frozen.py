@@ -72,3 +72,27 @@ def test_enums_are_frozen_by_value():
     config, _ = freeze(vision=VisionParams(grasp=GraspType.INNER))
     assert config["vision"]["grasp"] == GraspType.INNER.value
     assert frozen._jsonable(GraspType.OUTER) == GraspType.OUTER.value
+
+
+def test_the_known_part_fields_move_only_the_known_part_hash():
+    """The unknown-object and clutter experiments leave out the controller fields named
+    known_part_*, which only the known-part program reads (its module is the only one that names
+    them: no other module of the controller reads an attribute so named)."""
+    import pathlib
+    import re
+
+    import experiments.piston_rods as piston_rods
+    import experiments.unknown_objects as unknown_objects
+
+    def digests(extra: list[str]) -> tuple[str, str]:
+        u = unknown_objects.build_parser().parse_args(["--attempts", "10", *extra])
+        k = piston_rods.build_parser().parse_args(["--picks", "2", *extra])
+        return freeze(**unknown_objects.config_parts(u))[1], freeze(**piston_rods.config_parts(k))[1]
+
+    u0, k0 = digests([])
+    u1, k1 = digests(["--set", "known_part_rearrangements_in_row=3"])
+    assert u1 == u0 and k1 != k0
+    assert digests(["--set", "max_rearrangements_in_row=3"])[0] != u0
+    estimation = pathlib.Path(frozen.REPO) / "services" / "estimation"
+    readers = {p.name for p in estimation.rglob("*.py") if re.search(r"\.known_part_\w+", p.read_text())}
+    assert readers == {"known_parts.py"}, readers

@@ -18,6 +18,7 @@ from collections.abc import Generator
 import numpy as np
 
 from binpick.geometry.transforms import rot_z
+from binpick.msgs.vision_reasons import TILTED_FACE
 from binpick.robot.errors import RobotKinematicsError
 from services.estimation.controller import Controller
 from services.estimation.inertial import StopRule, is_physically_consistent
@@ -269,7 +270,8 @@ def known_parts(ctl: Controller) -> Generator[None, None, str]:
             reply, failures_in_row, stop = yield from wait_for_pose(ctl, GRASP, failures_in_row, lambda: failed_at)
             # rods leaning on each other show no bore from above: push through where vision
             # looked (as the unknown-object cycle does), then ask again
-            if (yield from push_when_stuck(ctl, stop, reply, pushed_W, q_drop)):
+            if (yield from push_when_stuck(ctl, stop, reply, pushed_W, q_drop, cfg.known_part_rearrangements_in_row,
+                                           lambda reason: reason.startswith(TILTED_FACE), cfg.known_part_push_min_length_m)):
                 failures_in_row = 0
                 failed_at = []
                 ctl.request_vision(GRASP)

@@ -50,10 +50,24 @@ def distance_to_wall_m(box: OpenBox, p_W: np.ndarray) -> float:
     return float(d.min())
 
 
+def _sweep(target: np.ndarray, direction: np.ndarray, centre: np.ndarray, half: np.ndarray, lead_m: float,
+           length_m: float) -> tuple[np.ndarray, float]:
+    """Start (``lead_m`` behind the target, kept ``half`` from the centre) and the longest sweep up
+    to ``length_m`` from it along direction that stays within ``half`` of the centre."""
+    start = target - lead_m * direction
+    start[:2] = centre[:2] + np.clip(start[:2] - centre[:2], -half, half)
+    room = np.inf
+    for axis in range(2):
+        if abs(direction[axis]) > 1e-9:
+            bound = centre[axis] + np.sign(direction[axis]) * half[axis]
+            room = min(room, (bound - start[axis]) / direction[axis])
+    return start, float(min(length_m, max(room, 0.0)))
+
+
 def plan_push(points_W: np.ndarray, scores: np.ndarray, box: OpenBox, jaw_reach_m: float,
               lead_m: float = 0.0, length_m: float = 0.07, depth_m: float = 0.02,
               floor_clearance_m: float = 0.008, wall_zone_m: float = 0.06,
-              avoid_W: list[np.ndarray] = (), avoid_radius_m: float = 0.03) -> PushPlan | None:
+              avoid_W: list[np.ndarray] = (), avoid_radius_m: float = 0.03, min_length_m: float = 0.0) -> PushPlan | None:
     """The push through the highest-scoring candidate (the most prominent part; points (N, 3), W)
     that lies farther than ``avoid_radius_m`` from every point of ``avoid_W`` (the parts pushed
     since vision's last pose: a second push elsewhere), or the highest of all when none does.
@@ -62,7 +76,8 @@ def plan_push(points_W: np.ndarray, scores: np.ndarray, box: OpenBox, jaw_reach_
     nears a wall (within ``wall_zone_m``); the jaws touch down ``lead_m`` behind the target and sweep
     ``length_m``, at ``depth_m`` below its surface but ``floor_clearance_m`` above the floor. Start
     and end stay ``jaw_reach_m`` (the closed jaws' half-extent) plus 5 mm inside the walls, the
-    sweep shortened if need be; None when no candidate lies in the bin."""
+    sweep shortened if need be, and turned towards the bin's centre when that leaves it shorter than
+    ``min_length_m`` (0: never); None when no candidate lies in the bin."""
     points_W = np.asarray(points_W, dtype=float).reshape(-1, 3)
     scores = np.asarray(scores, dtype=float).reshape(-1)
     inside = np.array([box.contains_xy(p) for p in points_W], dtype=bool)
@@ -88,16 +103,13 @@ def plan_push(points_W: np.ndarray, scores: np.ndarray, box: OpenBox, jaw_reach_
     if direction is None:
         direction = to_centre if to_centre is not None else np.array([1.0, 0.0, 0.0])
     margin = jaw_reach_m + 0.005
-    start = target - lead_m * direction
     half = 0.5 * box.inner_size_m[:2] - margin
-    start[:2] = centre[:2] + np.clip(start[:2] - centre[:2], -half, half)
-    # the longest sweep from start along direction that stays within the margin
-    room = np.inf
-    for axis in range(2):
-        if abs(direction[axis]) > 1e-9:
-            bound = centre[axis] + np.sign(direction[axis]) * half[axis]
-            room = min(room, (bound - start[axis]) / direction[axis])
-    length = float(min(length_m, max(room, 0.0)))
+    start, length = _sweep(target, direction, centre, half, lead_m, length_m)
+    if length < min_length_m and to_centre is not None:
+        # no room that way (a part by a wall pushed towards it): towards the centre instead
+        start_c, length_c = _sweep(target, to_centre, centre, half, lead_m, length_m)
+        if length_c > length:
+            start, length, direction = start_c, length_c, to_centre
     start[2] = max(float(target[2]) - depth_m, float(centre[2]) + floor_clearance_m)
     return PushPlan(target.copy(), start, direction, length)
 

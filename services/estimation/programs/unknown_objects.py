@@ -75,29 +75,36 @@ def wait_vision_logged(ctl: Controller, grasp_type: str, ready: VisionPose | Non
 NO_GRASPABLE_PART = "no graspable part"
 
 
-def push_plan(ctl: Controller, reply: VisionPose, pushed_W: list[np.ndarray]) -> PushPlan | None:
+def push_plan(ctl: Controller, reply: VisionPose, pushed_W: list[np.ndarray],
+              prefer: Callable[[str], bool] | None = None, min_length_m: float = 0.0) -> PushPlan | None:
     """The push through the candidates of a reply without a pose (see :mod:`rearrange`), another
-    part than those of ``pushed_W`` where there is one."""
+    part than those of ``pushed_W`` where there is one; ``prefer``: only the candidates whose
+    reject reason it accepts, when there are any."""
     cfg = ctl.config
     found = [h for h in reply.hypotheses if h.p_W is not None]
+    if prefer is not None and any(prefer(h.reason) for h in found):
+        found = [h for h in found if prefer(h.reason)]
     if not found:
         return None
     g = ctl.arm.cell.gripper.geometry
     reach_m = max(0.5 * g.gap_min_m + g.jaw_thickness_m, 0.5 * g.jaw_width_m, 0.5 * g.palm_x_m, 0.5 * g.palm_y_m)
     return plan_push(np.array([h.p_W for h in found]), np.array([h.score for h in found]), ctl.arm.cell.bin, reach_m,
                      lead_m=cfg.push_lead_m, length_m=cfg.push_length_m, depth_m=cfg.push_depth_m,
-                     avoid_W=pushed_W if cfg.push_elsewhere else ())
+                     avoid_W=pushed_W if cfg.push_elsewhere else (), min_length_m=min_length_m)
 
 
-def push_when_stuck(ctl: Controller, stop: str, reply: VisionPose, pushed_W: list[np.ndarray],
-                    q_drop: np.ndarray) -> Generator[None, None, bool]:
+def push_when_stuck(ctl: Controller, stop: str, reply: VisionPose, pushed_W: list[np.ndarray], q_drop: np.ndarray,
+                    max_pushes: int | None = None, prefer: Callable[[str], bool] | None = None,
+                    min_length_m: float = 0.0) -> Generator[None, None, bool]:
     """When the run would end for want of a graspable part and pushes in a row remain
-    (``max_rearrangements_in_row``), push through the reply's candidates (another part than those
-    of ``pushed_W``, which it extends) and return True: the caller asks vision again."""
+    (``max_pushes``, by default ``max_rearrangements_in_row``), push through the reply's candidates
+    (another part than those of ``pushed_W``, which it extends; see :func:`push_plan`) and return
+    True: the caller asks vision again."""
     cfg = ctl.config
-    if not stop.startswith(NO_GRASPABLE_PART) or len(pushed_W) >= cfg.max_rearrangements_in_row:
+    limit = cfg.max_rearrangements_in_row if max_pushes is None else max_pushes
+    if not stop.startswith(NO_GRASPABLE_PART) or len(pushed_W) >= limit:
         return False
-    plan = push_plan(ctl, reply, pushed_W)
+    plan = push_plan(ctl, reply, pushed_W, prefer, min_length_m)
     if plan is None:
         return False
     pushed_W.append(plan.target_W)

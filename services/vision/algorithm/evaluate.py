@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from binpick.msgs.vision_reasons import TILTED_FACE
 from services.vision.algorithm.angles import closing_angles
 from services.vision.algorithm.approach_depth import approach_depth, approach_depth_bound_m, bound_reason, support_depth
 from services.vision.algorithm.calibration import DepthCorrection
@@ -239,7 +240,7 @@ def fit_angle(ctx: GraspContext, scene: JawScene, patch: LocalPatch, centre: tup
         tilt_deg = hole_surface_tilt_deg(scene, jaws.centre_m, z_top, float(np.mean(jaws.contact_radii_m)), ctx.cell.X_WC[:3, :3],
                                          *p.inner_tilt_ring_m, p.inner_tilt_depth_window_m)
         if not tilt_deg <= p.inner_surface_tilt_max_deg:
-            return None, f"part around the hole tilted ({tilt_deg:.0f} deg)", phi_W, NAN
+            return None, f"{TILTED_FACE} ({tilt_deg:.0f} deg)", phi_W, NAN
     d_a, reason = approach_depth(jaws, ctx.d_max_m, g.epsilon_p_m, p.min_contact_overlap_m, ctx.outer)
     # too shallow for the paper's epsilon_p, but the jaws can go down to the floor around a thin part
     d_support = support_depth(jaws, ctx.d_max_m, p.support_min_depth_m, p.support_height_tol_m, p.support_spike_m) if reason and ctx.outer and p.support_grasp else None

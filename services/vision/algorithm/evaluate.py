@@ -236,7 +236,7 @@ def fit_angle(ctx: GraspContext, scene: JawScene, patch: LocalPatch, centre: tup
     phi_W = closing_angle_W(ctx.cell.X_WC, phi, ctx.period_rad)
     if jaws.reason:
         return None, jaws.reason, phi_W, NAN
-    if not ctx.outer and p.inner_closed_hole and np.isfinite(p.inner_surface_tilt_max_deg):
+    if not ctx.outer and np.isfinite(p.inner_surface_tilt_max_deg):
         tilt_deg = hole_surface_tilt_deg(scene, jaws.centre_m, z_top, float(np.mean(jaws.contact_radii_m)), ctx.cell.X_WC[:3, :3],
                                          *p.inner_tilt_ring_m, p.inner_tilt_depth_window_m)
         if not tilt_deg <= p.inner_surface_tilt_max_deg:

@@ -113,6 +113,11 @@ def line_angle_C(direction_px: np.ndarray, fx: float, fy: float) -> float:
     return float(np.arctan2(direction_px[1] / fy, direction_px[0] / fx))
 
 
+def _around(r: int, c: int) -> tuple[slice, slice]:
+    """The 5 x 5 pixels around (r, c), clipped at the top and left edges."""
+    return slice(max(r - 2, 0), r + 3), slice(max(c - 2, 0), c + 3)
+
+
 def _first_walls_top(hgt: np.ndarray, val: np.ndarray, r: int, c: int, min_height_m: float, n_rays: int = 16,
                      wall_px: int = 3) -> float:
     """Median over rays out from (r, c) of the highest point among the first wall_px valid pixels at
@@ -176,7 +181,7 @@ def estimate_orientation(
     rc, cc = r - r0, c - c0
     part = val if above_floor is None or grasp is not GraspType.OUTER else val & above_floor[r0:r1, c0:c1]
     if grasp is GraspType.OUTER:
-        cw = part[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3]
+        cw = part[_around(rc, cc)]
         if not cw.any():
             # the maximum of C lies where no part may be (the floor in a ring's hole, a gap between
             # parts): the region starts at the nearest pixel that may hold one
@@ -184,16 +189,16 @@ def estimate_orientation(
             if near is None:
                 return None
             rc, cc = near
-            cw = part[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3]
+            cw = part[_around(rc, cc)]
         # the upper surface when the window straddles a step (the peak of C can sit on the edge
         # between a part and a lower neighbour): the grasp is on the higher one
-        top = quantile(hgt[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3][cw], 0.8)
+        top = quantile(hgt[_around(rc, cc)][cw], 0.8)
         low = quantile(hgt[val], 0.05)
     else:
         low = quantile(hgt[val], 0.05)
         # walls rise inner_wall_min_m above the hole's floor at the hypothesis (not the window's
         # low level: that can be the bin floor beside a holed part lying on something)
-        floor = quantile(hgt[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3][val[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3]], 0.5)
+        floor = quantile(hgt[_around(rc, cc)][val[_around(rc, cc)]], 0.5)
         top = _first_walls_top(hgt, val, rc, cc, floor + inner_wall_min_m) if inner_walls_around and np.isfinite(floor) else np.nan
         if not np.isfinite(top):
             top = quantile(hgt[val], 0.95)

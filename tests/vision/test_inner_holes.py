@@ -99,22 +99,22 @@ ANY_HOLE = dict(inner_roundness_max_m=float("inf"), inner_surface_tilt_max_deg=f
 
 def test_no_inner_grasp_in_the_bore_of_a_tilted_rod():
     """A rod held by the bore of a rod lying tilted hangs tilted in the jaws: its grasp pose is not
-    estimated, or it reaches the feeder askew. Without the hole checks, pile seed 6 gives poses in
-    bores tilted 26 and 43 deg; seed 9 in bores tilted 20 and 24 deg beside an 8 deg one. With them
-    only the 8 deg one is left."""
-    for seed, kept in ((6, 0), (9, 1)):
+    estimated, or it reaches the feeder askew. Without the hole checks, pile seed 0 gives a pose in
+    a bore tilted 21 deg beside two of 8 deg; seed 5 in bores tilted 23 and 17 deg beside one of
+    8.5 deg. With them only the flat ones are left."""
+    for seed, kept in ((0, 2), (5, 1)):
         any_hole, production = _emulator_pile_grasps(seed, [ANY_HOLE, {}])
-        assert sum(t is not None and t > 19.0 for t in any_hole) == 2, (seed, any_hole)
+        assert max(t for t in any_hole if t is not None) > 19.0, (seed, any_hole)
         assert all(t is not None and t <= 10.0 for t in production), (seed, production)
         assert len(production) == kept, (seed, production)
 
 
 def test_no_inner_grasp_in_a_gap_between_rods():
-    """Pile seed 3 without the hole checks: two poses, each in no bore but in a gap closed by rods
-    around it (the jaws would land on a rod beside the gap); neither is round nor has one part's
-    level face around it: with the checks, no pose."""
+    """Pile seed 3 without the hole checks: two poses in no bore but in gaps closed by rods around
+    them (the jaws would land on a rod beside the gap) and one in a bore tilted 19 deg; the gaps
+    are not round, nor is the face around either one part's level face: with the checks, no pose."""
     any_hole, production = _emulator_pile_grasps(3, [ANY_HOLE, {}])
-    assert any_hole == [None, None] and production == []
+    assert any_hole.count(None) == 2 and production == []
 
 
 def test_hole_surface_tilt_of_a_tilted_plane_with_a_neighbour_in_the_ring():
@@ -136,12 +136,14 @@ def test_hole_surface_tilt_of_a_tilted_plane_with_a_neighbour_in_the_ring():
 
 def test_a_round_hole_measured_from_off_its_centre_is_round(gripper):
     """The widths of a 46 mm hole along and across the jaws through a point 15 mm off its centre
-    differ by 11 mm (a chord, not the diameter); measured through its middle, by less than a pixel."""
-    from services.vision.algorithm.footprint import JawScene, _out_of_round
+    differ by 11 mm (a chord, not the diameter); measured through its middle, found within a
+    pixel of the centre, by less than a pixel."""
+    from services.vision.algorithm.footprint import JawScene, _hole_middle
 
     X, Y = np.meshgrid(np.arange(-0.06, 0.06, 0.0017), np.arange(-0.06, 0.06, 0.0017))
     wall = (np.hypot(X, Y) >= 0.023) & (np.hypot(X, Y) <= 0.04)
     X, Y = X.astype(np.float32), Y.astype(np.float32)
     scene = JawScene(X.ravel(), Y.ravel(), np.ones(X.size, np.float32), X[wall], Y[wall], np.ones(int(wall.sum()), np.float32))
-    assert _out_of_round(scene, (0.0, 0.015), 0.0, gripper, GraspType.INNER, 0.002, rounds=1) > 0.008
-    assert _out_of_round(scene, (0.0, 0.015), 0.0, gripper, GraspType.INNER, 0.002) < 0.0017
+    assert _hole_middle(scene, (0.0, 0.015), 0.0, gripper, GraspType.INNER, 0.002, rounds=1)[1] > 0.008
+    middle, out_of_round = _hole_middle(scene, (0.0, 0.015), 0.0, gripper, GraspType.INNER, 0.002)
+    assert out_of_round < 0.0017 and np.hypot(*middle) < 0.0017

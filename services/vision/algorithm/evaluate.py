@@ -182,11 +182,10 @@ def orient_and_fit(ctx: GraspContext, patch: LocalPatch, rc: int, cc: int, radiu
     cam, p = ctx.cell.camera, ctx.params
     est = estimate_orientation(patch, rc, cc, radius_px, p.grasp, rng, cam.fx, cam.fy, p.ransac_iterations, p.ransac_inlier_px,
                                region_depth_m=region_depth_m, allowed=in_bin, above_floor=above_floor,
-                               seed_search_px=int(round(p.region_seed_search_m / (depth0_m / cam.fx))),
-                               inner_walls_around=p.inner_rim_px > 0)
+                               seed_search_px=int(round(p.region_seed_search_m / (depth0_m / cam.fx))))
     if est is None:
         return None, "no region at the hypothesis", NAN, NAN, None, None
-    z_top, centre = grasp_surface(patch, est, p.grasp, cam, p.z_window_m, depth0_m, 0 if ctx.outer else p.inner_rim_px)
+    z_top, centre = grasp_surface(patch, est, p.grasp, cam, p.z_window_m, depth0_m)
     if z_top is None:
         return None, "no valid surface at the hypothesis", NAN, NAN, est, None
     contact = (est.region if ctx.outer else est.solid) & patch.valid

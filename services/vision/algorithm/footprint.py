@@ -156,22 +156,22 @@ def _contacts(scene: JawScene, centre, phi: float, gripper: GripperGeometry, gra
     return radii, depths
 
 
-def _out_of_round(scene: JawScene, centre: tuple[float, float], phi: float, gripper: GripperGeometry, grasp: GraspType,
-                  band_m: float, rounds: int = 3) -> float:
-    """How much wider the hole is one way than the other (m), along phi and across it, measured
-    through its middle: the centre moved to the middle of both chords in turn (a chord through a
-    point 15 mm off a 46 mm bore's centre is 11 mm short of its diameter); inf when a wall is missing."""
+def _hole_middle(scene: JawScene, centre: tuple[float, float], phi: float, gripper: GripperGeometry, grasp: GraspType,
+                 band_m: float, rounds: int = 3) -> tuple[tuple[float, float], float]:
+    """The hole's middle, the centre moved to the middle of its chords along phi and across it in
+    turn, and how much wider the hole is one way than the other there (m; a chord through a point
+    15 mm off a 46 mm bore's centre is 11 mm short of its diameter); inf when a wall is missing."""
     x, y = centre
     for _ in range(rounds):
         widths = []
         for a in (phi, phi + 0.5 * np.pi):
             r, _ = _contacts(scene, (x, y), a, gripper, grasp, band_m)
             if any(np.isnan(v) for v in r):
-                return np.inf
+                return (x, y), np.inf
             shift = 0.5 * (r[0] - r[1])
             x, y = x + shift * np.cos(a), y + shift * np.sin(a)
             widths.append(r[0] + r[1])
-    return abs(widths[0] - widths[1])
+    return (x, y), abs(widths[0] - widths[1])
 
 
 def evaluate_jaws(
@@ -198,7 +198,8 @@ def evaluate_jaws(
     right angles to the closing direction on both sides too, and its widths along and across the
     closing direction, through its middle, may differ by at most roundness_max_m (a round
     hole seen end-on: a bore tilted away from the camera's axis looks narrower along its tilt, and a
-    gap between parts is seldom as wide one way as the other).
+    gap between parts is seldom as wide one way as the other); the jaws are then centred on that
+    middle.
     """
     t = gripper.jaw_thickness_m
     centre = (float(centre_m[0]), float(centre_m[1]))
@@ -211,9 +212,13 @@ def evaluate_jaws(
         across, _ = _contacts(scene, centre, phi_C_rad + 0.5 * np.pi, gripper, grasp, contact_band_m)
         if any(np.isnan(r) or r > gripper.gap_max_m / 2.0 + t for r in across):
             return JawEvaluation(centre, 0.0, tuple(radii), "hole open across the jaws")
-        out_of_round = _out_of_round(scene, centre, phi_C_rad, gripper, grasp, contact_band_m)
+        middle, out_of_round = _hole_middle(scene, centre, phi_C_rad, gripper, grasp, contact_band_m)
         if out_of_round > roundness_max_m:
             return JawEvaluation(centre, 0.0, tuple(radii), f"hole not round ({out_of_round * 1000:.0f} mm wider one way)")
+        # the jaws go down in the hole's middle: across the closing direction nothing centres them
+        # (the hole region's centroid lay 5-10 mm off the bores of rods in a pile, and the jaws hit the rim)
+        centre = middle
+        radii, contact_depths = _contacts(scene, centre, phi_C_rad, gripper, grasp, contact_band_m)
     if _opposed_pair(gripper):
         delta = 0.5 * (radii[0] - radii[1])
         centre = (centre[0] + delta * np.cos(phi_C_rad), centre[1] + delta * np.sin(phi_C_rad))

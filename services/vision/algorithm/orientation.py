@@ -113,33 +113,6 @@ def line_angle_C(direction_px: np.ndarray, fx: float, fy: float) -> float:
     return float(np.arctan2(direction_px[1] / fy, direction_px[0] / fx))
 
 
-def _around(r: int, c: int) -> tuple[slice, slice]:
-    """The 5 x 5 pixels around (r, c), clipped at the top and left edges."""
-    return slice(max(r - 2, 0), r + 3), slice(max(c - 2, 0), c + 3)
-
-
-def _first_walls_top(hgt: np.ndarray, val: np.ndarray, r: int, c: int, min_height_m: float, n_rays: int = 16,
-                     wall_px: int = 3) -> float:
-    """Median over rays out from (r, c) of the highest point among the first wall_px valid pixels at
-    least min_height_m high that each ray meets (the top of the walls that enclose the hole); NaN
-    when fewer than half the rays meet one."""
-    h, w = hgt.shape
-    tops = []
-    steps = np.arange(1, max(h, w))
-    for a in np.linspace(0.0, 2.0 * np.pi, n_rays, endpoint=False):
-        rr = np.round(r + steps * np.sin(a)).astype(int)
-        cc = np.round(c + steps * np.cos(a)).astype(int)
-        inside = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
-        rr, cc = rr[inside], cc[inside]
-        ok = val[rr, cc]
-        wall = np.nonzero(ok & (hgt[rr, cc] >= min_height_m))[0]
-        if wall.size:
-            k = wall[0]
-            seg = [i for i in range(k, min(k + wall_px, rr.size)) if ok[i]]
-            tops.append(float(np.max(hgt[rr[seg], cc[seg]])))
-    return float(np.median(tops)) if 2 * len(tops) >= n_rays else float("nan")
-
-
 def estimate_orientation(
     patch: LocalPatch,
     r: int,
@@ -156,8 +129,6 @@ def estimate_orientation(
     allowed: np.ndarray | None = None,
     above_floor: np.ndarray | None = None,
     seed_search_px: int = 0,
-    inner_walls_around: bool = False,
-    inner_wall_min_m: float = 0.010,
 ) -> OrientationEstimate | None:
     """Orientation at patch pixel (r, c) from the window of radius radius_px; None if no region.
 
@@ -165,10 +136,7 @@ def estimate_orientation(
     wall's top next to a part as high is not part of it). above_floor (patch-shaped bool, outer
     grasps): the only ones a part region may hold (the floor around a thin part is not part of it;
     it still sets the threshold's low level). seed_search_px: when no such pixel lies within 2 px of
-    (r, c), the region starts at the nearest one within this many pixels (0: none).
-    inner_walls_around (inner grasps): the top of the hole's walls is the median height of the
-    walls met first on rays out from (r, c), at least inner_wall_min_m above the hole's floor there
-    (False: the window's highest surface, which a higher neighbour beside the holed part sets)."""
+    (r, c), the region starts at the nearest one within this many pixels (0: none)."""
     h, w = patch.shape
     r0, r1 = max(r - radius_px, 0), min(r + radius_px + 1, h)
     c0, c1 = max(c - radius_px, 0), min(c + radius_px + 1, w)
@@ -181,7 +149,7 @@ def estimate_orientation(
     rc, cc = r - r0, c - c0
     part = val if above_floor is None or grasp is not GraspType.OUTER else val & above_floor[r0:r1, c0:c1]
     if grasp is GraspType.OUTER:
-        cw = part[_around(rc, cc)]
+        cw = part[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3]
         if not cw.any():
             # the maximum of C lies where no part may be (the floor in a ring's hole, a gap between
             # parts): the region starts at the nearest pixel that may hold one
@@ -189,19 +157,14 @@ def estimate_orientation(
             if near is None:
                 return None
             rc, cc = near
-            cw = part[_around(rc, cc)]
+            cw = part[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3]
         # the upper surface when the window straddles a step (the peak of C can sit on the edge
         # between a part and a lower neighbour): the grasp is on the higher one
-        top = quantile(hgt[_around(rc, cc)][cw], 0.8)
+        top = quantile(hgt[max(rc - 2, 0) : rc + 3, max(cc - 2, 0) : cc + 3][cw], 0.8)
         low = quantile(hgt[val], 0.05)
     else:
+        top = quantile(hgt[val], 0.95)
         low = quantile(hgt[val], 0.05)
-        # walls rise inner_wall_min_m above the hole's floor at the hypothesis (not the window's
-        # low level: that can be the bin floor beside a holed part lying on something)
-        floor = quantile(hgt[_around(rc, cc)][val[_around(rc, cc)]], 0.5)
-        top = _first_walls_top(hgt, val, rc, cc, floor + inner_wall_min_m) if inner_walls_around and np.isfinite(floor) else np.nan
-        if not np.isfinite(top):
-            top = quantile(hgt[val], 0.95)
     thr = 0.5 * (top + low)
     if grasp is GraspType.OUTER:
         # a lower neighbour touching the part is not part of it: the region reaches at most

@@ -75,12 +75,6 @@ class VisionParams:
     tilt_angles_deg: tuple[float, ...] = (20.0, 35.0)
     tilt_wall_zone_m: float = 0.07
     tilt_column_step_m: float = 0.01  # unseen space below each point sampled every this much depth (m)
-    # inner grasps, > 0: the hole's walls are those around it: the region's threshold halfway up to
-    # the walls met first on rays out from the hypothesis, the grasped surface their depth within
-    # this many pixels of the hole (0: the window's highest surface and all of its walls, the
-    # paper's; a higher neighbour beside a rod lying on the floor then puts the threshold above the
-    # rod, whose bore merges with the floor, or its walls out of the jaws' reach)
-    inner_rim_px: int = 4
     # inner grasps: the jaws open only against walls whose top lies at most this far below the
     # grasped surface (a lower one, e.g. a part seen through the hole or the lower of two parts
     # beside a gap, passes under jaw tips that stop at the grip depth); inf: any wall the region holds

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import cv2
-import numpy as np
-
 from binpick.geometry.camera import PinholeCamera
 from services.vision.algorithm.kernel import GraspType
 from services.vision.algorithm.order_stats import median
@@ -13,14 +10,13 @@ from services.vision.algorithm.patch import LocalPatch
 
 
 def grasp_surface(patch: LocalPatch, est: OrientationEstimate, grasp: GraspType, camera: PinholeCamera, z_window_m: float,
-                  depth0_m: float, rim_px: int = 0) -> tuple[float | None, tuple[float, float] | None]:
+                  depth0_m: float) -> tuple[float | None, tuple[float, float] | None]:
     """(depth of the grasped surface in m, initial grasp centre (X_C, Y_C) in m), or (None, None).
 
     Outer grasps: the centre is the part region's centroid (the hypothesis can sit anywhere on the
     plateau of C that a part smaller than the kernel's centre disc produces; the gripper centres
     itself across the part later), z the median depth within z_window_m of it. Inner grasps: z is
-    the median depth of the hole's walls (rim_px > 0: only those within rim_px pixels of the hole,
-    not a higher neighbour elsewhere in the window), the centre the hole region's centroid."""
+    the median depth of the hole's walls, the centre the hole region's centroid."""
     if grasp is GraspType.OUTER:
         r0, r1, c0, c1 = est.window  # the region lies inside the analysed window
         win = (slice(r0, r1), slice(c0, c1))
@@ -37,9 +33,6 @@ def grasp_surface(patch: LocalPatch, est: OrientationEstimate, grasp: GraspType,
     walls = est.solid & patch.valid
     if not walls.any():
         return None, None
-    if rim_px > 0:
-        rim = walls & (cv2.dilate(est.region.astype(np.uint8), np.ones((2 * rim_px + 1, 2 * rim_px + 1), np.uint8)) > 0)
-        walls = rim if rim.any() else walls
     z_top = median(patch.depth_m[walls])
     hr, hc = est.region.nonzero()
     uc, vc = hc.mean() + patch.c0, hr.mean() + patch.r0

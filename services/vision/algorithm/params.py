@@ -83,15 +83,16 @@ class VisionParams:
     # sides at right angles to the closing direction): a bore, not a slot between two parts
     inner_closed_hole: bool = True
     # ... and as wide along the closing direction as across it within this, measured through its
-    # middle (a bore seen end-on; a bore tilted 20-40 deg looks narrower along its tilt, gaps
-    # between rods are seldom as wide one way as the other); inf: any shape
+    # middle, where the jaws then go down (a bore seen end-on; a bore tilted 20-40 deg looks
+    # narrower along its tilt, gaps between rods are seldom as wide one way as the other); inf: any
     inner_roundness_max_m: float = 0.006
     # ... and the part's face around the hole (a ring from 3 to 12 mm outside its wall, within 25 mm
     # of the grasped surface's depth) level within this: a rod held by the bore of a rod lying
     # tilted hangs tilted in the jaws (seated 1 of 8 such picks, 13 of 16 held within 10 deg of
     # level). It replaced a test of the four contacts' depths (12 mm), which the flying pixels at the
-    # rim's edge made noisy: on the first frames of 42 piles 20 poses on flat bores with the face
-    # test, 17 with both, and no more on tilted ones. inf: any tilt
+    # rim's edge made noisy. First frames of identical_metal piles 0-29, valid poses on bores within
+    # 10 deg of level / tilted more / on no bore: 10 / 9 / 9 with the rim-depth test, 12 / 0 / 4 with
+    # the roundness and this test. inf: any tilt
     inner_surface_tilt_max_deg: float = 10.0
     inner_tilt_ring_m: tuple[float, float] = (0.003, 0.012)
     inner_tilt_depth_window_m: float = 0.025

@@ -11,18 +11,26 @@ One run's median over a pile's 3-6 cycles says little; the pooled figures are th
 The figures depend on the machine's load: run it on a quiet machine (with autogroups, a job in
 another terminal competes as a group whatever its niceness; ``echo 19 > /proc/self/autogroup`` in
 that terminal makes it yield).
+
+``--busy-loops N`` measures the opposite: N busy loops (``python3 -c 'while True: pass'``, niceness
+0, each in a session of its own, as a second terminal would start them) compete for the cores for
+the whole run. Every pile's recording is read through with ``mcap``'s own reader either way (is it
+finalised, does every message come out).
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import re
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+from mcap.reader import make_reader
 
 _SIM_DONE = re.compile(r"done: (\d+) steps, real-time factor ([\d.]+), late ticks (\d+)")
 
@@ -48,6 +56,41 @@ def sim_log_figures(path: Path) -> tuple[float | None, int | None]:
     return (float(done[-1][1]), int(done[-1][2])) if done else (None, None)
 
 
+BUSY_LOOP = "while True: pass"
+
+
+@contextlib.contextmanager
+def busy_loops(n: int) -> Iterator[list[int]]:
+    """``n`` busy-loop processes at niceness 0, each in a session (and autogroup) of its own, for
+    the block's duration; their pids."""
+    procs = [subprocess.Popen([sys.executable, "-c", BUSY_LOOP], start_new_session=True,
+                              stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for _ in range(n)]
+    try:
+        yield [p.pid for p in procs]
+    finally:
+        for p in procs:
+            p.kill()
+        for p in procs:
+            p.wait()
+
+
+def recording_check(path: Path) -> dict:
+    """Read a recording through with ``mcap``'s reader: finalised (its summary is there), messages
+    read, and the error that stopped the reader, if one did."""
+    if not path.exists():
+        return {"finalised": False, "messages": 0, "error": "no recording"}
+    out = {"finalised": False, "messages": 0, "error": None}
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            out["finalised"] = reader.get_summary() is not None
+            for _ in reader.iter_messages():
+                out["messages"] += 1
+    except Exception as exc:  # what a reader of the file would meet
+        out["error"] = f"{type(exc).__name__}: {exc}"
+    return out
+
+
 def run_pile(seed: int, run_dir: Path, args: argparse.Namespace, sequential: bool) -> dict:
     argv = [sys.executable, "-m", "binpick.cli.main", "demo", "--seed", str(seed), "--scenario", args.scenario,
             "--parts", str(args.parts), "--run-dir", str(run_dir), "--max-wall-s", str(args.max_wall_s)]
@@ -69,6 +112,7 @@ def run_pile(seed: int, run_dir: Path, args: argparse.Namespace, sequential: boo
         "parts_in_bin_at_end": s.get("parts_in_bin_at_end"), "parts_in_pile": s.get("parts_in_pile"),
         "finished": s["finished"], "real_time_factor": real_time_factor, "late_ticks": late_ticks,
         "drive_faults": controller_log.count("drive fault at step"),
+        "recording": recording_check(run_dir / "demo.mcap"),
     }
 
 
@@ -89,6 +133,7 @@ def pooled(runs: list[dict]) -> dict:
         "vision_ms_median_per_run": [round(r["vision_ms_median"], 1) for r in ok],
         "real_time_factor_min": min((r["real_time_factor"] for r in ok if r["real_time_factor"] is not None), default=None),
         "drive_faults": sum(r["drive_faults"] for r in ok),
+        "recordings_read_through": sum(1 for r in ok if r["recording"]["finalised"] and r["recording"]["error"] is None),
     }
 
 
@@ -96,7 +141,8 @@ def _line(name: str, p: dict) -> str:
     return (f"{name:10s} {p['attempts']:3d} attempts, {p['successes']:3d} placed; {p['cycles']:3d} cycles: dead time median "
             f"{p['dead_time_ms_median']:.1f} ms, mean {p['dead_time_ms_mean']:.1f} ms, p90 {p['dead_time_ms_p90']:.1f} ms, "
             f"{p['cycles_without_wait']} without a wait; cycle {p['cycle_time_s_median_of_runs']:.3f} s; "
-            f"drive faults {p['drive_faults']}; slowest real-time factor {p['real_time_factor_min']}")
+            f"drive faults {p['drive_faults']}; slowest real-time factor {p['real_time_factor_min']}; "
+            f"recordings finalised and read through {p['recordings_read_through']} of {p['runs'] - p['runs_failed']}")
 
 
 def main(argv: list[str]) -> int:
@@ -107,12 +153,33 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--parts", type=int, default=12, help="(default: %(default)s)")
     parser.add_argument("--with-sequential", action="store_true", help="also run every pile as the sequential baseline")
     parser.add_argument("--max-wall-s", type=float, default=300.0, help="wall-time limit per pile (default: %(default)s)")
+    parser.add_argument("--busy-loops", type=int, default=0, metavar="N",
+                        help="N busy loops compete for the cores during the whole run (default: %(default)s)")
     parser.add_argument("--run-root", type=Path, default=None, help="folder for the runs (default: runs/bench_realtime_<time>)")
     parser.add_argument("--out", type=Path, default=Path("out/bench_realtime.json"), help="(default: %(default)s)")
     args = parser.parse_args(argv)
     root = args.run_root or Path("runs") / time.strftime("bench_realtime_%Y%m%d_%H%M%S")
     modes = [("pipelined", False)] + ([("sequential", True)] if args.with_sequential else [])
-    result: dict = {"seeds": args.seeds, "scenario": args.scenario, "parts": args.parts, "run_root": str(root)}
+    result: dict = {"seeds": args.seeds, "scenario": args.scenario, "parts": args.parts, "run_root": str(root),
+                    "busy_loops": args.busy_loops}
+    with busy_loops(args.busy_loops) as pids:
+        if pids:
+            print(f"{len(pids)} busy loops running (pids {', '.join(map(str, pids))})", flush=True)
+        _run_modes(args, root, modes, result)
+    print()
+    for name, _ in modes:
+        print(_line(name, result[name]["pooled"]))
+    if args.with_sequential:
+        ratio = result["pipelined"]["pooled"]["cycle_time_s_median_of_runs"] / result["sequential"]["pooled"]["cycle_time_s_median_of_runs"]
+        result["cycle_time_ratio_pipelined_over_sequential"] = ratio
+        print(f"cycle time pipelined / sequential: {ratio:.3f} (gain {100 * (1 - ratio):.1f}%)")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2))
+    print(f"\nwritten to {args.out}; runs in {root}")
+    return 0 if all(result[name]["pooled"]["runs_failed"] == 0 for name, _ in modes) else 1
+
+
+def _run_modes(args: argparse.Namespace, root: Path, modes: list[tuple[str, bool]], result: dict) -> None:
     t0 = time.monotonic()
     for name, sequential in modes:
         runs = []
@@ -127,17 +194,6 @@ def main(argv: list[str]) -> int:
                       f"real-time factor {r['real_time_factor']}, {r['parts_in_bin_at_end']} of {r['parts_in_pile']} left "
                       f"({time.monotonic() - t0:.0f} s)", flush=True)
         result[name] = {"pooled": pooled(runs), "runs": runs}
-    print()
-    for name, _ in modes:
-        print(_line(name, result[name]["pooled"]))
-    if args.with_sequential:
-        ratio = result["pipelined"]["pooled"]["cycle_time_s_median_of_runs"] / result["sequential"]["pooled"]["cycle_time_s_median_of_runs"]
-        result["cycle_time_ratio_pipelined_over_sequential"] = ratio
-        print(f"cycle time pipelined / sequential: {ratio:.3f} (gain {100 * (1 - ratio):.1f}%)")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=2))
-    print(f"\nwritten to {args.out}; runs in {root}")
-    return 0 if all(result[name]["pooled"]["runs_failed"] == 0 for name, _ in modes) else 1
 
 
 if __name__ == "__main__":

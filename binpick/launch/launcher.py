@@ -26,7 +26,7 @@ from pathlib import Path
 from binpick.launch.deployment import Deployment, ServiceSpec
 from binpick.launch.errors import LaunchError
 from binpick.launch.process import ManagedProcess, describe_exit
-from binpick.launch.progress import ProgressProbe, StallWatch
+from binpick.launch.progress import ProgressProbe, StallWatch, main_thread_cpu_s
 from binpick.launch.running_cell import announce, runs_root, withdraw
 from binpick.transport import AliveWatcher, ZenohSettings, close_session, open_session
 
@@ -278,7 +278,7 @@ class Launcher:
             if run.alive_at_s is None or now - run.alive_at_s < self.stalls.restart_s:
                 self.stalls.reset(token, now)  # still settling in after its start
                 continue
-            verdict = self.stalls.update(token, now, progressed, waiting)
+            verdict = self.stalls.update(token, now, progressed, waiting, main_thread_cpu_s(run.process.pid))
             if verdict == "stall":
                 self.stall_count[run.spec.name] = self.stall_count.get(run.spec.name, 0) + 1
                 self._say(run.spec.name, "stalled", f"alive but no progress for {self.stalls.stalled_for_s(token, now) * 1e3:.0f} ms "
@@ -287,7 +287,7 @@ class Launcher:
                 self._say(run.spec.name, "resumed", f"progressing again (pid {run.process.pid})")
             elif verdict == "restart":
                 run.stall_restart = True
-                self._say(run.spec.name, "stall_restart", f"no progress for {self.stalls.restart_s:g} s: stopping pid {run.process.pid} to restart it")
+                self._say(run.spec.name, "stall_restart", f"no progress for {self.stalls.stalled_for_s(token, now):.1f} s: stopping pid {run.process.pid} to restart it")
                 run.process.begin_stop(now, self._grace())
 
     def _poll_until(self, done: Callable[[], bool], poll_s: float = 0.02) -> None:

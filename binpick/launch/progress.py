@@ -9,6 +9,7 @@ came since the last poll, and the recorder's stats key gives its backlog and wha
 """
 from __future__ import annotations
 
+import os
 import threading
 from dataclasses import dataclass
 
@@ -23,6 +24,12 @@ RESTART_S = 2.0
 # vision answers a request in 75-200 ms in the running cell (it waits for n new frames and computes):
 # a report at 100 ms would name every request a stall
 REPORT_S_BY_SERVICE = {"vision": 0.5}
+# A service whose compute thread is using CPU is working, not stalled: vision starved of CPU by
+# other work on the machine (two busy loops) took 1-4 s over a pose, and restarting it lost the
+# pose and cost a 10 s start. Up to this long without a result, then it is restarted all the same.
+COMPUTE_LIMIT_S_BY_SERVICE = {"vision": 30.0}
+# the compute thread used CPU this recently: it is computing (the kernel counts CPU in 10 ms ticks)
+COMPUTING_WITHIN_S = 0.5
 
 
 @dataclass
@@ -30,30 +37,64 @@ class _Watched:
     last_progress_s: float
     reported: bool = False
     restarted: bool = False
+    cpu_s: float | None = None          # the compute thread's CPU time at the last look
+    last_cpu_change_s: float = -1e9     # when it last grew
+
+
+def main_thread_cpu_s(pid: int | None) -> float | None:
+    """CPU time (user + system, s) of a process's main thread, where a service computes (Zenoh's
+    threads take the messages); None when it cannot be read (not Linux, the process gone)."""
+    if pid is None:
+        return None
+    try:
+        with open(f"/proc/{pid}/task/{pid}/stat", "rb") as f:
+            fields = f.read().rsplit(b")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 class StallWatch:
     """Per service: how long work has waited without progress; says when to report and restart."""
 
-    def __init__(self, report_s: float = REPORT_S, restart_s: float = RESTART_S, report_s_by_service: dict[str, float] | None = None):
+    def __init__(self, report_s: float = REPORT_S, restart_s: float = RESTART_S, report_s_by_service: dict[str, float] | None = None,
+                 compute_limit_s_by_service: dict[str, float] | None = None):
         self.report_s = report_s
         self.restart_s = restart_s
         self.report_s_by_service = dict(REPORT_S_BY_SERVICE if report_s_by_service is None else report_s_by_service)
+        self.compute_limit_s_by_service = dict(COMPUTE_LIMIT_S_BY_SERVICE if compute_limit_s_by_service is None
+                                               else compute_limit_s_by_service)
         self._watched: dict[str, _Watched] = {}
 
     def reset(self, service: str, now_s: float) -> None:
         """A (re)started service: its clock starts now."""
         self._watched[service] = _Watched(now_s)
 
-    def update(self, service: str, now_s: float, progressed: bool, work_waiting: bool) -> str | None:
+    def update(self, service: str, now_s: float, progressed: bool, work_waiting: bool, cpu_s: float | None = None) -> str | None:
         """``"stall"`` once the service has made no progress for report_s while work waited,
-        ``"restart"`` once that reaches restart_s, ``"resumed"`` when a reported stall ends, else None."""
+        ``"restart"`` once that reaches restart_s, ``"resumed"`` when a reported stall ends, else None.
+
+        ``cpu_s``: the CPU time of the service's compute thread. For a service with a compute limit,
+        time during which that grew is work, not a stall: the thresholds count from when it stopped
+        growing, and only the compute limit counts all the time without progress."""
         w = self._watched.setdefault(service, _Watched(now_s))
+        if cpu_s is not None:
+            if w.cpu_s is not None and cpu_s > w.cpu_s:
+                w.last_cpu_change_s = now_s
+            w.cpu_s = cpu_s
         if progressed or not work_waiting:
             was = w.reported
             w.last_progress_s, w.reported, w.restarted = now_s, False, False
             return "resumed" if was else None
         waited = now_s - w.last_progress_s
+        limit_s = self.compute_limit_s_by_service.get(service)
+        if limit_s is not None:
+            if waited >= limit_s and not w.restarted:
+                w.restarted = True
+                return "restart"
+            if now_s - w.last_cpu_change_s <= COMPUTING_WITHIN_S:
+                return None  # computing
+            waited = now_s - max(w.last_progress_s, w.last_cpu_change_s)
         if waited >= self.restart_s and not w.restarted:
             w.restarted = True
             return "restart"

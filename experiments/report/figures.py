@@ -314,9 +314,14 @@ def realtime(data: dict) -> Measured:
         values[f"{mode} cycle time median of runs"] = value(p["cycle_time_s_median_of_runs"], "s", p["runs"])
         values[f"{mode} drive faults"] = value(p["drive_faults"], "faults")
         cycles += p["cycles"]
+        read = p.get("recordings_read_through")
         parts.append(f"{mode}: dead time per cycle pooled over {p['cycles']} cycles median {_g(p['dead_time_ms_median'], 2)} ms, "
-                     f"mean {_g(p['dead_time_ms_mean'], 2)} ms; {p['successes']} of {p['attempts']} placed; cycle "
-                     f"{_g(p['cycle_time_s_median_of_runs'], 4)} s; {p['drive_faults']} drive faults; {p['runs_failed']} runs failed")
+                     f"mean {_g(p['dead_time_ms_mean'], 2)} ms; {p['successes']} of {p['attempts']} placed "
+                     f"({_pct(rate(p['successes'], p['attempts']))}); cycle "
+                     f"{_g(p['cycle_time_s_median_of_runs'], 4)} s; {p['drive_faults']} drive faults; {p['runs_failed']} runs failed"
+                     + ("" if read is None else f"; recordings finalised and read through by mcap's reader: {read} of {p['runs'] - p['runs_failed']}"))
+    if data.get("busy_loops"):
+        parts.insert(0, f"{data['busy_loops']} busy loops competing for the cores")
     if "cycle_time_ratio_pipelined_over_sequential" in data:
         gain = 1 - data["cycle_time_ratio_pipelined_over_sequential"]
         values["cycle time gain"] = value(gain, "fraction")
@@ -453,6 +458,10 @@ FIGURES: tuple[FigureSpec, ...] = (
     FigureSpec("realtime", "the cell in real time (`binpick demo` per pile, the secure layout: mutual TLS, access control, the drives and the controller linked straight), all_mixed piles of 12, pipelined and sequential on the same piles, SCHED_FIFO",
                ("binpick", "bench", "realtime", "--seeds", "0-4", "--with-sequential"),
                ("binpick", "bench", "realtime", "--seeds", "0", "--with-sequential"),
+               bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), realtime, long=True),
+    FigureSpec("realtime-starved", "the cell in real time as above, pipelined, with two busy loops (niceness 0, each in a session of its own) competing for the 2 cores",
+               ("binpick", "bench", "realtime", "--seeds", "0-7", "--busy-loops", "2"),
+               ("binpick", "bench", "realtime", "--seeds", "0", "--busy-loops", "2"),
                bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), realtime, long=True),
     FigureSpec("kinematics", "kinematics and deflection model per call",
                ("binpick", "bench", "kinematics"), ("binpick", "bench", "kinematics", "--calls", "1000"),

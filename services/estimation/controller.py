@@ -39,6 +39,7 @@ class Controller:
         self.view = CameraView(arm)
         self.lockstep = lockstep
         self.vision = self._new_vision_link()
+        self._vision_request: VisionRequestOut | None = None  # the last request sent, to ask again
         self._program_factory = program
         self._program: Generator | None = None
         self.frame: SensorFrame | None = None
@@ -54,6 +55,9 @@ class Controller:
         self._recovered_at_step = -1
         self._reset_until_step = -1  # commands up to this step ask the drives to leave their fault
         self._attempt_open = False
+        # failed attempts since the last placed part, across program restarts: a drive fault restarts
+        # the program (and its own count) but counts towards the end of the run like a failed attempt
+        self.failed_in_row = 0
         self.held_X_GO: np.ndarray | None = None  # the held part's estimated pose in G, for the view (binpick.viz)
         self._sensor_restart: tuple[np.ndarray | None] | None = None  # the sensors started over, not yet resumed from
 
@@ -92,9 +96,7 @@ class Controller:
             try:
                 next(self._program)
             except StopIteration as stop:
-                self.finished = True
-                self.finish_reason = stop.value or "program ended"
-                self.event("run", "end", self.finish_reason)
+                self._finish(stop.value or "program ended")
         sp = self.setpoint
         out.position_rad, out.velocity_rad_s, out.acceleration_rad_s2 = sp.position_rad, sp.velocity_rad_s, sp.acceleration_rad_s2
         out.finished = self.finished
@@ -126,9 +128,16 @@ class Controller:
         self.count("drive_fault_recoveries")
         if self._attempt_open:
             self.event("attempt", "end", DRIVE_FAULT_DETAIL)
-        self.event("run", "instant", f"drive fault at step {fault_step} ({message}): program restarted from the setpoint the drives hold")
+        else:
+            self.failed_in_row += 1  # between attempts (a push, a move to the drop pose): failed work all the same
         if self._program is not None:
             self._program.close()
+        if self.failed_in_row >= self.config.max_consecutive_failures:
+            self.event("run", "instant", f"drive fault at step {fault_step} ({message})")
+            self._finish(f"stopped after {self.failed_in_row} failed attempts in a row (the last a drive fault)")
+            self._hold_at(q_held if q_held is not None else frame.q_rad)
+            return
+        self.event("run", "instant", f"drive fault at step {fault_step} ({message}): program restarted from the setpoint the drives hold")
         self._start_program(frame, q_held)
 
     def on_sensor_restart(self, q_held_rad: np.ndarray | None = None) -> None:
@@ -160,11 +169,19 @@ class Controller:
     def _start_program(self, frame: SensorFrame, q_start_rad: np.ndarray | None = None) -> None:
         """A new program run from the arm at rest at ``q_start_rad`` (default: where the frame's
         encoders have it; the first frame, or after a fault the drives did not say where they hold)."""
-        q = np.asarray(frame.q_rad if q_start_rad is None else q_start_rad, float).copy()
-        self.motion = JointMotion(q, self.limits, self.config.dt_s)
-        self.setpoint = MotionSample(q, np.zeros_like(q), np.zeros_like(q))
+        self._hold_at(frame.q_rad if q_start_rad is None else q_start_rad)
         self.vision = self._new_vision_link()
         self._program = self._program_factory(self)
+
+    def _hold_at(self, q_rad: np.ndarray) -> None:
+        q = np.asarray(q_rad, float).copy()
+        self.motion = JointMotion(q, self.limits, self.config.dt_s)
+        self.setpoint = MotionSample(q, np.zeros_like(q), np.zeros_like(q))
+
+    def _finish(self, reason: str) -> None:
+        self.finished = True
+        self.finish_reason = reason
+        self.event("run", "end", reason)
 
     def deliver_vision(self, reply: VisionPose) -> None:
         if not self.vision.deliver(reply, self.frame.stamp_ns if self.frame else 0):
@@ -181,6 +198,8 @@ class Controller:
     def event(self, phase: str, edge: str, detail: str = "", dead_time_s: float = 0.0) -> None:
         if phase == "attempt" and edge in ("start", "end"):
             self._attempt_open = edge == "start"
+            if edge == "end":
+                self.failed_in_row = 0 if detail.startswith("placed") else self.failed_in_row + 1
         self._out.events.append(CycleEventOut(phase, edge, detail, dead_time_s))
 
     def command_gripper(self, action: str) -> None:
@@ -200,6 +219,18 @@ class Controller:
         frames_from_ns = None if frames_after_ns is None else min(int(frames_after_ns), self.now_ns)
         self._out.vision_request = VisionRequestOut(grasp_type, self.now_ns, list(exclude_p_W or []), exclude_radius_m, frames_from_ns)
         self.vision.requested(self.now_ns, frames_from_ns)
+        self._vision_request = self._out.vision_request
+        self.count("vision_requests")
+
+    def ask_vision_again(self) -> None:
+        """The outstanding request once more, for the same frames (it timed out: vision may have
+        restarted and lost it, or be starved of CPU and still computing it, whose reply is taken too)."""
+        last = self._vision_request
+        if last is None or self.vision.pending_stamp_ns is None:
+            raise RuntimeError("no vision request to ask again")
+        frames_from_ns = self.vision.pending_frames_from_ns
+        self._out.vision_request = VisionRequestOut(last.grasp_type, self.now_ns, list(last.exclude_p_W), last.exclude_radius_m, frames_from_ns)
+        self.vision.requested(self.now_ns, frames_from_ns, again=True)
         self.count("vision_requests")
 
     def publish_inertial(self, estimate: InertialEstimateOut) -> None:

@@ -52,14 +52,27 @@ class VisionLink:
         self.timeout_ns = int(round(timeout_s * 1e9))
         self.pending_stamp_ns: int | None = None
         self._pending_frames_from_ns = 0
+        # the stamps of the requests of the current wait: a request asked again after a timeout
+        # keeps its frames, so a late reply to an earlier one describes the scene as well
+        self._answerable_ns: set[int] = set()
         self._reply: VisionPose | None = None
         self._effective_ns = 0
         self.replies_ignored = 0
 
-    def requested(self, stamp_ns: int, frames_from_ns: int | None = None) -> None:
+    def requested(self, stamp_ns: int, frames_from_ns: int | None = None, again: bool = False) -> None:
+        """A request at ``stamp_ns`` for frames from ``frames_from_ns`` on (default: its own time).
+        ``again``: the outstanding request asked once more (after a timeout; real time), for the
+        same frames: a reply to it or to any earlier request of this wait is taken."""
+        if not again or self.pending_stamp_ns is None:
+            self._answerable_ns = set()
+        self._answerable_ns.add(stamp_ns)
         self.pending_stamp_ns = stamp_ns
         self._pending_frames_from_ns = stamp_ns if frames_from_ns is None else min(frames_from_ns, stamp_ns)
         self._reply = None
+
+    @property
+    def pending_frames_from_ns(self) -> int:
+        return self._pending_frames_from_ns
 
     @property
     def deadline_ns(self) -> int | None:
@@ -74,7 +87,7 @@ class VisionLink:
 
     def deliver(self, reply: VisionPose, now_ns: int) -> bool:
         """Hand a reply to the link; False (and counted) if it answers no outstanding request."""
-        if self.pending_stamp_ns is None or reply.request_stamp_ns != self.pending_stamp_ns or self._reply is not None:
+        if self.pending_stamp_ns is None or reply.request_stamp_ns not in self._answerable_ns or self._reply is not None:
             self.replies_ignored += 1
             return False
         self._reply = reply
@@ -86,6 +99,7 @@ class VisionLink:
         if self._reply is None or now_ns < self._effective_ns:
             return None
         reply, self._reply, self.pending_stamp_ns = self._reply, None, None
+        self._answerable_ns = set()
         return reply
 
     def timed_out(self, now_ns: int) -> bool:

@@ -20,6 +20,42 @@ def test_stall_watch_reports_at_100_ms_restarts_at_2_s_and_sees_it_resume():
     assert said == [(0.1, "stall"), (2.0, "restart"), (2.5, "resumed")]
 
 
+def test_a_service_computing_is_not_stalled_until_its_compute_limit():
+    """Vision starved of CPU (two busy loops on the machine) takes seconds over a pose: while its
+    compute thread's CPU time grows it is working, so no report and no restart before the limit;
+    the idle thresholds count from when it stopped computing."""
+    w = StallWatch(report_s=0.1, restart_s=2.0, report_s_by_service={"vision": 0.5}, compute_limit_s_by_service={"vision": 30.0})
+    said = []
+    for i in range(600):  # 10 ms ticks; a request waits from 0; CPU grows until 3 s, then the thread is stuck
+        t = 0.01 * i
+        verdict = w.update("vision", t, progressed=False, work_waiting=True, cpu_s=0.02 * min(i, 300))
+        if verdict:
+            said.append((round(t, 2), verdict))
+    assert said == [(3.51, "stall"), (5.0, "restart")]  # 0.5 s and 2 s after the CPU stopped growing
+    w = StallWatch(compute_limit_s_by_service={"vision": 30.0})
+    said = [(round(0.1 * i, 1), v) for i in range(400)
+            if (v := w.update("vision", 0.1 * i, progressed=False, work_waiting=True, cpu_s=0.01 * i))]
+    assert said == [(30.0, "restart")]  # computing forever: restarted at the limit
+
+
+def test_the_compute_grace_is_only_for_the_services_given_one():
+    w = StallWatch(report_s=0.1, restart_s=2.0, compute_limit_s_by_service={"vision": 30.0})
+    said = [(round(0.01 * i, 2), v) for i in range(300)
+            if (v := w.update("controller", 0.01 * i, progressed=False, work_waiting=True, cpu_s=0.01 * i))]
+    assert said == [(0.1, "stall"), (2.0, "restart")]  # a controller that sends no command stalls the arm
+
+
+def test_the_main_thread_cpu_of_this_process_grows_while_it_computes():
+    import os
+    from binpick.launch.progress import main_thread_cpu_s
+    before = main_thread_cpu_s(os.getpid())
+    t_end = time.thread_time() + 0.05
+    while time.thread_time() < t_end:
+        pass
+    assert main_thread_cpu_s(os.getpid()) > before
+    assert main_thread_cpu_s(2 ** 22 + 7) is None  # no such process
+
+
 def test_no_work_is_no_stall():
     w = StallWatch()
     assert all(w.update("vision", 0.05 * i, progressed=False, work_waiting=False) is None for i in range(100))

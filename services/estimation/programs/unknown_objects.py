@@ -50,24 +50,25 @@ class Tare:
     mass_kg: float
 
 
-def wait_vision(ctl: Controller, grasp_type: str) -> Generator[None, None, VisionPose]:
-    """Hold until the outstanding request's reply takes effect; ask again after a timeout."""
+def wait_vision(ctl: Controller) -> Generator[None, None, VisionPose]:
+    """Hold until the outstanding request's reply takes effect; ask again, for the same frames,
+    after a timeout."""
     while True:
         reply = ctl.vision.take(ctl.now_ns)
         if reply is not None:
             return reply
         if ctl.vision.timed_out(ctl.now_ns):
             ctl.count("vision_timeouts")
-            ctl.request_vision(grasp_type)
+            ctl.ask_vision_again()
         yield from hold(ctl)
 
 
-def wait_vision_logged(ctl: Controller, grasp_type: str, ready: VisionPose | None = None) -> Generator[None, None, VisionPose]:
+def wait_vision_logged(ctl: Controller, ready: VisionPose | None = None) -> Generator[None, None, VisionPose]:
     """:func:`wait_vision` between "wait_vision" events; the end event carries the robot's dead time.
     ``ready``: a reply already taken, used without waiting (dead time 0)."""
     t0 = ctl.now_ns
     ctl.event("wait_vision", "start")
-    reply = ready if ready is not None else (yield from wait_vision(ctl, grasp_type))
+    reply = ready if ready is not None else (yield from wait_vision(ctl))
     ctl.event("wait_vision", "end", reply.status, dead_time_s=(ctl.now_ns - t0) * 1e-9)
     return reply
 
@@ -122,7 +123,7 @@ def wait_for_pose(ctl: Controller, grasp_type: str, no_pose_in_row: int,
     run should end, (the last reply, replies without a pose in a row, the reason)."""
     cfg = ctl.config
     while True:
-        reply = yield from wait_vision_logged(ctl, grasp_type, ready=first)
+        reply = yield from wait_vision_logged(ctl, ready=first)
         first = None
         if reply.status == "bin empty":
             return reply, no_pose_in_row, "bin empty"

@@ -77,10 +77,13 @@ def exit_status(finished: str, last_attempt_detail: str, drive_faults: int) -> t
 # Real time on a busy machine: the 2 ms loop first, then the emulated drives (both SCHED_FIFO, as
 # a real-time controller and the robot's own hardware would be), then vision, ahead of the emulated
 # Kinect's renderer (-10): vision's bursts are on the robot's path, a frame dropped meanwhile is not.
+# The recorder at the renderer's level: at 0, beside two busy loops, it got a tenth of the 0.36 of a
+# core it needs and dropped 45% of the run's messages at its stop.
 REALTIME_SCHEDULING = {
     "controller": ["--rt-priority", "20"],
     "sim": ["--rt-priority", "10"],
     "vision": ["--nice", "-15"],
+    "recorder": ["--nice", "-10"],
 }
 
 
@@ -103,8 +106,10 @@ def deployment(args, endpoint: str) -> dict:
         vision += REALTIME_SCHEDULING["vision"]
     services = []
     if not args.no_record:
-        services.append({"name": "recorder", "argv": ["binpick", "record", "-k", "binpick/{cell}/**", "-o", "{run_dir}/demo.mcap"],
-                         "startup_timeout_s": 20})
+        recorder = ["binpick", "record", "-k", "binpick/{cell}/**", "-o", "{run_dir}/demo.mcap"]
+        if mode == "realtime":
+            recorder += REALTIME_SCHEDULING["recorder"]
+        services.append({"name": "recorder", "argv": recorder, "startup_timeout_s": 20})
     if args.foxglove is not None:  # a viewer: not waited for, and its failure never stops the cell
         services.append({"name": "foxglove", "argv": ["binpick", "foxglove", "--port", str(args.foxglove)],
                          "liveliness": None, "critical": False, "identity": "viewer"})

@@ -133,12 +133,14 @@ class ProgressProbe:
         self._cell = cell
         self._steps = _Latest(session, keys.JR3_WRENCH.key(cell))
         self._commands = _Latest(session, keys.ROBOT_COMMAND.key(cell))
-        self._requests = _Latest(session, keys.VISION_REQUEST.key(cell))
+        self._requests = session.declare_subscriber(keys.VISION_REQUEST.key(cell), zenoh.handlers.RingChannel(16))
         # camera info goes with every depth frame (small, unlike the frame): a request waits for
-        # vision only while frames come, else it waits for the camera
-        self._frames = _Latest(session, keys.KINECT_CAMERA_INFO.key(cell))
+        # vision only once the frames it asks for (taken at or after its first allowed stamp) have
+        # come, else it waits for the camera, whose frames come late on a starved machine
+        self._frames = session.declare_subscriber(keys.KINECT_CAMERA_INFO.key(cell), zenoh.handlers.RingChannel(64))
         self._results = _Latest(session, keys.VISION_RESULT.key(cell))
-        self._request_waiting = False
+        self._request: tuple[int, int] | None = None  # the waiting request: (first frame stamp allowed, frames it needs)
+        self._usable_frames = 0
         self._recorder: list[tuple[float, int]] = []  # the recorder's (queue_backlog, recorded), newest last
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -160,17 +162,34 @@ class ProgressProbe:
 
     def observe(self) -> dict[str, tuple[bool, bool]]:
         out = {"controller": (self._commands.came(), self._steps.came())}
-        if self._requests.came():
-            self._request_waiting = True
         answered = self._results.came()
-        if answered:
-            self._request_waiting = False
-        out["vision"] = (answered, self._request_waiting and self._frames.came())
+        out["vision"] = (answered, self._vision_work_waiting(answered))
         with self._lock:
             seen, self._recorder = self._recorder, self._recorder[-1:]
         if len(seen) >= 2:  # progress: it wrote something; work: samples wait in its queue
             out["recorder"] = (seen[-1][1] > seen[0][1], seen[-1][0] > 0.0)
         return out
+
+    def _vision_work_waiting(self, answered: bool) -> bool:
+        """A request waits for vision once the frames it asks for are in: n frames at or after its
+        first allowed stamp (as vision counts them). A reply ends the wait; a newer request starts one."""
+        if answered:
+            self._request = None
+        while (sample := self._requests.try_recv()) is not None:
+            try:
+                req = codec.decode(keys.VISION_REQUEST.msg_type, sample.payload.to_bytes())
+            except Exception:  # a malformed request is vision's to count, not work
+                continue
+            self._request = (int(req.min_frame_stamp_ns) or int(req.header.stamp_ns), int(req.n_frames) or 1)
+            self._usable_frames = 0
+        while (sample := self._frames.try_recv()) is not None:
+            try:
+                stamp = codec.stamp_ns(codec.decode(keys.KINECT_CAMERA_INFO.msg_type, sample.payload.to_bytes()))
+            except Exception:
+                continue
+            if self._request is not None and stamp >= self._request[0]:
+                self._usable_frames += 1
+        return self._request is not None and self._usable_frames >= self._request[1]
 
     def close(self) -> None:
         self._stop.set()

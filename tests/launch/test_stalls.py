@@ -86,3 +86,46 @@ def test_the_probe_sees_a_controller_that_answers_no_step(peer_session):
         assert said[0][1] >= t_stopped + 0.1  # reported once no command came for 100 ms, not before
     finally:
         probe.close()
+
+
+def test_the_probe_counts_a_vision_request_as_work_only_once_its_frames_are_in(peer_session):
+    """On a starved machine the camera's frames come late: a request waits for vision only once n
+    frames taken at or after the first stamp it allows have come, not while older frames arrive."""
+    from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
+
+    from binpick.codec import set_stamp_ns
+    from binpick.msgs.v1 import vision_pb2
+
+    cell = "visionstall"
+    probe = ProgressProbe(peer_session, cell)
+    requests = TypedPublisher(peer_session, keys.VISION_REQUEST, cell)
+    cameras = TypedPublisher(peer_session, keys.KINECT_CAMERA_INFO, cell)
+    results = TypedPublisher(peer_session, keys.VISION_RESULT, cell)
+
+    def frame(stamp_ns: int) -> None:
+        info = CameraCalibration(width=640, height=480, K=[525.0, 0, 319.5, 0, 525.0, 239.5, 0, 0, 1])
+        set_stamp_ns(info, stamp_ns)
+        cameras.put(info)
+
+    def waiting() -> bool:
+        time.sleep(0.15)
+        progressed, work = probe.observe()["vision"]
+        return work
+
+    try:
+        time.sleep(0.3)
+        requests.put(vision_pb2.GripperPoseRequest(header={"stamp_ns": 10_000_000_000}, n_frames=3,
+                                                   min_frame_stamp_ns=9_900_000_000))
+        assert not waiting()
+        for stamp in (9_000_000_000, 9_500_000_000, 9_800_000_000):  # taken before the first frame allowed
+            frame(stamp)
+        assert not waiting()
+        frame(9_950_000_000)
+        frame(10_000_000_000)
+        assert not waiting()  # two of the three frames
+        frame(10_033_000_000)
+        assert waiting()
+        results.put(vision_pb2.GripperPoseResult(request_stamp_ns=10_000_000_000))
+        assert not waiting()
+    finally:
+        probe.close()

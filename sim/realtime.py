@@ -30,6 +30,31 @@ class RealtimeStats:
         return self.sim_s / self.wall_s if self.wall_s > 0 else 0.0
 
 
+class SlipWatch:
+    """Says when the emulator cannot keep real time: the real-time factor over the last stretch of
+    wall time (one ``run`` chunk) below ``min_factor``, at most once per ``every_s`` of wall time."""
+
+    def __init__(self, min_factor: float = 0.95, every_s: float = 10.0):
+        self.min_factor = min_factor
+        self.every_s = every_s
+        self.factor = 1.0  # over the last stretch
+        self._last = RealtimeStats()
+        self._warned_at_s: float | None = None
+
+    def update(self, stats: RealtimeStats) -> str | None:
+        d_sim, d_wall = stats.sim_s - self._last.sim_s, stats.wall_s - self._last.wall_s
+        d_late = stats.late_ticks - self._last.late_ticks
+        self._last = RealtimeStats(stats.steps, stats.late_ticks, stats.sim_s, stats.wall_s, stats.max_lag_s)
+        if d_wall <= 0.0:
+            return None
+        self.factor = d_sim / d_wall
+        if self.factor >= self.min_factor or (self._warned_at_s is not None and stats.wall_s - self._warned_at_s < self.every_s):
+            return None
+        self._warned_at_s = stats.wall_s
+        return (f"cannot keep real time: real-time factor {self.factor:.2f} over the last {d_wall:.1f} s of wall time, "
+                f"{d_late} late ticks; sim time slips behind the wall clock")
+
+
 # Sleep until this long before a tick, then spin: sleep overshoots by ~80 us at 1 us timer slack
 # (~120 us at Linux's default 50 us), and every microsecond spun is CPU the other services lack.
 _SPIN_S = 0.00012

@@ -37,7 +37,7 @@ from sim.commands import Command, GripperCommand, JointCommand  # noqa: E402
 from sim.config import DriveLimits, EmulatorConfig, PhysicsConfig  # noqa: E402
 from sim.depth import frame_step  # noqa: E402
 from sim.outputs import DepthFrame, StepOutput  # noqa: E402
-from sim.realtime import RealtimeRunner  # noqa: E402
+from sim.realtime import RealtimeRunner, SlipWatch  # noqa: E402
 from sim.scenarios import SCENARIOS, build  # noqa: E402
 
 log = logging.getLogger("binpick.sim")
@@ -237,11 +237,16 @@ def run_realtime(emu, pubs: Publishers, inbox: Inbox, frame: ServiceFrame, durat
     runner = RealtimeRunner(emu, source, sink, max_catch_up_s=max_catch_up_s)
     camera_stats = CameraStats(frame.stats)
     t_report = time.monotonic()
+    slip = SlipWatch()
     chunk = 1.0
     while not frame.stop.is_set():
         left = None if duration_s is None else duration_s - runner.stats.sim_s
         stats = runner.run(chunk if left is None else min(chunk, left))
+        warning = slip.update(stats)
+        if warning:  # the machine is short of CPU: say so rather than let sim time slip unnoticed
+            log.warning(warning)
         frame.stats.set_value("real_time_factor", stats.real_time_factor)
+        frame.stats.set_value("real_time_factor_last_s", slip.factor)
         frame.stats.set_value("late_ticks", stats.late_ticks)
         frame.stats.set_value("commands_applied_late", emu.n_late_applied)
         frame.stats.set_value("commands_extrapolated", emu.n_extrapolated)

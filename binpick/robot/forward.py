@@ -157,6 +157,16 @@ def geometric_jacobian(
     return J
 
 
+def pose_and_jacobian(q_rad: np.ndarray, params: ArmParameters = RX60) -> tuple[np.ndarray, np.ndarray]:
+    """The flange pose X_BF and its geometric Jacobian in B (as :func:`forward_kinematics` and
+    :func:`geometric_jacobian` with T = F) from one pass along the chain."""
+    Rs, ps = _chain(q_rad, params)
+    Z = _axes(Rs, params)
+    p_F = ps[-1]
+    J = np.array([_cross3(z, (p_F[0] - p[0], p_F[1] - p[1], p_F[2] - p[2])) + z for z, p in zip(Z, ps)]).T
+    return _pose(Rs[-1], p_F), J
+
+
 @dataclass(frozen=True)
 class ToolMotion:
     """Pose, velocity and acceleration of a tool frame T, what the load model needs, all in T.

@@ -27,6 +27,7 @@ from binpick.robot.deflection import link_angles, motor_angles
 from binpick.robot.errors import JointLimitViolation
 from binpick.robot.forward import forward_kinematics, link_frames
 from binpick.robot.inverse import inverse_kinematics
+from binpick.robot.tracking_ik import track_inverse_kinematics
 from binpick.robot.parameters import RX60, ArmParameters
 
 
@@ -122,6 +123,21 @@ class ArmModel:
                 f"{np.degrees(q_m[[i - 1 for i in bad]]).round(3).tolist()} deg"
             )
         return q_m
+
+    def ik_gripper_along(self, X_WG: np.ndarray, q_link_last_rad: np.ndarray,
+                         q_link_guess_rad: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`ik_gripper` for the next pose of a path: (motor angles, link angles) by Newton steps
+        from the last cycle's link angles (:mod:`binpick.robot.tracking_ik`, a third of the
+        analytic solver's cost), or by the analytic solver where those do not converge."""
+        X_BF = self.X_BW @ X_WG @ self.X_GF
+        q = track_inverse_kinematics(X_BF, q_link_last_rad, self.params, q_link_guess_rad)
+        if q is None:
+            q = inverse_kinematics(X_BF, self.params, q_seed=q_link_last_rad)
+        q_m = self.q_motor(q)
+        if self.compensate_deflection and ((q_m < self.params.lower) | (q_m > self.params.upper)).any():
+            q_m = self.ik_gripper(X_WG, q_m)  # raises with the reason, or finds another solution
+            return q_m, self.q_link(q_m)
+        return q_m, q
 
     def body_points_W(self, q_rad: np.ndarray, samples_per_link: int = 4) -> np.ndarray:
         """Points along the arm's links and on the gripper (N x 3, world), for visibility checks.

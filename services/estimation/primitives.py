@@ -98,6 +98,7 @@ def move_linear(
     inp.max_acceleration = [cfg.linear_acceleration_mps2]
     inp.max_jerk = [cfg.linear_jerk_mps3]
     qd_prev = ctl.setpoint.velocity_rad_s.copy()
+    q_link = q_link_before = ctl.arm.q_link(q_prev)
     stopping = False
     X = np.eye(4)
     X[:3, :3] = R
@@ -108,7 +109,10 @@ def move_linear(
         s = out.new_position[0]
         out.pass_to_input(inp)
         X[:3, 3] = X_start[:3, 3] + s * direction
-        q = ctl.arm.ik_gripper(X, q_prev)
+        # each cycle's pose from the last one's (the last step extrapolated as the first guess)
+        guess = 2.0 * q_link - q_link_before
+        q_link_before = q_link
+        q, q_link = ctl.arm.ik_gripper_along(X, q_link, guess)
         qd = (q - q_prev) / cfg.dt_s
         qdd = (qd - qd_prev) / cfg.dt_s
         ctl.setpoint = MotionSample(q, qd, qdd)

@@ -56,8 +56,8 @@ def test_cell_json_is_the_single_host_cell(tmp_path):
     assert deployment.router_service().argv[:2] == ("binpick", "router")
     command = deployment.service("recorder").command("cell0", tmp_path, deployment.deploy_dir)
     assert command[:3] == [sys.executable, "-m", "binpick.cli.main"]
-    assert command[3:10] == ["record", "-k", "binpick/cell0/**", "-o", f"{tmp_path}/cell.mcap", "--name", "recorder"]
-    assert command[10:] == ["--cell", "cell0", "--zenoh-mode", "client", "--connect", "tls/127.0.0.1:7447",
+    assert command[3:12] == ["record", "-k", "binpick/cell0/**", "-o", f"{tmp_path}/cell.mcap", "--name", "recorder", "--nice", "-10"]
+    assert command[12:] == ["--cell", "cell0", "--zenoh-mode", "client", "--connect", "tls/127.0.0.1:7447",
                             "--keystore", str(REPO / "deploy" / "keystore"), "--identity", "recorder"]
 
 

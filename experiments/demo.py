@@ -78,13 +78,15 @@ def exit_status(finished: str, last_attempt_detail: str, drive_faults: int) -> t
 # a real-time controller and the robot's own hardware would be), then vision, ahead of the emulated
 # Kinect's renderer (-10): vision's bursts are on the robot's path, a frame dropped meanwhile is not.
 # The recorder at the renderer's level: at 0, beside two busy loops, it got a tenth of the 0.36 of a
-# core it needs and dropped 45% of the run's messages at its stop.
+# core it needs and dropped 45% of the run's messages at its stop. The router carries the depth
+# frames to vision: at 0, beside two busy loops, they reached vision 10 s late.
 REALTIME_SCHEDULING = {
     "controller": ["--rt-priority", "20"],
     "sim": ["--rt-priority", "10"],
     "vision": ["--nice", "-15"],
     "recorder": ["--nice", "-10"],
 }
+ROUTER_NICE = -10  # as the two-host files run theirs
 
 
 def deployment(args, endpoint: str) -> dict:
@@ -121,7 +123,7 @@ def deployment(args, endpoint: str) -> dict:
     return {
         "description": "binpick demo",
         "cell": args.cell,
-        "router": {"embedded": True, "endpoint": endpoint},
+        "router": {"embedded": True, "endpoint": endpoint, **({"nice": ROUTER_NICE} if mode == "realtime" else {})},
         "zenoh": {"mode": "peer"},
         "restart_policy": {"initial_delay_s": 0.5, "max_delay_s": 5, "max_restarts": 2, "window_s": 60},
         "services": services,

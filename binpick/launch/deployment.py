@@ -89,6 +89,7 @@ class RouterSpec:
     embedded: bool = True
     endpoint: str = DEFAULT_ROUTER_ENDPOINT
     config: Path | None = None
+    nice: int | None = None  # the embedded router's niceness (it carries the depth frames to vision)
 
 
 SHUTDOWN_ORDERS = ("reverse", "parallel")
@@ -154,6 +155,8 @@ class Deployment:
                 "--cell", self.cell, "--acl-mode", self.security.acl_mode]
         if not self.security.audit:
             argv.append("--no-audit")
+        if self.router.nice is not None:
+            argv += ["--nice", str(self.router.nice)]
         return ServiceSpec(name="router", argv=tuple(argv), zenoh=None, restart="on-crash", liveliness=None, critical=True)
 
     @property
@@ -332,13 +335,16 @@ def _service(raw: Any, zenoh: ZenohArgs, base: Path, router: RouterSpec, where: 
 def _router(raw: Any, base: Path, where: str) -> RouterSpec:
     if not isinstance(raw, dict):
         raise DeploymentError(f"{where}: must be an object")
-    _known(raw, {"embedded", "endpoint", "config"}, where)
+    _known(raw, {"embedded", "endpoint", "config", "nice"}, where)
     embedded = raw.get("embedded", True)
     if not isinstance(embedded, bool):
         raise DeploymentError(f"{where}: 'embedded' must be true or false")
     endpoint = raw.get("endpoint", DEFAULT_ROUTER_ENDPOINT)
     _check_endpoint(endpoint, where)
-    return RouterSpec(embedded, endpoint, _path(raw.get("config"), base, f"{where}: config"))
+    nice = raw.get("nice")
+    if nice is not None and (isinstance(nice, bool) or not isinstance(nice, int) or not -20 <= nice <= 19):
+        raise DeploymentError(f"{where}: 'nice' must be a whole number from -20 to 19")
+    return RouterSpec(embedded, endpoint, _path(raw.get("config"), base, f"{where}: config"), nice)
 
 
 def _zenoh(raw: Any, parent: ZenohArgs | None, base: Path, router: RouterSpec, where: str) -> ZenohArgs:

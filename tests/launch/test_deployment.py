@@ -209,3 +209,12 @@ def test_a_peer_of_the_direct_link_listens_only_there_and_carries_the_cells_rule
     assert drives.extra["listen/endpoints"] == ["tls/127.0.0.1:7448"] and controller.extra["listen/endpoints"] == []
     assert drives.extra["access_control"] == controller.extra["access_control"] == access_control("cell")
     assert drives.extra["transport/link/tls"]["enable_mtls"] is True
+
+
+def test_the_embedded_router_runs_at_the_niceness_the_file_gives():
+    cell = REPO / "deploy" / "cell.json"
+    assert load_deployment(cell).router_service().argv[-2:] == ("--nice", "-10")
+    spec = json.loads(cell.read_text())
+    spec["router"]["nice"] = "high"
+    with pytest.raises(DeploymentError, match="'nice' must be a whole number"):
+        parse_deployment(spec, cell)

@@ -57,6 +57,10 @@ def sim_log_figures(path: Path) -> tuple[float | None, int | None]:
 
 
 BUSY_LOOP = "while True: pass"
+# The demo process launches the cell, watches its progress and judges every attempt from the
+# emulator's truth: at niceness 0 beside two busy loops it fell tens of seconds behind the cell
+# and missed a run's every attempt.
+JUDGE_NICE = -10
 
 
 @contextlib.contextmanager
@@ -93,12 +97,14 @@ def recording_check(path: Path) -> dict:
 
 def run_pile(seed: int, run_dir: Path, args: argparse.Namespace, sequential: bool) -> dict:
     argv = [sys.executable, "-m", "binpick.cli.main", "demo", "--seed", str(seed), "--scenario", args.scenario,
-            "--parts", str(args.parts), "--run-dir", str(run_dir), "--max-wall-s", str(args.max_wall_s)]
+            "--parts", str(args.parts), "--run-dir", str(run_dir), "--max-wall-s", str(args.max_wall_s),
+            "--nice", str(JUDGE_NICE)]
     if sequential:
         argv.append("--sequential")
     run_dir.mkdir(parents=True, exist_ok=True)
     with open(run_dir.parent / f"{run_dir.name}.log", "w") as log:
-        code = subprocess.run(argv, stdout=log, stderr=subprocess.STDOUT).returncode
+        # a session of its own, so the judge's niceness (its autogroup's) is not this one's
+        code = subprocess.run(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True).returncode
     summary_path = run_dir / "summary.json"
     if not summary_path.exists():
         return {"seed": seed, "error": f"binpick demo exited {code} without a summary (see {run_dir}.log)"}

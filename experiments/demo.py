@@ -24,6 +24,7 @@ from binpick.launch.errors import LaunchError
 from binpick.launch.launcher import Launcher, new_run_dir
 from binpick.msgs.convert import pose_X, vec3
 from binpick.msgs.v1 import cycle_pb2
+from binpick.service.frame import apply_niceness
 from binpick.transport import TypedSubscriber, ZenohSettings, close_session, open_session
 from binpick.security.session import client_settings, secure_deployment, with_direct_link
 from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT
@@ -266,6 +267,10 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--cell", default=keys.DEFAULT_CELL, help="cell name (default: %(default)s)")
     parser.add_argument("--no-record", action="store_true", help="do not record the run")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a controller setting")
+    parser.add_argument("--nice", type=int, default=None, metavar="N",
+                        help="niceness of this process (the launcher and the judge of the attempts) and of its session's "
+                             "autogroup: on a busy machine a starved judge misses attempts; best in a session of its own, "
+                             "as `binpick bench realtime` runs it (default: unchanged)")
     parser.add_argument("--program", choices=("unknown-objects", "known-parts"), default="unknown-objects",
                         help="robot program: unknown objects (Section IV-A) or known piston rods with inertial estimation (IV-B) (default: %(default)s)")
     parser.add_argument("--foxglove", type=int, nargs="?", const=8765, metavar="PORT",
@@ -298,6 +303,7 @@ def main(argv: list[str]) -> int:
         signal.signal(sig, lambda *_: stop.set())
     print(f"binpick demo: {args.scenario} pile of {args.parts}, seed {args.seed}, {'lockstep' if args.lockstep else 'real time'}"
           f"{', sequential baseline' if args.sequential else ''}; run folder {run_dir}", flush=True)
+    apply_niceness(args.nice)
     launcher = Launcher(parse_deployment(spec), run_dir=run_dir)
     t0 = time.monotonic()
     watcher = session = None

@@ -123,7 +123,7 @@ class Controller:
         is a jump the drives refuse again."""
         fault_step, message, q_held = self._fault
         self._fault = None
-        self._recovered_at_step = frame.step
+        self._recovered_at_step = max(frame.step, fault_step)  # robot/state can run ahead of the frames answered
         self._reset_until_step = frame.step + RESET_FAULT_STEPS
         self.count("drive_fault_recoveries")
         if self._attempt_open:

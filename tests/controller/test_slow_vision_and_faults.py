@@ -37,8 +37,7 @@ def _realtime_run(config: ControllerConfig, parts, steps: int, on_out=None, visi
             due.append(out.vision_request.stamp_ns)
         if on_out is not None:
             on_out(ctl, cell, out)
-        cell.apply(out)
-        cell.step += 1
+        cell.apply(out)  # and steps on
         if out.finished:
             break
     return ctl, cell, requests, events
@@ -94,3 +93,21 @@ def test_a_placed_part_between_drive_faults_starts_the_count_again():
     assert ends.count(DRIVE_FAULT_DETAIL) == ctl.counters["drive_fault_recoveries"] >= 3
     assert ctl.finish_reason == "bin empty" and cell.placed == len(PARTS)
     assert np.all(np.isfinite(ctl.setpoint.position_rad))
+
+
+def test_a_fault_reported_ahead_of_the_frames_is_recovered_from_once():
+    """robot/state can report a fault at a step the controller has not answered yet (its frames are
+    behind on a starved machine); the same fault reported again after the recovery is not a second one."""
+    reported = []
+
+    def fault_once_ahead(ctl, cell, out):
+        if out.step == 600 and not reported:
+            for _ in range(2):  # the drives report their held fault on every robot/state
+                ctl.on_drive_fault(out.step + 7, "joint 1 velocity step in one cycle", q_held_rad=out.position_rad.copy())
+            reported.append(out.step)
+        elif reported and out.step == reported[0] + 3:
+            ctl.on_drive_fault(reported[0] + 7, "joint 1 velocity step in one cycle", q_held_rad=out.position_rad.copy())
+
+    ctl, cell, _, _ = _realtime_run(ControllerConfig(), PARTS[:1], steps=60000, on_out=fault_once_ahead, vision_delay_s=0.2)
+    assert ctl.counters["drive_fault_recoveries"] == 1
+    assert ctl.finish_reason == "bin empty" and cell.placed == 1

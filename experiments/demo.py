@@ -87,6 +87,9 @@ REALTIME_SCHEDULING = {
     "vision": ["--nice", "-15"],
     "recorder": ["--nice", "-10"],
 }
+# A recorder behind the cell (a loaded machine: 80k samples at the end of a run beside two busy
+# loops) drops at its stop what it could not write within this; the launcher's grace covers it.
+RECORDER_DRAIN_S = 20
 ROUTER_NICE = -10  # as the two-host files run theirs
 
 
@@ -109,7 +112,8 @@ def deployment(args, endpoint: str) -> dict:
         vision += REALTIME_SCHEDULING["vision"]
     services = []
     if not args.no_record:
-        recorder = ["binpick", "record", "-k", "binpick/{cell}/**", "-o", "{run_dir}/demo.mcap"]
+        # stopped last, with the machine to itself: up to RECORDER_DRAIN_S to write what it still holds
+        recorder = ["binpick", "record", "-k", "binpick/{cell}/**", "-o", "{run_dir}/demo.mcap", "--stop-drain", str(RECORDER_DRAIN_S)]
         if mode == "realtime":
             recorder += REALTIME_SCHEDULING["recorder"]
         services.append({"name": "recorder", "argv": recorder, "startup_timeout_s": 20})
@@ -127,6 +131,7 @@ def deployment(args, endpoint: str) -> dict:
         "router": {"embedded": True, "endpoint": endpoint, **({"nice": ROUTER_NICE} if mode == "realtime" else {})},
         "zenoh": {"mode": "peer"},
         "restart_policy": {"initial_delay_s": 0.5, "max_delay_s": 5, "max_restarts": 2, "window_s": 60},
+        "shutdown": {"sigint_grace_s": RECORDER_DRAIN_S + 5, "sigterm_grace_s": 3, "order": "reverse"},
         "services": services,
     }
 

@@ -460,7 +460,7 @@ FIGURES: tuple[FigureSpec, ...] = (
                ("binpick", "bench", "realtime", "--seeds", "0", "--with-sequential"),
                bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), realtime, long=True),
     FigureSpec("realtime-starved", "the cell in real time as above, pipelined, with two busy loops (niceness 0, each in a session of its own) competing for the 2 cores",
-               ("binpick", "bench", "realtime", "--seeds", "0-7", "--busy-loops", "2"),
+               ("binpick", "bench", "realtime", "--seeds", "0-9", "--busy-loops", "2"),
                ("binpick", "bench", "realtime", "--seeds", "0", "--busy-loops", "2"),
                bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), realtime, long=True),
     FigureSpec("kinematics", "kinematics and deflection model per call",

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import queue
 import signal
 import sys
@@ -82,11 +81,9 @@ def exit_status(finished: str, last_attempt_detail: str, drive_faults: int) -> t
 # The recorder at the renderer's level: at 0, beside two busy loops, it got a tenth of the 0.36 of a
 # core it needs and dropped 45% of the run's messages at its stop. The router carries the depth
 # frames to vision: at 0, beside two busy loops, they reached vision 10 s late.
-# With two CPUs or more the two real-time services get one each (see apply_cpu_affinity).
-_PINNED = (os.cpu_count() or 1) >= 2
 REALTIME_SCHEDULING = {
-    "controller": ["--rt-priority", "20", *(["--cpu", "0"] if _PINNED else [])],
-    "sim": ["--rt-priority", "10", *(["--cpu", "1"] if _PINNED else [])],
+    "controller": ["--rt-priority", "20"],
+    "sim": ["--rt-priority", "10"],
     "vision": ["--nice", "-15"],
     "recorder": ["--nice", "-10"],
 }

@@ -59,9 +59,6 @@ def add_common_args(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--rt-priority", type=int, default=None, metavar="N",
                        help="run this service and all its threads under SCHED_FIFO at priority N (1-99), ahead of every "
                             "ordinary process, as a real-time controller runs (needs root or CAP_SYS_NICE, else a warning)")
-    group.add_argument("--cpu", type=int, default=None, metavar="N",
-                       help="run this service and all its threads on CPU N only (with --rt-priority: one CPU per "
-                            "real-time service, so one that the kernel throttles does not stop the other)")
 
 
 # Python hands the GIL to a waiting thread only after this long (default 5 ms): a Zenoh callback
@@ -123,28 +120,12 @@ def apply_realtime_priority(priority: int | None) -> None:
         log.warning("cannot run under SCHED_FIFO at priority %d (%s); running as an ordinary process", priority, exc)
 
 
-def apply_cpu_affinity(cpu: int | None) -> None:
-    """Pin this process and the threads it starts to CPU ``cpu`` (Linux). Two SCHED_FIFO services
-    on two CPUs: the kernel stops real-time tasks for the rest of a second once they have used 95%
-    of a CPU in it (sched_rt_runtime_us), and an emulator that cannot keep real time runs flat out;
-    sharing its CPU, the controller was stopped with it for 50-110 ms, and the drives refused the
-    jump after. Pinned apart, only the emulator pauses, and sim time with it."""
-    if cpu is None:
-        return
-    try:
-        os.sched_setaffinity(0, {cpu})
-        log.info("pinned to CPU %d", cpu)
-    except (AttributeError, OSError, ValueError) as exc:
-        log.warning("cannot pin to CPU %d (%s); running on CPUs %s", cpu, exc, sorted(os.sched_getaffinity(0)))
-
-
 def leave_realtime_priority(nice: int | None = None) -> None:
     """Back to the ordinary scheduler, at niceness ``nice`` if given (for a helper process a
     real-time service starts: a camera renderer must not compete with the drive loop)."""
     try:
         if os.sched_getscheduler(0) != os.SCHED_OTHER:
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-        os.sched_setaffinity(0, range(os.cpu_count() or 1))  # not the parent's pinned CPU
     except (AttributeError, PermissionError, OSError):
         pass
     if nice is not None:
@@ -255,7 +236,6 @@ class ServiceFrame:
         setup_logging(service, args.log_level)
         apply_niceness(getattr(args, "nice", None))
         apply_realtime_priority(getattr(args, "rt_priority", None))
-        apply_cpu_affinity(getattr(args, "cpu", None))
         settings = settings_from_args(args, discover=discover)
         return cls(service, settings, cell=args.cell, ready_on_enter=ready_on_enter)
 

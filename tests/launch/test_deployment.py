@@ -218,19 +218,3 @@ def test_the_embedded_router_runs_at_the_niceness_the_file_gives():
     spec["router"]["nice"] = "high"
     with pytest.raises(DeploymentError, match="'nice' must be a whole number"):
         parse_deployment(spec, cell)
-
-
-def test_a_service_pinned_to_a_cpu_runs_there_and_its_helpers_do_not(tmp_path):
-    """--cpu pins a service (and the threads it starts) to one CPU; a helper process that leaves the
-    real-time scheduler (the Kinect renderer) runs on every CPU again."""
-    import os
-    import subprocess
-    if (os.cpu_count() or 1) < 2:
-        pytest.skip("one CPU: nothing to pin apart")
-    script = ("import os, threading; from binpick.service.frame import apply_cpu_affinity, leave_realtime_priority; "
-              "apply_cpu_affinity(1); seen = []; t = threading.Thread(target=lambda: seen.append(sorted(os.sched_getaffinity(0)))); "
-              "t.start(); t.join(); print(sorted(os.sched_getaffinity(0)), seen[0]); leave_realtime_priority(); "
-              "print(sorted(os.sched_getaffinity(0)))")
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=REPO, check=True).stdout.split("\n")
-    assert out[0] == "[1] [1]"
-    assert out[1] == str(list(range(os.cpu_count())))

@@ -30,6 +30,9 @@ REPORT_S_BY_SERVICE = {"vision": 0.5}
 COMPUTE_LIMIT_S_BY_SERVICE = {"vision": 30.0}
 # the compute thread used CPU this recently: it is computing (the kernel counts CPU in 10 ms ticks)
 COMPUTING_WITHIN_S = 0.5
+# Looks at a service further apart than this are the watcher's own stall (a starved launcher
+# polled every 2 s and restarted vision at its first look): the time beyond it is not counted.
+MAX_LOOK_GAP_S = 0.25
 
 
 @dataclass
@@ -39,6 +42,7 @@ class _Watched:
     restarted: bool = False
     cpu_s: float | None = None          # the compute thread's CPU time at the last look
     last_cpu_change_s: float = -1e9     # when it last grew
+    last_look_s: float | None = None
 
 
 def main_thread_cpu_s(pid: int | None) -> float | None:
@@ -78,6 +82,11 @@ class StallWatch:
         time during which that grew is work, not a stall: the thresholds count from when it stopped
         growing, and only the compute limit counts all the time without progress."""
         w = self._watched.setdefault(service, _Watched(now_s))
+        if w.last_look_s is not None and now_s - w.last_look_s > MAX_LOOK_GAP_S:
+            unseen = now_s - w.last_look_s - MAX_LOOK_GAP_S
+            w.last_progress_s += unseen
+            w.last_cpu_change_s += unseen
+        w.last_look_s = now_s
         if cpu_s is not None:
             if w.cpu_s is not None and cpu_s > w.cpu_s:
                 w.last_cpu_change_s = now_s

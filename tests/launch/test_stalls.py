@@ -129,3 +129,14 @@ def test_the_probe_counts_a_vision_request_as_work_only_once_its_frames_are_in(p
         assert not waiting()
     finally:
         probe.close()
+
+
+def test_the_watchers_own_stall_is_not_the_services():
+    """A starved launcher that looks again only 2 s later has not seen 2 s without progress."""
+    w = StallWatch(report_s=0.1, restart_s=2.0, report_s_by_service={}, compute_limit_s_by_service={})
+    assert w.update("vision", 0.0, progressed=True, work_waiting=True) is None
+    assert w.update("vision", 0.02, progressed=False, work_waiting=True) is None
+    assert w.update("vision", 2.1, progressed=False, work_waiting=True) == "stall"  # 0.27 s seen, not 2.1
+    said = [(round(2.1 + 0.01 * i, 2), v) for i in range(1, 300)
+            if (v := w.update("vision", 2.1 + 0.01 * i, progressed=False, work_waiting=True))]
+    assert said == [(3.83, "restart")]  # once 2 s without progress were seen

@@ -189,8 +189,10 @@ class ProgressProbe:
                 req = codec.decode(keys.VISION_REQUEST.msg_type, sample.payload.to_bytes())
             except Exception:  # a malformed request is vision's to count, not work
                 continue
-            self._request = (int(req.min_frame_stamp_ns) or int(req.header.stamp_ns), int(req.n_frames) or 1)
-            self._usable_frames = 0
+            request = (int(req.min_frame_stamp_ns) or int(req.header.stamp_ns), int(req.n_frames) or 1)
+            if self._request is None or request[0] != self._request[0]:
+                self._usable_frames = 0  # a request asked again for the same frames keeps their count
+            self._request = request
         while (sample := self._frames.try_recv()) is not None:
             try:
                 stamp = codec.stamp_ns(codec.decode(keys.KINECT_CAMERA_INFO.msg_type, sample.payload.to_bytes()))

@@ -125,6 +125,10 @@ def test_the_probe_counts_a_vision_request_as_work_only_once_its_frames_are_in(p
         assert not waiting()  # two of the three frames
         frame(10_033_000_000)
         assert waiting()
+        # asked again for the same frames (a timeout): they are still in
+        requests.put(vision_pb2.GripperPoseRequest(header={"stamp_ns": 12_000_000_000}, n_frames=3,
+                                                   min_frame_stamp_ns=9_900_000_000))
+        assert waiting()
         results.put(vision_pb2.GripperPoseResult(request_stamp_ns=10_000_000_000))
         assert not waiting()
     finally:

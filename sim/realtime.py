@@ -9,7 +9,7 @@ sim time.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 from sim.commands import Command
@@ -44,7 +44,7 @@ class SlipWatch:
     def update(self, stats: RealtimeStats) -> str | None:
         d_sim, d_wall = stats.sim_s - self._last.sim_s, stats.wall_s - self._last.wall_s
         d_late = stats.late_ticks - self._last.late_ticks
-        self._last = RealtimeStats(stats.steps, stats.late_ticks, stats.sim_s, stats.wall_s, stats.max_lag_s)
+        self._last = replace(stats)  # the runner updates its stats in place
         if d_wall <= 0.0:
             return None
         self.factor = d_sim / d_wall

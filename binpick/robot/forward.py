@@ -145,11 +145,7 @@ def geometric_jacobian(
     """
     Rs, ps = _chain(q_rad, params)
     R_T, p_T = _tool_frame(Rs, ps, X_FT)
-    Z = _axes(Rs, params)
-    cols = []
-    for z, p in zip(Z, ps):
-        cols.append(_cross3(z, (p_T[0] - p[0], p_T[1] - p[1], p_T[2] - p[2])) + z)
-    J = np.array(cols).T
+    J = _jacobian_at(Rs, ps, p_T, params)
     if in_tool_frame:
         R_TB = np.array(R_T).reshape(3, 3).T
         J[:3] = R_TB @ J[:3]
@@ -157,14 +153,17 @@ def geometric_jacobian(
     return J
 
 
+def _jacobian_at(Rs, ps, p_T, params: ArmParameters) -> np.ndarray:
+    """Geometric Jacobian (6x6, in B) of the point p_T moving with the flange, from the chain."""
+    cols = [_cross3(z, (p_T[0] - p[0], p_T[1] - p[1], p_T[2] - p[2])) + z for z, p in zip(_axes(Rs, params), ps)]
+    return np.array(cols).T
+
+
 def pose_and_jacobian(q_rad: np.ndarray, params: ArmParameters = RX60) -> tuple[np.ndarray, np.ndarray]:
     """The flange pose X_BF and its geometric Jacobian in B (as :func:`forward_kinematics` and
     :func:`geometric_jacobian` with T = F) from one pass along the chain."""
     Rs, ps = _chain(q_rad, params)
-    Z = _axes(Rs, params)
-    p_F = ps[-1]
-    J = np.array([_cross3(z, (p_F[0] - p[0], p_F[1] - p[1], p_F[2] - p[2])) + z for z, p in zip(Z, ps)]).T
-    return _pose(Rs[-1], p_F), J
+    return _pose(Rs[-1], ps[-1]), _jacobian_at(Rs, ps, ps[-1], params)
 
 
 @dataclass(frozen=True)

@@ -27,8 +27,8 @@ from binpick.robot.deflection import link_angles, motor_angles
 from binpick.robot.errors import JointLimitViolation
 from binpick.robot.forward import forward_kinematics, link_frames
 from binpick.robot.inverse import inverse_kinematics
-from binpick.robot.tracking_ik import track_inverse_kinematics
 from binpick.robot.parameters import RX60, ArmParameters
+from binpick.robot.tracking_ik import track_inverse_kinematics
 
 
 def wrist_phi_F(cell: CellDescription) -> np.ndarray:
@@ -116,7 +116,7 @@ class ArmModel:
             return q
         q_m = self.q_motor(q)
         lo, hi = self.params.lower, self.params.upper
-        if ((q_m < lo) | (q_m > hi)).any():
+        if self._outside_motor_limits(q_m):
             bad = [i + 1 for i in range(6) if not lo[i] <= q_m[i] <= hi[i]]
             raise JointLimitViolation(
                 f"the motor angles that hold the deflected arm at the pose leave joint(s) {bad}'s range: "
@@ -134,10 +134,13 @@ class ArmModel:
         if q is None:
             q = inverse_kinematics(X_BF, self.params, q_seed=q_link_last_rad)
         q_m = self.q_motor(q)
-        if self.compensate_deflection and ((q_m < self.params.lower) | (q_m > self.params.upper)).any():
+        if self.compensate_deflection and self._outside_motor_limits(q_m):
             q_m = self.ik_gripper(X_WG, q_m)  # raises with the reason, or finds another solution
             return q_m, self.q_link(q_m)
         return q_m, q
+
+    def _outside_motor_limits(self, q_m_rad: np.ndarray) -> bool:
+        return bool(((q_m_rad < self.params.lower) | (q_m_rad > self.params.upper)).any())
 
     def body_points_W(self, q_rad: np.ndarray, samples_per_link: int = 4) -> np.ndarray:
         """Points along the arm's links and on the gripper (N x 3, world), for visibility checks.

@@ -217,10 +217,7 @@ class Controller:
         on: a program that knows the arm has stayed out of the camera's view since then (asking again
         after a reply without a pose, say) lets vision use frames it already holds."""
         frames_from_ns = None if frames_after_ns is None else min(int(frames_after_ns), self.now_ns)
-        self._out.vision_request = VisionRequestOut(grasp_type, self.now_ns, list(exclude_p_W or []), exclude_radius_m, frames_from_ns)
-        self.vision.requested(self.now_ns, frames_from_ns)
-        self._vision_request = self._out.vision_request
-        self.count("vision_requests")
+        self._send_vision_request(VisionRequestOut(grasp_type, self.now_ns, list(exclude_p_W or []), exclude_radius_m, frames_from_ns))
 
     def ask_vision_again(self) -> None:
         """The outstanding request once more, for the same frames (it timed out: vision may have
@@ -228,9 +225,12 @@ class Controller:
         last = self._vision_request
         if last is None or self.vision.pending_stamp_ns is None:
             raise RuntimeError("no vision request to ask again")
-        frames_from_ns = self.vision.pending_frames_from_ns
-        self._out.vision_request = VisionRequestOut(last.grasp_type, self.now_ns, list(last.exclude_p_W), last.exclude_radius_m, frames_from_ns)
-        self.vision.requested(self.now_ns, frames_from_ns, again=True)
+        self._send_vision_request(VisionRequestOut(last.grasp_type, self.now_ns, list(last.exclude_p_W), last.exclude_radius_m,
+                                                   self.vision.pending_frames_from_ns), again=True)
+
+    def _send_vision_request(self, request: VisionRequestOut, again: bool = False) -> None:
+        self._out.vision_request = self._vision_request = request
+        self.vision.requested(request.stamp_ns, request.min_frame_stamp_ns, again)
         self.count("vision_requests")
 
     def publish_inertial(self, estimate: InertialEstimateOut) -> None:

@@ -16,6 +16,12 @@ that terminal makes it yield).
 0, each in a session of its own, as a second terminal would start them) compete for the cores for
 the whole run. Every pile's recording is read through with ``mcap``'s own reader either way (is it
 finalised, does every message come out).
+
+Beside every pile a watch thread per CPU (``bench/host_stalls.py``) records the time the host took
+away from the machine (a virtual machine's vCPU stopped for 100 ms at a time when both are busy):
+each drive fault that came within a second of such a gap is counted as ``drive_faults_after_host_stall``;
+``drive_holds_resumed`` counts the drives' holds for want of commands that the controller resumed
+from without a fault.
 """
 from __future__ import annotations
 
@@ -27,12 +33,18 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from datetime import datetime
 from pathlib import Path
 
 import numpy as np
 from mcap.reader import make_reader
 
+from bench.host_stalls import HostStalls, HostStallWatch
+
 _SIM_DONE = re.compile(r"done: (\d+) steps, real-time factor ([\d.]+), late ticks (\d+)")
+_LOG_TIME = re.compile(r"^(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3}) ")
+DRIVE_FAULT_LINE = "drive fault at step"
+DRIVE_HOLD_LINE = "for want of commands"
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -104,7 +116,8 @@ def run_pile(seed: int, run_dir: Path, args: argparse.Namespace, sequential: boo
     run_dir.mkdir(parents=True, exist_ok=True)
     with open(run_dir.parent / f"{run_dir.name}.log", "w") as log:
         # a session of its own, so the judge's niceness (its autogroup's) is not this one's
-        code = subprocess.run(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True).returncode
+        with HostStallWatch() as watch:
+            code = subprocess.run(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True).returncode
     summary_path = run_dir / "summary.json"
     if not summary_path.exists():
         return {"seed": seed, "error": f"binpick demo exited {code} without a summary (see {run_dir}.log)"}
@@ -117,9 +130,22 @@ def run_pile(seed: int, run_dir: Path, args: argparse.Namespace, sequential: boo
         "cycle_time_s_median": s["cycle_time_s_median"], "vision_ms_median": s["vision_ms_median"],
         "parts_in_bin_at_end": s.get("parts_in_bin_at_end"), "parts_in_pile": s.get("parts_in_pile"),
         "finished": s["finished"], "real_time_factor": real_time_factor, "late_ticks": late_ticks,
-        "drive_faults": controller_log.count("drive fault at step"),
+        "drive_faults": controller_log.count(DRIVE_FAULT_LINE),
+        "drive_faults_after_host_stall": faults_after_host_stall(controller_log, watch.result),
+        "drive_holds_resumed": controller_log.count(DRIVE_HOLD_LINE),
+        **watch.result.summary(),
         "recording": recording_check(run_dir / "demo.mcap"),
     }
+
+
+def faults_after_host_stall(controller_log: str, stalls: HostStalls, within_s: float = 1.0) -> int:
+    """Drive faults the controller logged within ``within_s`` of the end of a gap the host took."""
+    n = 0
+    for line in controller_log.splitlines():
+        if DRIVE_FAULT_LINE in line and (m := _LOG_TIME.match(line)):
+            t = datetime.strptime(m.group(1), "%Y-%m-%d %H:%M:%S,%f").timestamp()  # the log's local time
+            n += stalls.ended_within(t, within_s)
+    return n
 
 
 def pooled(runs: list[dict]) -> dict:
@@ -139,6 +165,12 @@ def pooled(runs: list[dict]) -> dict:
         "vision_ms_median_per_run": [round(r["vision_ms_median"], 1) for r in ok],
         "real_time_factor_min": min((r["real_time_factor"] for r in ok if r["real_time_factor"] is not None), default=None),
         "drive_faults": sum(r["drive_faults"] for r in ok),
+        "drive_faults_after_host_stall": sum(r["drive_faults_after_host_stall"] for r in ok),
+        "drive_holds_resumed": sum(r["drive_holds_resumed"] for r in ok),
+        "host_stalls": sum(r["host_stalls"] for r in ok),
+        "host_stall_ms_max": max((r["host_stall_ms_max"] for r in ok), default=0.0),
+        "host_stalled_s": round(sum(r["host_stalled_s"] for r in ok), 3),
+        "steal_s": round(sum(r["steal_s"] or 0.0 for r in ok), 2),
         "recordings_read_through": sum(1 for r in ok if r["recording"]["finalised"] and r["recording"]["error"] is None),
     }
 
@@ -147,7 +179,9 @@ def _line(name: str, p: dict) -> str:
     return (f"{name:10s} {p['attempts']:3d} attempts, {p['successes']:3d} placed; {p['cycles']:3d} cycles: dead time median "
             f"{p['dead_time_ms_median']:.1f} ms, mean {p['dead_time_ms_mean']:.1f} ms, p90 {p['dead_time_ms_p90']:.1f} ms, "
             f"{p['cycles_without_wait']} without a wait; cycle {p['cycle_time_s_median_of_runs']:.3f} s; "
-            f"drive faults {p['drive_faults']}; slowest real-time factor {p['real_time_factor_min']}; "
+            f"drive faults {p['drive_faults']} ({p['drive_faults_after_host_stall']} within 1 s after the host stopped a CPU), "
+            f"holds resumed from {p['drive_holds_resumed']}; host stopped a CPU {p['host_stalls']} times "
+            f"(longest {p['host_stall_ms_max']} ms, steal {p['steal_s']} s); slowest real-time factor {p['real_time_factor_min']}; "
             f"recordings finalised and read through {p['recordings_read_through']} of {p['runs'] - p['runs_failed']}")
 
 
@@ -197,8 +231,9 @@ def _run_modes(args: argparse.Namespace, root: Path, modes: list[tuple[str, bool
             else:
                 print(f"  {name} seed {seed}: {r['successes']}/{r['attempts']} placed, dead time per cycle "
                       f"{[round(1e3 * t) for t in r['dead_times_s']]} ms, vision {r['vision_ms_median']:.0f} ms, "
-                      f"real-time factor {r['real_time_factor']}, {r['parts_in_bin_at_end']} of {r['parts_in_pile']} left "
-                      f"({time.monotonic() - t0:.0f} s)", flush=True)
+                      f"real-time factor {r['real_time_factor']}, {r['parts_in_bin_at_end']} of {r['parts_in_pile']} left, "
+                      f"drive faults {r['drive_faults']}, holds resumed from {r['drive_holds_resumed']}, "
+                      f"host stopped a CPU {r['host_stalls']} times ({time.monotonic() - t0:.0f} s)", flush=True)
         result[name] = {"pooled": pooled(runs), "runs": runs}
 
 

@@ -159,6 +159,7 @@ class CellEmulator:
         self._a_sp = np.zeros(6)  # acceleration feed-forward of the last applied command
         self._extrapolate_left = 0
         self._resync = False
+        self._holding = False  # real time: stopped on q_sp for want of a command, not by a fault
         self.fault: Fault = NO_FAULT
         self.n_received = self.n_held = self.n_refused = 0
         self.n_faults = 0  # drive faults raised (a fault held over several refused commands counts once)
@@ -364,6 +365,7 @@ class CellEmulator:
             self.v_last = np.zeros(6)
             self._a_sp = np.zeros(6)
             self._resync = True
+            self._holding = True
             return
         # After a hold the arm stopped while the controller's trajectory went on: the first command
         # re-engages with the velocity check alone (a jump no drive could follow is still refused).
@@ -389,6 +391,7 @@ class CellEmulator:
         # trajectory's jerk): a small step the drive follows, which the one-cycle acceleration check
         # would take for a jump; so it too is checked for velocity alone.
         self._resync = not fresh
+        self._holding = False
         self.fault = NO_FAULT
         # the velocity the next setpoint is checked against: the commanded one (a re-engaging jump's
         # finite difference is no velocity the trajectory goes on with)
@@ -516,7 +519,8 @@ class CellEmulator:
         self._enc_last = enc
         effort = d.actuator_force[:6] + (d.qfrc_bias[self.dadr] if self.config.physics.gravity_feedforward else 0.0)
         robot = RobotStateSample(enc, vel, effort.copy(), self.q_sp.copy(), self.fault,
-                                 self.n_received, self.n_held, self.n_refused)
+                                 self.n_received, self.n_held, self.n_refused,
+                                 self._holding and self.fault.code == FaultCode.NONE)
         depth = None
         if self.step_index == frame_step(self._next_frame, self.steps_per_s, self.config.depth_rate_hz):
             if self._depth is not None:

@@ -59,6 +59,7 @@ def robot_state_msg(o: StepOutput) -> robot_pb2.RobotState:
     m.commands_held = o.robot.commands_held
     m.commands_refused = o.robot.commands_refused
     m.commanded_position_rad[:] = o.robot.setpoint_rad.tolist()
+    m.holding = o.robot.holding
     return m
 
 

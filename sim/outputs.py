@@ -19,6 +19,7 @@ class RobotStateSample:
     commands_received: int
     commands_held: int  # late or missing commands (last setpoint held)
     commands_refused: int
+    holding: bool = False  # real time: stopped on the setpoint for want of a command (no fault)
 
 
 @dataclass(frozen=True)

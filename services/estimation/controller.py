@@ -24,6 +24,9 @@ _MAX_CATCH_UP_CYCLES = 50
 # After a recovery the commands ask the drives to leave their fault for this many steps: the
 # drives apply a command up to 25 steps late, so one of them lands even through a stall.
 RESET_FAULT_STEPS = 25
+# Drive reports of a hold within this many steps after one resumed from are the same hold: the
+# resuming command is still on its way.
+HOLD_REPORT_LAG_STEPS = 10
 
 Program = Callable[["Controller"], Generator[None, None, str | None]]
 
@@ -60,6 +63,11 @@ class Controller:
         self.failed_in_row = 0
         self.held_X_GO: np.ndarray | None = None  # the held part's estimated pose in G, for the view (binpick.viz)
         self._sensor_restart: tuple[np.ndarray | None] | None = None  # the sensors started over, not yet resumed from
+        self._drives_holding: tuple[int, np.ndarray] | None = None  # (step, setpoint) the drives stopped on, not yet resumed from
+        self._resumed_at_step = -1
+        # True for the cycle in which the program resumes from the drives' hold: the motion
+        # primitives then plan the rest of their motion again from the setpoint, at rest
+        self.resumed_from_hold = False
 
     # ---- the loop -------------------------------------------------------------------------------
     def on_frame(self, frame: SensorFrame) -> ControlOutput:
@@ -86,6 +94,9 @@ class Controller:
             self._resume_after_restart(frame)
         elif self._fault is not None:
             self._recover(frame)
+        elif self._drives_holding is not None:
+            self._resume_after_hold(frame)
+            cycles = 1  # the trajectory starts again from the hold: nothing to catch up with
         # Lockstep has no fault feedback (a lockstep cell never stalls; the controller does not
         # read robot/state there), so each command asks to go on from a refusal, as the one
         # answering the next step; in real time only the commands after a recovery ask.
@@ -97,6 +108,7 @@ class Controller:
                 next(self._program)
             except StopIteration as stop:
                 self._finish(stop.value or "program ended")
+        self.resumed_from_hold = False
         sp = self.setpoint
         out.position_rad, out.velocity_rad_s, out.acceleration_rad_s2 = sp.position_rad, sp.velocity_rad_s, sp.acceleration_rad_s2
         out.finished = self.finished
@@ -114,6 +126,28 @@ class Controller:
         elif fault_step <= self._recovered_at_step and self._last_step is not None and self._last_step > self._reset_until_step:
             # the drives still hold the fault recovered from: none of the asking commands reached them in time
             self._reset_until_step = self._last_step + RESET_FAULT_STEPS
+
+    def on_drives_holding(self, state_step: int, q_held_rad: np.ndarray) -> None:
+        """Real time: the drives report that they stopped on ``q_held_rad`` for want of commands
+        (this controller answered no step for longer than they extrapolate its last command: a
+        stalled CPU). No fault: the program goes on from there in the next cycle, the motion under
+        way planned again from rest, where a command further along the trajectory would be a jump
+        the drives refuse."""
+        q = np.asarray(q_held_rad, float)
+        if (self._last_step is not None  # before its first command the drives hold as they should
+                and state_step > self._resumed_at_step + HOLD_REPORT_LAG_STEPS and self._fault is None
+                and self._sensor_restart is None and q.shape == (6,)):
+            self._drives_holding = (state_step, q.copy())
+
+    def _resume_after_hold(self, frame: SensorFrame) -> None:
+        state_step, q_held = self._drives_holding
+        self._drives_holding = None
+        self._resumed_at_step = max(frame.step, state_step)
+        self.setpoint = MotionSample(q_held, np.zeros(6), np.zeros(6))
+        self.resumed_from_hold = True
+        self.count("resumed_from_drive_hold")
+        self.event("run", "instant", f"the drives held at step {state_step} for want of commands: "
+                   "the motion resumed from their setpoint")
 
     def _recover(self, frame: SensorFrame) -> None:
         """Stop the program, plan again from the setpoint the drives hold, start the program afresh.

@@ -60,8 +60,12 @@ def move_joints(
             ctl.setpoint = base
         if motion.finished:
             yield
+            if ctl.resumed_from_hold:
+                return (yield from move_joints(ctl, q_target_rad, limits, superposition, abort))
             return "done"
         yield
+        if ctl.resumed_from_hold:  # stopped short by the drives: the rest from where they hold
+            return (yield from move_joints(ctl, q_target_rad, limits, superposition, abort))
         if abort is not None and abort():
             return "aborted"
 
@@ -120,8 +124,15 @@ def move_linear(
         if result == Result.Finished:
             ctl.setpoint = MotionSample(q, np.zeros(6), np.zeros(6))
             yield
+            if ctl.resumed_from_hold and not stopping:
+                return (yield from move_linear(ctl, X_WG_target, watch_contact_n, f_ref_S_n, speed_scale, brake_jerk_scale))
             return "contact" if stopping else "done"
         yield
+        if ctl.resumed_from_hold:
+            if stopping:  # braking after a contact: the drives' hold stopped the arm already
+                return "contact"
+            # stopped short by the drives: the rest of the line from where they hold
+            return (yield from move_linear(ctl, X_WG_target, watch_contact_n, f_ref_S_n, speed_scale, brake_jerk_scale))
         if watch_contact_n is not None and not stopping:
             deviation = float(np.linalg.norm(ctl.frame.force_S_n - f_ref_S_n))
             if deviation > watch_contact_n:

@@ -1,15 +1,19 @@
 """``binpick bench realtime`` pools every cycle of every pile (a run's median over 3-6 cycles says little)."""
 import math
+import time
 
 import pytest
 
-from bench.realtime import busy_loops, parse_seeds, pooled, recording_check
+from bench.host_stalls import HostStalls
+from bench.realtime import busy_loops, faults_after_host_stall, parse_seeds, pooled, recording_check
 
 
 def _run(seed, dead_s, attempts=3, successes=3, rtf=1.0, faults=0, finalised=True):
     return {"seed": seed, "attempts": attempts, "successes": successes, "dead_times_s": dead_s,
             "dead_time_s_median": sorted(dead_s)[len(dead_s) // 2] if dead_s else float("nan"),
             "cycle_time_s_median": 5.0, "vision_ms_median": 90.0, "real_time_factor": rtf, "drive_faults": faults,
+            "drive_faults_after_host_stall": faults, "drive_holds_resumed": 2, "host_stalls": 3, "host_stall_ms_max": 101.0,
+            "host_stalled_s": 0.3, "steal_s": 1.5,
             "recording": {"finalised": finalised, "messages": 10, "error": None}}
 
 
@@ -31,6 +35,7 @@ def test_pooled_figures_are_over_all_cycles_of_all_runs():
     assert p["dead_time_ms_median_per_run"] == [0.0, 500.0, None]
     assert (p["real_time_factor_min"], p["drive_faults"]) == (0.9, 1)
     assert p["recordings_read_through"] == 3
+    assert (p["drive_holds_resumed"], p["host_stalls"], p["host_stall_ms_max"], p["steal_s"]) == (6, 9, 101.0, 4.5)
     assert pooled([_run(0, [0.0]), _run(1, [0.0], finalised=False)])["recordings_read_through"] == 1
 
 
@@ -74,3 +79,41 @@ def test_busy_loops_run_in_sessions_of_their_own_and_stop_with_the_block():
         except ProcessLookupError:
             alive = False
         assert not alive
+
+
+def test_drive_faults_are_attributed_to_the_host_gaps_before_them():
+    from datetime import datetime
+    t = datetime(2026, 12, 21, 9, 48, 1, 613000).timestamp()
+    stalls = HostStalls(gaps=[(0, t - 0.3, 0.1), (1, t + 50.0, 0.1)])
+    log = ("2026-12-21 09:48:01,613 controller WARNING binpick.controller: drive fault at step 24268 (joint 1 jump)\n"
+           "2026-12-21 09:48:20,000 controller WARNING binpick.controller: drive fault at step 30000 (joint 1 jump)\n"
+           "2026-12-21 09:48:30,000 controller INFO binpick.controller: something else\n")
+    assert faults_after_host_stall(log, stalls) == 1
+
+
+def test_the_host_watch_sees_a_gap_it_is_kept_from():
+    """A watch thread stopped (SIGSTOP of its process is, as the thread sees it, the host's stop
+    of its vCPU) records the gap."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import textwrap
+    code = textwrap.dedent("""
+        import json, time
+        from bench.host_stalls import HostStallWatch
+        with HostStallWatch(cpus=[0]) as w:
+            print("ready", flush=True)
+            time.sleep(1.0)
+        print(json.dumps(w.result.summary()), flush=True)
+    """)
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "ready"
+    time.sleep(0.2)
+    os.kill(p.pid, signal.SIGSTOP)
+    time.sleep(0.15)
+    os.kill(p.pid, signal.SIGCONT)
+    import json
+    out = json.loads(p.stdout.readline())
+    p.wait(timeout=10)
+    assert out["host_stalls"] >= 1 and out["host_stall_ms_max"] >= 140.0

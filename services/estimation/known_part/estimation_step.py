@@ -7,6 +7,7 @@ from collections.abc import Callable, Generator
 
 from services.estimation.controller import Controller
 from services.estimation.motion import MotionSample, SinusoidalExcitation
+from services.estimation.primitives import move_joints
 
 
 def excite_in_place(ctl: Controller, excitation: SinusoidalExcitation, duration_s: float,
@@ -20,6 +21,8 @@ def excite_in_place(ctl: Controller, excitation: SinusoidalExcitation, duration_
         dq, dqd, dqdd, _ = excitation.sample(k * ctl.config.dt_s, duration_s=duration_s)
         ctl.setpoint = MotionSample(q0 + dq, dqd, dqdd)
         yield
+        if ctl.resumed_from_hold:  # the drives stopped the excitation short: back to q0 from their hold
+            return (yield from move_joints(ctl, q0))
         if abort is not None and abort():
             return "aborted"
     ctl.setpoint = MotionSample(q0, ctl.setpoint.velocity_rad_s * 0.0, ctl.setpoint.acceleration_rad_s2 * 0.0)

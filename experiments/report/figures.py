@@ -319,7 +319,14 @@ def realtime(data: dict) -> Measured:
                      f"mean {_g(p['dead_time_ms_mean'], 2)} ms; {p['successes']} of {p['attempts']} placed "
                      f"({_pct(rate(p['successes'], p['attempts']))}); cycle "
                      f"{_g(p['cycle_time_s_median_of_runs'], 4)} s; {p['drive_faults']} drive faults; {p['runs_failed']} runs failed"
-                     + ("" if read is None else f"; recordings finalised and read through by mcap's reader: {read} of {p['runs'] - p['runs_failed']}"))
+                     + ("" if read is None else f"; recordings finalised and read through by mcap's reader: {read} of {p['runs'] - p['runs_failed']}")
+                     + ("" if "host_stalls" not in p else
+                        f"; the drives held for want of commands and the motion resumed {p['drive_holds_resumed']} times; "
+                        f"the host stopped a CPU for over 20 ms {p['host_stalls']} times (longest {_g(p['host_stall_ms_max'], 3)} ms, "
+                        f"steal {_g(p['steal_s'], 3)} s), {p['drive_faults_after_host_stall']} drive faults within 1 s after one"))
+        if "host_stalls" in p:
+            values[f"{mode} host stalls"] = value(p["host_stalls"], "stalls")
+            values[f"{mode} holds resumed"] = value(p["drive_holds_resumed"], "holds")
     if data.get("busy_loops"):
         parts.insert(0, f"{data['busy_loops']} busy loops competing for the cores")
     if "cycle_time_ratio_pipelined_over_sequential" in data:

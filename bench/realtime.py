@@ -29,6 +29,7 @@ import argparse
 import contextlib
 import json
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -81,13 +82,21 @@ def busy_loops(n: int) -> Iterator[list[int]]:
     the block's duration; their pids."""
     procs = [subprocess.Popen([sys.executable, "-c", BUSY_LOOP], start_new_session=True,
                               stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for _ in range(n)]
+    # a SIGTERM of the benchmark must not leave them running (in sessions of their own, nothing else stops them)
+    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm) if procs else None
     try:
         yield [p.pid for p in procs]
     finally:
+        if procs:
+            signal.signal(signal.SIGTERM, previous)
         for p in procs:
             p.kill()
         for p in procs:
             p.wait()
+
+
+def _exit_on_sigterm(signum, frame) -> None:
+    raise SystemExit(128 + signum)
 
 
 def recording_check(path: Path) -> dict:

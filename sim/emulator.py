@@ -160,6 +160,7 @@ class CellEmulator:
         self._extrapolate_left = 0
         self._resync = False
         self._holding = False  # real time: stopped on q_sp for want of a command, not by a fault
+        self._last_command_age = 0  # real time: steps between the step a command answered and its arrival
         self.fault: Fault = NO_FAULT
         self.n_received = self.n_held = self.n_refused = 0
         self.n_faults = 0  # drive faults raised (a fault held over several refused commands counts once)
@@ -350,6 +351,7 @@ class CellEmulator:
             q_new = np.asarray(jc.position_rad, dtype=float) + v * age_s + 0.5 * a * age_s**2
             v_new, a_new = v + a * age_s, a
             self._last_accepted_step = jc.step
+            self._last_command_age = self.step_index - jc.step
             if self.step_index > jc.step:
                 self.n_late_applied += 1
             self._extrapolate_left = drive.extrapolate_missing_steps
@@ -520,7 +522,7 @@ class CellEmulator:
         effort = d.actuator_force[:6] + (d.qfrc_bias[self.dadr] if self.config.physics.gravity_feedforward else 0.0)
         robot = RobotStateSample(enc, vel, effort.copy(), self.q_sp.copy(), self.fault,
                                  self.n_received, self.n_held, self.n_refused,
-                                 self._holding and self.fault.code == FaultCode.NONE)
+                                 self._holding and self.fault.code == FaultCode.NONE, self._last_command_age)
         depth = None
         if self.step_index == frame_step(self._next_frame, self.steps_per_s, self.config.depth_rate_hz):
             if self._depth is not None:

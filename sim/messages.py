@@ -60,6 +60,7 @@ def robot_state_msg(o: StepOutput) -> robot_pb2.RobotState:
     m.commands_refused = o.robot.commands_refused
     m.commanded_position_rad[:] = o.robot.setpoint_rad.tolist()
     m.holding = o.robot.holding
+    m.last_command_age_steps = o.robot.last_command_age_steps
     return m
 
 

@@ -20,6 +20,7 @@ class RobotStateSample:
     commands_held: int  # late or missing commands (last setpoint held)
     commands_refused: int
     holding: bool = False  # real time: stopped on the setpoint for want of a command (no fault)
+    last_command_age_steps: int = 0  # real time: how late the last command taken arrived
 
 
 @dataclass(frozen=True)

@@ -24,8 +24,7 @@ _MAX_CATCH_UP_CYCLES = 50
 # After a recovery the commands ask the drives to leave their fault for this many steps: the
 # drives apply a command up to 25 steps late, so one of them lands even through a stall.
 RESET_FAULT_STEPS = 25
-# Drive reports of a hold within this many steps after one resumed from are the same hold: the
-# resuming command is still on its way.
+# Drive reports of a hold within this many steps of the last one are the same hold (counted once).
 HOLD_REPORT_LAG_STEPS = 10
 
 Program = Callable[["Controller"], Generator[None, None, str | None]]
@@ -132,22 +131,25 @@ class Controller:
         (this controller answered no step for longer than they extrapolate its last command: a
         stalled CPU). No fault: the program goes on from there in the next cycle, the motion under
         way planned again from rest, where a command further along the trajectory would be a jump
-        the drives refuse."""
+        the drives refuse. Every frame up to the drives' last report of the hold (the resuming
+        command on its way, or the frames behind the drives' reports after a stall) starts the
+        motion afresh from there: the drives place a command on their own time by its age, so a
+        motion begun on a frame older than that would be further along, to them, than it is."""
         q = np.asarray(q_held_rad, float)
         if (self._last_step is not None  # before its first command the drives hold as they should
-                and state_step > self._resumed_at_step + HOLD_REPORT_LAG_STEPS and self._fault is None
-                and self._sensor_restart is None and q.shape == (6,)):
+                and self._fault is None and self._sensor_restart is None and q.shape == (6,)):
             self._drives_holding = (state_step, q.copy())
 
     def _resume_after_hold(self, frame: SensorFrame) -> None:
         state_step, q_held = self._drives_holding
         self._drives_holding = None
-        self._resumed_at_step = max(frame.step, state_step)
+        if state_step > self._resumed_at_step + HOLD_REPORT_LAG_STEPS:  # a new hold, not this one's next report
+            self.count("resumed_from_drive_hold")
+            self.event("run", "instant", f"the drives held at step {state_step} for want of commands: "
+                       "the motion resumed from their setpoint")
+        self._resumed_at_step = max(self._resumed_at_step, state_step)
         self.setpoint = MotionSample(q_held, np.zeros(6), np.zeros(6))
         self.resumed_from_hold = True
-        self.count("resumed_from_drive_hold")
-        self.event("run", "instant", f"the drives held at step {state_step} for want of commands: "
-                   "the motion resumed from their setpoint")
 
     def _recover(self, frame: SensorFrame) -> None:
         """Stop the program, plan again from the setpoint the drives hold, start the program afresh.

@@ -31,6 +31,7 @@ from services.estimation.arm import ArmModel
 from services.estimation.cell_view import CellViewPublisher
 from services.estimation.config import ControllerConfig
 from services.estimation.controller import Controller
+from services.estimation.drive_hold import DriveHoldReports
 from services.estimation.frame_assembler import FrameAssembler
 from services.estimation.sensor_frame import SensorFrame
 from services.estimation.setpoint import ControlOutput
@@ -115,7 +116,8 @@ class ControllerService:
             self._samples.append(frame.pull_subscriber(keys.ROBOT_STATE))
         self._last_sample = frame.pull_subscriber(keys.GRIPPER_STATE)  # the emulator publishes it last in a step
         self._reader_error: BaseException | None = None
-        self._held_rad: tuple[int, list[float], bool] | None = None  # (step, setpoint, holding) of the newest robot/state
+        self._held_rad: tuple[int, list[float]] | None = None  # (step, setpoint) of the newest robot/state
+        self.holds = DriveHoldReports()
         self._reader = threading.Thread(target=self._read_sensors, name="sensor-reader", daemon=True)
         frame.subscriber(keys.VISION_RESULT, on_message=self.inbox.put)
         self.pub_command = frame.publisher(keys.ROBOT_COMMAND)
@@ -159,8 +161,9 @@ class ControllerService:
             self.frame.drops.add(received.key, why, "range")
             return
         if received.key.endswith(keys.ROBOT_STATE.suffix):
-            self._held_rad = (int(received.msg.header.step), list(received.msg.commanded_position_rad),
-                              bool(received.msg.holding))
+            self._held_rad = (int(received.msg.header.step), list(received.msg.commanded_position_rad))
+            self.holds.on_state(self._held_rad[0], received.msg.holding, self._held_rad[1],
+                               received.msg.last_command_age_steps)
             if received.msg.fault.code:  # only faults matter here: the rest of the state comes with the frames
                 self.inbox.put(received)
             return
@@ -228,9 +231,9 @@ class ControllerService:
                     self._restart_pending = False
                     held = self._held_rad  # the new drives' setpoint, read before this step's last sample
                     self.ctl.on_sensor_restart(held[1] if held is not None and held[0] == sensor_frame.step else None)
-                held = self._held_rad  # robot/state comes before the step's last sample: this frame's or newer
-                if held is not None and held[2] and held[0] >= sensor_frame.step:
-                    self.ctl.on_drives_holding(held[0], np.asarray(held[1], float))
+                hold = self.holds.for_frame(sensor_frame.step)  # robot/state comes before a step's last sample
+                if hold is not None:
+                    self.ctl.on_drives_holding(*hold)
                 deadline = self.ctl.vision_deadline_ns()
                 if self.lockstep and deadline is not None and sensor_frame.stamp_ns >= deadline:
                     if not self._block_for_vision():

@@ -117,3 +117,25 @@ def test_the_host_watch_sees_a_gap_it_is_kept_from():
     out = json.loads(p.stdout.readline())
     p.wait(timeout=10)
     assert out["host_stalls"] >= 1 and out["host_stall_ms_max"] >= 140.0
+
+
+def test_a_sigterm_of_the_benchmark_stops_its_busy_loops():
+    """They run in sessions of their own: a benchmark stopped by SIGTERM must kill them itself
+    (before, they went on hogging both cores after it)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    code = "import time\nfrom bench.realtime import busy_loops\nwith busy_loops(1) as pids:\n    print(pids[0], flush=True)\n    time.sleep(60)\n"
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    busy = int(p.stdout.readline())
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=20) == 128 + signal.SIGTERM
+    for _ in range(100):
+        try:
+            os.kill(busy, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        raise AssertionError(f"busy loop {busy} still running")

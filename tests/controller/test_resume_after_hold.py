@@ -9,6 +9,8 @@ along its trajectory: a jump the drives refused, a drive fault and a failed atte
 under way resumes from where the drives hold, planned again from rest, and reaches its target."""
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from binpick.cell.cell import load_cell
@@ -16,6 +18,7 @@ from experiments.inproc_cell import sensor_frame_of
 from services.estimation.arm import ArmModel
 from services.estimation.config import ControllerConfig
 from services.estimation.controller import Controller
+from services.estimation.drive_hold import DriveHoldReports
 from services.estimation.known_part.estimation_step import excite_in_place
 from services.estimation.motion import SinusoidalExcitation
 from services.estimation.primitives import move_joints, move_linear
@@ -43,28 +46,42 @@ def _program(targets: dict):
     return program
 
 
-def _run(stall_starts: list[int], tell_holding: bool, steps: int = 4000):
+def _run(stall_starts: list[int], tell_holding: bool, steps: int = 4000, stall_steps: int = STALL_STEPS,
+         backlog: bool = False, command_delay_steps: int = 0):
     """The controller against the emulator's real-time drives; it sees nothing (and sends nothing)
-    for STALL_STEPS from each of ``stall_starts``, then the newest step, as the service does."""
+    for ``stall_steps`` from each of ``stall_starts``. Then, as the service does, it answers the
+    newest frame, or with ``backlog`` the frames it missed, two a step, oldest first (its sensor
+    reader behind the drives' newest report, which it sees at once). Commands reach the drives
+    ``command_delay_steps`` after the next step; they take the newest that has arrived."""
     emulator = CellEmulator(EmulatorConfig(depth=False, seed=1, drive=DRIVES))
     targets: dict = {}
     ctl = Controller(ArmModel(load_cell()), ControllerConfig(), _program(targets), lockstep=False)
-    command, holding_seen, faults = None, 0, []
+    frames: deque = deque()
+    in_flight: deque = deque()  # (step it arrives at, command)
+    holding_seen, faults, holds = 0, [], DriveHoldReports()
     for n in range(steps):
-        o = emulator.step(command)
         command = None
-        if any(s <= n < s + STALL_STEPS for s in stall_starts):
-            continue  # the controller's CPU is gone: no frame read, no command sent
-        if o.robot.fault.code != FaultCode.NONE:
+        while in_flight and in_flight[0][0] <= n:
+            command = in_flight.popleft()[1]
+        o = emulator.step(command)
+        frames.append(o)
+        if o.robot.fault.code != FaultCode.NONE and (not faults or faults[-1] != o.robot.fault.message):
             faults.append(o.robot.fault.message)
-            ctl.on_drive_fault(o.robot.fault.step, o.robot.fault.message, o.robot.setpoint_rad.copy())
-        if o.robot.holding:
-            holding_seen += 1
-            if tell_holding:
-                ctl.on_drives_holding(o.step, o.robot.setpoint_rad.copy())
-        out = ctl.on_frame(sensor_frame_of(o))
-        command = Command(JointCommand(out.step, out.position_rad, out.velocity_rad_s, out.reset_fault,
-                                       out.acceleration_rad_s2))
+        holding_seen += bool(o.robot.holding)
+        holds.on_state(o.step, o.robot.holding, o.robot.setpoint_rad.copy(), o.robot.last_command_age_steps)  # the reader sees every state at once
+        if any(s <= n < s + stall_steps for s in stall_starts):
+            continue  # the controller's CPU is gone: no frame read, no command sent
+        taken = [frames.popleft() for _ in range(min(2, len(frames)))] if backlog else [frames.pop()]
+        if not backlog:
+            frames.clear()
+        for f in taken:
+            if o.robot.fault.code != FaultCode.NONE:
+                ctl.on_drive_fault(o.robot.fault.step, o.robot.fault.message, o.robot.setpoint_rad.copy())
+            if tell_holding and (hold := holds.for_frame(f.step)) is not None:
+                ctl.on_drives_holding(*hold)
+            out = ctl.on_frame(sensor_frame_of(f))
+            in_flight.append((n + 1 + command_delay_steps, Command(JointCommand(
+                out.step, out.position_rad, out.velocity_rad_s, out.reset_fault, out.acceleration_rad_s2))))
         if ctl.finished:
             break
     return ctl, emulator, targets, holding_seen, faults
@@ -80,6 +97,23 @@ def test_the_motion_resumes_from_the_drives_hold_without_a_fault():
     assert faults == [] and emulator.n_faults == 0
     assert ctl.counters["resumed_from_drive_hold"] == len(STALLS)
     assert ctl.finish_reason == "program ended"
+    assert targets["joint_move"] == "done" and targets["linear_move"] == "done"
+    np.testing.assert_allclose(targets["q_after_joint_move"], targets["q_goal"], atol=1e-9)
+    np.testing.assert_allclose(targets["X_after_linear_move"][:3, 3], targets["X_goal"][:3, 3], atol=1e-6)
+
+
+def test_frames_behind_the_drives_report_do_not_run_the_motion_on_while_the_drives_hold():
+    """After a stall the sensor reader can be behind: the controller answers frames of 60 steps ago
+    while robot/state already says the drives hold. Commands for those frames are too old for the
+    drives, so the hold goes on; had the resumed motion run on meanwhile, the first command young
+    enough to be taken (3 steps late here) would be tens of cycles along it: a jump (a drive fault
+    in a starved real-time pile, 0.01 rad in joint 3). Every frame the drives hold for starts the
+    motion afresh from their setpoint, so it reaches its targets without a fault."""
+    ctl, emulator, targets, holding_seen, faults = _run(STALLS, tell_holding=True, stall_steps=60, backlog=True,
+                                                        command_delay_steps=3)
+    assert holding_seen >= len(STALLS)
+    assert faults == [] and emulator.n_faults == 0
+    assert ctl.counters["resumed_from_drive_hold"] == len(STALLS)  # each hold counted once, however many frames it held for
     assert targets["joint_move"] == "done" and targets["linear_move"] == "done"
     np.testing.assert_allclose(targets["q_after_joint_move"], targets["q_goal"], atol=1e-9)
     np.testing.assert_allclose(targets["X_after_linear_move"][:3, 3], targets["X_goal"][:3, 3], atol=1e-6)
@@ -144,3 +178,23 @@ def test_an_excitation_in_place_stopped_by_the_drives_returns_to_its_start():
     assert emulator.n_faults == 0 and ctl.counters["resumed_from_drive_hold"] == 1
     assert result["outcome"] == "done"
     np.testing.assert_allclose(result["q_end"], result["q0"], atol=1e-9)
+
+
+def test_the_hold_applies_to_frames_up_to_its_last_report_and_to_frames_behind_the_reports():
+    holds = DriveHoldReports(max_lag_steps=3)
+    q = np.arange(6.0)
+    holds.on_state(100, True, q)
+    assert holds.for_frame(90)[0] == 100 and holds.for_frame(100)[0] == 100
+    holds.on_state(110, False, q, command_age_steps=1)  # the drives follow again; the frames still lag
+    assert holds.for_frame(105) is not None  # 5 steps behind the newest report
+    assert holds.for_frame(108) is None  # current: the motion goes on, and the hold is over
+    assert holds.for_frame(101) is None
+    holds.on_state(200, True, q)
+    holds.on_state(210, False, q, command_age_steps=12)  # frames current, but the commands arrive 12 steps late
+    assert holds.for_frame(210) is not None and holds.for_frame(449) is not None
+    assert holds.for_frame(450) is None  # moving on after 0.5 s all the same
+    holds.on_state(500, True, q)
+    holds.on_state(501, False, q, command_age_steps=2)
+    assert holds.for_frame(501) is None
+    holds.on_state(520, True, q + 1)
+    np.testing.assert_array_equal(holds.for_frame(520)[1], q + 1)

@@ -112,6 +112,14 @@ def test_random_bytes_on_a_foxglove_key_are_recorded_and_the_file_finalises(tmp_
     assert sink.malformed[key] == 2
 
 
+def _program_counters(session, service: str) -> dict[str, float]:
+    """The controller program's own counters (catch-up cycles, recoveries, ...), its stats key's values."""
+    for reply in get(session, keys.stats_key(service, CELL), timeout_s=2.0):
+        if reply.ok is not None:
+            return dict(codec.decode(stats_pb2.ServiceStats, reply.ok.payload.to_bytes()).values)
+    return {}
+
+
 def _emulator_streams(session):
     return {t: TypedPublisher(session, t, CELL) for t in (keys.JR3_WRENCH, keys.ADIS_IMU, keys.JOINT_STATE, keys.ROBOT_STATE,
                                                             keys.GRIPPER_STATE)}
@@ -328,3 +336,54 @@ def test_a_flood_of_pose_requests_costs_vision_a_few_poses_and_the_controller_is
     assert answered[0] == 1_050_000_000  # the controller's first: it has a sender id
     assert len(replies) <= 1 + (1 if flood_sender else MAX_ANONYMOUS_PENDING)
     assert service.stats.counters["requests"] == 501 and service.engine.pending == []
+
+
+def test_a_stopped_controller_resumes_from_the_drives_hold_without_a_fault(zenoh_router, peer_session, peer_settings):
+    """The controller process stopped for 0.2 s (SIGSTOP: what a virtual machine's host does to a
+    vCPU for 100 ms at a time when both are busy) with the arm at rest, waiting for vision: the
+    drives extrapolate its last command for 25 steps, then hold and say so in robot/state; back,
+    the controller answers from their setpoint (counted as resumed_from_drive_hold) and the drives
+    take its commands again without a fault. (Stops in motion: tests/controller/test_resume_after_hold.py.)"""
+    import os
+    import signal
+
+    from sim.messages import joint_command
+    commands = TypedSubscriber(peer_session, keys.ROBOT_COMMAND.key(CELL), keys.ROBOT_COMMAND)
+    proc = subprocess.Popen(binpick_cmd("controller", "--mode", "realtime", "--cell", CELL, "--connect", zenoh_router),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    session = open_session(peer_settings)
+    emu = _realtime_emulator()
+    try:
+        assert wait_until(lambda: _counters(peer_session, "controller") != {} or proc.poll() is not None, 60.0)
+        pubs = _emulator_streams(session)
+        time.sleep(0.5)
+        holding = 0
+        t0 = time.monotonic()
+        for i in range(3000):  # 6 s: the stop at 4 s, the arm out of the camera's view by then
+            latest = None
+            for r in commands.drain():
+                latest = r.msg
+            if i == 2000:
+                assert np.abs(emu.qd_sp).max() == 0.0, "the arm still moves: the program's first move took longer"
+                os.kill(proc.pid, signal.SIGSTOP)
+            if i == 2100:
+                os.kill(proc.pid, signal.SIGCONT)
+            o = emu.step(Command(joint_command(latest)) if latest is not None else None)
+            holding += o.robot.holding and i > 100
+            for topic, make in ((keys.JR3_WRENCH, messages.wrench_msg), (keys.ADIS_IMU, messages.imu_msg),
+                                (keys.JOINT_STATE, messages.joint_state_msg), (keys.ROBOT_STATE, messages.robot_state_msg),
+                                (keys.GRIPPER_STATE, messages.gripper_state_msg)):
+                pubs[topic].put(make(o))
+            time.sleep(max(0.0, t0 + 0.002 * (i + 1) - time.monotonic()))
+        time.sleep(0.6)  # the counters go out twice a second
+        program = _program_counters(peer_session, "controller")
+        assert holding > 0, "the drives never held: the stop was not long enough to test anything"
+        assert emu.n_faults == 0, emu.fault.message
+        assert program.get("resumed_from_drive_hold", 0) >= 1, program
+        assert program.get("drive_fault_recoveries", 0) == 0
+    finally:
+        os.kill(proc.pid, signal.SIGCONT)
+        emu.close()
+        close_session(session)
+        proc.terminate()
+        proc.communicate(timeout=30)

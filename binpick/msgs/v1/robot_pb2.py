@@ -26,7 +26,7 @@ from binpick.msgs.v1 import common_pb2 as binpick_dot_msgs_dot_v1_dot_common__pb
 from binpick.msgs.v1 import sensors_pb2 as binpick_dot_msgs_dot_v1_dot_sensors__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1b\x62inpick/msgs/v1/robot.proto\x12\nbinpick.v1\x1a\x1c\x62inpick/msgs/v1/common.proto\x1a\x1d\x62inpick/msgs/v1/sensors.proto\"\xe5\x01\n\x0cRobotCommand\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12\x14\n\x0cposition_rad\x18\x02 \x03(\x01\x12\x16\n\x0evelocity_radps\x18\x03 \x03(\x01\x12\x1b\n\x13\x61\x63\x63\x65leration_radps2\x18\x04 \x03(\x01\x12>\n\x0egripper_action\x18\x05 \x01(\x0e\x32!.binpick.v1.GripperCommand.ActionH\x00\x88\x01\x01\x12\x13\n\x0breset_fault\x18\x06 \x01(\x08\x42\x11\n\x0f_gripper_action\"\x9b\x01\n\nRobotFault\x12)\n\x04\x63ode\x18\x01 \x01(\x0e\x32\x1b.binpick.v1.RobotFault.Code\x12\x0f\n\x07message\x18\x02 \x01(\t\x12\x0c\n\x04step\x18\x03 \x01(\x04\"C\n\x04\x43ode\x12\x08\n\x04NONE\x10\x00\x12\x0f\n\x0bJOINT_LIMIT\x10\x01\x12\x11\n\rVELOCITY_JUMP\x10\x02\x12\r\n\tMALFORMED\x10\x03\"\xfc\x01\n\nRobotState\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12&\n\x06joints\x18\x02 \x01(\x0b\x32\x16.binpick.v1.JointState\x12%\n\x05\x66\x61ult\x18\x03 \x01(\x0b\x32\x16.binpick.v1.RobotFault\x12\x19\n\x11\x63ommands_received\x18\x04 \x01(\x04\x12\x15\n\rcommands_held\x18\x05 \x01(\x04\x12\x18\n\x10\x63ommands_refused\x18\x06 \x01(\x04\x12\x1e\n\x16\x63ommanded_position_rad\x18\x07 \x03(\x01\x12\x0f\n\x07holding\x18\x08 \x01(\x08\"\x86\x01\n\x0eGripperCommand\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12\x31\n\x06\x61\x63tion\x18\x02 \x01(\x0e\x32!.binpick.v1.GripperCommand.Action\"\x1d\n\x06\x41\x63tion\x12\x08\n\x04OPEN\x10\x00\x12\t\n\x05\x43LOSE\x10\x01\"\xab\x01\n\x0cGripperState\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12-\n\x05phase\x18\x02 \x01(\x0e\x32\x1e.binpick.v1.GripperState.Phase\x12\x0f\n\x07width_m\x18\x03 \x01(\x01\"7\n\x05Phase\x12\x08\n\x04OPEN\x10\x00\x12\n\n\x06\x43LOSED\x10\x01\x12\x0b\n\x07OPENING\x10\x02\x12\x0b\n\x07\x43LOSING\x10\x03\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1b\x62inpick/msgs/v1/robot.proto\x12\nbinpick.v1\x1a\x1c\x62inpick/msgs/v1/common.proto\x1a\x1d\x62inpick/msgs/v1/sensors.proto\"\xe5\x01\n\x0cRobotCommand\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12\x14\n\x0cposition_rad\x18\x02 \x03(\x01\x12\x16\n\x0evelocity_radps\x18\x03 \x03(\x01\x12\x1b\n\x13\x61\x63\x63\x65leration_radps2\x18\x04 \x03(\x01\x12>\n\x0egripper_action\x18\x05 \x01(\x0e\x32!.binpick.v1.GripperCommand.ActionH\x00\x88\x01\x01\x12\x13\n\x0breset_fault\x18\x06 \x01(\x08\x42\x11\n\x0f_gripper_action\"\x9b\x01\n\nRobotFault\x12)\n\x04\x63ode\x18\x01 \x01(\x0e\x32\x1b.binpick.v1.RobotFault.Code\x12\x0f\n\x07message\x18\x02 \x01(\t\x12\x0c\n\x04step\x18\x03 \x01(\x04\"C\n\x04\x43ode\x12\x08\n\x04NONE\x10\x00\x12\x0f\n\x0bJOINT_LIMIT\x10\x01\x12\x11\n\rVELOCITY_JUMP\x10\x02\x12\r\n\tMALFORMED\x10\x03\"\x9c\x02\n\nRobotState\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12&\n\x06joints\x18\x02 \x01(\x0b\x32\x16.binpick.v1.JointState\x12%\n\x05\x66\x61ult\x18\x03 \x01(\x0b\x32\x16.binpick.v1.RobotFault\x12\x19\n\x11\x63ommands_received\x18\x04 \x01(\x04\x12\x15\n\rcommands_held\x18\x05 \x01(\x04\x12\x18\n\x10\x63ommands_refused\x18\x06 \x01(\x04\x12\x1e\n\x16\x63ommanded_position_rad\x18\x07 \x03(\x01\x12\x0f\n\x07holding\x18\x08 \x01(\x08\x12\x1e\n\x16last_command_age_steps\x18\t \x01(\r\"\x86\x01\n\x0eGripperCommand\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12\x31\n\x06\x61\x63tion\x18\x02 \x01(\x0e\x32!.binpick.v1.GripperCommand.Action\"\x1d\n\x06\x41\x63tion\x12\x08\n\x04OPEN\x10\x00\x12\t\n\x05\x43LOSE\x10\x01\"\xab\x01\n\x0cGripperState\x12\"\n\x06header\x18\x01 \x01(\x0b\x32\x12.binpick.v1.Header\x12-\n\x05phase\x18\x02 \x01(\x0e\x32\x1e.binpick.v1.GripperState.Phase\x12\x0f\n\x07width_m\x18\x03 \x01(\x01\"7\n\x05Phase\x12\x08\n\x04OPEN\x10\x00\x12\n\n\x06\x43LOSED\x10\x01\x12\x0b\n\x07OPENING\x10\x02\x12\x0b\n\x07\x43LOSING\x10\x03\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -40,13 +40,13 @@ if not _descriptor._USE_C_DESCRIPTORS:
   _globals['_ROBOTFAULT_CODE']._serialized_start=425
   _globals['_ROBOTFAULT_CODE']._serialized_end=492
   _globals['_ROBOTSTATE']._serialized_start=495
-  _globals['_ROBOTSTATE']._serialized_end=747
-  _globals['_GRIPPERCOMMAND']._serialized_start=750
-  _globals['_GRIPPERCOMMAND']._serialized_end=884
-  _globals['_GRIPPERCOMMAND_ACTION']._serialized_start=855
-  _globals['_GRIPPERCOMMAND_ACTION']._serialized_end=884
-  _globals['_GRIPPERSTATE']._serialized_start=887
-  _globals['_GRIPPERSTATE']._serialized_end=1058
-  _globals['_GRIPPERSTATE_PHASE']._serialized_start=1003
-  _globals['_GRIPPERSTATE_PHASE']._serialized_end=1058
+  _globals['_ROBOTSTATE']._serialized_end=779
+  _globals['_GRIPPERCOMMAND']._serialized_start=782
+  _globals['_GRIPPERCOMMAND']._serialized_end=916
+  _globals['_GRIPPERCOMMAND_ACTION']._serialized_start=887
+  _globals['_GRIPPERCOMMAND_ACTION']._serialized_end=916
+  _globals['_GRIPPERSTATE']._serialized_start=919
+  _globals['_GRIPPERSTATE']._serialized_end=1090
+  _globals['_GRIPPERSTATE_PHASE']._serialized_start=1035
+  _globals['_GRIPPERSTATE_PHASE']._serialized_end=1090
 # @@protoc_insertion_point(module_scope)

@@ -46,7 +46,7 @@ class RobotFault(_message.Message):
     def __init__(self, code: _Optional[_Union[RobotFault.Code, str]] = ..., message: _Optional[str] = ..., step: _Optional[int] = ...) -> None: ...
 
 class RobotState(_message.Message):
-    __slots__ = ("header", "joints", "fault", "commands_received", "commands_held", "commands_refused", "commanded_position_rad", "holding")
+    __slots__ = ("header", "joints", "fault", "commands_received", "commands_held", "commands_refused", "commanded_position_rad", "holding", "last_command_age_steps")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     JOINTS_FIELD_NUMBER: _ClassVar[int]
     FAULT_FIELD_NUMBER: _ClassVar[int]
@@ -55,6 +55,7 @@ class RobotState(_message.Message):
     COMMANDS_REFUSED_FIELD_NUMBER: _ClassVar[int]
     COMMANDED_POSITION_RAD_FIELD_NUMBER: _ClassVar[int]
     HOLDING_FIELD_NUMBER: _ClassVar[int]
+    LAST_COMMAND_AGE_STEPS_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     joints: _sensors_pb2.JointState
     fault: RobotFault
@@ -63,7 +64,8 @@ class RobotState(_message.Message):
     commands_refused: int
     commanded_position_rad: _containers.RepeatedScalarFieldContainer[float]
     holding: bool
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., joints: _Optional[_Union[_sensors_pb2.JointState, _Mapping]] = ..., fault: _Optional[_Union[RobotFault, _Mapping]] = ..., commands_received: _Optional[int] = ..., commands_held: _Optional[int] = ..., commands_refused: _Optional[int] = ..., commanded_position_rad: _Optional[_Iterable[float]] = ..., holding: _Optional[bool] = ...) -> None: ...
+    last_command_age_steps: int
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., joints: _Optional[_Union[_sensors_pb2.JointState, _Mapping]] = ..., fault: _Optional[_Union[RobotFault, _Mapping]] = ..., commands_received: _Optional[int] = ..., commands_held: _Optional[int] = ..., commands_refused: _Optional[int] = ..., commanded_position_rad: _Optional[_Iterable[float]] = ..., holding: _Optional[bool] = ..., last_command_age_steps: _Optional[int] = ...) -> None: ...
 
 class GripperCommand(_message.Message):
     __slots__ = ("header", "action")

@@ -131,10 +131,9 @@ class Controller:
         (this controller answered no step for longer than they extrapolate its last command: a
         stalled CPU). No fault: the program goes on from there in the next cycle, the motion under
         way planned again from rest, where a command further along the trajectory would be a jump
-        the drives refuse. Every frame up to the drives' last report of the hold (the resuming
-        command on its way, or the frames behind the drives' reports after a stall) starts the
-        motion afresh from there: the drives place a command on their own time by its age, so a
-        motion begun on a frame older than that would be further along, to them, than it is."""
+        the drives refuse. Told for every frame the hold applies to
+        (:class:`services.estimation.drive_hold.DriveHoldReports`), each starting the motion
+        afresh from there."""
         q = np.asarray(q_held_rad, float)
         if (self._last_step is not None  # before its first command the drives hold as they should
                 and self._fault is None and self._sensor_restart is None and q.shape == (6,)):

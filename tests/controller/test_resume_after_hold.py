@@ -46,16 +46,17 @@ def _program(targets: dict):
     return program
 
 
-def _run(stall_starts: list[int], tell_holding: bool, steps: int = 4000, stall_steps: int = STALL_STEPS,
-         backlog: bool = False, command_delay_steps: int = 0):
+def _run(stall_starts: list[int], tell_holding: bool = True, steps: int = 4000, stall_steps: int = STALL_STEPS,
+         backlog: bool = False, command_delay_steps: int = 0, program=None):
     """The controller against the emulator's real-time drives; it sees nothing (and sends nothing)
     for ``stall_steps`` from each of ``stall_starts``. Then, as the service does, it answers the
     newest frame, or with ``backlog`` the frames it missed, two a step, oldest first (its sensor
     reader behind the drives' newest report, which it sees at once). Commands reach the drives
-    ``command_delay_steps`` after the next step; they take the newest that has arrived."""
+    ``command_delay_steps`` after the next step; they take the newest that has arrived. The program
+    is a joint move and a straight line (``program``: another, given what it fills in)."""
     emulator = CellEmulator(EmulatorConfig(depth=False, seed=1, drive=DRIVES))
     targets: dict = {}
-    ctl = Controller(ArmModel(load_cell()), ControllerConfig(), _program(targets), lockstep=False)
+    ctl = Controller(ArmModel(load_cell()), ControllerConfig(), (program or _program)(targets), lockstep=False)
     frames: deque = deque()
     in_flight: deque = deque()  # (step it arrives at, command)
     holding_seen, faults, holds = 0, [], DriveHoldReports()
@@ -128,30 +129,13 @@ def test_without_the_drives_report_the_same_stalls_are_drive_faults():
 
 def test_a_gap_within_the_drives_extrapolation_needs_no_resume():
     """20 ms without a command: the drives go on along the last one and the controller catches up."""
-    emulator = CellEmulator(EmulatorConfig(depth=False, seed=1, drive=DRIVES))
-    targets: dict = {}
-    ctl = Controller(ArmModel(load_cell()), ControllerConfig(), _program(targets), lockstep=False)
-    command = None
-    for n in range(4000):
-        o = emulator.step(command)
-        command = None
-        if 150 <= n < 160:
-            continue
-        assert not o.robot.holding or n == 0  # (before the first command the drives hold)
-        if o.robot.holding:
-            ctl.on_drives_holding(o.step, o.robot.setpoint_rad.copy())
-        out = ctl.on_frame(sensor_frame_of(o))
-        command = Command(JointCommand(out.step, out.position_rad, out.velocity_rad_s, out.reset_fault,
-                                       out.acceleration_rad_s2))
-        if ctl.finished:
-            break
-    assert emulator.n_faults == 0 and ctl.finish_reason == "program ended"
+    ctl, emulator, targets, holding_seen, faults = _run([150], stall_steps=10)
+    assert holding_seen == 1  # only before the first command, as the drives should
+    assert faults == [] and emulator.n_faults == 0 and ctl.finish_reason == "program ended"
     assert "resumed_from_drive_hold" not in ctl.counters
 
 
-def test_an_excitation_in_place_stopped_by_the_drives_returns_to_its_start():
-    emulator = CellEmulator(EmulatorConfig(depth=False, seed=1, drive=DRIVES))
-    result: dict = {}
+def _excitation_in_place(result: dict):
     excitation = SinusoidalExcitation(joints=(3, 4, 5), amplitude_rad=np.array([[0.2], [0.2], [0.4]]),
                                       frequency_hz=np.array([[1.5], [1.2], [1.8]]), phase_rad=np.zeros((3, 1)))
 
@@ -160,22 +144,12 @@ def test_an_excitation_in_place_stopped_by_the_drives_returns_to_its_start():
         result["outcome"] = yield from excite_in_place(ctl, excitation, 1.5)
         result["q_end"] = ctl.setpoint.position_rad.copy()
         return "program ended"
+    return program
 
-    ctl = Controller(ArmModel(load_cell()), ControllerConfig(), program, lockstep=False)
-    command = None
-    for n in range(3000):
-        o = emulator.step(command)
-        command = None
-        if 300 <= n < 300 + STALL_STEPS:
-            continue
-        if o.robot.holding:
-            ctl.on_drives_holding(o.step, o.robot.setpoint_rad.copy())
-        out = ctl.on_frame(sensor_frame_of(o))
-        command = Command(JointCommand(out.step, out.position_rad, out.velocity_rad_s, out.reset_fault,
-                                       out.acceleration_rad_s2))
-        if ctl.finished:
-            break
-    assert emulator.n_faults == 0 and ctl.counters["resumed_from_drive_hold"] == 1
+
+def test_an_excitation_in_place_stopped_by_the_drives_returns_to_its_start():
+    ctl, emulator, result, _, faults = _run([300], steps=3000, program=_excitation_in_place)
+    assert faults == [] and emulator.n_faults == 0 and ctl.counters["resumed_from_drive_hold"] == 1
     assert result["outcome"] == "done"
     np.testing.assert_allclose(result["q_end"], result["q0"], atol=1e-9)
 

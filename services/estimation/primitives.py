@@ -58,14 +58,12 @@ def move_joints(
             ctl.setpoint = MotionSample(base.position_rad + dq, base.velocity_rad_s + dqd, base.acceleration_rad_s2 + dqdd)
         else:
             ctl.setpoint = base
-        if motion.finished:
-            yield
-            if ctl.resumed_from_hold:
-                return (yield from move_joints(ctl, q_target_rad, limits, superposition, abort))
-            return "done"
+        finished = motion.finished
         yield
         if ctl.resumed_from_hold:  # stopped short by the drives: the rest from where they hold
             return (yield from move_joints(ctl, q_target_rad, limits, superposition, abort))
+        if finished:
+            return "done"
         if abort is not None and abort():
             return "aborted"
 
@@ -121,18 +119,17 @@ def move_linear(
         qdd = (qd - qd_prev) / cfg.dt_s
         ctl.setpoint = MotionSample(q, qd, qdd)
         q_prev, qd_prev = q, qd
-        if result == Result.Finished:
+        finished = result == Result.Finished
+        if finished:
             ctl.setpoint = MotionSample(q, np.zeros(6), np.zeros(6))
-            yield
-            if ctl.resumed_from_hold and not stopping:
-                return (yield from move_linear(ctl, X_WG_target, watch_contact_n, f_ref_S_n, speed_scale, brake_jerk_scale))
-            return "contact" if stopping else "done"
         yield
         if ctl.resumed_from_hold:
             if stopping:  # braking after a contact: the drives' hold stopped the arm already
                 return "contact"
             # stopped short by the drives: the rest of the line from where they hold
             return (yield from move_linear(ctl, X_WG_target, watch_contact_n, f_ref_S_n, speed_scale, brake_jerk_scale))
+        if finished:
+            return "contact" if stopping else "done"
         if watch_contact_n is not None and not stopping:
             deviation = float(np.linalg.norm(ctl.frame.force_S_n - f_ref_S_n))
             if deviation > watch_contact_n:

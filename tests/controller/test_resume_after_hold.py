@@ -1,7 +1,7 @@
 """A controller that answers no step for 100 ms, against the emulator's real-time drives.
 
 On this project's 2-vCPU virtual machine the host takes a vCPU away for 100 ms at a time when the
-guest keeps both busy (two busy loops beside the cell: 18 such gaps in 40 s for a SCHED_FIFO thread
+guest keeps both busy (two busy loops beside the cell: 12 such gaps in 40 s for a SCHED_FIFO thread
 that needs no CPU at all), so no priority inside the guest keeps the controller on time. The drives
 extrapolate its last command for 25 steps (50 ms), then stop on their setpoint and say so
 (``RobotState.holding``). Before, the controller's first command after the gap was 100 ms further

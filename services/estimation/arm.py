@@ -16,7 +16,7 @@ the nominal cell (JR3 both sides, IMU, gripper housing and jaws) and an optional
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -45,6 +45,25 @@ def wrist_phi_F(cell: CellDescription) -> np.ndarray:
     return phi_robot_side + transform_phi(cell.phi_gripper_S(g.geometry.gap_max_m), cell.X_FS)
 
 
+# Soft limits: the controller plans this far inside each joint's range. The drives place a late
+# command by its age along its velocity and extrapolate missing ones, so a path that rides a limit
+# (the analytic IK clips a wrist joint onto it where the wrist absorbs the pose) is carried past it
+# and the drives fault: `binpick bench faults` saw joint 6 commanded to -4.7127 rad twice, its
+# limit -4.7124, a pushing sweep's wrist at the limit while it moved at 0.1-0.15 rad/s.
+SOFT_LIMIT_MARGIN_RAD = float(np.radians(1.0))
+# Between two poses of a path the joints move by far less than this (a cycle of a straight line:
+# below 0.01 rad; 1 cm of :meth:`ArmModel.check_line`: below 0.1 rad away from singularities); more
+# is the IK taking another turn of the wrist where the path leaves a joint's range.
+PATH_JUMP_RAD = 0.5
+
+
+def soft_limited(params: ArmParameters, margin_rad: float = SOFT_LIMIT_MARGIN_RAD) -> ArmParameters:
+    """``params`` with every joint's range narrowed by ``margin_rad`` at both ends."""
+    return replace(params,
+                   joint_lower_rad=tuple(lo + margin_rad for lo in params.joint_lower_rad),
+                   joint_upper_rad=tuple(hi - margin_rad for hi in params.joint_upper_rad))
+
+
 @dataclass
 class ArmModel:
     """Kinematics of the cell's arm for the controller (motor angles in, poses in W out).
@@ -54,16 +73,21 @@ class ArmModel:
         params: arm parameters (kinematics, link masses, joint stiffness).
         compensate_deflection: model the static deflection of the joints (needs the arm's joint
             stiffness); False takes the arm as rigid.
+        soft_limit_margin_rad: every pose the IK returns keeps this far inside the joints' ranges
+            (``plan_params`` holds the narrowed ranges, which the controller's motions keep to).
     """
 
     cell: CellDescription
     params: ArmParameters = RX60
     compensate_deflection: bool = True
+    soft_limit_margin_rad: float = SOFT_LIMIT_MARGIN_RAD
+    plan_params: ArmParameters = field(init=False)
     X_FG: np.ndarray = field(init=False)
     X_GF: np.ndarray = field(init=False)
     X_BW: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
+        self.plan_params = soft_limited(self.params, self.soft_limit_margin_rad)
         self.X_FG = self.cell.X_FS @ self.cell.X_SG
         self.X_GF = inv_X(self.X_FG)
         self.X_BW = inv_X(self.cell.X_WB)
@@ -111,11 +135,11 @@ class ArmModel:
     def ik_gripper(self, X_WG: np.ndarray, q_seed_rad: np.ndarray) -> np.ndarray:
         """Motor angles that put the (deflected) gripper frame at X_WG, closest to q_seed (motor
         angles); raises UnreachablePose / JointLimitViolation with the reason."""
-        q = inverse_kinematics(self.X_BW @ X_WG @ self.X_GF, self.params, q_seed=q_seed_rad)
+        q = inverse_kinematics(self.X_BW @ X_WG @ self.X_GF, self.plan_params, q_seed=q_seed_rad)
         if not self.compensate_deflection:
             return q
         q_m = self.q_motor(q)
-        lo, hi = self.params.lower, self.params.upper
+        lo, hi = self.plan_params.lower, self.plan_params.upper
         if self._outside_motor_limits(q_m):
             bad = [i + 1 for i in range(6) if not lo[i] <= q_m[i] <= hi[i]]
             raise JointLimitViolation(
@@ -130,17 +154,38 @@ class ArmModel:
         from the last cycle's link angles (:mod:`binpick.robot.tracking_ik`, a third of the
         analytic solver's cost), or by the analytic solver where those do not converge."""
         X_BF = self.X_BW @ X_WG @ self.X_GF
-        q = track_inverse_kinematics(X_BF, q_link_last_rad, self.params, q_link_guess_rad)
+        q = track_inverse_kinematics(X_BF, q_link_last_rad, self.plan_params, q_link_guess_rad)
         if q is None:
-            q = inverse_kinematics(X_BF, self.params, q_seed=q_link_last_rad)
+            q = inverse_kinematics(X_BF, self.plan_params, q_seed=q_link_last_rad)
         q_m = self.q_motor(q)
         if self.compensate_deflection and self._outside_motor_limits(q_m):
             q_m = self.ik_gripper(X_WG, q_m)  # raises with the reason, or finds another solution
-            return q_m, self.q_link(q_m)
+            q = self.q_link(q_m)
+        jump = np.abs(q - np.asarray(q_link_last_rad, dtype=float))
+        if jump.max() > PATH_JUMP_RAD:
+            # the path left the joints' (soft) range: the only solution left is another turn of the wrist
+            j = int(np.argmax(jump))
+            raise JointLimitViolation(f"the path leaves joint {j + 1}'s range: the next pose needs it "
+                                      f"{np.degrees(jump[j]):.0f} deg away")
         return q_m, q
 
+    def check_line(self, q_from_rad: np.ndarray, p_to_W_m: np.ndarray, step_m: float = 0.01) -> None:
+        """Raises JointLimitViolation or UnreachablePose unless the straight line that
+        ``primitives.move_linear`` takes from the gripper pose at ``q_from_rad`` to the point
+        ``p_to_W_m`` (the orientation kept) stays inside the soft limits with no turn of the wrist:
+        checked every ``step_m`` before a motion starts, as a line that leaves the range half-way
+        cannot be followed (the 1 deg margin covers what lies between two samples)."""
+        X = self.X_WG(q_from_rad)
+        p0 = X[:3, 3].copy()
+        delta = np.asarray(p_to_W_m, dtype=float) - p0
+        n = max(1, int(np.ceil(float(np.linalg.norm(delta)) / step_m)))
+        q_link = self.q_link(q_from_rad)
+        for i in range(1, n + 1):
+            X[:3, 3] = p0 + delta * (i / n)
+            _, q_link = self.ik_gripper_along(X, q_link)
+
     def _outside_motor_limits(self, q_m_rad: np.ndarray) -> bool:
-        return bool(((q_m_rad < self.params.lower) | (q_m_rad > self.params.upper)).any())
+        return bool(((q_m_rad < self.plan_params.lower) | (q_m_rad > self.plan_params.upper)).any())
 
     def body_points_W(self, q_rad: np.ndarray, samples_per_link: int = 4) -> np.ndarray:
         """Points along the arm's links and on the gripper (N x 3, world), for visibility checks.

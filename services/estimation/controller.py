@@ -37,7 +37,7 @@ class Controller:
     def __init__(self, arm: ArmModel, config: ControllerConfig, program: Program, lockstep: bool = True):
         self.arm = arm
         self.config = config
-        self.limits = JointLimits.of(arm.params, config.limit_scale)
+        self.limits = JointLimits.of(arm.plan_params, config.limit_scale)  # the soft limits
         self.view = CameraView(arm)
         self.lockstep = lockstep
         self.vision = self._new_vision_link()

@@ -156,7 +156,7 @@ class ControllerService:
             self.inbox.put(None)
 
     def _sample(self, received) -> None:
-        why = out_of_reach(received.msg, self.ctl.limits.lower_rad, self.ctl.limits.upper_rad)
+        why = out_of_reach(received.msg, self.ctl.arm.params.lower, self.ctl.arm.params.upper)  # the arm's range, not the soft limits
         if why is not None:
             self.frame.drops.add(received.key, why, "range")
             return

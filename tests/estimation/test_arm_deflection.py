@@ -100,6 +100,7 @@ def test_motor_angles_beyond_a_limit_are_refused():
         lower[j] = float(0.5 * (q_m[j] + q_link[j]))
     from dataclasses import replace
 
-    tight = ArmModel(CELL, replace(RX60, joint_upper_rad=tuple(upper), joint_lower_rad=tuple(lower)))
+    # no soft margin here: the limit lies between the link and the motor angle, a fraction of a degree
+    tight = ArmModel(CELL, replace(RX60, joint_upper_rad=tuple(upper), joint_lower_rad=tuple(lower)), soft_limit_margin_rad=0.0)
     with pytest.raises(JointLimitViolation, match="motor angles"):
         tight.ik_gripper(X, Q_HOME)

@@ -391,12 +391,17 @@ def depth_along_approach(X_WG_top: np.ndarray, X_WG: np.ndarray) -> float:
 def pick_poses(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, to_support: bool = False
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(X_pre, X_grasp, q_pre) of a pick: pre-grasp and grasp poses, and the joints at the pre-grasp;
-    raises RobotKinematicsError when the pre-grasp, grasp or depart pose cannot be reached."""
+    raises RobotKinematicsError when the pre-grasp, grasp or depart pose, or the lines between them,
+    cannot be reached."""
     X_pre = along_approach(X_WG_top, -ctl.config.approach_clearance_m)
     X_grasp = along_approach(X_WG_top, grasp_depth_m(ctl, approach_depth_m, to_support))
     q_pre = ctl.arm.ik_gripper(X_pre, ctl.setpoint.position_rad)
-    ctl.arm.ik_gripper(X_grasp, q_pre)
-    ctl.arm.ik_gripper(depart_pose(ctl, X_WG_top, approach_depth_m, to_support), q_pre)
+    q_grasp = ctl.arm.ik_gripper(X_grasp, q_pre)
+    X_depart = depart_pose(ctl, X_WG_top, approach_depth_m, to_support)
+    ctl.arm.ik_gripper(X_depart, q_pre)
+    # the straight lines down and up, which a wrist at its limit could not follow half-way
+    ctl.arm.check_line(q_pre, X_grasp[:3, 3])
+    ctl.arm.check_line(q_grasp, X_depart[:3, 3])
     return X_pre, X_grasp, q_pre
 
 

@@ -2,7 +2,8 @@
 
 Starts the cell as ``binpick demo`` does (the launcher's embedded router on loopback; the recorder,
 the controller, vision and the MuJoCo emulator as processes in real time) and, once a first part is
-placed, goes through the cases below one after another. Each case is judged from what the cell
+placed, goes through the cases below one after another, each from the start of an attempt (a pose
+in hand: the recovery is then the fault's, not the time a pile takes to yield its next pose). Each case is judged from what the cell
 publishes and what its launcher reports (never from simulator truth):
 
   crashes        a service process that exited, other than by the campaign's own kill
@@ -22,7 +23,9 @@ file need only read up to its last chunk), what ``binpick info`` says of it (mes
 dropped, sequence gaps, stamps that make no sense), and whether mcap's own reader decodes it.
 
 If the controller ends its run (the bin is empty, or failures in a row) or the launcher gives up on
-a service, the campaign stops that cell and starts a new one for the cases left. The cell is real
+a service, the campaign stops that cell and starts a new one for the cases left. A case during which
+the pile ended the run (no graspable part left) before a part was placed after the fault is run again
+on the new cell, once; what its first try saw still counts. The cell is real
 time: run the campaign on a quiet machine, not niced (the load average goes with the figures).
 
 cases:
@@ -59,6 +62,7 @@ INPUTS = (keys.ROBOT_COMMAND, keys.GRIPPER_COMMAND, keys.KINECT_DEPTH, keys.KINE
 FOXGLOVE_KEYS = tuple(t for t in keys.TOPICS if t.msg_type.DESCRIPTOR.full_name.startswith("foxglove.") and not t.truth)
 # a placed event stamped this far before the fault comes from a restarted emulator's clock
 NEW_CLOCK_NS = 10_000_000_000
+_EDGE_START = cycle_pb2.CycleEvent.START
 _EDGE_END = cycle_pb2.CycleEvent.END
 _EDGE_INSTANT = cycle_pb2.CycleEvent.INSTANT
 
@@ -152,6 +156,7 @@ class CycleLog:
     placed: list[float] = field(default_factory=list)
     placed_stamps_ns: list[int] = field(default_factory=list)  # the events' own (sim time) stamps
     attempts: list[tuple[float, str]] = field(default_factory=list)
+    attempt_starts: list[float] = field(default_factory=list)
     drive_fault_events: list[float] = field(default_factory=list)
     run_ended: tuple[float, str] | None = None
     lock: threading.Lock = field(default_factory=threading.Lock)
@@ -159,7 +164,9 @@ class CycleLog:
     def on_event(self, received) -> None:
         now, msg = time.monotonic(), received.msg
         with self.lock:
-            if msg.phase == "attempt" and msg.edge == _EDGE_END:
+            if msg.phase == "attempt" and msg.edge == _EDGE_START:
+                self.attempt_starts.append(now)
+            elif msg.phase == "attempt" and msg.edge == _EDGE_END:
                 self.attempts.append((now, msg.detail))
                 if msg.detail == "placed":
                     self.placed.append(now)
@@ -538,7 +545,9 @@ def judge(case: Case, fault: Fault, cell: Cell, before: dict, after: dict, t_end
     for e in events:
         if e.kind not in ("stalled", "stall_restart", "token_lost"):
             continue
-        if fault.stopped and e.service == fault.target and e.kind in ("stalled", "token_lost") and t0 + e.t_s <= fault.t1 + 0.5:
+        # the stopped service's stall is the case itself; stopped 2 s, the launcher restarts it, as it must
+        # after 2 s without progress (binpick/launch/progress.py RESTART_S)
+        if fault.stopped and e.service == fault.target and t0 + e.t_s <= fault.t1 + 0.5:
             stalls_expected += 1
             continue
         stalls.append(f"{e.service} {e.kind}: {e.text}")
@@ -659,7 +668,39 @@ class Campaign:
         return self.cell
 
     def run_case(self, case: Case) -> dict:
-        cell = self.ready_cell()
+        """One case, from the start of an attempt; again on a new cell (once) when the pile, not the
+        fault, ended the run before a part was placed after it."""
+        row = self._run_case_once(case)
+        if row["recovery_s"] is None and row.get("run_ended_by_pile"):
+            first = row
+            self.say(f"  {case.name}: the pile ended the run before a part was placed after the fault; again on a new cell")
+            row = self._run_case_once(case)
+            row["notes"].append(f"run again: in {first['cell']} the pile ended the run ({first['run_ended_by_pile']}) "
+                                "before a part was placed after the fault")
+            row["first_try"] = {k: first[k] for k in ("crashes", "stalls", "messages_lost", "drive_faults", "cell")}
+            for k in ("crashes", "stalls", "messages_lost", "drive_faults"):  # what the first try saw still counts
+                row[k] += first[k]
+            row["crash_lines"] = first["crash_lines"] + row["crash_lines"]
+            row["stall_lines"] = first["stall_lines"] + row["stall_lines"]
+            row["passed"] = row["passed"] and first["crashes"] == first["stalls"] == first["messages_lost"] == first["drive_faults"] == 0
+        return row
+
+    def at_attempt_start(self) -> Cell:
+        """The running cell once an attempt starts (a pose in hand), so that every case meets the cell
+        in the same state and its recovery is the fault's, not the time the pile takes to yield a
+        pose (two pushes take 12 s); a new cell if the run ends while waiting."""
+        for _ in range(3):
+            cell = self.ready_cell()
+            t = time.monotonic()
+            if cell.wait(self.args.attempt_timeout_s, lambda: any(s > t for s in cell.cycles.attempt_starts) or not cell.usable) \
+                    and cell.usable:
+                return cell
+            if cell.usable:
+                raise RuntimeError(f"no attempt started within {self.args.attempt_timeout_s:g} s")
+        raise RuntimeError("three cells in a row ended their runs before an attempt started")
+
+    def _run_case_once(self, case: Case) -> dict:
+        cell = self.at_attempt_start()
         cell.stats.fresh(time.monotonic())
         before = cell.stats.totals()
         load1 = os.getloadavg()[0]
@@ -676,6 +717,9 @@ class Campaign:
         row["notes"] = [] if fresh else ["a service's stats did not come fresh after the case: its figures may be short"]
         row["recorder_backlog"] = int(cell.stats.current("recorder").get("queue_backlog", 0))  # samples the recorder is behind by
         row["cell"] = str(cell.run_dir)
+        ended = cell.cycles.run_ended
+        pile_ended = ended is not None and cell.launcher.failed is None and "in a row" not in ended[1]
+        row["run_ended_by_pile"] = ended[1] if pile_ended else None
         return row
 
     def close(self) -> list[dict]:
@@ -737,6 +781,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--flood-s", type=float, default=3.0, help="vision/request flood duration (default: %(default)s)")
     p.add_argument("--max-recovery-s", type=float, default=10.0, help="a case passes if a part is placed within this (default: %(default)s)")
     p.add_argument("--recovery-timeout-s", type=float, default=45.0, help="wait this long for a part after a fault (default: %(default)s)")
+    p.add_argument("--attempt-timeout-s", type=float, default=60.0,
+                   help="each case starts when an attempt starts; wait this long for one (default: %(default)s)")
     p.add_argument("--settle-s", type=float, default=1.0, help="watch this long after the part before judging (default: %(default)s)")
     p.add_argument("--first-part-timeout-s", type=float, default=180.0, help="a new cell must place a part within this (default: %(default)s)")
     p.add_argument("--drain-timeout-s", type=float, default=120.0,

@@ -46,6 +46,11 @@ def test_a_stall_of_the_stopped_service_is_expected_one_after_it_or_of_another_i
     assert (row["stalls"], row["stalls_expected"], row["passed"]) == (0, 1, True)
     row = _judge(fault, [during, after, other], placed=[116.0])
     assert (row["stalls"], row["stalls_expected"], row["passed"]) == (2, 1, False)
+    # stopped for the launcher's 2 s: its restart of the stopped service is what it must do
+    restart = LaunchEvent(12.1, "controller", "stall_restart", "no progress for 2.1 s: stopping pid 3", {})
+    crashed = LaunchEvent(12.3, "controller", "crashed", "crashed (exit code 0)", {"code": 0})
+    row = _judge(fault, [during, restart, crashed], placed=[119.0])
+    assert (row["crashes"], row["stalls"], row["stalls_expected"], row["passed"]) == (0, 0, 2, True)
 
 
 def test_a_restart_for_a_stall_is_a_stall_not_a_crash():
@@ -85,6 +90,26 @@ def test_cases_are_chosen_by_name_or_pattern_in_the_tables_order():
     with pytest.raises(SystemExit):
         faults.select_cases("no_such_case")
     assert all(c.name in faults.parser().format_help() for c in faults.CASES)
+
+
+def _row(recovery_s, stalls=0, run_ended_by_pile=None, cell="cell0"):
+    return {"crashes": 0, "stalls": stalls, "messages_lost": 0, "drive_faults": 0, "recovery_s": recovery_s,
+            "crash_lines": [], "stall_lines": ["recorder stalled"] * stalls, "notes": [], "cell": cell,
+            "run_ended_by_pile": run_ended_by_pile, "passed": recovery_s is not None and stalls == 0}
+
+
+def test_a_case_the_pile_cut_short_runs_again_and_what_its_first_try_saw_still_counts(tmp_path):
+    campaign = faults.Campaign(faults.parser().parse_args([]), tmp_path)
+    campaign.say = lambda line: None
+    tries = iter([_row(None, stalls=1, run_ended_by_pile="no graspable part"), _row(4.0, cell="cell1")])
+    campaign._run_case_once = lambda case: next(tries)
+    row = campaign.run_case(faults.CASES[0])
+    assert row["recovery_s"] == 4.0 and row["cell"] == "cell1"
+    assert row["stalls"] == 1 and not row["passed"]  # the first try's stall is not forgotten
+    assert "the pile ended the run" in row["notes"][0]
+    # a case with no placed part for another reason (failures in a row) is not run again
+    campaign._run_case_once = lambda case: _row(None, run_ended_by_pile=None)
+    assert campaign.run_case(faults.CASES[0])["recovery_s"] is None
 
 
 @pytest.mark.long

@@ -39,6 +39,11 @@ from sim.sensors.encoders import Encoders, JawSensor
 from sim.sensors.jr3 import Jr3Model
 
 G_W = np.array([0.0, 0.0, -9.81])
+# A command placed more than this many steps on by its age is the drive's extrapolation as much as
+# its own are (along the command's velocity and acceleration, the trajectory's jerk unknown to it):
+# the command after it is checked for velocity alone, as after those. At 3 steps the jerk's share
+# is below a tenth of the acceleration check's margin; at 10 (a 20 ms cycle) it is all of it.
+_PLACED_AHEAD_RESYNC_STEPS = 3
 _JAW_SPEED_STOPPED_MPS = 0.002
 
 
@@ -352,6 +357,7 @@ class CellEmulator:
             v_new, a_new = v + a * age_s, a
             self._last_accepted_step = jc.step
             self._last_command_age = self.step_index - jc.step
+            placed_ahead = self._last_command_age > _PLACED_AHEAD_RESYNC_STEPS
             if self.step_index > jc.step:
                 self.n_late_applied += 1
             self._extrapolate_left = drive.extrapolate_missing_steps
@@ -361,6 +367,7 @@ class CellEmulator:
             q_new = self.q_sp + self.qd_sp * dt + 0.5 * self._a_sp * dt**2
             v_new, a_new = self.qd_sp + self._a_sp * dt, self._a_sp
             has_velocity = True
+            placed_ahead = True
         else:
             self.n_held += 1
             self._hold()
@@ -389,10 +396,11 @@ class CellEmulator:
             self._resync = True
             self._hold()
             return
-        # After an extrapolated setpoint the next command corrects what the extrapolation missed (the
-        # trajectory's jerk): a small step the drive follows, which the one-cycle acceleration check
-        # would take for a jump; so it too is checked for velocity alone.
-        self._resync = not fresh
+        # After an extrapolated setpoint (the drive's own, or a late command placed far on by its age)
+        # the next command corrects what the extrapolation missed (the trajectory's jerk): a small
+        # step the drive follows, which the one-cycle acceleration check would take for a jump; so it
+        # too is checked for velocity alone.
+        self._resync = placed_ahead
         self._holding = False
         self.fault = NO_FAULT
         # the velocity the next setpoint is checked against: the commanded one (a re-engaging jump's

@@ -47,13 +47,15 @@ def _program(targets: dict):
 
 
 def _run(stall_starts: list[int], tell_holding: bool = True, steps: int = 4000, stall_steps: int = STALL_STEPS,
-         backlog: bool = False, command_delay_steps: int = 0, program=None):
+         backlog: bool = False, command_delay_steps: int = 0, program=None, slow_cycles: bool = False):
     """The controller against the emulator's real-time drives; it sees nothing (and sends nothing)
     for ``stall_steps`` from each of ``stall_starts``. Then, as the service does, it answers the
     newest frame, or with ``backlog`` the frames it missed, two a step, oldest first (its sensor
     reader behind the drives' newest report, which it sees at once). Commands reach the drives
     ``command_delay_steps`` after the next step; they take the newest that has arrived. The program
-    is a joint move and a straight line (``program``: another, given what it fills in)."""
+    is a joint move and a straight line (``program``: another, given what it fills in). With
+    ``slow_cycles`` each stall is one cycle that takes that long: the frame at its start is read and
+    answered, the answer reaching the drives at the stall's end."""
     emulator = CellEmulator(EmulatorConfig(depth=False, seed=1, drive=DRIVES))
     targets: dict = {}
     ctl = Controller(ArmModel(load_cell()), ControllerConfig(), (program or _program)(targets), lockstep=False)
@@ -70,7 +72,8 @@ def _run(stall_starts: list[int], tell_holding: bool = True, steps: int = 4000, 
             faults.append(o.robot.fault.message)
         holding_seen += bool(o.robot.holding)
         holds.on_state(o.step, o.robot.holding, o.robot.setpoint_rad.copy(), o.robot.last_command_age_steps)  # the reader sees every state at once
-        if any(s <= n < s + stall_steps for s in stall_starts):
+        slow = slow_cycles and n in stall_starts
+        if any(s + slow_cycles <= n < s + stall_steps for s in stall_starts):
             continue  # the controller's CPU is gone: no frame read, no command sent
         taken = [frames.popleft() for _ in range(min(2, len(frames)))] if backlog else [frames.pop()]
         if not backlog:
@@ -81,7 +84,7 @@ def _run(stall_starts: list[int], tell_holding: bool = True, steps: int = 4000, 
             if tell_holding and (hold := holds.for_frame(f.step)) is not None:
                 ctl.on_drives_holding(*hold)
             out = ctl.on_frame(sensor_frame_of(f))
-            in_flight.append((n + 1 + command_delay_steps, Command(JointCommand(
+            in_flight.append((n + (stall_steps if slow else 1) + command_delay_steps, Command(JointCommand(
                 out.step, out.position_rad, out.velocity_rad_s, out.reset_fault, out.acceleration_rad_s2))))
         if ctl.finished:
             break
@@ -172,3 +175,18 @@ def test_the_hold_applies_to_frames_up_to_its_last_report_and_to_frames_behind_t
     assert holds.for_frame(501) is None
     holds.on_state(520, True, q + 1)
     np.testing.assert_array_equal(holds.for_frame(520)[1], q + 1)
+
+
+def test_a_cycle_that_takes_20_ms_answers_late_and_the_next_catches_up_without_a_fault():
+    """One slow cycle (a pick's planning, a page fault): its answer reaches the drives 10 steps late
+    and the drives place it by its age along its velocity and acceleration; the next command, on the
+    newest frame, is 10 cycles further along the jerk-limited trajectory than that placing guessed.
+    Seen in `binpick bench faults`: "joint 1 velocity step -0.0415 rad/s in one cycle (-20.8 rad/s^2,
+    limit 8.0)" at the start of a motion. The drives take the command after such a placed one, like
+    the one after their own extrapolation, for its velocity alone."""
+    slow = [1, 40, 90, 160, 260, 420, 650, 800, 1000]  # motion starts and phases of changing jerk
+    ctl, emulator, targets, holding_seen, faults = _run(slow, stall_steps=10, slow_cycles=True)
+    assert faults == [] and emulator.n_faults == 0
+    assert emulator.n_late_applied >= len(slow) - 2  # placed by their age (not the first, nor one after the program ended)
+    assert targets["joint_move"] == "done" and targets["linear_move"] == "done"
+    np.testing.assert_allclose(targets["q_after_joint_move"], targets["q_goal"], atol=1e-9)

@@ -9,8 +9,17 @@ import numpy as np
 from binpick.msgs.v1 import stats_pb2
 
 
+# Percentiles of a full ring are estimated from this many of its samples, evenly spaced: a stats
+# reply then costs well under a millisecond. Exact percentiles of 20 full rings of 65536 took the
+# recorder 178 ms per reply (its transport latency per key), and the launcher's stall watch asks
+# it ten times a second: its writer stood still for 150-250 ms at a time (`binpick bench faults`).
+# Benchmarks that need exact figures keep every duration (:class:`DurationLog`).
+PERCENTILE_SAMPLES = 4096
+
+
 class LatencyTracker:
-    """Keeps the last ``capacity`` durations (ms) in a preallocated ring; percentiles on demand."""
+    """Keeps the last ``capacity`` durations (ms) in a preallocated ring; percentiles on demand
+    (exact up to PERCENTILE_SAMPLES durations, estimated from that many evenly spaced ones beyond)."""
 
     def __init__(self, capacity: int = 65536):
         self._samples = np.zeros(capacity)
@@ -30,9 +39,15 @@ class LatencyTracker:
     def values(self) -> np.ndarray:
         return self._samples[: min(self._count, self._samples.size)].copy()
 
+    def percentiles(self, qs: tuple[float, ...]) -> tuple[float, ...]:
+        n = min(self._count, self._samples.size)
+        if not n:
+            return tuple(0.0 for _ in qs)
+        stride = max(1, n // PERCENTILE_SAMPLES)
+        return tuple(float(v) for v in np.percentile(self._samples[:n:stride], qs))
+
     def percentile(self, q: float) -> float:
-        values = self.values()
-        return float(np.percentile(values, q)) if values.size else 0.0
+        return self.percentiles((q,))[0]
 
 
 class DurationLog:
@@ -98,6 +113,6 @@ class Stats:
         for name, value in sorted(values.items()):
             msg.values[name] = value
         for name, tracker in sorted(latencies.items()):
-            msg.latencies.add(name=name, count=tracker.count, p50_ms=tracker.percentile(50),
-                              p99_ms=tracker.percentile(99), max_ms=tracker.max_ms)
+            p50, p99 = tracker.percentiles((50, 99))
+            msg.latencies.add(name=name, count=tracker.count, p50_ms=p50, p99_ms=p99, max_ms=tracker.max_ms)
         return msg

@@ -1,7 +1,7 @@
 """Alive is not enough: a service can hold its liveliness token and make no progress.
 
 A **stall** is work waiting with no progress: the emulator steps and the controller sends no
-command, a vision request waits and vision publishes no result, the recorder's backlog stays above
+command (the drives' count of commands received, in robot/state, stands still), a vision request waits and vision publishes no result, the recorder's backlog stays above
 zero while it writes nothing. :class:`StallWatch` is the pure rule (report after ``report_s`` without
 progress, ask for a restart after ``restart_s``); :class:`ProgressProbe` observes the cell for it
 without Python on Zenoh's threads: a one-slot ring channel per key, polled, tells whether a sample
@@ -133,6 +133,37 @@ class _Latest:
         self._sub.undeclare()
 
 
+class _DrivesCommands:
+    """The controller's progress as the drives see it: whether the newest robot/state counts more
+    commands received than the one before. The drives' own count, carried in the state that also
+    says they stepped, keeps the watch's view consistent however late samples reach it: the
+    controller's commands seen on their own key, through the launcher's router, came 110-250 ms late
+    on a loaded machine while the drives got every one (they hold after 50 ms without one, and had
+    not): a stall reported where there was none."""
+
+    def __init__(self, session: zenoh.Session, key: str):
+        self._sub = session.declare_subscriber(key, zenoh.handlers.RingChannel(1))
+        self._received: int | None = None
+
+    def look(self) -> tuple[bool, bool]:
+        """(commands reached the drives since the last look, the drives stepped since)."""
+        newest = None
+        while (sample := self._sub.try_recv()) is not None:
+            newest = sample
+        if newest is None:
+            return False, False
+        try:
+            received = int(codec.decode(keys.ROBOT_STATE.msg_type, newest.payload.to_bytes()).commands_received)
+        except Exception:  # a malformed state is the controller's to count, not this watch's to judge
+            return False, False
+        progressed = received != self._received  # a new emulator counts from 0 again: progress too
+        self._received = received
+        return progressed, True
+
+    def undeclare(self) -> None:
+        self._sub.undeclare()
+
+
 class ProgressProbe:
     """What each watched service has done since the last :meth:`observe`: (progressed, work_waiting)
     for the liveliness tokens ``controller``, ``vision`` and ``recorder``."""
@@ -140,8 +171,7 @@ class ProgressProbe:
     def __init__(self, session: zenoh.Session, cell: str, stats_period_s: float = 0.1):
         self._session = session
         self._cell = cell
-        self._steps = _Latest(session, keys.JR3_WRENCH.key(cell))
-        self._commands = _Latest(session, keys.ROBOT_COMMAND.key(cell))
+        self._drives = _DrivesCommands(session, keys.ROBOT_STATE.key(cell))
         self._requests = session.declare_subscriber(keys.VISION_REQUEST.key(cell), zenoh.handlers.RingChannel(16))
         # camera info goes with every depth frame (small, unlike the frame): a request waits for
         # vision only once the frames it asks for (taken at or after its first allowed stamp) have
@@ -170,7 +200,7 @@ class ProgressProbe:
                 continue
 
     def observe(self) -> dict[str, tuple[bool, bool]]:
-        out = {"controller": (self._commands.came(), self._steps.came())}
+        out = {"controller": self._drives.look()}
         answered = self._results.came()
         out["vision"] = (answered, self._vision_work_waiting(answered))
         with self._lock:
@@ -205,7 +235,7 @@ class ProgressProbe:
     def close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=2.0)
-        for sub in (self._steps, self._commands, self._requests, self._results, self._frames):
+        for sub in (self._drives, self._requests, self._results, self._frames):
             try:
                 sub.undeclare()
             except Exception:

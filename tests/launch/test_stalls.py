@@ -5,7 +5,6 @@ import time
 
 from binpick import keys
 from binpick.launch.progress import ProgressProbe, StallWatch
-from binpick.launch.probe import probe_wrench
 from binpick.msgs.v1 import robot_pb2
 from binpick.transport import TypedPublisher
 
@@ -62,20 +61,22 @@ def test_no_work_is_no_stall():
 
 
 def test_the_probe_sees_a_controller_that_answers_no_step(peer_session):
+    """The drives' own count of commands received (robot/state) is the controller's progress: it
+    stands still, a stall; it grows, none, whether or not the commands themselves reach the watch
+    (through a loaded launcher's router they came 110-250 ms late while the drives got each one)."""
     cell = "stallcell"
     probe = ProgressProbe(peer_session, cell)
-    steps = TypedPublisher(peer_session, keys.JR3_WRENCH, cell)
-    commands = TypedPublisher(peer_session, keys.ROBOT_COMMAND, cell)
+    states = TypedPublisher(peer_session, keys.ROBOT_STATE, cell)
     watch = StallWatch()
     try:
         time.sleep(0.3)
         t0 = time.monotonic()
         said = []
-        for i in range(150):  # 0.75 s of steps at 200 Hz, commands only for the first 0.25 s
-            steps.put(probe_wrench(i))
+        for i in range(150):  # 0.75 s of steps at 200 Hz, commands for the first 0.25 s only
+            received = min(i, 50)
+            states.put(robot_pb2.RobotState(header={"step": i}, commands_received=received))
             if i < 50:
-                commands.put(robot_pb2.RobotCommand(position_rad=[0.0] * 6, header={"step": i}))
-                t_stopped = time.monotonic() - t0  # the last command went out by then
+                t_stopped = time.monotonic() - t0  # the last command reached the drives by then
             time.sleep(0.005)
             if i % 10 == 9:  # the launcher polls every 50 ms
                 progressed, waiting = probe.observe()["controller"]
@@ -84,6 +85,10 @@ def test_the_probe_sees_a_controller_that_answers_no_step(peer_session):
                     said.append((verdict, time.monotonic() - t0))
         assert [v for v, _ in said] == ["stall"]
         assert said[0][1] >= t_stopped + 0.1  # reported once no command came for 100 ms, not before
+        # a restarted emulator counts from 0 again: progress, not a stall
+        states.put(robot_pb2.RobotState(header={"step": 0}, commands_received=0))
+        time.sleep(0.05)
+        assert probe.observe()["controller"] == (True, True)
     finally:
         probe.close()
 

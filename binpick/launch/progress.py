@@ -32,7 +32,10 @@ COMPUTE_LIMIT_S_BY_SERVICE = {"vision": 30.0}
 COMPUTING_WITHIN_S = 0.5
 # Looks at a service further apart than this are the watcher's own stall (a starved launcher
 # polled every 2 s and restarted vision at its first look): the time beyond it is not counted.
-MAX_LOOK_GAP_S = 0.25
+# 1.5 of the launcher's 50 ms look periods, so that no late look alone makes a stall: at 0.25 s a
+# starved launcher reported the recorder "no progress for 250 ms" (the cap) a dozen times a run,
+# its own poll of the recorder's stats as late as its looks.
+MAX_LOOK_GAP_S = 0.075
 
 
 @dataclass

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import threading
+import time
 from collections import defaultdict
 
 import numpy as np
@@ -15,6 +16,10 @@ from binpick.msgs.v1 import stats_pb2
 # it ten times a second: its writer stood still for 150-250 ms at a time (`binpick bench faults`).
 # Benchmarks that need exact figures keep every duration (:class:`DurationLog`).
 PERCENTILE_SAMPLES = 4096
+# and a reply reuses a tracker's figures up to this old (a person reads them; the launcher's stall
+# watch asks the recorder ten times a second), unless this many durations came since
+REFRESH_S = 1.0
+REFRESH_SAMPLES = 512
 
 
 class LatencyTracker:
@@ -25,6 +30,7 @@ class LatencyTracker:
         self._samples = np.zeros(capacity)
         self._count = 0
         self.max_ms = 0.0
+        self._cached: tuple[int, float, tuple[float, ...], tuple[float, ...]] | None = None  # (count, time, qs, values)
 
     def add(self, duration_ms: float) -> None:
         self._samples[self._count % self._samples.size] = duration_ms
@@ -40,11 +46,19 @@ class LatencyTracker:
         return self._samples[: min(self._count, self._samples.size)].copy()
 
     def percentiles(self, qs: tuple[float, ...]) -> tuple[float, ...]:
+        """The ``qs`` percentiles; a figure at most REFRESH_S old unless REFRESH_SAMPLES came since."""
         n = min(self._count, self._samples.size)
         if not n:
             return tuple(0.0 for _ in qs)
+        now = time.monotonic()
+        c = self._cached
+        if c is not None and c[2] == tuple(qs) and (self._count == c[0] or (
+                self._count - c[0] < REFRESH_SAMPLES and now - c[1] < REFRESH_S)):
+            return c[3]
         stride = max(1, n // PERCENTILE_SAMPLES)
-        return tuple(float(v) for v in np.percentile(self._samples[:n:stride], qs))
+        values = tuple(float(v) for v in np.percentile(self._samples[:n:stride], qs))
+        self._cached = (self._count, now, tuple(qs), values)
+        return values
 
     def percentile(self, q: float) -> float:
         return self.percentiles((q,))[0]

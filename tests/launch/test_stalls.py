@@ -32,8 +32,8 @@ def test_a_service_computing_is_not_stalled_until_its_compute_limit():
             said.append((round(t, 2), verdict))
     assert said == [(3.51, "stall"), (5.0, "restart")]  # 0.5 s and 2 s after the CPU stopped growing
     w = StallWatch(compute_limit_s_by_service={"vision": 30.0})
-    said = [(round(0.1 * i, 1), v) for i in range(400)
-            if (v := w.update("vision", 0.1 * i, progressed=False, work_waiting=True, cpu_s=0.01 * i))]
+    said = [(round(0.05 * i, 2), v) for i in range(800)  # the launcher's 50 ms looks
+            if (v := w.update("vision", 0.05 * i, progressed=False, work_waiting=True, cpu_s=0.01 * i))]
     assert said == [(30.0, "restart")]  # computing forever: restarted at the limit
 
 
@@ -145,7 +145,7 @@ def test_the_watchers_own_stall_is_not_the_services():
     w = StallWatch(report_s=0.1, restart_s=2.0, report_s_by_service={}, compute_limit_s_by_service={})
     assert w.update("vision", 0.0, progressed=True, work_waiting=True) is None
     assert w.update("vision", 0.02, progressed=False, work_waiting=True) is None
-    assert w.update("vision", 2.1, progressed=False, work_waiting=True) == "stall"  # 0.27 s seen, not 2.1
+    assert w.update("vision", 2.1, progressed=False, work_waiting=True) is None  # 0.095 s seen, not 2.1: a late look alone is no stall
     said = [(round(2.1 + 0.01 * i, 2), v) for i in range(1, 300)
             if (v := w.update("vision", 2.1 + 0.01 * i, progressed=False, work_waiting=True))]
-    assert said == [(3.83, "restart")]  # once 2 s without progress were seen
+    assert said == [(2.11, "stall"), (4.01, "restart")]  # once 0.1 s, then 2 s without progress were seen

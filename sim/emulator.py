@@ -165,6 +165,8 @@ class CellEmulator:
         self._extrapolate_left = 0
         self._resync = False
         self._holding = False  # real time: stopped on q_sp for want of a command, not by a fault
+        self._held_since_step = 0  # the first step of the current hold
+        self.n_stale_after_hold = 0  # commands refused as answering a step before the hold began
         self._last_command_age = 0  # real time: steps between the step a command answered and its arrival
         self.fault: Fault = NO_FAULT
         self.n_received = self.n_held = self.n_refused = 0
@@ -339,6 +341,12 @@ class CellEmulator:
         drive, dt = self.config.drive, self.cycle_s
         fresh = jc is not None and 0 <= self.step_index - jc.step <= drive.max_command_age_steps \
             and jc.step > self._last_accepted_step
+        if fresh and self._holding and jc.step < self._held_since_step:
+            # answers a step before the drives stopped: computed along the motion they left, it
+            # cannot know they did (seen: two commands delayed 30 ms in transport re-engaged the
+            # drives 6 mrad further along, and the controller's resume from the hold was then a jump)
+            fresh = False
+            self.n_stale_after_hold += 1
         if jc is not None:
             self.n_received += 1
         extrapolated_before = drive.extrapolate_missing_steps - self._extrapolate_left
@@ -374,6 +382,8 @@ class CellEmulator:
             self.v_last = np.zeros(6)
             self._a_sp = np.zeros(6)
             self._resync = True
+            if not self._holding:
+                self._held_since_step = self.step_index
             self._holding = True
             return
         # After a hold the arm stopped while the controller's trajectory went on: the first command

@@ -15,6 +15,9 @@ import numpy as np
 
 FRAME_LAG_STEPS = 3  # commands this late, frames this far behind: on time enough to move on
 MAX_WAIT_STEPS = 250  # 0.5 s: a controller late for longer moves on all the same
+# While the hold applies the controller starts again from its setpoint each frame, so the drives'
+# setpoint stays within a few microradians of it; further, something else moved them.
+MOVED_OFF_RAD = 1e-4
 
 
 class DriveHoldReports:
@@ -32,6 +35,11 @@ class DriveHoldReports:
             self._command_age_steps = command_age_steps
         if holding:
             self._hold = (step, np.asarray(q_setpoint_rad, float))
+        elif self._hold is not None and step > self._hold[0] and \
+                np.abs(np.asarray(q_setpoint_rad, float) - self._hold[1]).max() > MOVED_OFF_RAD:
+            # the drives left the hold's setpoint (a fault, or a command that moved them): starting
+            # from it again would be a jump; the fault's recovery starts from where they are
+            self._hold = None
 
     def for_frame(self, frame_step: int) -> tuple[int, np.ndarray] | None:
         """The hold (step, setpoint) the frame of ``frame_step`` is to be answered from, if any."""

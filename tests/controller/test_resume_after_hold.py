@@ -47,7 +47,8 @@ def _program(targets: dict):
 
 
 def _run(stall_starts: list[int], tell_holding: bool = True, steps: int = 4000, stall_steps: int = STALL_STEPS,
-         backlog: bool = False, command_delay_steps: int = 0, program=None, slow_cycles: bool = False):
+         backlog: bool = False, command_delay_steps: int = 0, program=None, slow_cycles: bool = False,
+         transport_stalls: tuple[int, ...] = ()):
     """The controller against the emulator's real-time drives; it sees nothing (and sends nothing)
     for ``stall_steps`` from each of ``stall_starts``. Then, as the service does, it answers the
     newest frame, or with ``backlog`` the frames it missed, two a step, oldest first (its sensor
@@ -55,7 +56,9 @@ def _run(stall_starts: list[int], tell_holding: bool = True, steps: int = 4000, 
     ``command_delay_steps`` after the next step; they take the newest that has arrived. The program
     is a joint move and a straight line (``program``: another, given what it fills in). With
     ``slow_cycles`` each stall is one cycle that takes that long: the frame at its start is read and
-    answered, the answer reaching the drives at the stall's end."""
+    answered, the answer reaching the drives at the stall's end. ``transport_stalls``: the controller
+    runs on, but what it sends from each of them for ``stall_steps`` reaches the drives only after,
+    one a step, in order."""
     emulator = CellEmulator(EmulatorConfig(depth=False, seed=1, drive=DRIVES))
     targets: dict = {}
     ctl = Controller(ArmModel(load_cell()), ControllerConfig(), (program or _program)(targets), lockstep=False)
@@ -84,7 +87,11 @@ def _run(stall_starts: list[int], tell_holding: bool = True, steps: int = 4000, 
             if tell_holding and (hold := holds.for_frame(f.step)) is not None:
                 ctl.on_drives_holding(*hold)
             out = ctl.on_frame(sensor_frame_of(f))
-            in_flight.append((n + (stall_steps if slow else 1) + command_delay_steps, Command(JointCommand(
+            arrives = n + (stall_steps if slow else 1) + command_delay_steps
+            for s in transport_stalls:
+                if s <= n < s + stall_steps:
+                    arrives = s + stall_steps + (n - s)  # held up, then one a step in order
+            in_flight.append((arrives, Command(JointCommand(
                 out.step, out.position_rad, out.velocity_rad_s, out.reset_fault, out.acceleration_rad_s2))))
         if ctl.finished:
             break
@@ -175,6 +182,13 @@ def test_the_hold_applies_to_frames_up_to_its_last_report_and_to_frames_behind_t
     assert holds.for_frame(501) is None
     holds.on_state(520, True, q + 1)
     np.testing.assert_array_equal(holds.for_frame(520)[1], q + 1)
+    # the drives moved off the hold's setpoint while the commands still came late (a fault, held
+    # 6 mrad on): the hold is over, or the controller's recovery and its resume would alternate
+    holds.on_state(600, True, q)
+    holds.on_state(610, False, q + 2e-6, command_age_steps=12)  # restarting from it: still the hold
+    assert holds.for_frame(610) is not None
+    holds.on_state(611, False, q + 0.006, command_age_steps=12)
+    assert holds.for_frame(611) is None and holds.for_frame(605) is None
 
 
 def test_a_cycle_that_takes_20_ms_answers_late_and_the_next_catches_up_without_a_fault():
@@ -190,3 +204,4 @@ def test_a_cycle_that_takes_20_ms_answers_late_and_the_next_catches_up_without_a
     assert emulator.n_late_applied >= len(slow) - 2  # placed by their age (not the first, nor one after the program ended)
     assert targets["joint_move"] == "done" and targets["linear_move"] == "done"
     np.testing.assert_allclose(targets["q_after_joint_move"], targets["q_goal"], atol=1e-9)
+

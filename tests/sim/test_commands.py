@@ -194,3 +194,38 @@ def test_a_realtime_drive_fault_says_where_the_setpoint_came_from():
     assert o.robot.fault.code == FaultCode.VELOCITY_JUMP
     assert f"(command for step {e.step_index - 1} at step {e.step_index - 1})" in o.robot.fault.message
     assert e.n_faults == 1
+
+
+def test_realtime_drives_that_held_take_no_command_from_before_the_hold():
+    """Commands computed before the drives stopped for want of commands cannot know they did: one
+    arriving after the hold began (a controller behind, late in transport) would re-engage them
+    along the motion they left, and the controller's resume from the hold would then be a jump (a
+    `binpick bench faults` run: 6 mrad in joint 2, then a fault in every few steps). From the hold
+    on, only a command answering a step of the hold is taken."""
+    from dataclasses import replace
+
+    from sim.config import DriveLimits
+
+    e = CellEmulator(replace(CFG, drive=DriveLimits(max_command_age_steps=25, extrapolate_missing_steps=3)))
+    q0 = e.last_output.robot.setpoint_rad.copy()
+    acc = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 2.0])  # joint 6 speeding up at 2 rad/s^2
+    dt = e.cycle_s
+
+    def along(label):  # the setpoint for label + 1 on the trajectory
+        t = (label + 1) * dt
+        return Command(JointCommand(label, q0 + 0.5 * acc * t * t, acc * t, acceleration_radps2=acc))
+
+    for _ in range(10):
+        o = e.step(along(e.step_index))
+    sent_before = e.step_index - 1  # the controller's last answer before it fell behind
+    for _ in range(6):  # nothing for 6 steps: 3 extrapolated, then the drives hold
+        o = e.step(None)
+    assert o.robot.holding
+    held = o.robot.setpoint_rad.copy()
+    o = e.step(along(sent_before + 1))  # answers a step before the hold, 7 late: within the age allowed
+    assert o.robot.holding and e.n_stale_after_hold == 1
+    np.testing.assert_array_equal(o.robot.setpoint_rad, held)
+    # the controller, told of the hold, starts again from it at rest: taken, no fault
+    o = e.step(Command(JointCommand(e.step_index - 1, held, np.zeros(6))))
+    assert not o.robot.holding and o.robot.fault.code == FaultCode.NONE
+    np.testing.assert_array_equal(o.robot.setpoint_rad, held)

@@ -16,7 +16,11 @@ from services.recorder.errors import RecordingError
 PROFILE = "binpick"
 COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 _U64_MAX = (1 << 64) - 1
-DEFAULT_CHUNK_SIZE = 4 * 1024 * 1024  # ~0.2 s of 30 Hz 640x480 depth; small streams close chunks by flush()
+# ~1.7 depth frames of 640x480; small streams close chunks by flush(). Compressing a chunk holds the
+# writer: at 4 MiB that took 108 ms beside a loaded cell (the stall watch reported the recorder
+# standing still for 150 ms), at 1 MiB 44 ms, for a compression ratio of 4.63 instead of 4.70; and
+# a killed recorder loses less (its file reads up to the last chunk).
+DEFAULT_CHUNK_SIZE = 1024 * 1024
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ def _jsonable(value):
 
 def service_models(inner_grasps: bool = True) -> dict:
     """What the services build beside their settings files and shapes the figures too: the
-    controller's arm model (kinematics, stiffness, whether it compensates the sag) and the vision
+    controller's arm model (kinematics, stiffness, whether it compensates the sag, its soft limits) and the vision
     parameters (Algorithm 1's margins, searches and thresholds), as the experiments build them.
 
     inner_grasps=False: the experiment's program asks vision for outer grasps only, so the
@@ -46,7 +46,8 @@ def service_models(inner_grasps: bool = True) -> dict:
     vision = service_params()
     if not inner_grasps:
         vision = {k: v for k, v in dataclasses.asdict(vision).items() if k not in INNER_ONLY_FIELDS}
-    return {"arm": {"params": arm.params, "compensate_deflection": arm.compensate_deflection}, "vision": vision}
+    return {"arm": {"params": arm.params, "compensate_deflection": arm.compensate_deflection,
+                    "soft_limit_margin_rad": arm.soft_limit_margin_rad}, "vision": vision}
 
 
 def unknown_object_controller(config) -> dict:

@@ -15,6 +15,8 @@ import io
 from dataclasses import dataclass
 from typing import Callable
 
+import numpy as np
+
 from experiments.evaluator import wilson_interval
 from experiments.frozen import REPO, freeze, service_models
 
@@ -349,6 +351,33 @@ def control(data: dict) -> Measured:
     return Measured(values, n, "controller cycles", text)
 
 
+def faults(data: dict) -> Measured:
+    t, cases = data["totals"], data["cases"]
+    judged = [c for c in cases if "error" not in c]
+    recoveries = [c["recovery_s"] for c in judged if c.get("recovery_s") is not None]
+    values = {"cases passed": rate(t["passed"], t["cases"]), "crashes": value(t["crashes"], "crashes"),
+              "stalls": value(t["stalls"], "stalls"), "messages lost": value(t["messages_lost"] + t["messages_lost_in_files"], "messages"),
+              "drive faults": value(t["drive_faults"], "faults"), "slowest recovery": value(t["recovery_s_max"], "s"),
+              "recordings decoded": value(float(t["recordings_ok"]), "all")}
+    failed = ", ".join(f"{c['case']} ({_why_failed(c)})" for c in cases if not c.get("passed")) or "none"
+    text = (f"{t['passed']} of {t['cases']} cases passed; {t['crashes']} crashes, {t['stalls']} stalls, "
+            f"{t['messages_lost'] + t['messages_lost_in_files']} messages lost, {t['drive_faults']} drive faults; recovery median "
+            f"{_g(float(np.median(recoveries)), 2) if recoveries else '-'} s, slowest {_g(t['recovery_s_max'], 3)} s; "
+            f"recordings {'all decoded' if t['recordings_ok'] else 'NOT all decoded'}; failed: {failed}")
+    return Measured(values, t["cases"], "fault cases", text)
+
+
+def _why_failed(case: dict) -> str:
+    if "error" in case:
+        return case["error"]
+    why = [f"{case[k]} {k.replace('_', ' ')}" for k in ("crashes", "stalls", "messages_lost", "drive_faults") if case.get(k)]
+    if case.get("recovery_s") is None:
+        why.append("no part placed after it")
+    elif not why:
+        why.append(f"recovery {case['recovery_s']:.1f} s")
+    return ", ".join(why)
+
+
 def unknown_objects(data: dict) -> Measured:
     values, parts, n = {}, [], 0
     for r in data["results"]:
@@ -479,6 +508,9 @@ FIGURES: tuple[FigureSpec, ...] = (
     FigureSpec("control", "controller cycle compute over 10 minutes of real-time work (piles of 20, a fresh cell per pile; SCHED_FIFO)",
                ("binpick", "bench", "control", "--duration", "600"), ("binpick", "bench", "control", "--duration", "60"),
                bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), control, long=True),
+    FigureSpec("faults", "fault campaign against the real-time cell (`binpick demo`'s layout): 17 cases of malformed input, floods, SIGSTOP and SIGKILL of each service, each from the start of an attempt",
+               ("binpick", "bench", "faults"), ("binpick", "bench", "faults", "--cases", "baseline,command_3_positions"),
+               bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), faults),
     FigureSpec("unknown-objects", "unknown objects, 200 attempts on all_mixed piles of 12 (Section IV-A), in-process lockstep, pipelined",
                ("binpick", "experiment", "unknown-objects", "--attempts", "200", "--modes", "pipelined"),
                ("binpick", "experiment", "unknown-objects", "--attempts", "10", "--modes", "pipelined"),

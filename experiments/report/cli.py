@@ -107,7 +107,7 @@ def run_command(argv: tuple[str, ...], spec: FigureSpec, work: Path) -> tuple[di
     with open(log, "w") as f:
         code = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO).returncode
     facts.update(wall_s=round(time.monotonic() - t0, 1), machine=_machine(load_start), exit_code=code, log=str(log))
-    if code != 0 or not json_path.exists():
+    if code not in spec.measured_exit_codes or not json_path.exists():
         return None, facts
     return json.loads(json_path.read_text()), facts
 

@@ -42,6 +42,9 @@ class FigureSpec:
     extract: Callable[[dict], Measured]  # the command's JSON -> values
     json_name: str | None = None  # None: ``--out`` names the JSON file; else --out is a folder holding it
     long: bool = False  # an hour or more at the stated size
+    # exit codes of a command that measured its figure: a campaign that judges its cases exits 1
+    # when one fails, and that is its figure, not a failed run
+    measured_exit_codes: tuple[int, ...] = (0,)
 
 
 def strip_out(argv: list[str] | tuple[str, ...]) -> list[str]:
@@ -510,7 +513,7 @@ FIGURES: tuple[FigureSpec, ...] = (
                bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), control, long=True),
     FigureSpec("faults", "fault campaign against the real-time cell (`binpick demo`'s layout): 17 cases of malformed input, floods, SIGSTOP and SIGKILL of each service, each from the start of an attempt",
                ("binpick", "bench", "faults"), ("binpick", "bench", "faults", "--cases", "baseline,command_3_positions"),
-               bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), faults),
+               bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), faults, measured_exit_codes=(0, 1)),
     FigureSpec("unknown-objects", "unknown objects, 200 attempts on all_mixed piles of 12 (Section IV-A), in-process lockstep, pipelined",
                ("binpick", "experiment", "unknown-objects", "--attempts", "200", "--modes", "pipelined"),
                ("binpick", "experiment", "unknown-objects", "--attempts", "10", "--modes", "pipelined"),

@@ -11,6 +11,7 @@ from collections.abc import Callable, Generator
 import numpy as np
 from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig
 
+from binpick.robot.errors import RobotKinematicsError
 from services.estimation.controller import Controller
 from services.estimation.motion import JointLimits, MotionSample, SinusoidalExcitation
 
@@ -81,8 +82,9 @@ def move_linear(
     With ``watch_contact_n`` the force is compared with ``f_ref_S_n`` (the tared wrench at rest)
     every cycle; a deviation above it is an unexpected contact: the motion stops as fast as the
     Cartesian limits allow, ``ctl.contact_X_WG`` keeps the pose commanded when it was felt, and the
-    primitive returns "contact". The brake's jerk is ``brake_jerk_scale`` times the linear limit:
-    4 stays within the joints' limits on the vertical approach; a horizontal sweep low over the bin
+    primitive returns "contact"; a line that leaves the joints' range half-way (none that
+    ``ArmModel.check_line`` passed) stops where it does and returns "unreachable". The brake's
+    jerk is ``brake_jerk_scale`` times the linear limit: 4 stays within the joints' limits on the vertical approach; a horizontal sweep low over the bin
     floor stretches the arm, where 4 put joint 2 at 2.7 times its jerk limit (use 1 there)."""
     cfg = ctl.config
     q_prev = ctl.setpoint.position_rad.copy()
@@ -114,7 +116,16 @@ def move_linear(
         # each cycle's pose from the last one's (the last step extrapolated as the first guess)
         guess = 2.0 * q_link - q_link_before
         q_link_before = q_link
-        q, q_link = ctl.arm.ik_gripper_along(X, q_link, guess)
+        try:
+            q, q_link = ctl.arm.ik_gripper_along(X, q_link, guess)
+        except RobotKinematicsError as exc:
+            # a line no check_line vetted leaves the joints' range half-way: stop on the last pose
+            # (at speed the drives refuse the stop, and their fault's recovery takes over)
+            ctl.event("motion", "instant", f"straight line stopped: {exc}")
+            ctl.count("lines_stopped_at_a_limit")
+            ctl.setpoint = MotionSample(q_prev, np.zeros(6), np.zeros(6))
+            yield
+            return "unreachable"
         qd = (q - q_prev) / cfg.dt_s
         qdd = (qd - qd_prev) / cfg.dt_s
         ctl.setpoint = MotionSample(q, qd, qdd)

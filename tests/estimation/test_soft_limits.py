@@ -84,3 +84,39 @@ def test_the_controller_plans_to_the_soft_limits_and_reads_the_arm_to_its_range(
 
     at_limit = sensors_pb2.JointState(position_rad=list(HI))  # an arm at its limit is read, not refused
     assert out_of_reach(at_limit, ARM.params.lower, ARM.params.upper) is None
+
+
+def test_a_straight_line_that_leaves_the_range_half_way_stops_there_in_a_running_cell():
+    """A line no check vetted (the controller's own checks would refuse it): it stops on its last
+    pose inside the range and returns "unreachable"; before, the IK took the wrist a full turn
+    round in one cycle (a jump the drives refuse), and with the new refusal the program raised."""
+    from experiments.inproc_cell import sensor_frame_of
+    from services.estimation.primitives import move_joints, move_linear
+    from sim.commands import Command, JointCommand
+    from sim.config import EmulatorConfig
+    from sim.emulator import CellEmulator
+
+    q_start, p_end = line_from_next_to_a_limit(-1.0)
+    seen = {}
+
+    def program(ctl):
+        seen["joints"] = yield from move_joints(ctl, q_start)
+        X = ctl.arm.X_WG(ctl.setpoint.position_rad)
+        X[:3, 3] = p_end
+        seen["line"] = yield from move_linear(ctl, X)
+        seen["q_end"] = ctl.setpoint.position_rad.copy()
+        return "program ended"
+
+    emulator = CellEmulator(EmulatorConfig(depth=False, seed=1, perfect_calibration=True))
+    ctl = Controller(ARM, ControllerConfig(), program, lockstep=True)
+    o = emulator.last_output
+    for _ in range(6000):
+        out = ctl.on_frame(sensor_frame_of(o))
+        if ctl.finished:
+            break
+        o = emulator.step(Command(JointCommand(out.step, out.position_rad, out.velocity_rad_s, out.reset_fault,
+                                               out.acceleration_rad_s2)))
+    assert ctl.finish_reason == "program ended"
+    assert seen["joints"] == "done" and seen["line"] == "unreachable"
+    assert within_soft_limits(seen["q_end"])
+    assert ctl.counters["lines_stopped_at_a_limit"] == 1

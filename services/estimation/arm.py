@@ -55,6 +55,10 @@ SOFT_LIMIT_MARGIN_RAD = float(np.radians(1.0))
 # below 0.01 rad; 1 cm of :meth:`ArmModel.check_line`: below 0.1 rad away from singularities); more
 # is the IK taking another turn of the wrist where the path leaves a joint's range.
 PATH_JUMP_RAD = 0.5
+# A straight line at its planned speed may ask this share of a joint's velocity limit (the drives
+# refuse 1.1 times it): a depart from a grasp tilted 35 deg passed near the wrist's singularity and
+# asked joint 4 for 3.97 rad/s, 1.11 times its 3.58: a drive fault (`binpick bench realtime`, seed 3).
+LINE_JOINT_SPEED_SHARE = 0.9
 
 
 def soft_limited(params: ArmParameters, margin_rad: float = SOFT_LIMIT_MARGIN_RAD) -> ArmParameters:
@@ -163,26 +167,41 @@ class ArmModel:
             q = self.q_link(q_m)
         jump = np.abs(q - np.asarray(q_link_last_rad, dtype=float))
         if jump.max() > PATH_JUMP_RAD:
-            # the path left the joints' (soft) range: the only solution left is another turn of the wrist
+            # the path left the joints' (soft) range, the only solution left another turn of the
+            # wrist, or it passes through a singularity
             j = int(np.argmax(jump))
-            raise JointLimitViolation(f"the path leaves joint {j + 1}'s range: the next pose needs it "
-                                      f"{np.degrees(jump[j]):.0f} deg away")
+            raise JointLimitViolation(f"the path leaves joint {j + 1}'s range or crosses a singularity: the next "
+                                      f"pose needs it {np.degrees(jump[j]):.0f} deg away")
         return q_m, q
 
-    def check_line(self, q_from_rad: np.ndarray, p_to_W_m: np.ndarray, step_m: float = 0.01) -> None:
+    def check_line(self, q_from_rad: np.ndarray, p_to_W_m: np.ndarray, line_speed_mps: float | None = None,
+                   step_m: float = 0.01) -> None:
         """Raises JointLimitViolation or UnreachablePose unless the straight line that
         ``primitives.move_linear`` takes from the gripper pose at ``q_from_rad`` to the point
-        ``p_to_W_m`` (the orientation kept) stays inside the soft limits with no turn of the wrist:
-        checked every ``step_m`` before a motion starts, as a line that leaves the range half-way
-        cannot be followed (the 1 deg margin covers what lies between two samples)."""
+        ``p_to_W_m`` (the orientation kept) stays inside the soft limits with no turn of the wrist,
+        and, with ``line_speed_mps``, within LINE_JOINT_SPEED_SHARE of every joint's velocity limit
+        at that speed: checked every ``step_m`` before a motion starts, as a line that leaves the
+        range half-way, or passes so near a singularity that a joint cannot keep up, cannot be
+        followed (the 1 deg margin covers what lies between two samples)."""
         X = self.X_WG(q_from_rad)
         p0 = X[:3, 3].copy()
         delta = np.asarray(p_to_W_m, dtype=float) - p0
-        n = max(1, int(np.ceil(float(np.linalg.norm(delta)) / step_m)))
+        length_m = float(np.linalg.norm(delta))
+        n = max(1, int(np.ceil(length_m / step_m)))
         q_link = self.q_link(q_from_rad)
+        q_m_last = np.asarray(q_from_rad, dtype=float)
+        v_max = LINE_JOINT_SPEED_SHARE * np.asarray(self.params.velocity_limit_rad_s, dtype=float)
         for i in range(1, n + 1):
             X[:3, 3] = p0 + delta * (i / n)
-            _, q_link = self.ik_gripper_along(X, q_link)
+            q_m, q_link = self.ik_gripper_along(X, q_link)
+            if line_speed_mps is not None and length_m > 0.0:
+                speed = np.abs(q_m - q_m_last) / (length_m / n) * line_speed_mps
+                if np.any(speed > v_max):
+                    j = int(np.argmax(speed / v_max))
+                    raise JointLimitViolation(
+                        f"the line passes too near a singularity: joint {j + 1} would turn at {speed[j]:.2f} rad/s "
+                        f"at {line_speed_mps:.2f} m/s (limit {self.params.velocity_limit_rad_s[j]:.2f})")
+            q_m_last = q_m
 
     def _outside_motor_limits(self, q_m_rad: np.ndarray) -> bool:
         return bool(((q_m_rad < self.plan_params.lower) | (q_m_rad > self.plan_params.upper)).any())

@@ -120,3 +120,17 @@ def test_a_straight_line_that_leaves_the_range_half_way_stops_there_in_a_running
     assert seen["joints"] == "done" and seen["line"] == "unreachable"
     assert within_soft_limits(seen["q_end"])
     assert ctl.counters["lines_stopped_at_a_limit"] == 1
+
+
+def test_a_line_past_the_wrists_singularity_is_refused_at_speed_and_taken_slowly():
+    """Near the wrist's singularity a straight line turns joints 4 and 6 fast: at the line's speed
+    a joint past its limit is a line the drives refuse (a tilted grasp's depart: joint 4 at 1.11
+    times its limit, a drive fault); refused before it starts, or taken if slow enough."""
+    q = Q_HOME.copy()
+    q[4] = np.radians(8.0)  # the wrist nearly straight: joints 4 and 6 nearly aligned
+    X = ARM.X_WG(q)
+    # sideways across the singularity
+    p_end = X[:3, 3] + 0.06 * X[:3, :3] @ np.array([0.0, 1.0, 0.0])
+    with pytest.raises(JointLimitViolation, match="singularity"):
+        ARM.check_line(q, p_end, line_speed_mps=0.25)
+    ARM.check_line(q, p_end)  # the range alone: no objection

@@ -146,8 +146,9 @@ def push(ctl: Controller, plan: PushPlan, q_out_rad: np.ndarray, clearance_m: fl
         q_down = ctl.arm.ik_gripper(X_down, q_pre)
         ctl.arm.ik_gripper(X_end, q_pre)
         # the lines down and along the sweep (a wrist at its limit faulted the drives half-way)
-        ctl.arm.check_line(q_pre, X_down[:3, 3])
-        ctl.arm.check_line(q_down, X_end[:3, 3])
+        speed = ctl.config.linear_speed_mps * speed_scale
+        ctl.arm.check_line(q_pre, X_down[:3, 3], speed)
+        ctl.arm.check_line(q_down, X_end[:3, 3], speed)
     except RobotKinematicsError as exc:
         ctl.event("rearrange", "instant", f"push unreachable: {exc}")
         return "unreachable"

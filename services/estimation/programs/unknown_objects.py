@@ -400,8 +400,9 @@ def pick_poses(ctl: Controller, X_WG_top: np.ndarray, approach_depth_m: float, t
     X_depart = depart_pose(ctl, X_WG_top, approach_depth_m, to_support)
     ctl.arm.ik_gripper(X_depart, q_pre)
     # the straight lines down and up, which a wrist at its limit could not follow half-way
-    ctl.arm.check_line(q_pre, X_grasp[:3, 3])
-    ctl.arm.check_line(q_grasp, X_depart[:3, 3])
+    speed = ctl.config.linear_speed_mps  # the fastest either line goes (a gentle approach goes at half)
+    ctl.arm.check_line(q_pre, X_grasp[:3, 3], speed)
+    ctl.arm.check_line(q_grasp, X_depart[:3, 3], speed)
     return X_pre, X_grasp, q_pre
 
 

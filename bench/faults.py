@@ -3,9 +3,8 @@
 Starts the cell as ``binpick demo`` does (the launcher's embedded router on loopback; the recorder,
 the controller, vision and the MuJoCo emulator as processes in real time) and, once a first part is
 placed, goes through the cases below one after another, each from the start of an attempt (a pose
-in hand: the recovery is then the fault's, not the time a pile takes to yield its next pose). Each
-case is judged from what the cell publishes and what its launcher reports (never from simulator
-truth):
+in hand: the recovery is then the fault's, not the time a pile takes to yield its next pose). Each case is judged from what the cell
+publishes and what its launcher reports (never from simulator truth):
 
   crashes        a service process that exited, other than by the campaign's own kill
   stalls         the launcher's stall watch (binpick/launch/progress.py) reported a service alive

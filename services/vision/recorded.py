@@ -4,6 +4,7 @@ recorded for it (recordings of cell keys ``sensors/kinect/depth``, ``vision/requ
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -61,11 +62,45 @@ def recorded_requests(path: str | Path) -> list[RecordedRequest]:
     return out
 
 
-def result_without_timings(msg: vision_pb2.GripperPoseResult) -> bytes:
-    """A result's bytes without what the wall clock measured (timings, the sequence number): what two
-    runs of the same request must agree on bit for bit."""
+def result_without_timings(msg: vision_pb2.GripperPoseResult) -> vision_pb2.GripperPoseResult:
+    """A copy of a result without what the wall clock measured (timings, the sequence number)."""
     copy = vision_pb2.GripperPoseResult()
     copy.CopyFrom(msg)
     copy.ClearField("timings")
     copy.header.seq = 0
-    return copy.SerializeToString(deterministic=True)
+    return copy
+
+
+# Two runs of the same request agree on every decision (status, reasons, counts, which hypotheses)
+# exactly and on every number to this relative tolerance: numpy and OpenCV pick their SIMD kernels
+# by the CPU, so a host with AVX-512 rounds the last bits of a sum differently from the one the
+# fixture was recorded on (seen: positions 0.5 um apart, 1e-9 of their value, every decision the
+# same). A micrometre or a microradian is far below anything the cell resolves.
+RESULT_RTOL = 1e-6
+RESULT_ATOL = 1e-8
+
+
+def result_differences(got: vision_pb2.GripperPoseResult, want: vision_pb2.GripperPoseResult,
+                       rtol: float = RESULT_RTOL) -> list[str]:
+    """Where two results disagree, timings aside: a path and both values per difference ([] when they agree)."""
+    from google.protobuf.json_format import MessageToDict
+
+    out: list[str] = []
+
+    def walk(a, b, path: str) -> None:
+        if isinstance(a, dict) and isinstance(b, dict):
+            for k in sorted(set(a) | set(b)):
+                walk(a.get(k), b.get(k), f"{path}.{k}")
+        elif isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+            for i, (x, y) in enumerate(zip(a, b)):
+                walk(x, y, f"{path}[{i}]")
+        elif isinstance(a, float) or isinstance(b, float):
+            x, y = float(a or 0.0), float(b or 0.0)
+            if not math.isclose(x, y, rel_tol=rtol, abs_tol=RESULT_ATOL):
+                out.append(f"{path}: {x!r} != {y!r}")
+        elif a != b:
+            out.append(f"{path}: {a!r} != {b!r}")
+
+    walk(MessageToDict(result_without_timings(got), preserving_proto_field_name=True),
+         MessageToDict(result_without_timings(want), preserving_proto_field_name=True), "result")
+    return out

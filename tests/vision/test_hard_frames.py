@@ -1,6 +1,7 @@
 """Algorithm 1 on recorded hard frames (tests/fixtures/vision_hard_frames.mcap: requests of a lockstep
 run answered late in a pile or with no pose, made by tests/fixtures/make_vision_hard_frames.py) gives
-the results recorded with them, bit for bit apart from the timings: the pipeline's decisions on the
+the results recorded with them, apart from the timings (every decision exactly, every number to
+``RESULT_RTOL``: the last bits depend on the CPU's SIMD kernels): the pipeline's decisions on the
 frames where it is hardest stay what they were when the fixture was made."""
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ from services.vision.algorithm.params import service_params
 from services.vision.algorithm.pipeline import GripperPoseEstimator
 from services.vision.engine import PoseReply, PoseRequest
 from services.vision.messages import result_msg
-from services.vision.recorded import recorded_requests, result_without_timings
+from services.vision.recorded import recorded_requests, result_differences
 
 RECORDED = recorded_requests(Path(__file__).resolve().parents[1] / "fixtures" / "vision_hard_frames.mcap")
 
@@ -36,4 +37,4 @@ def test_recorded_frames_give_the_recorded_results(i):
     result = est.compute([f.depth_mm for f in rec.frames], rec.exclude_p_W, rec.exclude_radius_m)
     request = PoseRequest(rec.request.header.stamp_ns, rec.grasp, rec.request.n_frames, rec.request.min_frame_stamp_ns,
                           rec.exclude_p_W, rec.exclude_radius_m)
-    assert result_without_timings(result_msg(PoseReply(request, result, rec.frames))) == result_without_timings(rec.result)
+    assert result_differences(result_msg(PoseReply(request, result, rec.frames)), rec.result) == []

@@ -13,7 +13,7 @@ from binpick.msgs.v1 import stats_pb2, vision_pb2
 from binpick.transport import TypedSubscriber, alive_services, close_session, get, open_session
 from services.recorder.replay import replay_file
 from services.recorder.samples import iter_samples
-from services.vision.recorded import result_without_timings
+from services.vision.recorded import result_differences
 from tests.conftest import binpick_cmd
 
 FIXTURE = Path(__file__).resolve().parents[1] / "fixtures" / "vision_replay.mcap"
@@ -28,7 +28,7 @@ def test_replayed_depth_gives_the_recorded_poses(zenoh_router, peer_settings, tm
         msg = vision_pb2.GripperPoseResult()
         msg.ParseFromString(s.payload)
         assert msg.status == vision_pb2.GripperPoseResult.POSE
-        expected.append(result_without_timings(msg))
+        expected.append(msg)
 
     log = open(tmp_path / "vision.log", "w")
     service = subprocess.Popen(binpick_cmd("vision", "--cell", CELL, "--connect", zenoh_router, "--no-debug-images"),
@@ -50,7 +50,7 @@ def test_replayed_depth_gives_the_recorded_poses(zenoh_router, peer_settings, tm
                 got.append(r.msg)
         assert len(got) == len(expected), (tmp_path / "vision.log").read_text()
         got.sort(key=lambda m: m.request_stamp_ns)
-        assert [result_without_timings(m) for m in got] == expected
+        assert [result_differences(g, w) for g, w in zip(got, expected)] == [[]] * len(expected)
         # the poses answer a get, as every pose key does
         replies = [r for r in session.get(keys.GRIPPER_POSE.key(CELL), timeout=3.0) if r.ok is not None]
         assert len(replies) == 1

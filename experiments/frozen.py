@@ -31,8 +31,9 @@ def _jsonable(value):
 
 def service_models(inner_grasps: bool = True) -> dict:
     """What the services build beside their settings files and shapes the figures too: the
-    controller's arm model (kinematics, stiffness, whether it compensates the sag, its soft limits) and the vision
-    parameters (Algorithm 1's margins, searches and thresholds), as the experiments build them.
+    controller's arm model (kinematics, stiffness, whether it compensates the sag, its soft limits)
+    and the vision parameters (Algorithm 1's margins, searches and thresholds), as the experiments
+    build them.
 
     inner_grasps=False: the experiment's program asks vision for outer grasps only, so the
     parameters only inner grasps read (``INNER_ONLY_FIELDS``) are left out: a change to them

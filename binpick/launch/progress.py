@@ -1,8 +1,9 @@
 """Alive is not enough: a service can hold its liveliness token and make no progress.
 
 A **stall** is work waiting with no progress: the emulator steps and the controller sends no
-command (the drives' count of commands received, in robot/state, stands still), a vision request waits and vision publishes no result, the recorder's backlog stays above
-zero while it writes nothing. :class:`StallWatch` is the pure rule (report after ``report_s`` without
+command (the drives' count of commands received, in robot/state, stands still), a vision request
+waits and vision publishes no result, the recorder's backlog stays above zero while it writes
+nothing. :class:`StallWatch` is the pure rule (report after ``report_s`` without
 progress, ask for a restart after ``restart_s``); :class:`ProgressProbe` observes the cell for it
 without Python on Zenoh's threads: a one-slot ring channel per key, polled, tells whether a sample
 came since the last poll, and the recorder's stats key gives its backlog and what it wrote.

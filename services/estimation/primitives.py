@@ -84,8 +84,9 @@ def move_linear(
     Cartesian limits allow, ``ctl.contact_X_WG`` keeps the pose commanded when it was felt, and the
     primitive returns "contact"; a line that leaves the joints' range half-way (none that
     ``ArmModel.check_line`` passed) stops where it does and returns "unreachable". The brake's
-    jerk is ``brake_jerk_scale`` times the linear limit: 4 stays within the joints' limits on the vertical approach; a horizontal sweep low over the bin
-    floor stretches the arm, where 4 put joint 2 at 2.7 times its jerk limit (use 1 there)."""
+    jerk is ``brake_jerk_scale`` times the linear limit: 4 stays within the joints' limits on the
+    vertical approach; a horizontal sweep low over the bin floor stretches the arm, where 4 put
+    joint 2 at 2.7 times its jerk limit (use 1 there)."""
     cfg = ctl.config
     q_prev = ctl.setpoint.position_rad.copy()
     X_start = ctl.arm.X_WG(q_prev)

@@ -118,6 +118,8 @@ class ControllerService:
         self._reader_error: BaseException | None = None
         self._held_rad: tuple[int, list[float]] | None = None  # (step, setpoint) of the newest robot/state
         self.holds = DriveHoldReports()
+        # the arm's range, not the controller's soft limits: encoders read an arm at its limit
+        self._range_rad = (controller.arm.params.lower, controller.arm.params.upper)
         self._reader = threading.Thread(target=self._read_sensors, name="sensor-reader", daemon=True)
         frame.subscriber(keys.VISION_RESULT, on_message=self.inbox.put)
         self.pub_command = frame.publisher(keys.ROBOT_COMMAND)
@@ -156,7 +158,7 @@ class ControllerService:
             self.inbox.put(None)
 
     def _sample(self, received) -> None:
-        why = out_of_reach(received.msg, self.ctl.arm.params.lower, self.ctl.arm.params.upper)  # the arm's range, not the soft limits
+        why = out_of_reach(received.msg, *self._range_rad)
         if why is not None:
             self.frame.drops.add(received.key, why, "range")
             return

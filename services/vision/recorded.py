@@ -9,6 +9,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from google.protobuf.json_format import MessageToDict
 
 from binpick import codec, keys
 from binpick.msgs.v1 import vision_pb2
@@ -83,8 +84,6 @@ RESULT_ATOL = 1e-8
 def result_differences(got: vision_pb2.GripperPoseResult, want: vision_pb2.GripperPoseResult,
                        rtol: float = RESULT_RTOL) -> list[str]:
     """Where two results disagree, timings aside: a path and both values per difference ([] when they agree)."""
-    from google.protobuf.json_format import MessageToDict
-
     out: list[str] = []
 
     def walk(a, b, path: str) -> None:

@@ -47,8 +47,7 @@ def _program(targets: dict):
 
 
 def _run(stall_starts: list[int], tell_holding: bool = True, steps: int = 4000, stall_steps: int = STALL_STEPS,
-         backlog: bool = False, command_delay_steps: int = 0, program=None, slow_cycles: bool = False,
-         transport_stalls: tuple[int, ...] = ()):
+         backlog: bool = False, command_delay_steps: int = 0, program=None, slow_cycles: bool = False):
     """The controller against the emulator's real-time drives; it sees nothing (and sends nothing)
     for ``stall_steps`` from each of ``stall_starts``. Then, as the service does, it answers the
     newest frame, or with ``backlog`` the frames it missed, two a step, oldest first (its sensor
@@ -56,9 +55,7 @@ def _run(stall_starts: list[int], tell_holding: bool = True, steps: int = 4000, 
     ``command_delay_steps`` after the next step; they take the newest that has arrived. The program
     is a joint move and a straight line (``program``: another, given what it fills in). With
     ``slow_cycles`` each stall is one cycle that takes that long: the frame at its start is read and
-    answered, the answer reaching the drives at the stall's end. ``transport_stalls``: the controller
-    runs on, but what it sends from each of them for ``stall_steps`` reaches the drives only after,
-    one a step, in order."""
+    answered, the answer reaching the drives at the stall's end."""
     emulator = CellEmulator(EmulatorConfig(depth=False, seed=1, drive=DRIVES))
     targets: dict = {}
     ctl = Controller(ArmModel(load_cell()), ControllerConfig(), (program or _program)(targets), lockstep=False)
@@ -75,8 +72,8 @@ def _run(stall_starts: list[int], tell_holding: bool = True, steps: int = 4000, 
             faults.append(o.robot.fault.message)
         holding_seen += bool(o.robot.holding)
         holds.on_state(o.step, o.robot.holding, o.robot.setpoint_rad.copy(), o.robot.last_command_age_steps)  # the reader sees every state at once
-        slow = slow_cycles and n in stall_starts
-        if any(s + slow_cycles <= n < s + stall_steps for s in stall_starts):
+        slow = slow_cycles and n in stall_starts  # a slow cycle still reads its first frame
+        if not slow and any(s <= n < s + stall_steps for s in stall_starts):
             continue  # the controller's CPU is gone: no frame read, no command sent
         taken = [frames.popleft() for _ in range(min(2, len(frames)))] if backlog else [frames.pop()]
         if not backlog:
@@ -88,9 +85,6 @@ def _run(stall_starts: list[int], tell_holding: bool = True, steps: int = 4000, 
                 ctl.on_drives_holding(*hold)
             out = ctl.on_frame(sensor_frame_of(f))
             arrives = n + (stall_steps if slow else 1) + command_delay_steps
-            for s in transport_stalls:
-                if s <= n < s + stall_steps:
-                    arrives = s + stall_steps + (n - s)  # held up, then one a step in order
             in_flight.append((arrives, Command(JointCommand(
                 out.step, out.position_rad, out.velocity_rad_s, out.reset_fault, out.acceleration_rad_s2))))
         if ctl.finished:

@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "record": ("services.recorder.record", "record keys to an MCAP file"),
     "replay": ("services.recorder.replay", "republish an MCAP recording on its original keys"),
     "info": ("services.recorder.info", "print channels, counts, duration and rates of an MCAP file"),
+    "rejects": ("binpick.viz.rejects", "why vision gave no pose: its reasons tallied over a recording, one frame drawn"),
     "foxglove": ("services.foxglove_bridge.bridge", "serve the live cell to Foxglove over its WebSocket protocol (read-only)"),
     "sim": ("sim.service", "run the MuJoCo hardware emulator service"),
     "vision": ("services.vision.service", "run the vision service (gripper poses, Algorithm 1)"),

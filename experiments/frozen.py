@@ -58,10 +58,16 @@ def unknown_object_controller(config) -> dict:
     return {k: v for k, v in dataclasses.asdict(config).items() if not k.startswith("known_part_")}
 
 
+# what ``binpick report`` writes: a change to them alone is no change of the code that measures
+REPORT_OUTPUTS = ("docs/report.json", "docs/report", "README.md")
+
+
 def code_version() -> str:
+    """HEAD's short hash, "-dirty" when tracked files other than the report's outputs differ from it."""
     try:
         rev = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True, timeout=5).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no", "--", ".",
+                                *(f":!{p}" for p in REPORT_OUTPUTS)], capture_output=True, text=True, timeout=5).stdout.strip()
         return rev + ("-dirty" if dirty else "") if rev else "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"

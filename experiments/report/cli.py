@@ -19,20 +19,16 @@ import sys
 import time
 from pathlib import Path
 
-from experiments.frozen import REPO
+from experiments.frozen import REPO, REPORT_OUTPUTS
 from experiments.report.figures import BY_NAME, FIGURES, FigureSpec, Measured, config_hash
 from experiments.report.table import README_PATH, REPORT_PATH, ReportError, check, load_report, render, rows, splice
-
-# outputs of this command: writing them does not make the measured code dirty
-_OUTPUTS = ("docs/report.json", "docs/report", "README.md")
-
 
 def commit() -> tuple[str | None, bool | None]:
     """(HEAD's full hash, whether tracked files other than this command's outputs differ from it)."""
     try:
         head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10).stdout.strip()
         status = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no", "--", ".",
-                                 *(f":!{p}" for p in _OUTPUTS)], capture_output=True, text=True, timeout=10).stdout.strip()
+                                 *(f":!{p}" for p in REPORT_OUTPUTS)], capture_output=True, text=True, timeout=10).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return None, None
     return (head or None), (bool(status) if head else None)

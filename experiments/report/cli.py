@@ -23,6 +23,7 @@ from experiments.frozen import REPO, REPORT_OUTPUTS
 from experiments.report.figures import BY_NAME, FIGURES, FigureSpec, Measured, config_hash
 from experiments.report.table import README_PATH, REPORT_PATH, ReportError, check, load_report, render, rows, splice
 
+
 def commit() -> tuple[str | None, bool | None]:
     """(HEAD's full hash, whether tracked files other than this command's outputs differ from it)."""
     try:

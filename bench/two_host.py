@@ -32,7 +32,9 @@ from pathlib import Path
 import numpy as np
 
 from bench._netns import NamespaceError, TwoHosts, unique_tag
-from bench.realtime import parse_seeds, pooled, run_pile, sim_log_figures
+from bench.host_stalls import HostStallWatch
+from bench.realtime import (DRIVE_HOLD_LINE, faults_after_host_stall, parse_seeds, pooled, recording_check, run_pile,
+                            sim_log_figures)
 from binpick.security.certs import init_keystore
 
 REPO = Path(__file__).resolve().parents[1]
@@ -129,7 +131,21 @@ def _is_attempt(line: str) -> bool:
 
 
 def run_two_host_pile(hosts: TwoHosts, case: str, seed: int, run_dir: Path, args: argparse.Namespace) -> dict:
-    """One pile on the two hosts; ``case``: two-host, cut or latency."""
+    """One pile on the two hosts; ``case``: two-host, cut or latency. Beside it the host-stall watch
+    of ``binpick bench realtime``, so that a pile reports what that benchmark's piles do (``pooled``
+    reads the same keys)."""
+    with HostStallWatch() as watch:
+        run = _two_host_pile(hosts, case, seed, run_dir, args)
+    if "error" in run:
+        return run
+    host = run_dir / "realtime_host"
+    controller_log = (host / "controller.log").read_text() if (host / "controller.log").exists() else ""
+    return {**run, "drive_faults_after_host_stall": faults_after_host_stall(controller_log, watch.result),
+            "drive_holds_resumed": controller_log.count(DRIVE_HOLD_LINE), **watch.result.summary(),
+            "recording": recording_check(host / "cell.mcap")}
+
+
+def _two_host_pile(hosts: TwoHosts, case: str, seed: int, run_dir: Path, args: argparse.Namespace) -> dict:
     if run_dir.exists():
         shutil.rmtree(run_dir)
     run_dir.mkdir(parents=True)
@@ -202,6 +218,8 @@ def case_figures(case: str, runs: list[dict], args: argparse.Namespace) -> dict:
         "cycles": p["cycles"], "cycle_time_s_median_of_runs": p["cycle_time_s_median_of_runs"],
         "vision_ms_median_per_run": p["vision_ms_median_per_run"], "real_time_factor_min": p["real_time_factor_min"],
         "runs": p["runs"], "runs_failed": p["runs_failed"],
+        **{k: p[k] for k in ("drive_faults_after_host_stall", "drive_holds_resumed", "host_stalls", "host_stall_ms_max",
+                             "recordings_read_through")},
         "success_rate": p["successes"] / p["attempts"] if p["attempts"] else float("nan"),
         "latency_ms": args.latency_ms if case == "latency" else 0.0,
     }
@@ -217,7 +235,10 @@ def case_figures(case: str, runs: list[dict], args: argparse.Namespace) -> dict:
 def _line(case: str, f: dict) -> str:
     text = (f"{case:9s} {f['placed']:3d}/{f['attempts']:3d} placed ({100 * f['success_rate']:.1f}%), drive faults {f['drive_faults']}, "
             f"dead time median {f['dead_time_ms_median']:.1f} ms (p90 {f['dead_time_ms_p90']:.1f} ms, {f['cycles']} cycles), "
-            f"cycle {f['cycle_time_s_median_of_runs']:.3f} s, slowest real-time factor {f['real_time_factor_min']}")
+            f"cycle {f['cycle_time_s_median_of_runs']:.3f} s, slowest real-time factor {f['real_time_factor_min']}; "
+            f"holds resumed from {f['drive_holds_resumed']}; the host stopped a CPU {f['host_stalls']} times "
+            f"(longest {f['host_stall_ms_max']} ms, {f['drive_faults_after_host_stall']} drive faults within 1 s after one); "
+            f"recordings read through {f['recordings_read_through']} of {f['runs'] - f['runs_failed']}")
     if case == "cut":
         text += f"; {f['cuts']} cuts of {f['link_cut_s']} s, placing again {f['recovered_s_per_cut']} s after the link returned"
     if case == "latency":

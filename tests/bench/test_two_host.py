@@ -93,3 +93,6 @@ def test_one_small_pile_runs_on_two_network_namespaces(tmp_path, monkeypatch):
     result = json.loads(out.read_text())["cases"]["two-host"]
     assert result["runs_failed"] == 0, result
     assert result["attempts"] >= 1 and result["placed"] >= 1, result
+    # the piles report what `binpick bench realtime`'s do (its pooling had raised KeyError on them)
+    assert result["recordings_read_through"] == 1, result
+    assert result["drive_faults_after_host_stall"] <= result["drive_faults"], result

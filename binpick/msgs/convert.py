@@ -80,3 +80,9 @@ def pose_in_frame_X(msg: PoseInFrame) -> np.ndarray:
     X[:3, :3] = R_from_quat(o.w, o.x, o.y, o.z)
     X[:3, 3] = [msg.pose.position.x, msg.pose.position.y, msg.pose.position.z]
     return X
+
+
+def depth_mm(img) -> np.ndarray:
+    """The pixels of a 16UC1 RawImage (millimetres, 0 = no reading) as a (height, width) uint16
+    array, a view of its data: each row ``step`` bytes, of which the first ``width`` pixels count."""
+    return np.frombuffer(img.data, dtype="<u2").reshape(img.height, img.step // 2)[:, : img.width]

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from binpick import codec, keys
+from binpick.msgs import convert
 from binpick.msgs.v1 import vision_pb2
 from services.recorder.samples import iter_samples
 
@@ -85,7 +86,7 @@ def depth_frame_mm(recording: Path, stamp_ns: int) -> np.ndarray | None:
             continue
         img = codec.decode(keys.KINECT_DEPTH.msg_type, s.payload)
         if codec.stamp_ns(img) == stamp_ns:
-            return np.frombuffer(img.data, dtype="<u2").reshape(img.height, img.step // 2)[:, : img.width]
+            return convert.depth_mm(img)
     return None
 
 

@@ -12,6 +12,7 @@ import numpy as np
 from google.protobuf.json_format import MessageToDict
 
 from binpick import codec, keys
+from binpick.msgs.convert import depth_mm
 from binpick.msgs.v1 import vision_pb2
 from services.recorder.mcap_reader import McapReader
 from services.recorder.samples import iter_samples
@@ -43,7 +44,7 @@ def recorded_requests(path: str | Path) -> list[RecordedRequest]:
     for s in iter_samples(reader):
         if s.key.endswith("/" + keys.KINECT_DEPTH.suffix):
             img = codec.decode(keys.KINECT_DEPTH.msg_type, s.payload)
-            depth = np.frombuffer(img.data, dtype="<u2").reshape(img.height, img.step // 2)[:, : img.width]
+            depth = depth_mm(img)
             frames[codec.stamp_ns(img)] = DepthSample(0, codec.stamp_ns(img), depth)
         elif s.key.endswith("/" + keys.VISION_REQUEST.suffix):
             req = codec.decode(vision_pb2.GripperPoseRequest, s.payload)

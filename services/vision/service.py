@@ -20,6 +20,7 @@ from binpick.cell.cell import load_cell
 from binpick.cell.gripper import load_gripper
 from binpick.codec import stamp_ns
 from binpick.errors import MalformedMessage
+from binpick.msgs.convert import depth_mm
 from binpick.msgs.v1 import vision_pb2
 from binpick.service import ServiceFrame, add_common_args
 from binpick.service.frame import single_threaded_compute
@@ -43,7 +44,7 @@ def depth_sample(received, shape_px: tuple[int, int]) -> DepthSample:
     if (img.height, img.width) != shape_px:
         raise MalformedMessage(f"depth frame of {img.width} x {img.height} px from a {shape_px[1]} x {shape_px[0]} px camera",
                                "image_shape")
-    depth = np.frombuffer(img.data, dtype="<u2").reshape(img.height, img.step // 2)[:, : img.width]
+    depth = depth_mm(img)
     return DepthSample(received.seq if received.seq is not None else 0, stamp_ns(img), depth)
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -33,8 +34,8 @@ import numpy as np
 
 from bench._netns import NamespaceError, TwoHosts, unique_tag
 from bench.host_stalls import HostStallWatch
-from bench.realtime import (DRIVE_HOLD_LINE, faults_after_host_stall, parse_seeds, pooled, recording_check, run_pile,
-                            sim_log_figures)
+from bench.realtime import (DRIVE_HOLD_LINE, JUDGE_NICE, faults_after_host_stall, parse_seeds, pooled, recording_check,
+                            run_pile, sim_log_figures)
 from binpick.security.certs import init_keystore
 
 REPO = Path(__file__).resolve().parents[1]
@@ -98,6 +99,9 @@ class _Lines:
                 self.lines.append(line)
                 self._cond.notify_all()
         self._log.close()
+        self.proc.wait()
+        with self._cond:  # the child has ended: a waiter stops waiting for a line that cannot come
+            self._cond.notify_all()
 
     def wait_for(self, pred, timeout_s: float) -> bool:
         with self._cond:
@@ -171,7 +175,7 @@ def _two_host_pile(hosts: TwoHosts, case: str, seed: int, run_dir: Path, args: a
         if not realtime.wait_for(lambda l: "recorder" in l and "alive" in l, 60):
             return {"seed": seed, "error": f"the real-time host's recorder did not come up (see {run_dir}/realtime_launch.log)"}
         watch = _start(hosts, "realtime", _binpick("watch", "--connect", f"tls/127.0.0.1:{ROUTER_PORT}", "--keystore", str(keystore),
-                                                   "--max-wall-s", str(args.max_wall_s), "--out", str(run_dir / "watch.json")),
+                                                   "--nice", str(JUDGE_NICE), "--max-wall-s", str(args.max_wall_s), "--out", str(run_dir / "watch.json")),
                        run_dir / "watch.log")
         children.append(watch)
         if case == "cut":
@@ -270,6 +274,8 @@ def main(argv: list[str]) -> int:
     result: dict = {"seeds": args.seeds, "scenario": args.scenario, "parts": args.parts, "run_root": str(root),
                     "router": "zenohd" if args.zenohd else "binpick router", "cases": {}}
     hosts = TwoHosts(unique_tag())
+    # a SIGTERM ends the run through the finally below: the cells stopped, the namespaces removed
+    signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
     t0 = time.monotonic()
     try:
         hosts.make()

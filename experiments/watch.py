@@ -18,6 +18,7 @@ from pathlib import Path
 from binpick import keys
 from binpick.errors import BinpickError
 from binpick.security.session import client_settings
+from binpick.service.frame import apply_niceness
 from binpick.transport import ZenohSettings, alive_services, close_session, open_session
 from binpick.transport.session import DEFAULT_ROUTER_ENDPOINT, wait_connected
 from experiments.demo import DemoWatcher, summary_table, watch, watched_summary
@@ -31,7 +32,12 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--max-sim-s", type=float, default=240.0, help="stop after this much sim time (default: %(default)s)")
     parser.add_argument("--max-wall-s", type=float, default=900.0, help="stop after this much wall time (default: %(default)s)")
     parser.add_argument("--out", type=Path, help="write the summary here as JSON (with each attempt's outcome and wall-clock end)")
+    parser.add_argument("--nice", type=int, default=None, metavar="N",
+                        help="niceness of this process and its session's autogroup: on a busy machine a starved judge "
+                             "falls behind the cell, its router drops what it cannot take, and attempts go missing "
+                             "(default: unchanged)")
     args = parser.parse_args(argv)
+    apply_niceness(args.nice)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

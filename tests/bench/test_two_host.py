@@ -96,3 +96,15 @@ def test_one_small_pile_runs_on_two_network_namespaces(tmp_path, monkeypatch):
     # the piles report what `binpick bench realtime`'s do (its pooling had raised KeyError on them)
     assert result["recordings_read_through"] == 1, result
     assert result["drive_faults_after_host_stall"] <= result["drive_faults"], result
+
+
+def test_a_wait_for_a_line_ends_when_the_child_ends_without_it(tmp_path):
+    # the cut waited its whole wall limit (300 s) for a second attempt from a judge that had
+    # already ended its pile with none
+    proc = subprocess.Popen([sys.executable, "-c", "print('  ... 0.0 s sim time'); import time; time.sleep(0.3)"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = two_host._Lines(proc, tmp_path / "child.log")
+    t0 = time.monotonic()
+    assert not lines.wait_for(lambda line: line.startswith("  attempt "), timeout_s=30.0)
+    assert time.monotonic() - t0 < 20.0
+    assert lines.count(lambda line: "sim time" in line) == 1

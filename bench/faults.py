@@ -10,6 +10,8 @@ publishes and what its launcher reports (never from simulator truth):
   stalls         the launcher's stall watch (binpick/launch/progress.py) reported a service alive
                  but making no progress; the stall of a service the campaign itself stopped, while
                  it was stopped, is expected and left out (it is reported as stalls_expected)
+  starved        reported beside the stalls, not failing a case: no progress while the service's
+                 threads waited on the run queue for a CPU most of that time (the machine's load)
   messages_lost  messages the recorder received and could not keep (its stats key's
                  dropped_backlog, over the case; the files' metadata for the whole run)
   drive_faults   drive faults the emulator raised (its stats key's drive_faults, over the case)
@@ -542,6 +544,8 @@ def judge(case: Case, fault: Fault, cell: Cell, before: dict, after: dict, t_end
             continue
         crashes.append(f"{e.service}: {e.text.splitlines()[0]}")
     stalls, stalls_expected = [], 0
+    # no progress while its threads waited for a CPU: the machine's share, reported beside the stalls
+    starved = [f"{e.service} {e.kind}: {e.text}" for e in events if e.kind == "starved" and fault.t0 <= t0 + e.t_s <= t_end]
     for e in events:
         if e.kind not in ("stalled", "stall_restart", "token_lost"):
             continue
@@ -562,6 +566,7 @@ def judge(case: Case, fault: Fault, cell: Cell, before: dict, after: dict, t_end
         "case": case.name, "sent": fault.sent, "note": fault.note,
         "crashes": len(crashes), "crash_lines": crashes,
         "stalls": len(stalls), "stall_lines": stalls, "stalls_expected": stalls_expected,
+        "starved": len(starved), "starved_lines": starved,
         "messages_lost": int(_delta(after, before, "recorder", "dropped_backlog")),
         # the emulator's count, or what the controller reported if more (a stats reply that came late)
         "drive_faults": max(int(_delta(after, before, "sim", "drive_faults")), controller_faults),
@@ -836,6 +841,7 @@ def main(argv: list[str]) -> int:
     totals = {
         "cases": len(rows), "passed": sum(1 for r in rows if r.get("passed")),
         "crashes": sum(r["crashes"] for r in judged), "stalls": sum(r["stalls"] for r in judged),
+        "starved": sum(r.get("starved", 0) for r in judged),
         "messages_lost": sum(r["messages_lost"] for r in judged) + 0,
         "messages_lost_in_files": sum(r["recorder_dropped"] for r in recordings),
         "drive_faults": sum(r["drive_faults"] for r in judged),
@@ -848,7 +854,7 @@ def main(argv: list[str]) -> int:
               "cases": rows, "totals": totals, "recordings": recordings, "stops": campaign.stops}
     print()
     print(table(rows))
-    print(f"\n{totals['passed']} of {totals['cases']} cases passed; crashes {totals['crashes']}, stalls {totals['stalls']}, "
+    print(f"\n{totals['passed']} of {totals['cases']} cases passed; crashes {totals['crashes']}, stalls {totals['stalls']} (starved {totals['starved']}), "
           f"messages lost {totals['messages_lost']} (files: {totals['messages_lost_in_files']}), drive faults {totals['drive_faults']}, "
           f"slowest recovery {_fmt(totals['recovery_s_max'])} s; recordings "
           f"{'finalised and decoded' if totals['recordings_ok'] else 'NOT all readable'} ({len(recordings)} files); "

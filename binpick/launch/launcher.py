@@ -26,7 +26,7 @@ from pathlib import Path
 from binpick.launch.deployment import Deployment, ServiceSpec
 from binpick.launch.errors import LaunchError
 from binpick.launch.process import ManagedProcess, describe_exit
-from binpick.launch.progress import ProgressProbe, StallWatch, main_thread_cpu_s
+from binpick.launch.progress import ProgressProbe, StallWatch, main_thread_cpu_s, run_queue_wait_s
 from binpick.launch.running_cell import announce, runs_root, withdraw
 from binpick.transport import AliveWatcher, ZenohSettings, close_session, open_session
 
@@ -111,6 +111,7 @@ class Launcher:
         self._progress: ProgressProbe | None = None
         self.stalls = StallWatch()
         self.stall_count: dict[str, int] = {}
+        self.starved_count: dict[str, int] = {}  # no progress, its threads waiting for a CPU: the machine's, not a stall
         self._log = None
         self.runs: dict[str, ServiceRun] = {}
 
@@ -278,8 +279,13 @@ class Launcher:
             if run.alive_at_s is None or now - run.alive_at_s < self.stalls.restart_s:
                 self.stalls.reset(token, now)  # still settling in after its start
                 continue
-            verdict = self.stalls.update(token, now, progressed, waiting, main_thread_cpu_s(run.process.pid))
-            if verdict == "stall":
+            pid = run.process.pid
+            verdict = self.stalls.update(token, now, progressed, waiting, main_thread_cpu_s(pid), lambda: run_queue_wait_s(pid))
+            if verdict == "starved":
+                self.starved_count[run.spec.name] = self.starved_count.get(run.spec.name, 0) + 1
+                self._say(run.spec.name, "starved", f"no progress for {self.stalls.stalled_for_s(token, now) * 1e3:.0f} ms "
+                          f"while work waits, its threads waiting for a CPU most of that time (pid {pid})")
+            elif verdict == "stall":
                 self.stall_count[run.spec.name] = self.stall_count.get(run.spec.name, 0) + 1
                 self._say(run.spec.name, "stalled", f"alive but no progress for {self.stalls.stalled_for_s(token, now) * 1e3:.0f} ms "
                           f"while work waits (pid {run.process.pid})")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import zenoh
@@ -37,6 +38,10 @@ COMPUTING_WITHIN_S = 0.5
 # starved launcher reported the recorder "no progress for 250 ms" (the cap) a dozen times a run,
 # its own poll of the recorder's stats as late as its looks.
 MAX_LOOK_GAP_S = 0.075
+# A service whose threads waited on the CPU's run queue for at least this share of the time without
+# progress was starved by the machine, not stuck: reported as "starved", not as a stall (a stuck
+# thread sleeps). The restart rule still counts all of that time.
+STARVED_SHARE = 0.5
 
 
 @dataclass
@@ -47,6 +52,27 @@ class _Watched:
     cpu_s: float | None = None          # the compute thread's CPU time at the last look
     last_cpu_change_s: float = -1e9     # when it last grew
     last_look_s: float | None = None
+    queue_wait_base: tuple[float, float] | None = None  # (when, run-queue wait then) at the first look without progress
+    starved: bool = False
+
+
+def run_queue_wait_s(pid: int | None) -> float | None:
+    """Time (s) the threads of a process have spent runnable but waiting for a CPU, summed over its
+    threads (``/proc/PID/task/*/schedstat``, second field); None when it cannot be read."""
+    if pid is None:
+        return None
+    try:
+        tids = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return None
+    total_ns = 0
+    for tid in tids:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/schedstat", "rb") as f:
+                total_ns += int(f.read().split()[1])
+        except (OSError, ValueError, IndexError):
+            continue  # a thread that ended meanwhile
+    return total_ns * 1e-9
 
 
 def main_thread_cpu_s(pid: int | None) -> float | None:
@@ -78,13 +104,18 @@ class StallWatch:
         """A (re)started service: its clock starts now."""
         self._watched[service] = _Watched(now_s)
 
-    def update(self, service: str, now_s: float, progressed: bool, work_waiting: bool, cpu_s: float | None = None) -> str | None:
+    def update(self, service: str, now_s: float, progressed: bool, work_waiting: bool, cpu_s: float | None = None,
+               queue_wait_s: Callable[[], float | None] | None = None) -> str | None:
         """``"stall"`` once the service has made no progress for report_s while work waited,
         ``"restart"`` once that reaches restart_s, ``"resumed"`` when a reported stall ends, else None.
 
         ``cpu_s``: the CPU time of the service's compute thread. For a service with a compute limit,
         time during which that grew is work, not a stall: the thresholds count from when it stopped
-        growing, and only the compute limit counts all the time without progress."""
+        growing, and only the compute limit counts all the time without progress.
+
+        ``queue_wait_s``: reads the run-queue wait of the service's threads (asked only while work
+        waits without progress). When they waited for a CPU for STARVED_SHARE of that time or more,
+        the report is ``"starved"`` (once) instead of ``"stall"``; the restart comes all the same."""
         w = self._watched.setdefault(service, _Watched(now_s))
         if w.last_look_s is not None and now_s - w.last_look_s > MAX_LOOK_GAP_S:
             unseen = now_s - w.last_look_s - MAX_LOOK_GAP_S
@@ -96,9 +127,13 @@ class StallWatch:
                 w.last_cpu_change_s = now_s
             w.cpu_s = cpu_s
         if progressed or not work_waiting:
-            was = w.reported
-            w.last_progress_s, w.reported, w.restarted = now_s, False, False
+            was = w.reported and not w.starved
+            w.last_progress_s, w.reported, w.restarted, w.starved, w.queue_wait_base = now_s, False, False, False, None
             return "resumed" if was else None
+        if queue_wait_s is not None and w.queue_wait_base is None:
+            base = queue_wait_s()
+            if base is not None:
+                w.queue_wait_base = (now_s, base)
         waited = now_s - w.last_progress_s
         limit_s = self.compute_limit_s_by_service.get(service)
         if limit_s is not None:
@@ -113,8 +148,19 @@ class StallWatch:
             return "restart"
         if waited >= self.report_s_by_service.get(service, self.report_s) and not w.reported:
             w.reported = True
-            return "stall"
+            w.starved = self._starved(w, now_s, queue_wait_s)
+            return "starved" if w.starved else "stall"
         return None
+
+    @staticmethod
+    def _starved(w: _Watched, now_s: float, queue_wait_s: Callable[[], float | None] | None) -> bool:
+        """Whether the service's threads waited for a CPU for STARVED_SHARE of the time since its
+        first look without progress, or longer."""
+        if queue_wait_s is None or w.queue_wait_base is None:
+            return False
+        since_s, base = w.queue_wait_base
+        now_wait = queue_wait_s()
+        return now_wait is not None and now_s > since_s and now_wait - base >= STARVED_SHARE * (now_s - since_s)
 
     def stalled_for_s(self, service: str, now_s: float) -> float:
         w = self._watched.get(service)

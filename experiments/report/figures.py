@@ -363,7 +363,8 @@ def faults(data: dict) -> Measured:
               "drive faults": value(t["drive_faults"], "faults"), "slowest recovery": value(t["recovery_s_max"], "s"),
               "recordings decoded": value(float(t["recordings_ok"]), "all")}
     failed = ", ".join(f"{c['case']} ({_why_failed(c)})" for c in cases if not c.get("passed")) or "none"
-    text = (f"{t['passed']} of {t['cases']} cases passed; {t['crashes']} crashes, {t['stalls']} stalls, "
+    text = (f"{t['passed']} of {t['cases']} cases passed; {t['crashes']} crashes, {t['stalls']} stalls "
+            f"({t.get('starved', 0)} times starved of CPU besides), "
             f"{t['messages_lost'] + t['messages_lost_in_files']} messages lost, {t['drive_faults']} drive faults; recovery median "
             f"{_g(float(np.median(recoveries)), 2) if recoveries else '-'} s, slowest {_g(t['recovery_s_max'], 3)} s; "
             f"recordings {'all decoded' if t['recordings_ok'] else 'NOT all decoded'}; failed: {failed}")

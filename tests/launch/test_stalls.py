@@ -149,3 +149,34 @@ def test_the_watchers_own_stall_is_not_the_services():
     said = [(round(2.1 + 0.01 * i, 2), v) for i in range(1, 300)
             if (v := w.update("vision", 2.1 + 0.01 * i, progressed=False, work_waiting=True))]
     assert said == [(2.11, "stall"), (4.01, "restart")]  # once 0.1 s, then 2 s without progress were seen
+
+
+def test_a_service_waiting_for_a_cpu_is_reported_starved_not_stalled():
+    """The recorder reported "no progress for 150 ms" in fault cases on a loaded host: when its
+    threads waited on the run queue for most of that time, the machine starved it; a stuck
+    service sleeps, its run-queue wait stands still, and that is a stall. Both are restarted at 2 s."""
+    def run(queue_wait_share: float) -> list:
+        w = StallWatch(report_s=0.1, restart_s=2.0, report_s_by_service={}, compute_limit_s_by_service={})
+        said, asked = [], []
+        for i in range(50):  # the launcher's 50 ms looks; work waits from 0, no progress until 2.4 s
+            t = 0.05 * i
+
+            def queue_wait(t=t):
+                asked.append(t)
+                return queue_wait_share * t
+            v = w.update("recorder", t, progressed=t >= 2.4, work_waiting=True, queue_wait_s=queue_wait)
+            if v:
+                said.append((round(t, 2), v))
+        assert asked and max(asked) < 2.4  # read only while work waits without progress
+        return said
+
+    assert run(0.9) == [(0.1, "starved"), (2.0, "restart")]   # no "resumed": it never stalled
+    assert run(0.0) == [(0.1, "stall"), (2.0, "restart"), (2.4, "resumed")]
+
+
+def test_the_run_queue_wait_of_this_process_is_read():
+    from binpick.launch.progress import run_queue_wait_s
+    import os
+    assert run_queue_wait_s(os.getpid()) >= 0.0
+    assert run_queue_wait_s(None) is None
+    assert run_queue_wait_s(2 ** 22 + 12345) is None  # no such process

@@ -110,8 +110,6 @@ class Launcher:
         self._watcher: AliveWatcher | None = None
         self._progress: ProgressProbe | None = None
         self.stalls = StallWatch()
-        self.stall_count: dict[str, int] = {}
-        self.starved_count: dict[str, int] = {}  # no progress, its threads waiting for a CPU: the machine's, not a stall
         self._log = None
         self.runs: dict[str, ServiceRun] = {}
 
@@ -282,18 +280,16 @@ class Launcher:
             pid = run.process.pid
             verdict = self.stalls.update(token, now, progressed, waiting, main_thread_cpu_s(pid), lambda: run_queue_wait_s(pid))
             if verdict == "starved":
-                self.starved_count[run.spec.name] = self.starved_count.get(run.spec.name, 0) + 1
                 self._say(run.spec.name, "starved", f"no progress for {self.stalls.stalled_for_s(token, now) * 1e3:.0f} ms "
                           f"while work waits, its threads waiting for a CPU most of that time (pid {pid})")
             elif verdict == "stall":
-                self.stall_count[run.spec.name] = self.stall_count.get(run.spec.name, 0) + 1
                 self._say(run.spec.name, "stalled", f"alive but no progress for {self.stalls.stalled_for_s(token, now) * 1e3:.0f} ms "
-                          f"while work waits (pid {run.process.pid})")
+                          f"while work waits (pid {pid})")
             elif verdict == "resumed":
-                self._say(run.spec.name, "resumed", f"progressing again (pid {run.process.pid})")
+                self._say(run.spec.name, "resumed", f"progressing again (pid {pid})")
             elif verdict == "restart":
                 run.stall_restart = True
-                self._say(run.spec.name, "stall_restart", f"no progress for {self.stalls.stalled_for_s(token, now):.1f} s: stopping pid {run.process.pid} to restart it")
+                self._say(run.spec.name, "stall_restart", f"no progress for {self.stalls.stalled_for_s(token, now):.1f} s: stopping pid {pid} to restart it")
                 run.process.begin_stop(now, self._grace())
 
     def _poll_until(self, done: Callable[[], bool], poll_s: float = 0.02) -> None:

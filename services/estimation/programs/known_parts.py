@@ -76,6 +76,10 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
         ctl.event("approach", "instant", f"unreachable: {exc}")
         return "unreachable", 0.0, 0.0
     ctl.event("approach", "start")
+    # Into the bore with the jaws closed, before the gripper's calibration below sees them move (a
+    # push ends with them open: every approach after one came down open onto the rod's ring).
+    if not ctl.frame.gripper_closed:
+        yield from grip(ctl, "close")
     # The gripper alone in free motion: its inertial parameters and the accelerometers' biases are
     # calibrated on the way (Eq. 4 then subtracts the calibrated gripper).
     # Every frame from the approach's start to the rest's end is fed, once each (move_joints asks its

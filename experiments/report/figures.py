@@ -540,8 +540,8 @@ FIGURES: tuple[FigureSpec, ...] = (
                  ("binpick", "experiment", "clutter-removal", "--pile-type", pile, "--parts", "12", "--rounds", "1"),
                  experiment_config("experiments.clutter_removal"), clutter_removal, json_name="summary.json", long=True)
       for short, pile in (("metal", "mixed_metal"), ("toys", "toys"), ("rods", "identical_metal"))),
-    FigureSpec("piston-rods", "known parts from full bins of 12 piston rods, picked until the program ends, >= 30 picks (Section IV-B)",
-               ("binpick", "experiment", "piston-rods", "--picks", "30", "--jobs", "2", "--seed", "1000"),
+    FigureSpec("piston-rods", "known parts from full bins of 12 piston rods, picked until the program ends, >= 100 picks (Section IV-B)",
+               ("binpick", "experiment", "piston-rods", "--picks", "100", "--jobs", "2", "--seed", "1000"),
                ("binpick", "experiment", "piston-rods", "--picks", "2", "--rods", "3", "--seed", "1000"),
                experiment_config("experiments.piston_rods"), piston_rods, json_name="piston_rods.json", long=True),
 )

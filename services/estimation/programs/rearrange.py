@@ -64,10 +64,23 @@ def _sweep(target: np.ndarray, direction: np.ndarray, centre: np.ndarray, half: 
     return start, float(min(length_m, max(room, 0.0)))
 
 
+# a candidate this close to a part pushed since vision's last pose counts as that part
+AVOID_RADIUS_M = 0.03
+
+
+def far_from(points_W: np.ndarray, avoid_W: list[np.ndarray], radius_m: float = AVOID_RADIUS_M) -> np.ndarray:
+    """Which of ``points_W`` (N, 3) lie farther than ``radius_m`` in xy from every point of ``avoid_W``."""
+    points_W = np.asarray(points_W, dtype=float).reshape(-1, 3)
+    fresh = np.ones(len(points_W), dtype=bool)
+    for p in avoid_W:
+        fresh &= np.hypot(*(points_W[:, :2] - np.asarray(p)[:2]).T) > radius_m
+    return fresh
+
+
 def plan_push(points_W: np.ndarray, scores: np.ndarray, box: OpenBox, jaw_reach_m: float,
               lead_m: float = 0.0, length_m: float = 0.07, depth_m: float = 0.02,
               floor_clearance_m: float = 0.008, wall_zone_m: float = 0.06,
-              avoid_W: list[np.ndarray] = (), avoid_radius_m: float = 0.03, min_length_m: float = 0.0) -> PushPlan | None:
+              avoid_W: list[np.ndarray] = (), avoid_radius_m: float = AVOID_RADIUS_M, min_length_m: float = 0.0) -> PushPlan | None:
     """The push through the highest-scoring candidate (the most prominent part; points (N, 3), W)
     that lies farther than ``avoid_radius_m`` from every point of ``avoid_W`` (the parts pushed
     since vision's last pose: a second push elsewhere), or the highest of all when none does.
@@ -83,9 +96,7 @@ def plan_push(points_W: np.ndarray, scores: np.ndarray, box: OpenBox, jaw_reach_
     inside = np.array([box.contains_xy(p) for p in points_W], dtype=bool)
     if not inside.any():
         return None
-    fresh = inside.copy()
-    for p in avoid_W:
-        fresh &= np.hypot(*(points_W[:, :2] - np.asarray(p)[:2]).T) > avoid_radius_m
+    fresh = inside & far_from(points_W, avoid_W, avoid_radius_m)
     pick = fresh if fresh.any() else inside
     k = int(np.argmax(np.where(pick, scores, -np.inf)))
     target = points_W[k]

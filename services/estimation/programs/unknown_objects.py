@@ -13,7 +13,7 @@ import numpy as np
 from binpick.geometry.transforms import inv_X, make_X
 from binpick.robot.errors import RobotKinematicsError
 from services.estimation.controller import Controller
-from services.estimation.programs.rearrange import PushPlan, plan_push, push
+from services.estimation.programs.rearrange import PushPlan, far_from, plan_push, push
 from services.estimation.primitives import grip, hold, move_joints, move_linear, wait_s
 from services.estimation.vision_link import VisionPose
 
@@ -80,18 +80,23 @@ def push_plan(ctl: Controller, reply: VisionPose, pushed_W: list[np.ndarray],
               prefer: Callable[[str], bool] | None = None, min_length_m: float = 0.0) -> PushPlan | None:
     """The push through the candidates of a reply without a pose (see :mod:`rearrange`), another
     part than those of ``pushed_W`` where there is one; ``prefer``: only the candidates whose
-    reject reason it accepts, when there are any."""
+    reject reason it accepts, when one of them is such another part."""
     cfg = ctl.config
     found = [h for h in reply.hypotheses if h.p_W is not None]
-    if prefer is not None and any(prefer(h.reason) for h in found):
-        found = [h for h in found if prefer(h.reason)]
+    avoid_W = pushed_W if cfg.push_elsewhere else ()
+    preferred = [h for h in found if prefer is not None and prefer(h.reason)]
+    # the preferred candidates only while one of them has not been pushed yet: a push that left
+    # the only preferred part where it was, pushed again, changes nothing (6 pushes in a row on one
+    # rod ended bin 1006)
+    if preferred and far_from(np.array([h.p_W for h in preferred]), avoid_W).any():
+        found = preferred
     if not found:
         return None
     g = ctl.arm.cell.gripper.geometry
     reach_m = max(0.5 * g.gap_min_m + g.jaw_thickness_m, 0.5 * g.jaw_width_m, 0.5 * g.palm_x_m, 0.5 * g.palm_y_m)
     return plan_push(np.array([h.p_W for h in found]), np.array([h.score for h in found]), ctl.arm.cell.bin, reach_m,
                      lead_m=cfg.push_lead_m, length_m=cfg.push_length_m, depth_m=cfg.push_depth_m,
-                     avoid_W=pushed_W if cfg.push_elsewhere else (), min_length_m=min_length_m)
+                     avoid_W=avoid_W, min_length_m=min_length_m)
 
 
 def push_when_stuck(ctl: Controller, stop: str, reply: VisionPose, pushed_W: list[np.ndarray], q_drop: np.ndarray,

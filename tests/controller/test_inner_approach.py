@@ -1,7 +1,8 @@
-"""The known-part program's inner grasp goes into the bore with its jaws closed, whatever state the
-jaws were left in (a push ends with them open: in the piston-rod bins every approach after one came
-down with open jaws onto the rod's ring), and a push through a reply without a pose goes for a part
-not pushed yet before it goes for the preferred reason again."""
+"""The known-part program's inner grasp against a kinematic stand-in: it goes into the bore with its
+jaws closed, whatever state the jaws were left in (a push ends with them open: in the piston-rod
+bins every approach after one came down with open jaws onto the rod's ring); a load heavier than one
+part (a second rod hooked on the first) is set back instead of carried off; and a push through a
+reply without a pose goes for a part not pushed yet before it goes for the preferred reason again."""
 from __future__ import annotations
 
 from types import SimpleNamespace
@@ -23,7 +24,9 @@ C = CELL.bin.floor_centre_W
 
 
 class _NoEstimation:
-    """The transfer estimation's approach hooks, which this test does not look at."""
+    """The transfer estimation's approach hooks, which these tests do not look at."""
+
+    part = SimpleNamespace(mass_kg=0.79)
 
     def reset(self) -> None: ...
     def begin_approach(self, frame) -> None: ...
@@ -61,6 +64,72 @@ def test_the_inner_approach_closes_jaws_a_push_left_open():
             break
     assert widths_below_pre, "the arm never went down"
     assert max(widths_below_pre) <= g.gap_min_m + 1e-6, max(widths_below_pre)
+
+
+class InnerGraspCell(KinematicCell):
+    """Jaws that open inside a part's bore hold it (they stop at the bore's 25 mm), closing lets it
+    go where it is."""
+
+    def apply(self, out) -> None:
+        self.qd = (out.position_rad - self.q) / 2e-3
+        self.q = out.position_rad.copy()
+        g = self.arm.cell.gripper.geometry
+        tcp = self.X_WG(self.q)[:3, 3]
+        if out.gripper == "open":
+            near = [p for p in self.parts if np.linalg.norm(p["p_W"][:2] - tcp[:2]) < 0.01 and tcp[2] < p["p_W"][2]]
+            self.held = near[0] if near else None
+            self.target_width = 0.025 if self.held else g.gap_max_m
+        elif out.gripper == "close":
+            self.held = None
+            self.target_width = g.gap_min_m
+        self.width += np.clip(self.target_width - self.width, -0.004, 0.004)
+        self.step += 1
+
+
+def _run_inner_pick(cell, X_top, cfg=ControllerConfig()):
+    outcomes = []
+
+    def program(ctl):
+        outcomes.append((yield from inner_pick(ctl, _NoEstimation(), X_top)))
+        return "done"
+
+    ctl = Controller(cell.arm, cfg, program, lockstep=True)
+    tcp_z_at_release = []
+    for _ in range(40000):
+        out = ctl.on_frame(cell.frame())
+        if out.gripper == "close" and cell.held is not None:
+            tcp_z_at_release.append(cell.X_WG(cell.q)[2, 3])
+        cell.apply(out)
+        if out.finished:
+            break
+    return outcomes[0], tcp_z_at_release, ctl
+
+
+def _X_top(z_above_floor_m: float) -> np.ndarray:
+    X = np.eye(4)
+    X[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    X[:3, 3] = (C[0], C[1], C[2] + z_above_floor_m)
+    return X
+
+
+def test_two_hooked_rods_are_set_back_where_they_were_lifted():
+    arm = ArmModel(CELL)
+    X_top = _X_top(0.03)
+    cell = InnerGraspCell(arm, [(C[0], C[1], C[2] + 0.03, 1.6)])  # two rods' mass on one bore
+    (outcome, mass_kg, _), released_at_z, ctl = _run_inner_pick(cell, X_top)
+    assert outcome.startswith("more than one part"), outcome
+    assert mass_kg > 1.5
+    assert cell.held is None and len(cell.parts) == 1
+    # let go at the grasp height, not from the depart height
+    assert released_at_z and abs(released_at_z[0] - (X_top[2, 3] - ctl.config.inner_grasp_depth_m)) < 0.002
+
+
+def test_one_rod_is_held_and_carried():
+    arm = ArmModel(CELL)
+    cell = InnerGraspCell(arm, [(C[0], C[1], C[2] + 0.03, 0.8)])
+    (outcome, mass_kg, _), _, _ = _run_inner_pick(cell, _X_top(0.03))
+    assert outcome == "held" and abs(mass_kg - 0.8) < 0.01
+    assert cell.held is not None
 
 
 def _ctl_stub():

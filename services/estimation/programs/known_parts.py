@@ -52,6 +52,13 @@ def lowered(X_WG: np.ndarray, dz_m: float) -> np.ndarray:
     return X
 
 
+def along_approach(X_WG: np.ndarray, d_m: float) -> np.ndarray:
+    """X_WG moved by d_m along its own approach axis z_G (positive: on into the part, negative: back)."""
+    X = X_WG.copy()
+    X[:3, 3] += d_m * X_WG[:3, 2]
+    return X
+
+
 def feeder_preplace_nominal(ctl: Controller, R_WG: np.ndarray) -> np.ndarray:
     """Where the transfer heads before the grasp pose is known: the TCP above the feeder's first
     pin (the big bore's seat) at the pre-place height, with the gripper's current orientation."""
@@ -67,8 +74,10 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
     returns (outcome, measured mass kg, direction of the part's centre of mass about z_G rad)."""
     cfg = ctl.config
     g = ctl.arm.cell.gripper.geometry
-    X_pre = lowered(X_WG_top, cfg.approach_clearance_m)
-    X_grasp = lowered(X_WG_top, -cfg.inner_grasp_depth_m)
+    # along the pose's approach: the optical axis, or a tilted bore's own axis (the rod then hangs
+    # square in the jaws)
+    X_pre = along_approach(X_WG_top, -cfg.approach_clearance_m)
+    X_grasp = along_approach(X_WG_top, cfg.inner_grasp_depth_m)
     try:
         q_pre = ctl.arm.ik_gripper(X_pre, ctl.setpoint.position_rad)
         ctl.arm.ik_gripper(X_grasp, q_pre)
@@ -122,7 +131,7 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
     ctl.event("depart", "start")
     # The part hangs below the jaw tips: lift it clear of the bin's walls before the transfer.
     box = ctl.arm.cell.bin
-    X_depart = X_pre.copy()
+    X_depart = X_grasp.copy()  # straight up from where the part was taken
     X_depart[:3, :3] = ctl.arm.X_WG(ctl.setpoint.position_rad)[:3, :3]  # as turned by a regrasp
     X_depart[2, 3] = max(X_pre[2, 3], box.floor_centre_W[2] + box.wall_height_m + cfg.depart_above_walls_m)
     yield from move_linear(ctl, X_depart)
@@ -134,7 +143,25 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
     if mass_kg < cfg.min_part_mass_kg:
         yield from grip(ctl, "close")
         return "lost", mass_kg, yaw
+    if mass_kg > cfg.known_part_load_mass_max_ratio * est.part.mass_kg:
+        # a second rod hooked on the first: the estimate would never match one rod (the stop rule
+        # rejected every such load after the whole transfer), so both go back where they came from
+        yield from set_back(ctl, X_grasp, X_depart, (w_held + w_tare)[:3])
+        return f"more than one part ({mass_kg * 1000:.0f} g): set back", mass_kg, yaw
     return "held", mass_kg, yaw
+
+
+def set_back(ctl: Controller, X_grasp: np.ndarray, X_depart: np.ndarray, f_loaded_S_n: np.ndarray) -> Generator[None, None, None]:
+    """Lower the load back to where it was lifted (stopping when it touches down: the wrist then
+    feels less than ``f_loaded_S_n``, the force with the load hanging), let go (close the jaws), and
+    rise to the depart height."""
+    ctl.event("set_back", "start")
+    X_down = X_depart.copy()
+    X_down[2, 3] = X_grasp[2, 3]
+    outcome = yield from move_linear(ctl, X_down, watch_contact_n=ctl.config.contact_force_n, f_ref_S_n=f_loaded_S_n)
+    yield from grip(ctl, "close")
+    yield from move_linear(ctl, X_depart)
+    ctl.event("set_back", "end", "touched down" if outcome == "contact" else "at the grasp height")
 
 
 def com_yaw_G(ctl: Controller, w_load_S: np.ndarray) -> float:

@@ -13,7 +13,7 @@ from services.vision.algorithm.patch import fill_shadows
 from services.vision.algorithm.peaks import PeakQueue
 from services.vision.algorithm.ransac import ransac_line
 from services.vision.algorithm.skeleton import zhang_suen
-from services.vision.algorithm.transform import grasp_pose_W, symmetry_period_rad
+from services.vision.algorithm.transform import aligned_approach, grasp_pose_W, symmetry_period_rad
 
 
 def test_kernel_is_zero_mean_symmetric_and_scaled():
@@ -134,6 +134,18 @@ def test_grasp_pose_frame_and_symmetry():
     X_tilt = X_WC_looking_down([0, 0, 1.0]) @ np.block([[rot_x(0.1), np.zeros((3, 1))], [np.zeros((1, 3)), np.ones((1, 1))]])
     Xg, _ = grasp_pose_W(X_tilt, np.array([0.0, 0.0, 1.0]), 0.7, np.pi)
     assert np.allclose(Xg[:3, :3].T @ Xg[:3, :3], np.eye(3), atol=1e-12)
+
+
+def test_an_approach_aligned_with_a_tilted_axis_keeps_its_origin_and_closing_direction_as_far_as_it_can():
+    X_WG, _ = grasp_pose_W(X_WC_looking_down([0.1, -0.2, 1.09]), np.array([0.0, 0.0, 1.0]), 0.3, np.pi)
+    tilt = np.deg2rad(15.0)
+    axis_W = np.array([np.sin(tilt), 0.0, -np.cos(tilt)])  # down, leaning 15 deg towards +x_W
+    X = aligned_approach(X_WG, axis_W)
+    assert np.allclose(X[:3, 2], axis_W) and np.allclose(X[:3, 3], X_WG[:3, 3])
+    assert np.allclose(X[:3, :3].T @ X[:3, :3], np.eye(3), atol=1e-12) and np.isclose(np.linalg.det(X[:3, :3]), 1.0)
+    # the smallest turn: about the axis at right angles to both approaches, by the tilt
+    assert np.isclose(np.degrees(np.arccos((np.trace(X_WG[:3, :3].T @ X[:3, :3]) - 1.0) / 2.0)), 15.0)
+    assert np.allclose(aligned_approach(X_WG, X_WG[:3, 2]), X_WG)
 
 
 def test_footprint_polygons_of_a_pose():

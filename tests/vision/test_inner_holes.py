@@ -1,7 +1,8 @@
 """Inner grasps in a pile: a bore, not a gap between parts. The jaws open only against walls they
 can reach at the grip depth (a part seen through a bore is no wall), and the hole must be closed
 across the jaws too (a slot between two parts is open there: the jaws would open fully), round, and
-the part's face around it level (a bore, not a gap between rods, in a rod lying flat)."""
+the part's face around it level within 20 deg (a bore, not a gap between rods), and a tilted face
+is approached along its normal (the rod then hangs square in the jaws)."""
 from dataclasses import replace
 
 import numpy as np
@@ -54,10 +55,11 @@ def test_a_part_seen_through_the_bore_is_no_wall(cell_and_walls, gripper):
     assert res_any.pose is None or np.hypot(res_any.pose.x_m - 0.03, res_any.pose.y_m - 0.02) > 0.004
 
 
-def _emulator_pile_grasps(seed: int, overrides_list: list[dict]) -> list[list[float | None]]:
+def _emulator_pile_poses(seed: int, overrides_list: list[dict]) -> list[list[tuple[float, float] | None]]:
     """identical_metal pile ``seed`` (12 rods poured into the emulator's bin), vision's valid inner
     poses on its first three frames for each set of parameter overrides: the tilt (deg) of the
-    bore each lies in, None for one in no bore (within 8 mm). Judged from the emulator's truth."""
+    bore each lies in and the angle (deg) between the pose's approach z_G and that bore's axis,
+    None for one in no bore (within 8 mm). Judged from the emulator's truth."""
     from binpick.cell.cell import load_cell
     from binpick.cell.parts import load_part
     from services.vision.algorithm.params import service_params
@@ -78,8 +80,11 @@ def _emulator_pile_grasps(seed: int, overrides_list: list[dict]) -> list[list[fl
     finally:
         camera.close()
         emu.close()
-    bores = [(X[:3, :3] @ b.centre_O + X[:3, 3], np.degrees(np.arccos(min(1.0, abs((X[:3, :3] @ b.axis_O)[2])))))
-             for X in truth.X_WO.values() for b in cad.bores]
+    bores = [(X[:3, :3] @ b.centre_O + X[:3, 3], X[:3, :3] @ b.axis_O) for X in truth.X_WO.values() for b in cad.bores]
+
+    def angle_deg(a, b) -> float:
+        return float(np.degrees(np.arccos(min(1.0, abs(float(a @ b))))))
+
     out = []
     for overrides in overrides_list:
         est = VisionEngine(cell, cell.gripper.geometry, seed=seed).estimators[GraspType.INNER]
@@ -87,8 +92,9 @@ def _emulator_pile_grasps(seed: int, overrides_list: list[dict]) -> list[list[fl
         est._use_cell(est.told_cell)
         grasps = []
         for h in (h for h in est.compute(frames).hypotheses if h.valid):
-            d, tilt = min((np.linalg.norm(h.pose.X_WG[:2, 3] - c[:2]), t) for c, t in bores)
-            grasps.append(tilt if d < 0.008 else None)
+            d, k = min((np.linalg.norm(h.pose.X_WG[:2, 3] - c[:2]), k) for k, (c, _) in enumerate(bores))
+            axis = bores[k][1]
+            grasps.append((angle_deg(axis, np.array([0.0, 0.0, 1.0])), angle_deg(axis, h.pose.X_WG[:3, 2])) if d < 0.008 else None)
         out.append(grasps)
     return out
 
@@ -97,23 +103,31 @@ def _emulator_pile_grasps(seed: int, overrides_list: list[dict]) -> list[list[fl
 ANY_HOLE = dict(inner_roundness_max_m=float("inf"), inner_surface_tilt_max_deg=float("inf"))
 
 
-def test_no_inner_grasp_in_the_bore_of_a_tilted_rod():
-    """A rod held by the bore of a rod lying tilted hangs tilted in the jaws: its grasp pose is not
-    estimated, or it reaches the feeder askew. Without the hole checks, pile seed 0 gives a pose in
-    a bore tilted 21 deg beside two of 8 deg; seed 5 in bores tilted 23 and 17 deg beside one of
-    8.5 deg. With them only the flat ones are left."""
-    for seed, kept in ((0, 2), (5, 1)):
-        any_hole, production = _emulator_pile_grasps(seed, [ANY_HOLE, {}])
-        assert max(t for t in any_hole if t is not None) > 19.0, (seed, any_hole)
-        assert all(t is not None and t <= 10.0 for t in production), (seed, production)
-        assert len(production) == kept, (seed, production)
+def test_inner_grasps_in_tilted_bores_come_down_along_the_bore_axis():
+    """A rod held by the bore of a rod lying tilted, taken along the optical axis, hangs tilted in
+    the jaws and reaches the feeder askew (1 of 8 such picks seated). Without the hole checks, pile
+    seed 0 gives a pose in a bore tilted 21 deg beside two of 8 deg; seed 5 in bores tilted 23 and
+    17 deg beside one of 8.5 deg. With them, bores up to 20 deg are kept and each approached along
+    its own axis (the face's normal) within a degree and a half, where the tool leaning that way
+    clears what the camera saw and could not see (one of seed 0's 8 deg bores is refused for the
+    palm); along the optical axis (the paper's approach, kept for faces within 2 deg of level) it
+    would lean from the bore's axis by the whole tilt."""
+    vertical = dict(inner_align_min_deg=float("inf"), inner_surface_tilt_max_deg=10.0)
+    for seed, kept in ((0, 1), (5, 2)):
+        any_hole, production, along_optical_axis = _emulator_pile_poses(seed, [ANY_HOLE, {}, vertical])
+        assert max(g[0] for g in any_hole if g is not None) > 19.0, (seed, any_hole)
+        assert len(production) == kept and all(g is not None for g in production), (seed, production)
+        assert all(tilt <= 21.0 and off_axis <= 1.5 for tilt, off_axis in production), (seed, production)
+        assert along_optical_axis and all(off_axis > 7.0 for _, off_axis in along_optical_axis), (seed, along_optical_axis)
+    assert any(tilt > 15.0 for tilt, _ in production)
 
 
 def test_no_inner_grasp_in_a_gap_between_rods():
     """Pile seed 3 without the hole checks: two poses in no bore but in gaps closed by rods around
     them (the jaws would land on a rod beside the gap) and one in a bore tilted 19 deg; the gaps
-    are not round, nor is the face around either one part's level face: with the checks, no pose."""
-    any_hole, production = _emulator_pile_grasps(3, [ANY_HOLE, {}])
+    are not round, nor is the face around either one part's level face, and the palm leaning along
+    the tilted bore's axis would meet a neighbour: with the checks, no pose."""
+    any_hole, production = _emulator_pile_poses(3, [ANY_HOLE, {}])
     assert any_hole.count(None) == 2 and production == []
 
 

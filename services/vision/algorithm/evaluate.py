@@ -27,14 +27,14 @@ from services.vision.algorithm.context import GraspContext
 from services.vision.algorithm.features import region_features
 from services.vision.algorithm.footprint import JawScene, evaluate_jaws, jaw_scene
 from services.vision.algorithm.frames import AveragedDepth
-from services.vision.algorithm.hole_tilt import hole_surface_tilt_deg
+from services.vision.algorithm.hole_tilt import hole_surface_normal_W, tilt_deg
 from services.vision.algorithm.orientation import OrientationEstimate, estimate_orientation
 from services.vision.algorithm.patch import LocalPatch, extract_patch, nearest_depth_m, patch_box, patch_sees
 from services.vision.algorithm.result import GripperPose, Hypothesis, RegionFeatures
 from services.vision.algorithm.surface import grasp_surface
-from services.vision.algorithm.tilted import TiltedFit, fit_tilted, tilted_reach_m
+from services.vision.algorithm.tilted import TiltedFit, fit_tilted, tilted_reach_m, tool_descent_along
 from services.vision.algorithm.tool_collision import collision_reason, tool_descent
-from services.vision.algorithm.transform import canonical_phi_C, closing_angle_W, pose_from_phi_C, wrap_angle
+from services.vision.algorithm.transform import aligned_approach, canonical_phi_C, closing_angle_W, pose_from_phi_C, wrap_angle
 
 TOO_WIDE = "part wider than the open jaws"
 NAN = float("nan")
@@ -49,6 +49,8 @@ class Fit:
     centre_m: tuple[float, float]  # (X_C, Y_C) of the self-centred grasp
     contact_level_m: float
     to_support: bool = False  # the jaws go down to the bin floor (a thin part)
+    # inner grasps: the approach along the bore's axis, the normal (W, up) of the part's face around it
+    face_normal_W: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -118,8 +120,34 @@ def evaluate_hypothesis(ctx: GraspContext, avg: AveragedDepth, correction: Depth
         return Evaluation(Hypothesis((u, v), score, phi_W, d_a, reason), too_wide_px=too_wide, tilted=tilted)
     p_C = np.array([fit.centre_m[0], fit.centre_m[1], z_top])
     X_WG, phi_W = pose_from_phi_C(ctx.cell.X_WC, p_C, fit.phi_tool_C_rad, ctx.period_rad)
-    pose = _gripper_pose(ctx, X_WG, phi_W, p_C, fit.d_a_m, fit.contact_level_m, fit.to_support)
+    tilt = 0.0
+    if fit.face_normal_W is not None:
+        X_WG = aligned_approach(X_WG, -np.asarray(fit.face_normal_W))
+        tilt = tilt_deg(np.asarray(fit.face_normal_W))
+        reason = _aligned_tool_reason(ctx, avg, correction, u, v, depth0_m, z_near, X_WG, fit)
+        if reason:
+            return reject(reason, phi_W, fit.d_a_m)
+    pose = _gripper_pose(ctx, X_WG, phi_W, p_C, fit.d_a_m, fit.contact_level_m, fit.to_support, tilt_deg=tilt)
     return Evaluation(Hypothesis((u, v), score, phi_W, float(fit.d_a_m), "", pose), region_features(patch, est, p.grasp, ctx.cell.X_WC))
+
+
+def _aligned_tool_reason(ctx: GraspContext, avg: AveragedDepth, correction: DepthCorrection, u: float, v: float, depth0_m: float,
+                         z_near_m: float, X_WG: np.ndarray, fit: Fit) -> str:
+    """Why the tool, leaning along a tilted bore's axis, cannot come down ("" when it can): the tool
+    test again in the grasp frame, on a patch as large as its lean, what the camera cannot see
+    counted as occupied (tilted.py); the vertical test passed already."""
+    cam, g = ctx.cell.camera, ctx.gripper
+    X_CG = np.linalg.inv(ctx.cell.X_WC) @ X_WG
+    tilt = float(np.degrees(np.arccos(np.clip(X_CG[2, 2], -1.0, 1.0))))
+    rows, cols, inside = patch_box(cam, u, v, depth0_m, tilted_reach_m(ctx, tilt) + ctx.params.centre_slack_m, z_near_m,
+                                   depth0_m + g.finger_length_m)
+    if not inside:
+        return "tool footprint leaves the image (along the bore's axis)"
+    big = extract_patch(avg, ctx.cell, correction, rows, cols, ctx.fb_px_m, ctx.projector_side)
+    pad = 0.75 * float(X_CG[2, 3]) / cam.fx
+    descent, hit = tool_descent_along(ctx, big, X_CG, fit.d_a_m, pad + ctx.clearance_m)
+    reason = collision_reason(descent, hit, fit.contact_level_m, g.epsilon_p_m, ctx.params.min_contact_overlap_m, False)
+    return f"{reason} (along the bore's axis)" if reason else ""
 
 
 def _gripper_pose(ctx: GraspContext, X_WG: np.ndarray, phi_W: float, p_C: np.ndarray, d_a_m: float, contact_level_m: float,
@@ -235,11 +263,15 @@ def fit_angle(ctx: GraspContext, scene: JawScene, patch: LocalPatch, centre: tup
     phi_W = closing_angle_W(ctx.cell.X_WC, phi, ctx.period_rad)
     if jaws.reason:
         return None, jaws.reason, phi_W, NAN
+    face_normal_W = None
     if not ctx.outer and np.isfinite(p.inner_surface_tilt_max_deg):
-        tilt_deg = hole_surface_tilt_deg(scene, jaws.centre_m, z_top, float(np.mean(jaws.contact_radii_m)), ctx.cell.X_WC[:3, :3],
+        normal_W = hole_surface_normal_W(scene, jaws.centre_m, z_top, float(np.mean(jaws.contact_radii_m)), ctx.cell.X_WC[:3, :3],
                                          *p.inner_tilt_ring_m, p.inner_tilt_depth_window_m)
-        if not tilt_deg <= p.inner_surface_tilt_max_deg:
-            return None, f"{TILTED_FACE} ({tilt_deg:.0f} deg)", phi_W, NAN
+        tilt = tilt_deg(normal_W)
+        if not tilt <= p.inner_surface_tilt_max_deg:
+            return None, f"{TILTED_FACE} ({tilt:.0f} deg)", phi_W, NAN
+        if tilt >= p.inner_align_min_deg:
+            face_normal_W = tuple(float(c) for c in normal_W)
     d_a, reason = approach_depth(jaws, ctx.d_max_m, g.epsilon_p_m, p.min_contact_overlap_m, ctx.outer)
     # too shallow for the paper's epsilon_p, but the jaws can go down to the floor around a thin part
     d_support = support_depth(jaws, ctx.d_max_m, p.support_min_depth_m, p.support_height_tol_m, p.support_spike_m) if reason and ctx.outer and p.support_grasp else None
@@ -261,4 +293,4 @@ def fit_angle(ctx: GraspContext, scene: JawScene, patch: LocalPatch, centre: tup
         # a tool that leaves the jaws no descent reports the jaws' own d_a, one that leaves too little what it leaves
         return None, reason, phi_W, d_a if descent <= min_depth else descent
     # a tool that stops the descent short of the floor leaves an ordinary grasp (no contact expected)
-    return Fit(phi_tool + turn, descent, jaws.centre_m, jaws.contact_level_m, to_support and descent >= d_a), "", phi_W, descent
+    return Fit(phi_tool + turn, descent, jaws.centre_m, jaws.contact_level_m, to_support and descent >= d_a, face_normal_W), "", phi_W, descent

@@ -87,13 +87,17 @@ class VisionParams:
     # narrower along its tilt, gaps between rods are seldom as wide one way as the other); inf: any
     inner_roundness_max_m: float = 0.006
     # ... and the part's face around the hole (a ring from 3 to 12 mm outside its wall, within 25 mm
-    # of the grasped surface's depth) level within this: a rod held by the bore of a rod lying
-    # tilted hangs tilted in the jaws (seated 1 of 8 such picks, 13 of 16 held within 10 deg of
-    # level). It replaced a test of the four contacts' depths (12 mm), which the flying pixels at the
-    # rim's edge made noisy. First frames of identical_metal piles 0-29, valid poses on bores within
-    # 10 deg of level / tilted more / on no bore: 10 / 9 / 9 with the rim-depth test, 12 / 0 / 4 with
-    # the roundness and this test. inf: any tilt
-    inner_surface_tilt_max_deg: float = 10.0
+    # of the grasped surface's depth) level within this. Taken along the optical axis, a rod held by
+    # the bore of a rod lying tilted hangs tilted in the jaws (seated 1 of 8 such picks, 13 of 16
+    # held within 10 deg of level; this was 10 deg then); the jaws now come down along the face's
+    # normal from inner_align_min_deg on (hole_tilt.py: the normal within about a degree), and the
+    # vertical tests above still hold a bore up to about 20 deg (a 46 mm bore tilted 20 deg looks
+    # 43 mm along its tilt). It replaced a test of the four contacts' depths (12 mm), which the
+    # flying pixels at the rim's edge made noisy. inf: any tilt
+    inner_surface_tilt_max_deg: float = 20.0
+    # ... from this tilt of the face on, the approach is along its normal (the bore's axis), so the
+    # rod hangs square in the jaws; below it along the optical axis, the paper's (inf: never)
+    inner_align_min_deg: float = 2.0
     inner_tilt_ring_m: tuple[float, float] = (0.003, 0.012)
     inner_tilt_depth_window_m: float = 0.025
     centre_slack_m: float = 0.03  # the patch holds the tool for grasp centres this far from the hypothesis

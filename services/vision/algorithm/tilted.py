@@ -83,12 +83,31 @@ def solid_columns(points_C: np.ndarray, heights_m: np.ndarray, step_m: float) ->
     return np.concatenate(out, axis=0)
 
 
-def tilted_reach_m(ctx: GraspContext) -> float:
-    """How far (x-y) from the grasp centre a tilted tool can meet the scene: the vertical reach, and
-    the lean of the tool's prisms up to the walls' top (nothing in the bin stands higher)."""
+def tilted_reach_m(ctx: GraspContext, tilt_deg: float | None = None) -> float:
+    """How far (x-y) from the grasp centre a tool tilted by ``tilt_deg`` (default: the largest of
+    ``tilt_angles_deg``) can meet the scene: the vertical reach, and the lean of the tool's prisms
+    up to the walls' top (nothing in the bin stands higher)."""
     b = ctx.cell.bin
     wall_h = (b.wall_top_z_m - b.floor_z_m) if b.wall_top_z_m is not None else 0.15
-    return float(ctx.r_reach_m + wall_h * np.tan(np.deg2rad(max(ctx.params.tilt_angles_deg))))
+    tilt = max(ctx.params.tilt_angles_deg) if tilt_deg is None else tilt_deg
+    return float(ctx.r_reach_m + wall_h * np.tan(np.deg2rad(tilt)))
+
+
+def tool_descent_along(ctx: GraspContext, patch: LocalPatch, X_CG: np.ndarray, d_a_m: float, pad_m: float) -> tuple[float, str]:
+    """The tool test of a pose whose approach z_G leaves the optical axis (an inner grasp along a
+    tilted bore): the patch's points within reach, as solid columns, in G (origin on the grasped
+    surface, x_G the tool's direction). Returns (the jaw tips' descent below the surface once the
+    tool is clear, m; the prism that limits it)."""
+    tilt_deg = float(np.degrees(np.arccos(np.clip(X_CG[2, 2], -1.0, 1.0))))
+    reach = tilted_reach_m(ctx, tilt_deg)
+    p0 = X_CG[:3, 3].astype(np.float32)
+    dx, dy = patch.X_m - p0[0], patch.Y_m - p0[1]
+    near = dx * dx + dy * dy <= np.float32(reach) ** 2
+    pts = np.stack([patch.X_m[near], patch.Y_m[near], patch.depth_m[near]], axis=1).astype(np.float32)
+    q = (solid_columns(pts, patch.height_m[near], ctx.params.tilt_column_step_m) - p0) @ X_CG[:3, :3].astype(np.float32)
+    descent, _, hit = tool_descent(np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1]), np.ascontiguousarray(q[:, 2]),
+                                   ctx.tool, (0.0, 0.0), 0.0, (0.0,), 0.0, d_a_m, pad_m)
+    return float(descent), hit
 
 
 def fit_tilted(ctx: GraspContext, patch: LocalPatch, region: np.ndarray, centre_C: tuple[float, float], z_top_C: float,

@@ -14,6 +14,21 @@ def grasp_frame_C(phi_C_rad: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def aligned_approach(X_WG: np.ndarray, a_W: np.ndarray) -> np.ndarray:
+    """X_WG turned about its origin by the smallest rotation that takes z_G onto the unit direction
+    a_W (x_G stays as close to where it was as that allows)."""
+    z = X_WG[:3, 2]
+    a = np.asarray(a_W, dtype=float) / np.linalg.norm(a_W)
+    axis = np.cross(z, a)
+    s, c = float(np.linalg.norm(axis)), float(z @ a)
+    if s < 1e-12:
+        return X_WG.copy()
+    k = axis / s
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    R = np.eye(3) + s * K + (1.0 - c) * (K @ K)
+    return make_X(R @ X_WG[:3, :3], X_WG[:3, 3])
+
+
 def symmetry_period_rad(jaw_angles_deg: tuple[float, ...]) -> float:
     """Rotation about z_G that maps the jaw set onto itself (2 pi / n for equally spaced jaws, else 2 pi)."""
     n = len(jaw_angles_deg)

@@ -75,16 +75,21 @@ def _files(*relpaths: str) -> dict[str, str | None]:
     return {p: _file_sha256(p) for p in relpaths}
 
 
-def _vision_params():
-    from services.vision.algorithm.params import VisionParams
+def _vision_params(inner_grasps: bool = True):
+    import dataclasses
 
-    return VisionParams()
+    from services.vision.algorithm.params import INNER_ONLY_FIELDS, VisionParams
+
+    params = dataclasses.asdict(VisionParams())
+    return params if inner_grasps else {k: v for k, v in params.items() if k not in INNER_ONLY_FIELDS}
 
 
-def _controller():
+def _controller(known_parts: bool = True):
+    from experiments.frozen import unknown_object_controller
     from services.estimation.config import ControllerConfig
 
-    return ControllerConfig.load(None, [])
+    config = ControllerConfig.load(None, [])
+    return config if known_parts else unknown_object_controller(config)
 
 
 def _emulator() -> dict:
@@ -122,13 +127,21 @@ def bench_config(*parts: Callable[[], tuple[str, object]]) -> Callable[[list[str
     return config
 
 
-# the parts a benchmark's configuration names (each looked up when hashed)
+# the parts a benchmark's configuration names (each looked up when hashed); the benchmarks' cells
+# and vision timings ask for outer grasps only, so the fields only inner grasps and the known-part
+# program read are left out of VISION, CELL_CONTROLLER and SERVICES (a change to them leaves these
+# figures current)
 def VISION() -> tuple[str, object]:
-    return "vision", _vision_params()
+    return "vision", _vision_params(inner_grasps=False)
 
 
 def CONTROLLER() -> tuple[str, object]:
     return "controller", _controller()
+
+
+def CELL_CONTROLLER() -> tuple[str, object]:
+    """The controller of a benchmark's cell, which runs the unknown-object program."""
+    return "controller", _controller(known_parts=False)
 
 
 def EMULATOR() -> tuple[str, object]:
@@ -144,7 +157,7 @@ def CELL() -> tuple[str, object]:
 
 
 def SERVICES() -> tuple[str, object]:
-    return "service_models", service_models()
+    return "service_models", service_models(inner_grasps=False)
 
 
 def ZENOH() -> tuple[str, object]:
@@ -494,15 +507,15 @@ FIGURES: tuple[FigureSpec, ...] = (
     FigureSpec("sim-service", "the cell in real time: emulator (+ render process), controller, vision and recorder as separate processes on 2 cores",
                ("binpick", "bench", "sim", "--service-seconds", "40"),
                ("binpick", "bench", "sim", "--seconds", "1", "--service-seconds", "10"),
-               bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), sim_service),
+               bench_config(EMULATOR, CELL_CONTROLLER, SERVICES, CELL), sim_service),
     FigureSpec("realtime", "the cell in real time (`binpick demo` per pile, the secure layout: mutual TLS, access control, the drives and the controller linked straight), all_mixed piles of 12, pipelined and sequential on the same piles, SCHED_FIFO",
                ("binpick", "bench", "realtime", "--seeds", "0-4", "--with-sequential"),
                ("binpick", "bench", "realtime", "--seeds", "0", "--with-sequential"),
-               bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), realtime, long=True),
+               bench_config(EMULATOR, CELL_CONTROLLER, SERVICES, CELL), realtime, long=True),
     FigureSpec("realtime-starved", "the cell in real time as above, pipelined, with two busy loops (niceness 0, each in a session of its own) competing for the 2 cores",
                ("binpick", "bench", "realtime", "--seeds", "0-9", "--busy-loops", "2"),
                ("binpick", "bench", "realtime", "--seeds", "0", "--busy-loops", "2"),
-               bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), realtime, long=True),
+               bench_config(EMULATOR, CELL_CONTROLLER, SERVICES, CELL), realtime, long=True),
     FigureSpec("kinematics", "kinematics and deflection model per call",
                ("binpick", "bench", "kinematics"), ("binpick", "bench", "kinematics", "--calls", "1000"),
                bench_config(ARM), microbench),
@@ -511,10 +524,10 @@ FIGURES: tuple[FigureSpec, ...] = (
                bench_config(CONTROLLER, ARM, CELL), microbench),
     FigureSpec("control", "controller cycle compute over 10 minutes of real-time work (piles of 20, a fresh cell per pile; SCHED_FIFO)",
                ("binpick", "bench", "control", "--duration", "600"), ("binpick", "bench", "control", "--duration", "60"),
-               bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), control, long=True),
+               bench_config(EMULATOR, CELL_CONTROLLER, SERVICES, CELL), control, long=True),
     FigureSpec("faults", "fault campaign against the real-time cell (`binpick demo`'s layout): 17 cases of malformed input, floods, SIGSTOP and SIGKILL of each service, each from the start of an attempt",
                ("binpick", "bench", "faults"), ("binpick", "bench", "faults", "--cases", "baseline,command_3_positions"),
-               bench_config(EMULATOR, CONTROLLER, SERVICES, CELL), faults, measured_exit_codes=(0, 1)),
+               bench_config(EMULATOR, CELL_CONTROLLER, SERVICES, CELL), faults, measured_exit_codes=(0, 1)),
     FigureSpec("unknown-objects", "unknown objects, 200 attempts on all_mixed piles of 12 (Section IV-A), in-process lockstep, pipelined",
                ("binpick", "experiment", "unknown-objects", "--attempts", "200", "--modes", "pipelined"),
                ("binpick", "experiment", "unknown-objects", "--attempts", "10", "--modes", "pipelined"),

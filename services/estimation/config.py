@@ -87,8 +87,6 @@ class ControllerConfig:
     # only: the unknown-object experiments leave them out of their configuration hash.
     known_part_rearrangements_in_row: int = 6
     known_part_push_min_length_m: float = 0.04
-    # a load heavier than this times the part's nominal mass is more than one part: set back
-    known_part_load_mass_max_ratio: float = 1.3
     inner_grasp_depth_m: float = 0.012      # jaw tips below the hole's top edge (the feeder's 6 mm pins fit below them in the 20 mm bore)
     depart_above_walls_m: float = 0.15      # inner grasp: depart until the TCP is this far above the bin's walls
     regrasp_angle_deg: float = 20.0         # grasp again aligned with the part when its COM lies further off x_G (90: never)

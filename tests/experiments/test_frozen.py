@@ -96,3 +96,29 @@ def test_the_known_part_fields_move_only_the_known_part_hash():
     estimation = pathlib.Path(frozen.REPO) / "services" / "estimation"
     readers = {p.name for p in estimation.rglob("*.py") if re.search(r"\.known_part_\w+", p.read_text())}
     assert readers == {"known_parts.py"}, readers
+
+
+def test_the_cell_benchmarks_leave_out_what_only_inner_grasps_and_the_known_part_program_read(monkeypatch):
+    """The benchmarks' cells run the unknown-object program with outer grasps: a change to an
+    inner-only vision field or a known_part_* controller field leaves their hashes (and the vision
+    timing's) as they were, while the piston-rod figure's moves."""
+    import services.estimation.config as config
+    import services.vision.algorithm.params as params
+    from experiments.report.figures import BY_NAME, config_hash
+
+    names = ("realtime", "faults", "control", "sim-service", "vision", "piston-rods")
+
+    def digests():
+        return {n: config_hash(BY_NAME[n], BY_NAME[n].argv) for n in names}
+
+    before = digests()
+    original_vision, original_controller = params.VisionParams, config.ControllerConfig
+    monkeypatch.setattr(params, "VisionParams", lambda **kw: dataclasses.replace(original_vision(**kw), inner_align_min_deg=45.0))
+    monkeypatch.setattr(params, "service_params", lambda grasp=GraspType.OUTER, seed=0: dataclasses.replace(
+        original_vision(grasp=grasp, seed=seed, max_valid_poses=params.SERVICE_VALID_POSES), inner_align_min_deg=45.0))
+    load = original_controller.load
+    monkeypatch.setattr(original_controller, "load", classmethod(
+        lambda cls, path, overrides: dataclasses.replace(load(path, overrides), known_part_rearrangements_in_row=1)))
+    after = digests()
+    assert {n: after[n] for n in names[:-1]} == {n: before[n] for n in names[:-1]}
+    assert after["piston-rods"] != before["piston-rods"]

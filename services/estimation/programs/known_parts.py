@@ -43,6 +43,9 @@ INSERT_STEP_M = 0.001
 COMPLY_MM_PER_N = 0.08
 COMPLY_STEP_MAX_M = 0.0015
 COMPLY_DONE_N = 2.0
+# A load heavier than this times the part's nominal mass is more than one part (a second rod hooked
+# on the first; the static measurement at the depart reads one rod within about 10%): set back.
+LOAD_MASS_MAX_RATIO = 1.3
 
 
 def lowered(X_WG: np.ndarray, dz_m: float) -> np.ndarray:
@@ -143,7 +146,7 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
     if mass_kg < cfg.min_part_mass_kg:
         yield from grip(ctl, "close")
         return "lost", mass_kg, yaw
-    if mass_kg > cfg.known_part_load_mass_max_ratio * est.part.mass_kg:
+    if mass_kg > LOAD_MASS_MAX_RATIO * est.part.mass_kg:
         # a second rod hooked on the first: the estimate would never match one rod (the stop rule
         # rejected every such load after the whole transfer), so both go back where they came from
         yield from set_back(ctl, X_grasp, X_depart, (w_held + w_tare)[:3])

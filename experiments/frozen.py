@@ -29,6 +29,13 @@ def _jsonable(value):
     return value
 
 
+def outer_grasp_vision(params) -> dict:
+    """Vision parameters without ``INNER_ONLY_FIELDS``: what an estimate of outer grasps reads."""
+    from services.vision.algorithm.params import INNER_ONLY_FIELDS
+
+    return {k: v for k, v in dataclasses.asdict(params).items() if k not in INNER_ONLY_FIELDS}
+
+
 def service_models(inner_grasps: bool = True) -> dict:
     """What the services build beside their settings files and shapes the figures too: the
     controller's arm model (kinematics, stiffness, whether it compensates the sag, its soft limits)
@@ -41,12 +48,12 @@ def service_models(inner_grasps: bool = True) -> dict:
     read them)."""
     from binpick.cell.cell import load_cell
     from services.estimation.arm import ArmModel
-    from services.vision.algorithm.params import INNER_ONLY_FIELDS, service_params
+    from services.vision.algorithm.params import service_params
 
     arm = ArmModel(load_cell())
     vision = service_params()
     if not inner_grasps:
-        vision = {k: v for k, v in dataclasses.asdict(vision).items() if k not in INNER_ONLY_FIELDS}
+        vision = outer_grasp_vision(vision)
     return {"arm": {"params": arm.params, "compensate_deflection": arm.compensate_deflection,
                     "soft_limit_margin_rad": arm.soft_limit_margin_rad}, "vision": vision}
 

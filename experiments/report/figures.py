@@ -75,13 +75,12 @@ def _files(*relpaths: str) -> dict[str, str | None]:
     return {p: _file_sha256(p) for p in relpaths}
 
 
-def _vision_params(inner_grasps: bool = True):
-    import dataclasses
+def _vision_params():
+    """The vision timing's parameters: it times outer grasps."""
+    from experiments.frozen import outer_grasp_vision
+    from services.vision.algorithm.params import VisionParams
 
-    from services.vision.algorithm.params import INNER_ONLY_FIELDS, VisionParams
-
-    params = dataclasses.asdict(VisionParams())
-    return params if inner_grasps else {k: v for k, v in params.items() if k not in INNER_ONLY_FIELDS}
+    return outer_grasp_vision(VisionParams())
 
 
 def _controller(known_parts: bool = True):
@@ -132,7 +131,7 @@ def bench_config(*parts: Callable[[], tuple[str, object]]) -> Callable[[list[str
 # program read are left out of VISION, CELL_CONTROLLER and SERVICES (a change to them leaves these
 # figures current)
 def VISION() -> tuple[str, object]:
-    return "vision", _vision_params(inner_grasps=False)
+    return "vision", _vision_params()
 
 
 def CONTROLLER() -> tuple[str, object]:

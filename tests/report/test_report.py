@@ -72,7 +72,7 @@ def test_a_figure_hash_moves_with_its_arguments_and_configuration_not_with_its_o
     assert config_hash(vision, [*vision.argv, "--out=x.json"]) == base
     assert config_hash(vision, vision.quick_argv) != base
     k = config_hash(kinematics, kinematics.argv)
-    monkeypatch.setattr(figures, "_vision_params", lambda inner_grasps=True: VisionParams(max_valid_poses=VisionParams().max_valid_poses + 1))
+    monkeypatch.setattr(figures, "_vision_params", lambda: VisionParams(max_valid_poses=VisionParams().max_valid_poses + 1))
     assert config_hash(vision, vision.argv) != base
     assert config_hash(kinematics, kinematics.argv) == k
     monkeypatch.setattr(figures, "_file_sha256", lambda path: "edited" if path == "bench/kinematics.py" else None)

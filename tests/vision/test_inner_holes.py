@@ -135,7 +135,7 @@ def test_hole_surface_tilt_of_a_tilted_plane_with_a_neighbour_in_the_ring():
     """The plane through a ring of a face tilted 12 deg about the camera's x axis, a quarter of the
     ring covered by a neighbour 30 mm higher, and 2 mm of noise: 12 deg within half a degree."""
     from services.vision.algorithm.footprint import JawScene
-    from services.vision.algorithm.hole_tilt import hole_surface_tilt_deg
+    from services.vision.algorithm.hole_tilt import hole_surface_normal_W, tilt_deg
 
     rng = np.random.default_rng(0)
     X, Y = np.meshgrid(np.arange(-0.05, 0.05, 0.0017), np.arange(-0.05, 0.05, 0.0017))
@@ -143,9 +143,10 @@ def test_hole_surface_tilt_of_a_tilted_plane_with_a_neighbour_in_the_ring():
     depth = 1.0 + np.tan(np.radians(12.0)) * Y + rng.normal(0.0, 0.002, X.size)
     depth[(X > 0) & (Y > 0)] -= 0.03  # a neighbour lying on top of a quarter of the face
     scene = JawScene(X, Y, depth.astype(np.float32), X[:0], Y[:0])
-    tilt = hole_surface_tilt_deg(scene, (0.0, 0.0), 1.0, 0.02, np.diag([1.0, -1.0, -1.0]), 0.003, 0.012, 0.025)
+    tilt = tilt_deg(hole_surface_normal_W(scene, (0.0, 0.0), 1.0, 0.02, np.diag([1.0, -1.0, -1.0]), 0.003, 0.012, 0.025))
     assert abs(tilt - 12.0) < 0.5
-    assert np.isnan(hole_surface_tilt_deg(scene, (0.0, 0.0), 1.0, 0.2, np.eye(3), 0.003, 0.012, 0.025))
+    assert hole_surface_normal_W(scene, (0.0, 0.0), 1.0, 0.2, np.eye(3), 0.003, 0.012, 0.025) is None
+    assert np.isnan(tilt_deg(None))
 
 
 def test_a_round_hole_measured_from_off_its_centre_is_round(gripper):

@@ -145,7 +145,7 @@ def _aligned_tool_reason(ctx: GraspContext, avg: AveragedDepth, correction: Dept
         return "tool footprint leaves the image (along the bore's axis)"
     big = extract_patch(avg, ctx.cell, correction, rows, cols, ctx.fb_px_m, ctx.projector_side)
     pad = 0.75 * float(X_CG[2, 3]) / cam.fx
-    descent, hit = tool_descent_along(ctx, big, X_CG, fit.d_a_m, pad + ctx.clearance_m)
+    descent, hit = tool_descent_along(ctx, big, X_CG, tilt, fit.d_a_m, pad + ctx.clearance_m)
     reason = collision_reason(descent, hit, fit.contact_level_m, g.epsilon_p_m, ctx.params.min_contact_overlap_m, False)
     return f"{reason} (along the bore's axis)" if reason else ""
 

@@ -48,9 +48,3 @@ def tilt_deg(normal_W: np.ndarray | None) -> float:
         return float("nan")
     return float(np.degrees(np.arccos(min(1.0, abs(float(normal_W[2]))))))
 
-
-def hole_surface_tilt_deg(scene: JawScene, centre_m: tuple[float, float], z_top_m: float, hole_radius_m: float,
-                          R_WC: np.ndarray, ring_inner_m: float, ring_outer_m: float, depth_window_m: float) -> float:
-    """Angle (deg) between world up and the normal of :func:`hole_surface_normal_W`'s plane; NaN
-    with fewer than MIN_RING_POINTS."""
-    return tilt_deg(hole_surface_normal_W(scene, centre_m, z_top_m, hole_radius_m, R_WC, ring_inner_m, ring_outer_m, depth_window_m))

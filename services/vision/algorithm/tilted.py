@@ -83,6 +83,15 @@ def solid_columns(points_C: np.ndarray, heights_m: np.ndarray, step_m: float) ->
     return np.concatenate(out, axis=0)
 
 
+def solid_scene_C(patch: LocalPatch, centre_C: tuple[float, float], reach_m: float, step_m: float) -> np.ndarray:
+    """The patch's points within reach_m (x-y, C) of centre_C as solid columns (:func:`solid_columns`),
+    (M, 3) float32 in C."""
+    dx, dy = patch.X_m - np.float32(centre_C[0]), patch.Y_m - np.float32(centre_C[1])
+    near = dx * dx + dy * dy <= np.float32(reach_m) ** 2
+    pts = np.stack([patch.X_m[near], patch.Y_m[near], patch.depth_m[near]], axis=1).astype(np.float32)
+    return solid_columns(pts, patch.height_m[near], step_m)
+
+
 def tilted_reach_m(ctx: GraspContext, tilt_deg: float | None = None) -> float:
     """How far (x-y) from the grasp centre a tool tilted by ``tilt_deg`` (default: the largest of
     ``tilt_angles_deg``) can meet the scene: the vertical reach, and the lean of the tool's prisms
@@ -93,18 +102,15 @@ def tilted_reach_m(ctx: GraspContext, tilt_deg: float | None = None) -> float:
     return float(ctx.r_reach_m + wall_h * np.tan(np.deg2rad(tilt)))
 
 
-def tool_descent_along(ctx: GraspContext, patch: LocalPatch, X_CG: np.ndarray, d_a_m: float, pad_m: float) -> tuple[float, str]:
-    """The tool test of a pose whose approach z_G leaves the optical axis (an inner grasp along a
-    tilted bore): the patch's points within reach, as solid columns, in G (origin on the grasped
-    surface, x_G the tool's direction). Returns (the jaw tips' descent below the surface once the
-    tool is clear, m; the prism that limits it)."""
-    tilt_deg = float(np.degrees(np.arccos(np.clip(X_CG[2, 2], -1.0, 1.0))))
-    reach = tilted_reach_m(ctx, tilt_deg)
+def tool_descent_along(ctx: GraspContext, patch: LocalPatch, X_CG: np.ndarray, tilt_deg: float, d_a_m: float,
+                       pad_m: float) -> tuple[float, str]:
+    """The tool test of a pose whose approach z_G leaves the optical axis by ``tilt_deg`` (an inner
+    grasp along a tilted bore): the patch's points within reach, as solid columns, in G (origin on
+    the grasped surface, x_G the tool's direction). Returns (the jaw tips' descent below the surface
+    once the tool is clear, m; the prism that limits it)."""
     p0 = X_CG[:3, 3].astype(np.float32)
-    dx, dy = patch.X_m - p0[0], patch.Y_m - p0[1]
-    near = dx * dx + dy * dy <= np.float32(reach) ** 2
-    pts = np.stack([patch.X_m[near], patch.Y_m[near], patch.depth_m[near]], axis=1).astype(np.float32)
-    q = (solid_columns(pts, patch.height_m[near], ctx.params.tilt_column_step_m) - p0) @ X_CG[:3, :3].astype(np.float32)
+    solid_C = solid_scene_C(patch, (p0[0], p0[1]), tilted_reach_m(ctx, tilt_deg), ctx.params.tilt_column_step_m)
+    q = (solid_C - p0) @ X_CG[:3, :3].astype(np.float32)
     descent, _, hit = tool_descent(np.ascontiguousarray(q[:, 0]), np.ascontiguousarray(q[:, 1]), np.ascontiguousarray(q[:, 2]),
                                    ctx.tool, (0.0, 0.0), 0.0, (0.0,), 0.0, d_a_m, pad_m)
     return float(descent), hit
@@ -124,11 +130,8 @@ def fit_tilted(ctx: GraspContext, patch: LocalPatch, region: np.ndarray, centre_
         return None
     # the scene within reach of any tilted tool, as solid columns; the jaws close on the part's
     # visible points (a column below its edge leans out of the jaws' reach only where it is seen)
-    reach = tilted_reach_m(ctx)
-    dx, dy = patch.X_m - np.float32(centre_C[0]), patch.Y_m - np.float32(centre_C[1])
-    near = dx * dx + dy * dy <= np.float32(reach) ** 2
-    pts = np.stack([patch.X_m[near], patch.Y_m[near], patch.depth_m[near]], axis=1).astype(np.float32)
-    scene_C = tuple(np.ascontiguousarray(a) for a in solid_columns(pts, patch.height_m[near], p.tilt_column_step_m).T)
+    solid_C = solid_scene_C(patch, (centre_C[0], centre_C[1]), tilted_reach_m(ctx), p.tilt_column_step_m)
+    scene_C = tuple(np.ascontiguousarray(a) for a in solid_C.T)
     part = region & patch.valid
     part_C = np.stack([patch.X_m[part], patch.Y_m[part], patch.depth_m[part]], axis=1).astype(np.float32)
     skeleton_W = R_WC @ np.array([np.cos(phi_skeleton_C), np.sin(phi_skeleton_C), 0.0])

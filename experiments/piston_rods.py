@@ -203,6 +203,8 @@ class PickLog:
                 cur["switch_detail"] = e.detail
             if (e.phase, e.edge) == ("estimation_step", "start"):
                 cur["estimation_steps"] += 1
+            if (e.phase, e.edge) == ("depart", "start"):
+                cur["jaw_gap_m"] = float(frame.gripper_width_m)
         if self.attempts:
             cur = self.attempts[-1]
             if out.inertial is not None:
@@ -256,6 +258,10 @@ def pick_record(attempt: dict, arm: ArmModel, config: ControllerConfig, X_WF_tru
         r["switch_detail"] = attempt.get("switch_detail", "")
         r["hypotheses"] = [(h.label, h.score, h.reject_reason) for h in gp.hypotheses]
     r["estimation_steps"] = attempt["estimation_steps"]
+    if "jaw_gap_m" in attempt:
+        r["jaw_gap_mm"] = attempt["jaw_gap_m"] * 1e3
+    if truth["transfer:start"].X_GO is not None:
+        r["tilt_at_transfer_start_deg"] = float(np.degrees(np.arccos(min(1.0, abs(truth["transfer:start"].X_GO[2, 2])))))
     r.update(consistency_counts(inertial))
     if "transfer:end" in steps:
         r["transfer_s"] = (steps["transfer:end"] - steps["transfer:start"]) * 1e-9
@@ -327,7 +333,7 @@ def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: E
     f_Q from CAD. A run whose mass estimate lies more than ``max_mass_error`` off the CAD mass is left
     out (a failed grasp, not the estimator's precision). The runs' estimates carry what the emulator's calibration errors, the arm's
     oscillation and the part tolerances leave in them, so the threshold sits above 2 chi2_4."""
-    from services.estimation.inertial import symmetric_kl_divergence
+    from services.estimation.inertial import ReferenceFeatures, StopRule
 
     cfg = replace(config, stop_rule=False, max_estimation_steps=1, estimation_step_s=1.0, max_attempts=1)
     part = known_part_description(PART)
@@ -362,10 +368,10 @@ def make_reference(runs: int, seed: int, config: ControllerConfig, emu_config: E
             continue
         series.append(run)
     cov = np.mean([next(c for t, _, c in run if abs(t - t_ref_s) < 0.0011) for run in series], axis=0)
-    cov_inv = np.linalg.inv(cov)
+    rule = StopRule(ReferenceFeatures.from_covariance(f_cad, cov), threshold=0.0)  # J_KL as the rule takes it
     J_min = []
     for run in series:
-        J = [symmetric_kl_divergence(f, c, f_cad, cov, cov_inv) for t, f, c in run if t_min_s <= t <= window_end_s]
+        J = [rule.divergence(f, c) for t, f, c in run if t_min_s <= t <= window_end_s]
         J_min.append(float(np.min(J)) if J else float("inf"))
     J_min = np.array(J_min)
     threshold = float(np.quantile(J_min, confidence))
@@ -458,6 +464,9 @@ def summarise(bins: list[dict]) -> dict:
         "switched": len(sw),
         "seated": int(sum(r["seated"] for r in picks)),
         "rejected": int(sum(r["outcome"].startswith("rejected") for r in picks)),
+        # judged from the truth: rejected rods that hung tilted in the jaws (no hypothesis fits them)
+        "rejected_held_tilted_over_10deg": int(sum(r["outcome"].startswith("rejected") and r.get("tilt_at_transfer_start_deg", 0.0) > 10.0
+                                                   for r in picks)),
         "re_estimated": int(sum(r["estimation_steps"] > 0 for r in picks)),
         "placement_method": methods[0] if len(methods) == 1 else methods,
         "angle_error_deg_mean": mean_abs("yaw_error_deg"),

@@ -2,7 +2,8 @@
 jaws closed, whatever state the jaws were left in (a push ends with them open: in the piston-rod
 bins every approach after one came down with open jaws onto the rod's ring); a load heavier than one
 part (a second rod hooked on the first) is set back instead of carried off; and a push through a
-reply without a pose goes for a part not pushed yet before it goes for the preferred reason again."""
+reply without a pose goes for a part not pushed yet before it goes for the preferred reason again;
+jaws that open to less than a square hold in the bore gives let go before anything is lifted."""
 from __future__ import annotations
 
 from types import SimpleNamespace
@@ -13,6 +14,7 @@ from binpick.cell.cell import load_cell
 from services.estimation.arm import ArmModel
 from services.estimation.config import ControllerConfig
 from services.estimation.controller import Controller
+from services.estimation.known_part.grasp_pose import known_part_description
 from services.estimation.primitives import grip
 from services.estimation.programs.known_parts import inner_pick
 from services.estimation.programs.unknown_objects import push_plan
@@ -26,7 +28,7 @@ C = CELL.bin.floor_centre_W
 class _NoEstimation:
     """The transfer estimation's approach hooks, which these tests do not look at."""
 
-    part = SimpleNamespace(mass_kg=0.79)
+    part = known_part_description("piston_rod")
 
     def reset(self) -> None: ...
     def begin_approach(self, frame) -> None: ...
@@ -67,8 +69,10 @@ def test_the_inner_approach_closes_jaws_a_push_left_open():
 
 
 class InnerGraspCell(KinematicCell):
-    """Jaws that open inside a part's bore hold it (they stop at the bore's 25 mm), closing lets it
-    go where it is."""
+    """Jaws that open inside a part's bore hold it (they stop at ``hold_width_m``, a square hold's
+    25 mm by default), closing lets it go where it is."""
+
+    hold_width_m = 0.025
 
     def apply(self, out) -> None:
         self.qd = (out.position_rad - self.q) / 2e-3
@@ -78,7 +82,7 @@ class InnerGraspCell(KinematicCell):
         if out.gripper == "open":
             near = [p for p in self.parts if np.linalg.norm(p["p_W"][:2] - tcp[:2]) < 0.01 and tcp[2] < p["p_W"][2]]
             self.held = near[0] if near else None
-            self.target_width = 0.025 if self.held else g.gap_max_m
+            self.target_width = self.hold_width_m if self.held else g.gap_max_m
         elif out.gripper == "close":
             self.held = None
             self.target_width = g.gap_min_m
@@ -130,6 +134,18 @@ def test_one_rod_is_held_and_carried():
     (outcome, mass_kg, _), _, _ = _run_inner_pick(cell, _X_top(0.03))
     assert outcome == "held" and abs(mass_kg - 0.8) < 0.01
     assert cell.held is not None
+
+
+def test_jaws_that_open_short_of_a_square_hold_let_go_without_lifting():
+    # a rod tilted in the pile, or shifted by a regrasp: the jaws catch its bore at 18 mm
+    arm = ArmModel(CELL)
+    cell = InnerGraspCell(arm, [(C[0], C[1], C[2] + 0.03, 0.8)])
+    cell.hold_width_m = 0.018
+    (outcome, _, _), released_at_z, ctl = _run_inner_pick(cell, _X_top(0.03))
+    assert outcome.startswith("jaws off the bore's axis"), outcome
+    assert cell.held is None and len(cell.parts) == 1
+    # released in the bore, at the grasp height: nothing lifted
+    assert released_at_z and abs(released_at_z[0] - (_X_top(0.03)[2, 3] - ctl.config.inner_grasp_depth_m)) < 0.002
 
 
 def _ctl_stub():

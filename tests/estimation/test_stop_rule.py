@@ -12,6 +12,7 @@ from services.estimation.inertial import (
     subtract_gripper,
     symmetric_kl_divergence,
 )
+from services.estimation.inertial.skld import floored_covariance
 from binpick.dynamics.load_model import stacked_data_matrix
 
 from .synthetic import phi_of, random_body, rich_states
@@ -63,7 +64,7 @@ def test_fires_in_the_first_cycle_below_the_threshold(seed, reference):
     _, est = _estimates(seed)
     ref = reference
     threshold = StopRule.threshold_for(0.95)
-    rule = StopRule(ref, threshold)
+    rule = StopRule(ref, threshold, floor_at_reference=False)  # Eq. (7) as printed
     ut = FeatureUnscentedTransform()
     series = []
     decisions = []
@@ -117,3 +118,49 @@ def test_threshold_is_the_two_chi_square_quantile_at_equal_covariances():
     df = rng.multivariate_normal(np.zeros(4), 2 * C, size=4000)
     J = np.array([symmetric_kl_divergence(d, C, np.zeros(4), C) for d in df])
     assert np.mean(J < StopRule.threshold_for(0.95)) == pytest.approx(0.95, abs=0.015)
+
+
+def test_the_floor_widens_only_directions_tighter_than_the_reference():
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(4, 4))
+    cov_Q = A @ A.T + 4 * np.eye(4)
+    # wider than the reference in every direction: unchanged
+    np.testing.assert_allclose(floored_covariance(2.0 * cov_Q, cov_Q), 2.0 * cov_Q, rtol=1e-9)
+    # tighter in every direction: the reference itself
+    np.testing.assert_allclose(floored_covariance(0.01 * cov_Q, cov_Q), cov_Q, rtol=1e-9)
+    # mixed: at least as wide as the reference, and as wide as the estimate
+    B = rng.normal(size=(4, 4))
+    cov_O = B @ B.T + 0.1 * np.eye(4)
+    F = floored_covariance(cov_O, cov_Q)
+    assert np.linalg.eigvalsh(F - cov_Q).min() > -1e-9
+    assert np.linalg.eigvalsh(F - cov_O).min() > -1e-9
+
+
+def test_an_estimate_more_certain_than_the_reference_is_judged_by_its_mean():
+    # Eq. (7) as printed rejects a perfect estimate once it is 16 times tighter than the reference
+    # (trace term (1/16 + 16 - 2) * 4 / 2 = 28.1 nats); floored, only its mean counts.
+    C = np.diag([1.0, 2.0, 0.5, 3.0])
+    ref = ReferenceFeatures.from_covariance(np.zeros(4), C)
+    threshold = StopRule.threshold_for(0.9)
+    assert symmetric_kl_divergence(np.zeros(4), C / 16.0, ref.f, ref.cov) > threshold
+    rule = StopRule(ref, threshold)
+    assert rule.divergence(np.zeros(4), C / 16.0) == pytest.approx(0.0, abs=1e-9)
+    df = np.array([1.0, 0.0, 0.0, 0.0])
+    assert rule.divergence(df, C / 16.0) == pytest.approx(float(df @ np.linalg.inv(C) @ df))
+    # the wrong part still far off
+    assert rule.divergence(np.array([10.0, 0, 0, 0]), C / 16.0) > threshold
+
+
+def test_a_converged_run_that_missed_the_window_fires_with_the_floor():
+    # the reference as certain as the estimate 100 cycles in (as the piston rod's is 1.2 s into the
+    # transfer); the rule allowed to fire only from cycle 1500: Eq. (7) as printed has grown past
+    # the threshold by then (the estimate is far tighter), the floored rule fires on the same run
+    phi_o, est = _estimates(0, n=2000)
+    ref = ReferenceFeatures.from_covariance(invariant_features(phi_o), FeatureUnscentedTransform()(*est[100])[1])
+    thr = StopRule.threshold_for(0.95)
+    late = 1500
+    plain = StopRule(ref, thr, min_updates=late, floor_at_reference=False)
+    floored = StopRule(ref, thr, min_updates=late)
+    plain_J = [plain.update(p, c).skld for p, c in est][late:]
+    assert min(plain_J) > thr and not plain.fired
+    assert any(floored.update(p, c).fired for p, c in est)

@@ -6,7 +6,7 @@ import numpy as np
 
 from .errors import NotPositiveDefiniteError
 
-__all__ = ["symmetric_kl_divergence"]
+__all__ = ["symmetric_kl_divergence", "floored_covariance"]
 
 
 def _inv_spd(S: np.ndarray) -> np.ndarray:
@@ -48,3 +48,26 @@ def symmetric_kl_divergence(
     # tr(A B) for symmetric A, B is the sum of the elementwise product.
     tr = np.sum(Qi * cov_O) + np.sum(Oi * cov_Q) - 2.0 * k
     return float(0.5 * (quad + tr))
+
+
+def floored_covariance(cov_O: np.ndarray, cov_Q: np.ndarray) -> np.ndarray:
+    """cov_O with every direction in which it is tighter than cov_Q widened to cov_Q's: in the frame
+    that whitens cov_Q (L^-1 with cov_Q = L L^T) the eigenvalues of cov_O below 1 are raised to 1.
+
+    An estimate at least as certain as the reference then differs from it in its mean only: the
+    divergence of Eq. (7) stops growing as the estimate keeps converging (tr(Sigma_O^-1 Sigma_Q)
+    would grow without bound and reject a good estimate for being too precise).
+    """
+    try:
+        L = np.linalg.cholesky(np.asarray(cov_Q, dtype=float))
+    except np.linalg.LinAlgError as exc:
+        raise NotPositiveDefiniteError("reference covariance is not positive definite") from exc
+    Li = np.linalg.inv(L)
+    A = Li @ np.asarray(cov_O, dtype=float) @ Li.T
+    if not np.all(np.isfinite(A)):
+        return np.asarray(cov_O, dtype=float)  # not yet a covariance: the divergence says so (inf)
+    lam, V = np.linalg.eigh(0.5 * (A + A.T))
+    if lam.min() <= 0.0:
+        raise NotPositiveDefiniteError("covariance is not positive definite")
+    A_floor = (V * np.maximum(lam, 1.0)) @ V.T
+    return L @ A_floor @ L.T

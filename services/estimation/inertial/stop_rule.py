@@ -11,9 +11,14 @@ so ``threshold_for(confidence)`` = 2 chi^2_4(confidence) makes the rule fire wit
 once the estimate is as certain as the reference; a wrong part (df large) does not fire.
 
 Caveat of Eq. (7): as the estimate keeps converging (Sigma_O << Sigma_Q) the term
-tr(Sigma_O^-1 Sigma_Q) grows again, so a rule that has not fired by then never will. Take Sigma_Q
-from what the estimator achieves (``ReferenceFeatures.from_runs``, dedicated estimation runs) rather
-than from loose part tolerances, or the minimum of J_KL may stay above the threshold.
+tr(Sigma_O^-1 Sigma_Q) grows again, so a rule that has not fired by then never will (in full bins a
+fifth of the rods held square in the jaws, their mass within 0.5 % and centre of mass within 1 mm,
+went to the reject place with J_KL settled at 15-22 against a threshold of 10). So the divergence
+is taken with the estimate's covariance floored at the reference's (:func:`.skld.floored_covariance`,
+``floor_at_reference``): an estimate at least as certain as the reference is judged by its mean
+alone, J_KL = df^T Sigma_Q^-1 df, at most the value at Sigma_O = Sigma_Q, and the rule keeps the
+confidence above from then on. Sigma_Q still comes from what the estimator achieves
+(``ReferenceFeatures.from_runs``, dedicated estimation runs) rather than from loose part tolerances.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ import scipy.stats
 from .errors import NotPositiveDefiniteError
 from .invariant_features import N_FEATURES
 from .reference_features import ReferenceFeatures
-from .skld import symmetric_kl_divergence
+from .skld import floored_covariance, symmetric_kl_divergence
 from .unscented_features import FeatureUnscentedTransform
 
 __all__ = ["StopDecision", "StopRule"]
@@ -61,6 +66,8 @@ class StopRule:
         threshold: J_KL threshold (nats); see :meth:`threshold_for`.
         transform: the unscented transform (default parameters alpha=1, beta=2, kappa=0).
         min_updates: cycles to wait before the rule may fire (0: none).
+        floor_at_reference: floor the estimate's feature covariance at the reference's (False:
+            Eq. 7 as printed).
     """
 
     def __init__(
@@ -69,8 +76,10 @@ class StopRule:
         threshold: float,
         transform: FeatureUnscentedTransform | None = None,
         min_updates: int = 0,
+        floor_at_reference: bool = True,
     ) -> None:
         self.reference = reference
+        self.floor_at_reference = bool(floor_at_reference)
         self.threshold = float(threshold)
         self.transform = FeatureUnscentedTransform() if transform is None else transform
         self.min_updates = int(min_updates)
@@ -80,6 +89,12 @@ class StopRule:
     def threshold_for(confidence: float, n_features: int = N_FEATURES) -> float:
         """2 chi^2_k quantile: fire probability ``confidence`` at Sigma_O = Sigma_Q for the right part."""
         return float(2.0 * scipy.stats.chi2.ppf(confidence, n_features))
+
+    def divergence(self, f_mean: np.ndarray, f_cov: np.ndarray) -> float:
+        """J_KL of features (4,) with covariance (4, 4) against the reference, as the rule takes it."""
+        ref = self.reference
+        cov = floored_covariance(f_cov, ref.cov) if self.floor_at_reference else f_cov
+        return symmetric_kl_divergence(f_mean, cov, ref.f, ref.cov, ref.cov_inv)
 
     def reset(self) -> None:
         """Forget the firing (a new part)."""
@@ -106,9 +121,7 @@ class StopRule:
         nan = np.full(N_FEATURES, np.nan)
         try:
             f_mean, f_cov = self.transform(phi_obj, cov_obj)
-            skld = symmetric_kl_divergence(
-                f_mean, f_cov, self.reference.f, self.reference.cov, self.reference.cov_inv
-            )
+            skld = self.divergence(f_mean, f_cov)
         except NotPositiveDefiniteError:
             f_mean, f_cov, skld = nan, np.full((N_FEATURES, N_FEATURES), np.nan), float("inf")
         if not np.isfinite(skld):

@@ -17,6 +17,8 @@ Pure: arrays in, arrays out.
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from binpick.geometry.transforms import make_X, rot_z
@@ -70,6 +72,18 @@ def bore_offsets_from_gap(gap_m: float, yaw_rad: float, bore_radius_m: float, n_
         if err[k] <= tolerance_m:
             out.append((float(dx[k]), float(dy[k])))
     return out
+
+
+@lru_cache(maxsize=8)
+def smallest_gap_within(offset_m: float, bore_radius_m: float, n_sides: int, jaw_thickness_m: float,
+                        jaw_width_m: float) -> float:
+    """The smallest jaw gap (m) at which the jaws touch a bore whose centre lies at most ``offset_m``
+    off the TCP axis, over every orientation of an n-gon bore: a smaller gap means the bore is
+    further off, or not square to the jaws."""
+    period = 2.0 * np.pi / n_sides if n_sides > 0 else 1.0
+    dy = np.linspace(-offset_m, offset_m, 81)
+    return float(min(jaw_gap_for_offset(dy, yaw, bore_radius_m, n_sides, jaw_thickness_m, jaw_width_m)[0].min()
+                     for yaw in np.linspace(0.0, period, 17)))
 
 
 SIDE_MIN_SEPARATION_RAD = np.deg2rad(1.0)  # below this, either side of the axis is as good

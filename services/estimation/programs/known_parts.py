@@ -14,6 +14,7 @@ out as soon as the arm has left the camera's view.
 from __future__ import annotations
 
 from collections.abc import Generator
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -24,7 +25,9 @@ from services.estimation.controller import Controller
 from services.estimation.inertial import StopRule, is_physically_consistent
 from services.estimation.known_part.estimation_step import excite_in_place
 from services.estimation.known_part.excitation_choice import make_excitation
-from services.estimation.known_part.grasp_pose import known_part_description, place_pose
+from services.estimation.known_part.grasp_pose import bore_sides, known_part_description, place_pose
+from services.estimation.known_part.inner_grasp_gap import smallest_gap_within
+from services.estimation.known_part.static_load import com_G_at_height, tare_now
 from services.estimation.known_part.reference import load_reference, load_threshold
 from services.estimation.known_part.transfer_estimation import TransferEstimation
 from services.estimation.motion import SinusoidalExcitation
@@ -46,6 +49,11 @@ COMPLY_DONE_N = 2.0
 # A load heavier than this times the part's nominal mass is more than one part (a second rod hooked
 # on the first; the static measurement at the depart reads one rod within about 10%): set back.
 LOAD_MASS_MAX_RATIO = 1.3
+# Jaws that open to less than a bore this far off the TCP axis gives are not holding the bore vision
+# aimed at square (it moved, or the part tilts in the jaws: in full bins such holds opened to
+# 16-22 mm against 26-28 mm for square ones, and hung 27-56 deg tilted after the depart, which no
+# pose hypothesis explains): let go before anything is lifted out.
+BORE_OFF_AXIS_MAX_M = 0.004
 
 
 def lowered(X_WG: np.ndarray, dz_m: float) -> np.ndarray:
@@ -110,8 +118,8 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
         yield
         est.add_rest(ctl.frame)
         w_sum += np.r_[ctl.frame.force_S_n, ctl.frame.torque_S_nm]
-    w_tare = w_sum / cfg.rest_cycles
-    f_tare = w_tare[:3]
+    tare = Tare(w_sum / cfg.rest_cycles, ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3])
+    f_tare = tare.w_S[:3]
     ctl.event("rest", "end")
     outcome = yield from move_linear(ctl, X_grasp, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare)
     ctl.event("approach", "end", outcome)
@@ -126,11 +134,14 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
         yield from move_linear(ctl, X_pre)
         return "empty", 0.0, 0.0
     ctl.event("grasp", "end", f"opened to {ctl.frame.gripper_width_m * 1000:.1f} mm")
-    if cfg.regrasp_angle_deg < 90.0:
-        outcome = yield from align_jaws_with_part(ctl, X_grasp, w_tare)
-        if outcome != "held":
-            yield from move_linear(ctl, X_pre)
-            return outcome, 0.0, 0.0
+    gap_min_m = square_hold_gap_min_m(ctl, est)
+    outcome = "held" if ctl.frame.gripper_width_m >= gap_min_m else off_axis(ctl, gap_min_m)
+    if outcome == "held" and cfg.regrasp_angle_deg < 90.0:
+        outcome = yield from align_jaws_with_part(ctl, est, X_grasp, tare, gap_min_m)
+    if outcome != "held":
+        yield from grip(ctl, "close")  # let go inside the bore, not lift the part out with the retreat
+        yield from move_linear(ctl, X_pre)
+        return outcome, 0.0, 0.0
     ctl.event("depart", "start")
     # The part hangs below the jaw tips: lift it clear of the bin's walls before the transfer.
     box = ctl.arm.cell.bin
@@ -138,20 +149,34 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
     X_depart[:3, :3] = ctl.arm.X_WG(ctl.setpoint.position_rad)[:3, :3]  # as turned by a regrasp
     X_depart[2, 3] = max(X_pre[2, 3], box.floor_centre_W[2] + box.wall_height_m + cfg.depart_above_walls_m)
     yield from move_linear(ctl, X_depart)
-    w_held = (yield from measure_wrench(ctl, cfg.tare_cycles)) - w_tare
+    w_measured = yield from measure_wrench(ctl, cfg.tare_cycles)
+    w_held = held_load_S(ctl, tare, w_measured)
     down_S = ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3].T @ np.array([0.0, 0.0, -1.0])
     mass_kg = float(-w_held[:3] @ down_S / GRAVITY_MPS2)
-    yaw = com_yaw_G(ctl, w_held)
-    ctl.event("depart", "end", f"measured mass {mass_kg * 1000:.1f} g, centre of mass at {np.rad2deg(yaw):+.0f} deg about z_G")
+    c_G = com_G(ctl, est, w_held)
+    yaw = float(np.arctan2(c_G[1], c_G[0]))
+    ctl.event("depart", "end", f"measured mass {mass_kg * 1000:.1f} g, centre of mass at {np.rad2deg(yaw):+.0f} deg about z_G, "
+              f"{np.hypot(c_G[0], c_G[1]) * 1000:.1f} mm off the axis")
     if mass_kg < cfg.min_part_mass_kg:
         yield from grip(ctl, "close")
         return "lost", mass_kg, yaw
     if mass_kg > LOAD_MASS_MAX_RATIO * est.part.mass_kg:
         # a second rod hooked on the first: the estimate would never match one rod (the stop rule
         # rejected every such load after the whole transfer), so both go back where they came from
-        yield from set_back(ctl, X_grasp, X_depart, (w_held + w_tare)[:3])
+        yield from set_back(ctl, X_grasp, X_depart, w_measured[:3])
         return f"more than one part ({mass_kg * 1000:.0f} g): set back", mass_kg, yaw
     return "held", mass_kg, yaw
+
+
+def square_hold_gap_min_m(ctl: Controller, est: TransferEstimation) -> float:
+    """The smallest jaw gap of a square hold in the part's largest bore (``BORE_OFF_AXIS_MAX_M``)."""
+    g = ctl.arm.cell.gripper.geometry
+    radius_m = 0.5 * max(b.diameter_m for b in est.part.bores)
+    return smallest_gap_within(BORE_OFF_AXIS_MAX_M, radius_m, bore_sides(est.part.name), g.jaw_thickness_m, g.jaw_width_m)
+
+
+def off_axis(ctl: Controller, gap_min_m: float) -> str:
+    return f"jaws off the bore's axis (opened to {ctl.frame.gripper_width_m * 1000:.1f} mm, a square hold {gap_min_m * 1000:.1f} mm or more)"
 
 
 def set_back(ctl: Controller, X_grasp: np.ndarray, X_depart: np.ndarray, f_loaded_S_n: np.ndarray) -> Generator[None, None, None]:
@@ -167,14 +192,33 @@ def set_back(ctl: Controller, X_grasp: np.ndarray, X_depart: np.ndarray, f_loade
     ctl.event("set_back", "end", "touched down" if outcome == "contact" else "at the grasp height")
 
 
-def com_yaw_G(ctl: Controller, w_load_S: np.ndarray) -> float:
-    """Direction (rad about z_G, from x_G) in which the held load's centre of mass lies, from its
-    static wrench [f; tau] in S (the gripper's own taken off): tau = c x f, so the centre of mass's
-    component across f is f x tau / |f|^2."""
-    f, tau = w_load_S[:3], w_load_S[3:]
-    c_S = np.cross(f, tau) / max(float(f @ f), 1e-9)
-    c_G = ctl.arm.cell.X_SG[:3, :3].T @ c_S
-    return float(np.arctan2(c_G[1], c_G[0]))
+@dataclass(frozen=True)
+class Tare:
+    """The gripper alone at rest before the grasp: its wrench [f; tau] in S and the sensor's
+    orientation then, so that it can be carried to another one (:func:`.static_load.tare_now`)."""
+
+    w_S: np.ndarray
+    R_WS: np.ndarray
+
+
+def held_load_S(ctl: Controller, tare: Tare, w_S: np.ndarray) -> np.ndarray:
+    """The held load's static wrench: ``w_S`` less the gripper alone at the wrist's present orientation."""
+    phi_gripper = ctl.arm.cell.phi_gripper_S(ctl.arm.cell.gripper.geometry.gap_min_m)
+    return w_S - tare_now(tare.w_S, phi_gripper, tare.R_WS, ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3])
+
+
+def com_G(ctl: Controller, est: TransferEstimation, w_load_S: np.ndarray) -> np.ndarray:
+    """The held part's centre of mass (3,) in G from its static wrench, at the height a square hold
+    in the part's bore puts it (the grasp depth below the part's top face)."""
+    part = est.part
+    height = float(part.p_OC[2]) + 0.5 * part.thickness_m - ctl.config.inner_grasp_depth_m
+    return com_G_at_height(w_load_S, ctl.arm.cell.X_SG, height)
+
+
+def com_yaw_G(ctl: Controller, est: TransferEstimation, w_load_S: np.ndarray) -> float:
+    """Direction (rad about z_G, from x_G) in which the held part's centre of mass lies."""
+    c = com_G(ctl, est, w_load_S)
+    return float(np.arctan2(c[1], c[0]))
 
 
 def measure_wrench(ctl: Controller, cycles: int) -> Generator[None, None, np.ndarray]:
@@ -187,20 +231,22 @@ def measure_wrench(ctl: Controller, cycles: int) -> Generator[None, None, np.nda
     return total / cycles
 
 
-def align_jaws_with_part(ctl: Controller, X_grasp: np.ndarray, w_tare: np.ndarray) -> Generator[None, None, str]:
+def align_jaws_with_part(ctl: Controller, est: TransferEstimation, X_grasp: np.ndarray, tare: Tare,
+                         gap_min_m: float = 0.0) -> Generator[None, None, str]:
     """Lift the part a little and find from the static torque where its centre of mass lies about the
     approach axis; if it lies far from the jaws' closing direction x_G (the part could roll about the
     line through the two jaw contacts: a shallow inner grasp resists that only weakly), set it down,
     close the jaws, turn the gripper about z_G so x_G points at the centre of mass, and grasp again
-    (up to ``MAX_REGRASPS`` times). Returns "held" or "lost"."""
+    (up to ``MAX_REGRASPS`` times). Returns "held", "lost", or why the jaws no longer hold the
+    bore square after a turn (opened to less than ``gap_min_m``)."""
     cfg = ctl.config
     for _ in range(MAX_REGRASPS + 1):
         X_lift = lowered(X_grasp, cfg.regrasp_lift_m)
         yield from move_linear(ctl, X_lift)
-        w = (yield from measure_wrench(ctl, cfg.tare_cycles)) - w_tare
+        w = held_load_S(ctl, tare, (yield from measure_wrench(ctl, cfg.tare_cycles)))
         if float(np.linalg.norm(w[:3])) < cfg.min_part_mass_kg * GRAVITY_MPS2:
             return "lost"
-        delta = com_yaw_G(ctl, w)
+        delta = com_yaw_G(ctl, est, w)
         delta = float(np.mod(delta + 0.5 * np.pi, np.pi) - 0.5 * np.pi)  # the jaws are symmetric: within +-90 deg
         yield from move_linear(ctl, X_grasp)
         if abs(np.rad2deg(delta)) <= cfg.regrasp_angle_deg:
@@ -220,6 +266,8 @@ def align_jaws_with_part(ctl: Controller, X_grasp: np.ndarray, w_tare: np.ndarra
         yield from move_joints(ctl, q_turn)
         yield from grip(ctl, "open")
         ctl.event("regrasp", "end", f"turned {np.rad2deg(delta):+.0f} deg, opened to {ctl.frame.gripper_width_m * 1000:.1f} mm")
+        if ctl.frame.gripper_width_m < gap_min_m:
+            return off_axis(ctl, gap_min_m)
     return "held"
 
 

@@ -231,7 +231,9 @@ def pick_record(attempt: dict, arm: ArmModel, config: ControllerConfig, X_WF_tru
     steps, truth, commanded = attempt["steps"], attempt["truth"], attempt["commanded"]
     rod = attempt.get("rod") or ""
     r: dict = {"rod": rod, "outcome": attempt["end"] or "unfinished", "switched": "switch:instant" in steps}
-    if rod in taken:
+    # only a pick that placed its rod: a rod one pick rejected and a later one took again (bin 1006
+    # of 7c2f573's row) and seated counts once
+    if rod in taken and r["outcome"].startswith("placed"):
         ok, dp, da = seated(taken[rod], X_WF_true)
         r.update(seated=ok, seat_position_error_mm=dp * 1e3, seat_angle_error_deg=da, taken_by_feeder=True)
     else:

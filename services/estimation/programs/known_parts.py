@@ -46,6 +46,16 @@ INSERT_STEP_M = 0.001
 COMPLY_MM_PER_N = 0.08
 COMPLY_STEP_MAX_M = 0.0015
 COMPLY_DONE_N = 2.0
+# A rod whose small end came down beside its pin rests on the pin's top, the big end on its own pin
+# (the angle about the approach axis 1-3 deg off: 3-7 mm at the small end, more than the pin's
+# 1.5 mm clearance and chamfer take; in full bins those picks were not seated, 0 of 5 from 2 deg).
+# The shallow inner grasp lets it pivot, so the descent meets no contact force; the wrist feels the
+# pin carry part of its weight. Then the gripper turns about the big pin's axis by these angles in
+# turn, lifted clear of the pins, and comes down again, until nothing carries the rod.
+SEAT_SEARCH_DEG = (1.0, -1.0, 2.0, -2.0, 3.0, -3.0)
+SEAT_SUPPORT_MAX_N = 2.0    # more than this carried by the fixture ...
+SMALL_END_LEVER_MIN_M = 0.10  # ... this far out from the big pin (the small pin: 0.14 m): on the small pin's top
+SEAT_SEARCH_LIFT_M = 0.008  # clear of the pins (6 mm) before a turn
 # A load heavier than this times the part's nominal mass is more than one part (a second rod hooked
 # on the first; the static measurement at the depart reads one rod within about 10%): set back.
 LOAD_MASS_MAX_RATIO = 1.3
@@ -303,6 +313,55 @@ def insert_compliant(ctl: Controller, f_ref_S: np.ndarray, X_WG_place: np.ndarra
     return "steps used"
 
 
+def fixture_support(ctl: Controller, w_ref_S: np.ndarray) -> Generator[None, None, tuple[float, float]]:
+    """What something under the held part carries now, against ``w_ref_S`` (the wrench with the part
+    hanging free): the upward force (N) and how far from the TCP's vertical it acts (m; the
+    horizontal torque about the sensor over that force)."""
+    w_S = yield from measure_wrench(ctl, ctl.config.tare_cycles)
+    R_WS = ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3]
+    F_W = -(R_WS @ (w_S[:3] - w_ref_S[:3]))
+    tau_W = -(R_WS @ (w_S[3:] - w_ref_S[3:]))
+    support = float(F_W[2])
+    return support, float(np.hypot(tau_W[0], tau_W[1])) / max(abs(support), 1e-6)
+
+
+def on_the_small_pin(support_n: float, lever_m: float) -> bool:
+    return support_n > SEAT_SUPPORT_MAX_N and lever_m > SMALL_END_LEVER_MIN_M
+
+
+def turned_about_z(X_WG: np.ndarray, angle_rad: float) -> np.ndarray:
+    """X_WG turned by ``angle_rad`` about the vertical through its TCP (the big bore, on its pin)."""
+    X = X_WG.copy()
+    X[:3, :3] = rot_z(angle_rad) @ X_WG[:3, :3]
+    return X
+
+
+def seat_by_turning(ctl: Controller, w_ref_S: np.ndarray, X_WG_place: np.ndarray, f_stop_n: float) -> Generator[None, None, str]:
+    """At the place pose: if the fixture carries more than ``SEAT_SUPPORT_MAX_N`` of the part, at
+    the small pin's distance from the TCP or further (``SMALL_END_LEVER_MIN_M``: a part pressed
+    down on both pins is carried nearer its centre), lift clear of the pins, turn about the big
+    pin's axis by the next of ``SEAT_SEARCH_DEG`` and come down again (stopping on ``f_stop_n``),
+    until that is no longer so. Returns "" when it was not so at first, else what the search found."""
+    support, lever = yield from fixture_support(ctl, w_ref_S)
+    if not on_the_small_pin(support, lever):
+        return ""
+    first = f"{support:.1f} N carried {lever * 1000:.0f} mm out"
+    for angle_deg in SEAT_SEARCH_DEG:
+        X_down = turned_about_z(X_WG_place, np.deg2rad(angle_deg))
+        X_now = ctl.arm.X_WG(ctl.setpoint.position_rad)
+        yield from move_linear(ctl, lowered(X_now, max(0.0, X_WG_place[2, 3] + SEAT_SEARCH_LIFT_M - X_now[2, 3])))
+        try:
+            q_turned = ctl.arm.ik_gripper(lowered(X_down, SEAT_SEARCH_LIFT_M), ctl.setpoint.position_rad)
+        except RobotKinematicsError:
+            continue
+        yield from move_joints(ctl, q_turned)
+        yield from move_linear(ctl, X_down, watch_contact_n=f_stop_n, f_ref_S_n=w_ref_S[:3], speed_scale=ctl.config.place_speed_scale)
+        support, lever = yield from fixture_support(ctl, w_ref_S)
+        if not on_the_small_pin(support, lever):
+            return f"down on the pins after turning {angle_deg:+.0f} deg ({first} before)"
+    return f"still on the small pin ({support:.1f} N, {lever * 1000:.0f} mm out) after turning up to {max(SEAT_SEARCH_DEG):.0f} deg each way"
+
+
 def away_from_limits(q_rad: np.ndarray, ctl: Controller, margin_rad: float = 0.35) -> np.ndarray:
     """The same pose with a wrist joint moved by a full turn when that keeps it further from its
     limits: a time-optimal motion that starts moving (the switch) may overshoot a target next to a
@@ -505,12 +564,16 @@ def transfer_and_place(ctl: Controller, est: TransferEstimation, exc: Sinusoidal
     ctl.event("place", "start")
     # The part swings in the shallow inner grasp after the fast place motion: let it settle.
     yield from wait_s(ctl, cfg.place_settle_s)
-    f_ref = yield from measure_force(ctl, cfg.tare_cycles)
+    w_ref = yield from measure_wrench(ctl, cfg.tare_cycles)
+    f_ref = w_ref[:3]
     outcome = yield from move_linear(ctl, estimation.X_WG_place, watch_contact_n=PLACE_CONTACT_FORCE_SCALE * cfg.contact_force_n, f_ref_S_n=f_ref,
                                      speed_scale=cfg.place_speed_scale)
     if outcome == "contact":
         insert = yield from insert_compliant(ctl, f_ref, estimation.X_WG_place, PLACE_CONTACT_FORCE_SCALE * cfg.contact_force_n)
         ctl.event("insert", "instant", insert)
+    turned = yield from seat_by_turning(ctl, w_ref, estimation.X_WG_place, PLACE_CONTACT_FORCE_SCALE * cfg.contact_force_n)
+    if turned:
+        ctl.event("seat_search", "instant", turned)
     ctl.event("release", "start", outcome)
     yield from grip(ctl, "close")
     ctl.event("release", "end")

@@ -201,6 +201,8 @@ class PickLog:
                 cur["end"] = e.detail
             if e.phase == "switch":
                 cur["switch_detail"] = e.detail
+            if e.phase in ("seat_search", "insert"):
+                cur[e.phase] = e.detail
             if (e.phase, e.edge) == ("estimation_step", "start"):
                 cur["estimation_steps"] += 1
             if (e.phase, e.edge) == ("depart", "start"):
@@ -260,6 +262,9 @@ def pick_record(attempt: dict, arm: ArmModel, config: ControllerConfig, X_WF_tru
         r["switch_detail"] = attempt.get("switch_detail", "")
         r["hypotheses"] = [(h.label, h.score, h.reject_reason) for h in gp.hypotheses]
     r["estimation_steps"] = attempt["estimation_steps"]
+    for what in ("insert", "seat_search"):  # what the place did after the descent, if anything
+        if what in attempt:
+            r[what] = attempt[what]
     if "jaw_gap_m" in attempt:
         r["jaw_gap_mm"] = attempt["jaw_gap_m"] * 1e3
     if truth["transfer:start"].X_GO is not None:
@@ -467,6 +472,8 @@ def summarise(bins: list[dict]) -> dict:
         "seated": int(sum(r["seated"] for r in picks)),
         "rejected": int(sum(r["outcome"].startswith("rejected") for r in picks)),
         # judged from the truth: rejected rods that hung tilted in the jaws (no hypothesis fits them)
+        "seat_searches": int(sum("seat_search" in r for r in picks)),
+        "seat_searches_seated": int(sum("seat_search" in r and r["seated"] for r in picks)),
         "rejected_held_tilted_over_10deg": int(sum(r["outcome"].startswith("rejected") and r.get("tilt_at_transfer_start_deg", 0.0) > 10.0
                                                    for r in picks)),
         "re_estimated": int(sum(r["estimation_steps"] > 0 for r in picks)),
@@ -552,8 +559,9 @@ def print_summary(s: dict, digest: str, perturbed: bool, out: Path, files: list[
     n = s["picks"]
     print(f"\npiston rods from full bins: {s['bins']} bins of rods, {s['attempts']} attempts, {n} picks, "
           f"configuration hash {digest}{'' if perturbed else ', ideal cell'}")
-    print(f"  seated {s['seated']}/{n}, switched {s['switched']}, rejected {s['rejected']}, re-estimated {s['re_estimated']}; "
-          f"pick outcomes {s['pick_outcomes']}")
+    print(f"  seated {s['seated']}/{n}, switched {s['switched']}, rejected {s['rejected']} ({s['rejected_held_tilted_over_10deg']} "
+          f"held over 10 deg tilted), re-estimated {s['re_estimated']}; pick outcomes {s['pick_outcomes']}; "
+          f"seat searches {s['seat_searches']} ({s['seat_searches_seated']} seated)")
     print(f"  attempts that lifted nothing {s['attempts_lifting_nothing']}; rods left in the bins {s['rods_left_in_bins']}, "
           f"elsewhere {s['rods_elsewhere']}, bins emptied {s['bins_emptied']}/{s['bins']}; bins ended {s['finish_reasons']}")
     if s["angle_error_deg_mean"] is not None:

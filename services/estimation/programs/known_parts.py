@@ -2,14 +2,15 @@
 pose estimated from inertial parameters during the transfer, and placed into the feeder.
 
 vision inner-grasp pose -> approach with the jaws closed (the gripper alone at rest on the way: the
-JR3 offset) -> open the jaws inside the bore -> depart -> transfer to above the feeder with the
-sinusoids superposed on the hand joints, estimating every cycle -> in the cycle the stop rule fires:
-pose hypotheses, the grasp pose, the place pose X_WG = X_WF inv(X_GO), and the switch to the
-time-optimal place trajectory (the transfer is aborted and the new target set in that same cycle)
--> descend onto the pins, close the jaws to release, retreat. If the transfer ends before the rule
-fires, another estimation step runs at the pre-place pose (Fig. 6); after ``max_estimation_steps``
-the part goes to the reject place (the drop-off bin), reported as such. The next vision request goes
-out as soon as the arm has left the camera's view.
+JR3 offset) -> open the jaws inside the bore (short of a square hold: let go, nothing lifted) ->
+depart -> transfer to above the feeder with the sinusoids superposed on the hand joints,
+estimating every cycle -> in the cycle the stop rule fires: pose hypotheses, the grasp pose, the
+place pose X_WG = X_WF inv(X_GO), and the switch to the time-optimal place trajectory (the
+transfer is aborted and the new target set in that same cycle) -> descend onto the pins (a rod
+whose small end rests on its pin's top is turned onto it), close the jaws to release, retreat. If
+the transfer ends before the rule fires, another estimation step runs at the pre-place pose (Fig.
+6); after ``max_estimation_steps`` the part goes to the reject place (the drop-off bin), reported
+as such. The next vision request goes out as soon as the arm has left the camera's view.
 """
 from __future__ import annotations
 

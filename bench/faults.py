@@ -682,11 +682,11 @@ class Campaign:
             row = self._run_case_once(case)
             row["notes"].append(f"run again: in {first['cell']} the pile ended the run ({first['run_ended_by_pile']}) "
                                 "before a part was placed after the fault")
-            row["first_try"] = {k: first[k] for k in ("crashes", "stalls", "messages_lost", "drive_faults", "cell")}
-            for k in ("crashes", "stalls", "messages_lost", "drive_faults"):  # what the first try saw still counts
+            row["first_try"] = {k: first[k] for k in ("crashes", "stalls", "starved", "messages_lost", "drive_faults", "cell")}
+            for k in ("crashes", "stalls", "starved", "messages_lost", "drive_faults"):  # what the first try saw still counts
                 row[k] += first[k]
-            row["crash_lines"] = first["crash_lines"] + row["crash_lines"]
-            row["stall_lines"] = first["stall_lines"] + row["stall_lines"]
+            for k in ("crash_lines", "stall_lines", "starved_lines"):
+                row[k] = first[k] + row[k]
             row["passed"] = row["passed"] and first["crashes"] == first["stalls"] == first["messages_lost"] == first["drive_faults"] == 0
         return row
 

@@ -92,20 +92,22 @@ def test_cases_are_chosen_by_name_or_pattern_in_the_tables_order():
     assert all(c.name in faults.parser().format_help() for c in faults.CASES)
 
 
-def _row(recovery_s, stalls=0, run_ended_by_pile=None, cell="cell0"):
+def _row(recovery_s, stalls=0, run_ended_by_pile=None, cell="cell0", starved=0):
     return {"crashes": 0, "stalls": stalls, "messages_lost": 0, "drive_faults": 0, "recovery_s": recovery_s,
             "crash_lines": [], "stall_lines": ["recorder stalled"] * stalls, "notes": [], "cell": cell,
+            "starved": starved, "starved_lines": ["vision starved"] * starved,
             "run_ended_by_pile": run_ended_by_pile, "passed": recovery_s is not None and stalls == 0}
 
 
 def test_a_case_the_pile_cut_short_runs_again_and_what_its_first_try_saw_still_counts(tmp_path):
     campaign = faults.Campaign(faults.parser().parse_args([]), tmp_path)
     campaign.say = lambda line: None
-    tries = iter([_row(None, stalls=1, run_ended_by_pile="no graspable part"), _row(4.0, cell="cell1")])
+    tries = iter([_row(None, stalls=1, run_ended_by_pile="no graspable part", starved=2), _row(4.0, cell="cell1", starved=1)])
     campaign._run_case_once = lambda case: next(tries)
     row = campaign.run_case(faults.CASES[0])
     assert row["recovery_s"] == 4.0 and row["cell"] == "cell1"
     assert row["stalls"] == 1 and not row["passed"]  # the first try's stall is not forgotten
+    assert row["starved"] == 3 and len(row["starved_lines"]) == 3  # nor what it saw starved
     assert "the pile ended the run" in row["notes"][0]
     # a case with no placed part for another reason (failures in a row) is not run again
     campaign._run_case_once = lambda case: _row(None, run_ended_by_pile=None)

@@ -129,7 +129,7 @@ def inner_pick(ctl: Controller, est: TransferEstimation, X_WG_top: np.ndarray) -
         yield
         est.add_rest(ctl.frame)
         w_sum += np.r_[ctl.frame.force_S_n, ctl.frame.torque_S_nm]
-    tare = Tare(w_sum / cfg.rest_cycles, ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3])
+    tare = GripperAtRest(w_sum / cfg.rest_cycles, ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3])
     f_tare = tare.w_S[:3]
     ctl.event("rest", "end")
     outcome = yield from move_linear(ctl, X_grasp, watch_contact_n=cfg.contact_force_n, f_ref_S_n=f_tare)
@@ -204,7 +204,7 @@ def set_back(ctl: Controller, X_grasp: np.ndarray, X_depart: np.ndarray, f_loade
 
 
 @dataclass(frozen=True)
-class Tare:
+class GripperAtRest:
     """The gripper alone at rest before the grasp: its wrench [f; tau] in S and the sensor's
     orientation then, so that it can be carried to another one (:func:`.static_load.tare_now`)."""
 
@@ -212,7 +212,7 @@ class Tare:
     R_WS: np.ndarray
 
 
-def held_load_S(ctl: Controller, tare: Tare, w_S: np.ndarray) -> np.ndarray:
+def held_load_S(ctl: Controller, tare: GripperAtRest, w_S: np.ndarray) -> np.ndarray:
     """The held load's static wrench: ``w_S`` less the gripper alone at the wrist's present orientation."""
     phi_gripper = ctl.arm.cell.phi_gripper_S(ctl.arm.cell.gripper.geometry.gap_min_m)
     return w_S - tare_now(tare.w_S, phi_gripper, tare.R_WS, ctl.arm.X_WS(ctl.setpoint.position_rad)[:3, :3])
@@ -242,7 +242,7 @@ def measure_wrench(ctl: Controller, cycles: int) -> Generator[None, None, np.nda
     return total / cycles
 
 
-def align_jaws_with_part(ctl: Controller, est: TransferEstimation, X_grasp: np.ndarray, tare: Tare,
+def align_jaws_with_part(ctl: Controller, est: TransferEstimation, X_grasp: np.ndarray, tare: GripperAtRest,
                          gap_min_m: float = 0.0) -> Generator[None, None, str]:
     """Lift the part a little and find from the static torque where its centre of mass lies about the
     approach axis; if it lies far from the jaws' closing direction x_G (the part could roll about the

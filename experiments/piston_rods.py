@@ -134,6 +134,11 @@ def seated(X_WO: np.ndarray, X_WF: np.ndarray, tol_m: float = 0.002, tol_deg: fl
     return bool(best[0] < tol_m and best[1] < tol_deg), float(best[0]), float(best[1])
 
 
+def tilt_in_jaws_deg(X_GO: np.ndarray) -> float:
+    """Angle (deg) between the rod's bore axis z_O and the jaws' axis z_G (0: held square)."""
+    return float(np.degrees(np.arccos(min(1.0, abs(X_GO[2, 2])))))
+
+
 def yaw_error_deg(X_GO_est: np.ndarray, X_GO_true: np.ndarray) -> float:
     """Error of the rod's angle about the approach axis z_G: the direction of x_O (big end to small
     end) in G's x-y plane; the rod's symmetry Rot(x, pi) leaves x_O unchanged."""
@@ -253,7 +258,7 @@ def pick_record(attempt: dict, arm: ArmModel, config: ControllerConfig, X_WF_tru
         r["yaw_error_deg"] = yaw_error_deg(X_GO, t_sw.X_GO)
         r.update(grasp_pose_methods(gp, t_sw.X_GO))
         r["position_error_mm"] = float(np.linalg.norm(X_GO[:3, 3] - t_sw.X_GO[:3, 3]) * 1e3)
-        r["tilt_true_deg"] = float(np.degrees(np.arccos(min(1.0, abs(t_sw.X_GO[2, 2])))))
+        r["tilt_true_deg"] = tilt_in_jaws_deg(t_sw.X_GO)
         m_true = float(t_sw.phi_S[0])
         r["mass_error_rel"] = float((phi[0] - m_true) / m_true)
         r["com_error_mm"] = float(np.linalg.norm(phi[1:4] / phi[0] - t_sw.phi_S[1:4] / m_true) * 1e3)
@@ -268,7 +273,7 @@ def pick_record(attempt: dict, arm: ArmModel, config: ControllerConfig, X_WF_tru
     if "jaw_gap_m" in attempt:
         r["jaw_gap_mm"] = attempt["jaw_gap_m"] * 1e3
     if truth["transfer:start"].X_GO is not None:
-        r["tilt_at_transfer_start_deg"] = float(np.degrees(np.arccos(min(1.0, abs(truth["transfer:start"].X_GO[2, 2])))))
+        r["tilt_at_transfer_start_deg"] = tilt_in_jaws_deg(truth["transfer:start"].X_GO)
     r.update(consistency_counts(inertial))
     if "transfer:end" in steps:
         r["transfer_s"] = (steps["transfer:end"] - steps["transfer:start"]) * 1e-9
@@ -471,9 +476,9 @@ def summarise(bins: list[dict]) -> dict:
         "switched": len(sw),
         "seated": int(sum(r["seated"] for r in picks)),
         "rejected": int(sum(r["outcome"].startswith("rejected") for r in picks)),
-        # judged from the truth: rejected rods that hung tilted in the jaws (no hypothesis fits them)
         "seat_searches": int(sum("seat_search" in r for r in picks)),
         "seat_searches_seated": int(sum("seat_search" in r and r["seated"] for r in picks)),
+        # judged from the truth: rejected rods that hung tilted in the jaws (no hypothesis fits them)
         "rejected_held_tilted_over_10deg": int(sum(r["outcome"].startswith("rejected") and r.get("tilt_at_transfer_start_deg", 0.0) > 10.0
                                                    for r in picks)),
         "re_estimated": int(sum(r["estimation_steps"] > 0 for r in picks)),

@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "G_W",
     "PHI_SIZE",
     "data_matrix",
     "stacked_data_matrix",
@@ -38,6 +39,10 @@ __all__ = [
 ]
 
 PHI_SIZE = 10
+
+# The gravity vector in the world frame (m/s^2): rotated into S it is the g of the equations above.
+G_W = np.array([0.0, 0.0, -9.81])
+G_W.setflags(write=False)
 
 # Indices of the six inertia entries of phi in the 3x3 matrix (upper triangle, row-major).
 _I_ROWS = np.array([0, 0, 0, 1, 1, 2])

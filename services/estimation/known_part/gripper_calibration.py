@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from binpick.cell.cell import CellDescription
-from binpick.dynamics.load_model import inertia_matrix
+from binpick.dynamics.load_model import G_W, inertia_matrix
 from binpick.robot import RX60, ArmParameters
 from services.estimation.inertial import (
     N_PARAMS_WITH_OFFSET,
@@ -40,8 +40,6 @@ from services.estimation.sensor_frame import SensorFrame
 
 from .batch_iv import InformationFormIV
 from .sensor_noise import SensorNoise
-
-G_W = np.array([0.0, 0.0, -9.81])
 
 
 def bias_wrench(phi: np.ndarray, sf_bias_S: np.ndarray, alpha_bias_S: np.ndarray) -> np.ndarray:

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from binpick.cell.cell import CellDescription
+from binpick.dynamics.load_model import G_W
 from binpick.robot import RX60, ArmParameters, tool_motion
 from services.estimation.inertial import (
     N_PARAMS_WITH_OFFSET,
@@ -45,8 +46,6 @@ from services.estimation.sensor_frame import SensorFrame
 from .batch_iv import InformationFormIV
 from .gripper_calibration import GripperCalibrationResult
 from .sensor_noise import SensorNoise
-
-G_W = np.array([0.0, 0.0, -9.81])
 
 
 @dataclass(frozen=True)

@@ -15,14 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from binpick.dynamics.load_model import wrench
-
-GRAVITY_W = np.array([0.0, 0.0, -9.81])
+from binpick.dynamics.load_model import G_W, wrench
 
 
 def gravity_S(R_WS: np.ndarray) -> np.ndarray:
     """The gravity vector (m/s^2) in S for the sensor's orientation R_WS (3x3)."""
-    return np.asarray(R_WS, float).T @ GRAVITY_W
+    return np.asarray(R_WS, float).T @ G_W
 
 
 def tare_now(w_tare_S: np.ndarray, phi_gripper_S: np.ndarray, R_WS_tare: np.ndarray, R_WS_now: np.ndarray) -> np.ndarray:
